@@ -1,0 +1,2 @@
+//! hydrobench-acquire.
+#![warn(missing_docs)]

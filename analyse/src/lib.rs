@@ -1,0 +1,2 @@
+//! hydrobench-analyse.
+#![warn(missing_docs)]

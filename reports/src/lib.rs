@@ -1,0 +1,2 @@
+//! hydrobench-reports.
+#![warn(missing_docs)]

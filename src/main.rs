@@ -1,0 +1,55 @@
+//! `hydrobench`: the user-facing command line. Thin: it parses arguments and wires the
+//! library crates together; every command lives in `cli/<command>.rs`.
+
+use std::process::ExitCode;
+
+use clap::{Parser, Subcommand};
+
+mod cli;
+
+/// Pressure recording, statistics, model and reports for the crane-boom test stand.
+#[derive(Parser)]
+#[command(name = "hydrobench", version, about, propagate_version = true)]
+struct Cli {
+    #[command(subcommand)]
+    command: Command,
+}
+
+#[derive(Subcommand)]
+enum Command {
+    /// Record 11 cycles without and 11 with the accumulator on the virtual stand, analyse them and write the report.
+    Demo(cli::demo::Args),
+    /// Analyse recordings: cycles, Table 1 per series, the with/without comparison, energy.
+    Analyse(cli::analyse::Args),
+    /// Excel's Descriptive Statistics (the paper's Table 1) for columns of a CSV file.
+    Table1(cli::table1::Args),
+    /// Excel's Regression and correlation (the paper's Table 2) for two columns of a CSV file.
+    Table2(cli::table2::Args),
+    /// Simulate a scenario with the paper's model.
+    Simulate(cli::simulate::Args),
+    /// Sweep the accumulator's design parameters (V0 x P0 x d_ak).
+    Sweep(cli::sweep::Args),
+    /// Write the PNG/HTML report for recordings.
+    Report(cli::report::Args),
+}
+
+fn main() -> ExitCode {
+    let cli = Cli::parse();
+    let result = match cli.command {
+        Command::Demo(args) => cli::demo::run(args),
+        Command::Analyse(args) => cli::analyse::run(args),
+        Command::Table1(args) => cli::table1::run(args),
+        Command::Table2(args) => cli::table2::run(args),
+        Command::Simulate(args) => cli::simulate::run(args),
+        Command::Sweep(args) => cli::sweep::run(args),
+        Command::Report(args) => cli::report::run(args),
+    };
+    match result {
+        Ok(code) => code,
+        Err(err) => {
+            eprintln!("error: {err:#}");
+            // 2 = bad input or a failure to run; commands that judge data (check) return 1 themselves.
+            ExitCode::from(2)
+        }
+    }
+}
