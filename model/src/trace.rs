@@ -34,3 +34,67 @@ pub const ROLE_COLUMNS: [&str; 7] = [
     VALVE_PCT,
     T_OIL_C,
 ];
+
+/// A table of equally long `f64` columns; the first column is always [`T_S`].
+///
+/// Used for simulated runs, and by the analyse crate as the plain-Rust form of a
+/// recorded run, so both sides of a model-vs-experiment comparison have one type.
+#[derive(Debug, Clone, PartialEq, Default)]
+pub struct Trace {
+    columns: Vec<(String, Vec<f64>)>,
+}
+
+impl Trace {
+    /// A trace with only the time column.
+    pub fn new(t_s: Vec<f64>) -> Self {
+        Trace {
+            columns: vec![(T_S.to_owned(), t_s)],
+        }
+    }
+
+    /// Adds (or replaces) a column. Its length must equal the time column's.
+    ///
+    /// # Panics
+    /// When the length differs: that is a bug in the code building the trace, not bad input.
+    pub fn set_column(&mut self, name: &str, values: Vec<f64>) {
+        assert_eq!(
+            values.len(),
+            self.len(),
+            "column {name} has {} values, the time column {}",
+            values.len(),
+            self.len()
+        );
+        match self.columns.iter_mut().find(|(n, _)| n == name) {
+            Some((_, v)) => *v = values,
+            None => self.columns.push((name.to_owned(), values)),
+        }
+    }
+
+    /// The column called `name`, if present.
+    pub fn column(&self, name: &str) -> Option<&[f64]> {
+        self.columns
+            .iter()
+            .find(|(n, _)| n == name)
+            .map(|(_, v)| v.as_slice())
+    }
+
+    /// The time column [s].
+    pub fn t_s(&self) -> &[f64] {
+        self.columns.first().map(|(_, v)| v.as_slice()).unwrap_or(&[])
+    }
+
+    /// All columns in order, time first.
+    pub fn columns(&self) -> impl Iterator<Item = (&str, &[f64])> {
+        self.columns.iter().map(|(n, v)| (n.as_str(), v.as_slice()))
+    }
+
+    /// Number of rows.
+    pub fn len(&self) -> usize {
+        self.columns.first().map_or(0, |(_, v)| v.len())
+    }
+
+    /// True when the trace has no rows.
+    pub fn is_empty(&self) -> bool {
+        self.len() == 0
+    }
+}
