@@ -65,10 +65,22 @@ def parse_line(line: str, lineno: int) -> Frame | None:
 
 
 def read(path: Path) -> list[Frame]:
-    """Every frame of a candump log file, in file order."""
+    """Every frame of a candump log file, in file order (DROPCOUNT lines are skipped)."""
     out = []
     for n, line in enumerate(Path(path).read_text().splitlines(), 1):
+        if line.startswith("DROPCOUNT"):
+            continue
         f = parse_line(line, n)
         if f is not None:
             out.append(f)
     return out
+
+
+def total_drops(path: Path) -> int:
+    """The last 'total drops N' of candump -d's DROPCOUNT lines (0 when there is none):
+    DROPCOUNT: dropped 3 CAN frames on 'vcan0' socket (total drops 3)"""
+    total = 0
+    for line in Path(path).read_text().splitlines():
+        if line.startswith("DROPCOUNT") and "total drops" in line:
+            total = int(line.rsplit("total drops", 1)[1].strip(" )"))
+    return total

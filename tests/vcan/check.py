@@ -19,6 +19,7 @@ from pathlib import Path
 
 sys.path.insert(0, str(Path(__file__).resolve().parent))
 import canlog  # noqa: E402  (tests/vcan/canlog.py, next to this file)
+import standdbc  # noqa: E402
 
 ACQUIRE = os.environ.get("HYDROBENCH_ACQUIRE", "hydrobench-acquire")
 
@@ -77,10 +78,372 @@ def check_smoke(s: Scenario) -> None:
     s.check(ts == sorted(ts), "timestamps are monotonic")
 
 
+# ---- the recording, read two ways ----------------------------------------------------------
+
+FLUSH_S = 0.5  # the recorder's default chunk flush interval (issue 2: at least every 500 ms)
+MS = 1_000_000
+
+
+def exported(s: Scenario, mcap: Path) -> list[canlog.Frame]:
+    """The frames of a recording as `hydrobench-acquire export --candump` writes them."""
+    out = mcap.with_suffix(".export.log")
+    r = acquire("export", str(mcap), "--candump", str(out), check=False)
+    if not s.check(r.returncode == 0, f"export {mcap.name} exit {r.returncode} {r.stderr[-300:]}"):
+        return []
+    return canlog.read(out)
+
+
+def info(s: Scenario, mcap: Path) -> dict:
+    """`hydrobench-acquire info --json` of a recording ({} and a FAIL when it fails)."""
+    r = acquire("info", str(mcap), "--json", check=False)
+    if not s.check(r.returncode == 0, f"info {mcap.name} exit {r.returncode} {r.stderr[-300:]}"):
+        return {}
+    return json.loads(r.stdout)
+
+
+def find_number(obj, *names: str):
+    """The first number under a key whose name (case-insensitive, '-'/' ' as '_') is one of
+    `names`, searching nested dicts/lists depth-first; JSON strings holding JSON are opened."""
+    want = {n.lower() for n in names}
+    if isinstance(obj, str):
+        try:
+            obj = json.loads(obj)
+        except ValueError:
+            return None
+    if isinstance(obj, dict):
+        for k, v in obj.items():
+            if k.lower().replace("-", "_").replace(" ", "_") in want:
+                if isinstance(v, (int, float)) and not isinstance(v, bool):
+                    return v
+                if isinstance(v, str):
+                    try:
+                        return float(v)
+                    except ValueError:
+                        pass
+        for v in obj.values():
+            found = find_number(v, *names)
+            if found is not None:
+                return found
+    if isinstance(obj, list):
+        for v in obj:
+            found = find_number(v, *names)
+            if found is not None:
+                return found
+    return None
+
+
+@dataclass
+class PyRecording:
+    """What the official Python `mcap` reader sees in a finished (indexed) file."""
+
+    summary: object
+    channels: dict  # id -> Channel
+    schemas: dict  # id -> Schema
+    messages: list  # (channel, log_time_ns, data)
+    metadata: dict  # name -> dict
+    attachments: list
+
+
+def py_read(s: Scenario, path: Path) -> PyRecording | None:
+    """Read a finished file with the official reader (summary, messages, metadata)."""
+    from mcap.reader import make_reader
+
+    try:
+        with open(path, "rb") as f:
+            reader = make_reader(f)
+            summary = reader.get_summary()
+            msgs = [(c, m.log_time, m.data) for _, c, m in reader.iter_messages(log_time_order=False)]
+            metadata = {m.name: dict(m.metadata) for m in reader.iter_metadata()}
+            attachments = [a.name for a in reader.iter_attachments()]
+    except Exception as e:  # the official reader refusing the file is the finding
+        s.fail(f"python mcap reader on {path.name}: {e!r}")
+        return None
+    if not s.check(summary is not None, f"{path.name} has a summary section (python reader)"):
+        return None
+    return PyRecording(summary, dict(summary.channels), dict(summary.schemas), msgs, metadata,
+                       attachments)
+
+
+def py_stream(path: Path) -> tuple[list, str]:
+    """Every message a streaming read of a possibly unfinished file yields before it breaks,
+    and how it ended (the official reader's StreamReader, no summary needed)."""
+    from mcap.records import Channel, Message
+    from mcap.stream_reader import StreamReader
+
+    channels, msgs, end = {}, [], "end of file"
+    with open(path, "rb") as f:
+        try:
+            for rec in StreamReader(f, emit_chunks=False).records:
+                if isinstance(rec, Channel):
+                    channels[rec.id] = rec
+                elif isinstance(rec, Message):
+                    msgs.append((channels.get(rec.channel_id), rec.log_time, rec.data))
+        except Exception as e:  # a cut file ends in an error; what came before is the point
+            end = repr(e)
+    return msgs, end
+
+
+def raw_channels(rec: PyRecording, iface: str | None = None) -> list:
+    """The raw-frame channels (one per interface), optionally of one interface: channels whose
+    topic names the interface and are not decoded-signal channels."""
+    out = []
+    for ch in rec.channels.values():
+        t = ch.topic.lower()
+        if iface is not None and iface not in t:
+            continue
+        if iface is None and "vcan" not in t:
+            continue
+        if any(w in t for w in ("decoded", "signal", "/msg", "message")):
+            continue
+        out.append(ch)
+    return out
+
+
+def raw_messages(rec: PyRecording, iface: str | None = None) -> list:
+    """(log_time_ns, data) of the raw-frame messages, in log-time order."""
+    ids = {c.id for c in raw_channels(rec, iface)}
+    return sorted((t, d) for c, t, d in rec.messages if c.id in ids)
+
+
+def same_frames(s: Scenario, what: str, got: list, want: list, tol_ns: int = MS) -> None:
+    """Exactly the same frames (ids, payloads, kinds, interfaces, order), times within tol."""
+    s.check(len(got) == len(want), f"{what}: {len(got)} frames, candump saw {len(want)}")
+    diff = next((i for i, (g, w) in enumerate(zip(got, want)) if g.key() != w.key()), None)
+    s.check(diff is None, f"{what}: same ids/payloads/order as candump"
+            + ("" if diff is None else f" (first difference at #{diff}: {got[diff]} vs {want[diff]})"))
+    worst = max((abs(g.t_ns - w.t_ns) for g, w in zip(got, want)), default=0)
+    s.check(worst <= tol_ns, f"{what}: timestamps within {tol_ns / MS:g} ms of candump's "
+            f"(worst {worst / 1000:.1f} us)")
+
+
+def recorder_exit(s: Scenario, name: str = "acquire") -> None:
+    """The recorder ended with status 0 on SIGTERM."""
+    rc = s.file(f"{name}.rc").read_text().strip()
+    log = (s.out / f"{name}.log").read_text(errors="replace") if (s.out / f"{name}.log").exists() else ""
+    s.check(rc == "0", f"recorder {name} exited {rc} on SIGTERM" + ("" if rc == "0" else f": {log[-400:]}"))
+
+
+def counters(s: Scenario, mcap: Path) -> dict:
+    """The final `acquisition` counters: the metadata record (python reader) merged with
+    `info --json` (the project's reader)."""
+    rec = py_read(s, mcap)
+    meta = rec.metadata.get("acquisition") if rec else None
+    s.check(meta is not None, f"{mcap.name} has an 'acquisition' metadata record")
+    return {"metadata": meta or {}, "info": info(s, mcap)}
+
+
+# ---- scenarios that need the recorder --------------------------------------------------------
+
+
+def check_replay(s: Scenario) -> None:
+    """canplayer -> vcan0 -> recorder and candump: same frames, times within 1 ms, same
+    decoded pressures (decoded here with tests/vcan/standdbc.py, not the recorder's code)."""
+    src = (s.inp / "stand.log.source").read_text().strip() if (s.inp / "stand.log.source").exists() else "?"
+    played = canlog.read(s.inp / "stand.log")
+    seen = canlog.read(s.file("candump.log"))
+    s.check(len(seen) == len(played), f"candump saw {len(seen)} of the {len(played)} frames "
+            f"canplayer replayed (log from {src})")
+    recorder_exit(s)
+    mcap = s.file("rec.mcap")
+    same_frames(s, "export", exported(s, mcap), seen)
+    rec = py_read(s, mcap)
+    if rec is None:
+        return
+    raw = raw_messages(rec, "vcan0")
+    s.check(len(raw) == len(seen), f"python reader: {len(raw)} raw messages on vcan0, "
+            f"candump saw {len(seen)}")
+    worst = max((abs(t - f.t_ns) for (t, _), f in zip(raw, sorted(seen, key=lambda f: f.t_ns))), default=0)
+    s.check(worst <= MS, f"python reader: log_time within 1 ms of candump's (worst {worst / 1000:.1f} us)")
+    # Decoded pressures: every pressure signal of every pressure frame candump saw, against the
+    # JSON the recorder wrote on the decoded channel of that message at the same log_time.
+    dbc = standdbc.parse(s.repo / "data" / "stand.dbc")
+    by_time = {}
+    for ch, t, data in rec.messages:
+        if ch.message_encoding == "json":
+            try:
+                by_time.setdefault(t, []).append(json.loads(data))
+            except ValueError:
+                pass
+    checked, bad = 0, []
+    for f in seen:
+        msg = dbc.get(f.can_id)
+        if msg is None:
+            continue
+        for sig in msg.signals:
+            if sig.unit != "MPa":
+                continue
+            want = sig.decode(f.data)
+            cands = by_time.get(f.t_ns, [])
+            if not cands:  # recorder log_time may be rounded differently: nearest within 1 ms
+                near = [t for t in by_time if abs(t - f.t_ns) <= MS]
+                cands = [m for t in near for m in by_time[t]]
+            role = {"P_Piston": "p_piston", "P_Rod": "p_rod", "P_Accumulator": "p_accumulator",
+                    "P_Pump": "p_pump"}.get(sig.name, sig.name)
+            got = [v for m in cands
+                   if (v := find_number(m, sig.name, role, f"{role}_mpa")) is not None]
+            checked += 1
+            if not any(abs(g - want) <= 0.0005 or abs(g - want * 1e6) <= 500 for g in got):
+                bad.append((f.t_ns, sig.name, want, got[:3]))
+    s.check(checked > 0 and not bad, f"decoded pressures equal the log's: {checked - len(bad)} of "
+            f"{checked} values within 0.0005 MPa" + (f"; first misses {bad[:3]}" if bad else ""))
+
+
+def check_two_ifaces(s: Scenario) -> None:
+    """vcan0 + vcan1 into one file: one raw channel per interface, every frame of each."""
+    seen = canlog.read(s.file("candump.log"))
+    recorder_exit(s)
+    mcap = s.file("rec.mcap")
+    got = exported(s, mcap)
+    for iface, n in (("vcan0", 300), ("vcan1", 200)):
+        want = [f for f in seen if f.iface == iface]
+        s.check(len(want) == n, f"candump saw {len(want)} frames on {iface}, cangen sent {n}")
+        same_frames(s, f"export {iface}", [f for f in got if f.iface == iface], want)
+    rec = py_read(s, mcap)
+    if rec is None:
+        return
+    for iface, n in (("vcan0", 300), ("vcan1", 200)):
+        chans = raw_channels(rec, iface)
+        s.check(len(chans) == 1, f"python reader: one raw channel for {iface}, found "
+                f"{[c.topic for c in chans]}")
+        k = len(raw_messages(rec, iface))
+        s.check(k == n, f"python reader: {k} messages on {iface}'s channel, expected {n}")
+
+
+def check_canfd(s: Scenario) -> None:
+    """CAN FD (and every kind mixed) on an MTU-72 vcan: recorded and exported back."""
+    seen = canlog.read(s.file("candump.log"))
+    s.check(len(seen) == 300, f"candump saw {len(seen)} frames, cangen sent 300")
+    nfd = sum(f.fd for f in seen)
+    s.check(nfd >= 150 and any(len(f.data) > 8 for f in seen),
+            f"{nfd} FD frames among them, some longer than 8 bytes")
+    recorder_exit(s)
+    got = exported(s, s.file("rec.mcap"))
+    same_frames(s, "export", got, seen)
+    s.check(sum(f.fd for f in got) == nfd, "export keeps every FD frame's FD kind and flags")
+    s.check([f.fd_flags for f in got if f.fd] == [f.fd_flags for f in seen if f.fd],
+            "export keeps BRS/ESI flags of every FD frame")
+
+
+def check_errors(s: Scenario) -> None:
+    """Error frames counted (3, one bus-off); link down/up survived, gap logged, frames after."""
+    seen = canlog.read(s.file("candump.log"))
+    errs = [f for f in seen if f.error]
+    s.check(len(errs) == 3, f"candump saw {len(errs)} error frames, 3 were injected")
+    guest = s.file("guest.log").read_text()
+    s.check("recorder alive after down/up" in guest, "recorder still running after vcan0 down/up")
+    recorder_exit(s)
+    mcap = s.file("rec.mcap")
+    got = exported(s, mcap)
+    same_frames(s, "export", got, seen)
+    s.check(sum(f.can_id == 0x102 for f in got) == 100, "all 100 frames sent after the gap recorded")
+    c = counters(s, mcap)
+    for src in ("metadata", "info"):
+        nerr = find_number(c[src], "error_frames", "errors", "error_frame_count")
+        s.check(nerr == 3, f"{src}: error frames counted {nerr}, expected 3")
+        nbo = find_number(c[src], "bus_off", "bus_offs", "bus_off_events", "busoff")
+        s.check(nbo == 1, f"{src}: bus-off events {nbo}, expected 1")
+    text = (s.out / "acquire.log").read_text(errors="replace").lower()
+    rec = py_read(s, mcap)
+    if rec is not None:
+        text += json.dumps(rec.metadata).lower()
+        for ch, _, data in rec.messages:
+            if ch.message_encoding == "json" and b"vcan0" in data:
+                text += data.decode(errors="replace").lower()
+    s.check("down" in text, "the gap (vcan0 down) is logged by the recorder (log or file)")
+
+
+def check_overload(s: Scenario) -> None:
+    """Kernel drops under a burst: SO_RXQ_OVFL count of the recorder vs candump -d."""
+    rcvbuf = s.file("rcvbuf").read_text().strip()
+    for part in ("frozen", "live"):
+        sent = 3000
+        seen = canlog.read(s.file(f"candump-{part}.log"))
+        cd_drops = canlog.total_drops(s.out / f"candump-{part}.log")
+        cd_rx = sum(f.can_id == 0x123 for f in seen)
+        s.check(any(f.can_id == 0x7FF for f in seen), f"{part}: candump got the marker frame")
+        s.check(cd_rx + cd_drops == sent, f"{part}: candump received {cd_rx} + dropped {cd_drops}"
+                f" = {cd_rx + cd_drops}, cangen sent {sent}")
+        recorder_exit(s, f"acquire-{part}")
+        mcap = s.file(f"rec-{part}.mcap")
+        got = exported(s, mcap)
+        rx = sum(f.can_id == 0x123 for f in got)
+        c = counters(s, mcap)
+        drops = {src: find_number(c[src], "kernel_drops", "drops", "dropped", "rxq_ovfl")
+                 for src in ("metadata", "info")}
+        s.check(drops["metadata"] == drops["info"], f"{part}: kernel drops in metadata "
+                f"{drops['metadata']} = info's {drops['info']}")
+        d = drops["metadata"] or 0
+        s.check(rx + d == sent, f"{part}: recorder received {rx} + kernel drops {d} = {rx + d}, "
+                f"cangen sent {sent}")
+        if part == "frozen":
+            s.check(cd_drops > 0, f"frozen: the kernel dropped frames ({cd_drops}, rcvbuf {rcvbuf})")
+            s.check(d == cd_drops, f"frozen: recorder's SO_RXQ_OVFL drops {d} == candump -d's "
+                    f"{cd_drops} (same rcvbuf, both stopped during the burst)")
+        else:
+            # Both readers drain while cangen sends, each at its own pace on the one emulated
+            # CPU, so their drop counts differ; each must still account for every frame.
+            print(f"  info overload: live burst drops: recorder {d}, candump -d {cd_drops} "
+                  "(not comparable: independent readers drain at different speeds)")
+
+
+def check_stopping(s: Scenario) -> None:
+    """SIGTERM: complete indexed file. SIGKILL: every frame older than the flush interval is
+    in the file left behind, and `recover` makes a valid file of it."""
+    seen = canlog.read(s.file("candump.log"))
+    recorder_exit(s, "acquire-term")
+    term = s.file("term.mcap")
+    same_frames(s, "SIGTERM export", exported(s, term), seen)
+    rec = py_read(s, term)
+    if rec is not None:
+        s.check(len(rec.summary.chunk_indexes) > 0, f"SIGTERM file indexed: "
+                f"{len(rec.summary.chunk_indexes)} chunk indexes")
+        st = rec.summary.statistics
+        s.check(st is not None and st.message_count == len(rec.messages),
+                f"SIGTERM file statistics: {st.message_count if st else None} messages, "
+                f"{len(rec.messages)} read")
+        s.check(len(raw_messages(rec, "vcan0")) == 1000, "SIGTERM file: 1000 raw messages")
+    data = term.read_bytes()
+    s.check(data[-8:] == b"\x89MCAP0\r\n", "SIGTERM file ends with the MCAP magic")
+
+    # SIGKILL: the marker 0x7FE dates the kill (sent right before kill -9).
+    seen = canlog.read(s.file("candump-kill.log"))
+    marker = next((f for f in seen if f.can_id == 0x7FE), None)
+    if not s.check(marker is not None, "candump saw the kill marker 0x7FE"):
+        return
+    kill = s.file("kill.mcap")
+    msgs, end = py_stream(kill)
+    got = {t for ch, t, _ in msgs if ch is not None and "vcan0" in ch.topic
+           and not any(w in ch.topic.lower() for w in ("decoded", "signal"))}
+    # Older than the flush interval, plus 250 ms for the emulated CPU's scheduling.
+    horizon = marker.t_ns - int((FLUSH_S + 0.25) * 1e9)
+    old = [f for f in seen if f.t_ns < horizon]
+    missing = [f for f in old if not any(abs(f.t_ns - t) <= MS for t in got)] if len(got) < 50_000 else []
+    s.check(len(old) > 0 and not missing, f"SIGKILL file: {len(old) - len(missing)} of the {len(old)} "
+            f"frames older than {FLUSH_S + 0.25:g} s before the kill read back by the python stream "
+            f"reader ({len(msgs)} messages; stream ended: {end[:120]})")
+    fixed = s.out / "fixed.mcap"
+    r = acquire("recover", str(kill), "--out", str(fixed), check=False)
+    if not s.check(r.returncode == 0, f"recover exit {r.returncode} {r.stderr[-300:]}"):
+        return
+    rec = py_read(s, fixed)
+    if rec is not None:
+        n = len(raw_messages(rec, "vcan0"))
+        s.check(n >= len(old), f"recovered file: {n} raw messages >= the {len(old)} old frames")
+    got = exported(s, fixed)
+    same_frames(s, "recovered export (prefix of candump's)", got, seen[: len(got)])
+    s.check(info(s, fixed) != {}, "info reads the recovered file")
+
+
 CHECKS = {
     "smoke": check_smoke,
+    "replay": check_replay,
+    "two_ifaces": check_two_ifaces,
+    "canfd": check_canfd,
+    "errors": check_errors,
+    "overload": check_overload,
+    "stopping": check_stopping,
 }
-NEEDS_RECORDER = set()
+NEEDS_RECORDER = set(CHECKS) - {"smoke"}
 
 
 def main() -> int:

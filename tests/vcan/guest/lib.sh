@@ -52,3 +52,58 @@ stop() {
     wait_exit "$1" 150 || kill -9 "$1" 2>/dev/null
     wait "$1"
 }
+
+# rx_sockets: how many raw CAN receivers the kernel has registered (all devices, all lists).
+rx_sockets() { cat /proc/net/can/rcvlist_* 2>/dev/null | grep -c ' raw$'; }
+
+# rec_start NAME ARGS...: start `hydrobench-acquire record ARGS` in the background, stdout and
+# stderr in $OUT/NAME.log, pid in $REC; returns once the kernel shows its new CAN receivers
+# (so no frame sent afterwards can be missed), or 1 if it exited or did not bind in 20 s.
+rec_start() {
+    _name=$1
+    shift
+    _before=$(rx_sockets)
+    note "hydrobench-acquire record $*"
+    hydrobench-acquire record "$@" >"$OUT/$_name.log" 2>&1 &
+    REC=$!
+    _n=200
+    while [ "$_n" -gt 0 ]; do
+        if ! kill -0 "$REC" 2>/dev/null; then
+            note "recorder exited before binding: $(tail -n 5 "$OUT/$_name.log")"
+            return 1
+        fi
+        [ "$(rx_sockets)" -gt "$_before" ] && sleep 0.3 && return 0
+        sleep 0.1
+        _n=$((_n - 1))
+    done
+    note "recorder did not bind a CAN socket in 20 s"
+    return 1
+}
+
+# dump_start NAME ARGS...: candump -L ARGS > $OUT/NAME.log in the background (pid in $DUMP),
+# returning once its sockets are bound. (-L is the -l file format, on stdout.)
+dump_start() {
+    _name=$1
+    shift
+    _before=$(rx_sockets)
+    candump -L "$@" >"$OUT/$_name.log" 2>"$OUT/$_name.err" &
+    DUMP=$!
+    _n=100
+    while [ "$_n" -gt 0 ] && [ "$(rx_sockets)" -le "$_before" ]; do
+        sleep 0.1
+        _n=$((_n - 1))
+    done
+}
+
+# rec_stop PID NAME: SIGTERM the recorder, wait for it, write its exit status to $OUT/NAME.rc.
+rec_stop() {
+    kill -TERM "$1" 2>/dev/null
+    _rc=0
+    wait_exit "$1" 200 || { kill -9 "$1" 2>/dev/null; _rc=137; }
+    wait "$1" || _rc=$?
+    echo "$_rc" >"$OUT/$2.rc"
+    note "recorder $2 exited $_rc"
+}
+
+# has_flag FLAG: whether `hydrobench-acquire record --help` mentions FLAG.
+has_flag() { hydrobench-acquire record --help 2>&1 | grep -q -- "$1"; }

@@ -1,0 +1,16 @@
+# limit: 90
+# needs: recorder
+# Replay fidelity: canplayer replays the stand's candump log ($IN/stand.log) onto vcan0 while
+# the recorder and candump both record it.
+[ -s "$IN/stand.log" ] || { note "no stand.log (no data/stand.dbc and no sim)"; exit 2; }
+vcan_up vcan0
+# The log's interface name (the simulator may write can0); canplayer maps it onto vcan0.
+src=$(head -n1 "$IN/stand.log" | cut -d' ' -f2)
+dump_start candump vcan0
+rec_start acquire --iface vcan0 --out "$OUT/rec.mcap" || exit 3
+note "canplayer: $(wc -l <"$IN/stand.log") frames from $src"
+canplayer -I "$IN/stand.log" "vcan0=$src"
+note "canplayer done"
+sleep 0.5
+rec_stop "$REC" acquire
+stop "$DUMP"
