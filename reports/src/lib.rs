@@ -1,2 +1,141 @@
-//! hydrobench-reports.
+//! PNG figures and the self-contained HTML report of hydrobench.
+//!
+//! The last arrow of the data path: statistics, energies and traces come in as plain data
+//! (slices of `f64` in engineering units, small structs, key/value metadata), figures go out
+//! as PNG bytes and the report as one `index.html` with the figures embedded as data URIs,
+//! plus `summary.json` with the same numbers. This crate does not depend on the analyse
+//! crate (no dataframes): the caller maps its results into the types here.
+//!
+//! Text is drawn with the embedded DejaVu Sans (see `assets/README.md`), so figures need
+//! no system fonts and Russian labels render. Every figure and the report take a [`Lang`].
+//!
+//! ```
+//! use hydrobench_reports::{figures, Lang, Xy};
+//!
+//! // A pressure transient [MPa] over time [s]: the paper's Fig. 5, one curve each.
+//! let t: Vec<f64> = (0..200).map(|i| i as f64 * 0.01).collect();
+//! let without: Vec<f64> = t.iter().map(|t| 10.0 + 8.0 * (-t).exp() * (12.0 * t).sin().abs()).collect();
+//! let with: Vec<f64> = t.iter().map(|t| 10.0 + 5.0 * (-t).exp() * (12.0 * t).sin().abs()).collect();
+//! let png = figures::pressure_with_without(Xy::new(&t, &without), Xy::new(&t, &with), None, Lang::Ru)?;
+//! assert_eq!(&png[1..4], b"PNG");
+//! # Ok::<(), hydrobench_reports::Error>(())
+//! ```
 #![warn(missing_docs)]
+
+pub mod figures;
+mod font;
+pub mod html;
+mod i18n;
+pub mod summary;
+pub mod traceability;
+
+pub use figures::{Peak, Phase, PhaseKind, RunPlot, SweepPoint, Xy};
+pub use html::{
+    CycleEnergy, CycleRow, DescriptiveStats, Figure, Flag, FlagStatus, Report, RunMeta, Table1,
+    Table2, write_report,
+};
+pub use summary::{summary_json, write_summary};
+pub use traceability::{InputFile, Software};
+
+use std::fmt;
+use std::str::FromStr;
+
+/// Errors of the reports crate.
+#[derive(Debug, thiserror::Error)]
+pub enum Error {
+    /// Input data that cannot be drawn or tabulated (the message says what and where).
+    #[error("invalid input for {what}: {detail}")]
+    Input {
+        /// The figure or table being made.
+        what: &'static str,
+        /// What is wrong, with the values found.
+        detail: String,
+    },
+    /// Plotters failed while drawing.
+    #[error("drawing {what} failed: {detail}")]
+    Draw {
+        /// The figure being drawn.
+        what: &'static str,
+        /// The backend's message.
+        detail: String,
+    },
+    /// PNG encoding failed.
+    #[error("encoding {what} as PNG failed: {source}")]
+    Png {
+        /// The figure being encoded.
+        what: &'static str,
+        /// The encoder's error.
+        source: png::EncodingError,
+    },
+    /// A file could not be read or written.
+    #[error("{action} {path}: {source}")]
+    Io {
+        /// "reading" or "writing".
+        action: &'static str,
+        /// The file.
+        path: String,
+        /// The OS error.
+        source: std::io::Error,
+    },
+    /// `summary.json` could not be serialised.
+    #[error("serialising summary.json: {0}")]
+    Json(#[from] serde_json::Error),
+    /// A language code other than `en` or `ru`.
+    #[error("unknown language {found:?}: expected \"en\" or \"ru\"")]
+    Lang {
+        /// What was given.
+        found: String,
+    },
+}
+
+/// Result of this crate.
+pub type Result<T> = std::result::Result<T, Error>;
+
+/// The language of figure labels and report text.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Default, serde::Serialize, serde::Deserialize)]
+#[serde(rename_all = "lowercase")]
+pub enum Lang {
+    /// English (Excel's English names in the tables).
+    #[default]
+    En,
+    /// Russian, as in the paper (decimal comma, the paper's row names).
+    Ru,
+}
+
+impl Lang {
+    /// The code: `"en"` or `"ru"`.
+    pub fn code(self) -> &'static str {
+        match self {
+            Lang::En => "en",
+            Lang::Ru => "ru",
+        }
+    }
+}
+
+impl FromStr for Lang {
+    type Err = Error;
+    fn from_str(s: &str) -> Result<Self> {
+        match s.trim().to_ascii_lowercase().as_str() {
+            "en" => Ok(Lang::En),
+            "ru" => Ok(Lang::Ru),
+            _ => Err(Error::Lang {
+                found: s.to_owned(),
+            }),
+        }
+    }
+}
+
+impl fmt::Display for Lang {
+    fn fmt(&self, f: &mut fmt::Formatter<'_>) -> fmt::Result {
+        f.write_str(self.code())
+    }
+}
+
+/// Writes `bytes` to `path`, mapping the error to [`Error::Io`] with the path.
+pub fn write_file(path: &std::path::Path, bytes: &[u8]) -> Result<()> {
+    std::fs::write(path, bytes).map_err(|source| Error::Io {
+        action: "writing",
+        path: path.display().to_string(),
+        source,
+    })
+}

@@ -1,0 +1,183 @@
+//! Fixtures built in code: a synthetic bench run and the report inputs of Table 1.
+#![allow(dead_code)]
+
+use hydrobench_reports::{CycleEnergy, DescriptiveStats, Peak, Phase, PhaseKind, SweepPoint};
+
+/// The 11 + 11 peaks of `tests/data/table1-peaks.csv` [MPa]: (without, with).
+pub fn table1_peaks() -> (Vec<f64>, Vec<f64>) {
+    let text = include_str!("../data/table1-peaks.csv");
+    let mut without = Vec::new();
+    let mut with = Vec::new();
+    for line in text.lines().skip(1) {
+        let f: Vec<f64> = line
+            .split(',')
+            .skip(1)
+            .map(|v| v.parse().expect("fixture number"))
+            .collect();
+        without.push(f[0]);
+        with.push(f[1]);
+    }
+    (without, with)
+}
+
+/// Table 1 of those peaks. Values from Python's statistics and scipy (not from this crate):
+/// `statistics.mean/stdev/variance/median`, `scipy.stats.skew(v, bias=False)`,
+/// `scipy.stats.kurtosis(v, bias=False)`, `scipy.stats.t.ppf(0.975, 10) * s / sqrt(11)`.
+pub fn table1() -> hydrobench_reports::Table1 {
+    hydrobench_reports::Table1 {
+        without: DescriptiveStats {
+            mean: 17.933,
+            standard_error: 0.30922845335388593,
+            median: 17.5,
+            mode: None,
+            standard_deviation: 1.0255947542767565,
+            sample_variance: 1.0518446000000006,
+            kurtosis: 0.09976164508372953,
+            skewness: 0.9640129326178367,
+            range: 3.240000000000002,
+            minimum: 16.773,
+            maximum: 20.013,
+            sum: 197.263,
+            count: 11,
+            confidence_level_95: 0.6890039310574185,
+        },
+        with: DescriptiveStats {
+            mean: 10.460363636363637,
+            standard_error: 0.3199219016267812,
+            median: 10.235,
+            mode: None,
+            standard_deviation: 1.061060909913024,
+            sample_variance: 1.1258502545454543,
+            kurtosis: -0.32400117820841556,
+            skewness: 0.5127650987849167,
+            range: 3.4989999999999988,
+            minimum: 8.742,
+            maximum: 12.241,
+            sum: 115.06400000000001,
+            count: 11,
+            confidence_level_95: 0.7128304186159619,
+        },
+    }
+}
+
+/// A synthetic run of `peaks.len()` cycles of 6 s (lift 0-2 s, hold 2-3 s, lower 3-5 s,
+/// hold 5-6 s) sampled at 100 Hz: the piston-side pressure jumps to each cycle's peak at
+/// the start of the lift and rings down (3 Hz, decay time 0.3 s) to 9 MPa; the accumulator
+/// charges while lowering and discharges during the lift.
+pub struct Run {
+    pub t_s: Vec<f64>,
+    pub p_piston_mpa: Vec<f64>,
+    pub p_accumulator_mpa: Vec<f64>,
+    pub phases: Vec<Phase>,
+    pub peaks: Vec<Peak>,
+}
+
+pub fn run(peaks: &[f64]) -> Run {
+    let dt = 0.01;
+    let n = (peaks.len() as f64 * 6.0 / dt) as usize;
+    let mut r = Run {
+        t_s: Vec::with_capacity(n),
+        p_piston_mpa: Vec::with_capacity(n),
+        p_accumulator_mpa: Vec::with_capacity(n),
+        phases: Vec::new(),
+        peaks: Vec::new(),
+    };
+    for (c, peak) in peaks.iter().enumerate() {
+        let t0 = c as f64 * 6.0;
+        for (a, b, kind) in [
+            (0.0, 2.0, PhaseKind::Lift),
+            (2.0, 3.0, PhaseKind::Hold),
+            (3.0, 5.0, PhaseKind::Lower),
+            (5.0, 6.0, PhaseKind::Hold),
+        ] {
+            r.phases.push(Phase {
+                t_start_s: t0 + a,
+                t_end_s: t0 + b,
+                kind,
+            });
+        }
+        r.peaks.push(Peak {
+            t_s: t0 + 0.1,
+            p_mpa: *peak,
+        });
+    }
+    for i in 0..n {
+        let t = i as f64 * dt;
+        let c = ((t / 6.0) as usize).min(peaks.len() - 1);
+        let tc = t - c as f64 * 6.0;
+        let p = if tc < 2.0 {
+            // rises to the peak at 0.1 s, then rings down around 9 MPa
+            if tc < 0.1 {
+                2.0 + (peaks[c] - 2.0) * tc / 0.1
+            } else {
+                let s = tc - 0.1;
+                9.0 + (peaks[c] - 9.0)
+                    * (-s / 0.3).exp()
+                    * (2.0 * std::f64::consts::PI * 3.0 * s).cos()
+            }
+        } else if tc < 3.0 {
+            8.0
+        } else if tc < 5.0 {
+            4.0
+        } else {
+            2.0
+        };
+        let acc = if tc < 2.0 {
+            9.0 - 2.0 * tc / 2.0
+        } else if tc < 3.0 {
+            7.0
+        } else if tc < 5.0 {
+            7.0 + (tc - 3.0)
+        } else {
+            9.0
+        };
+        r.t_s.push(t);
+        r.p_piston_mpa.push(p);
+        r.p_accumulator_mpa.push(acc);
+    }
+    r
+}
+
+/// 11 cycles: lift work 60 kJ + 0.5 kJ per cycle, stored 22 kJ, returned 18 kJ (30 %).
+pub fn energy() -> Vec<CycleEnergy> {
+    (1..=11)
+        .map(|c| CycleEnergy {
+            cycle: c,
+            lift_j: 60_000.0 + 500.0 * c as f64,
+            stored_j: 22_000.0,
+            returned_j: 18_000.0 + 100.0 * (c % 3) as f64,
+        })
+        .collect()
+}
+
+/// A 3 x 5 sweep: V0 4..12 L, P0 5, 6.5, 8 MPa.
+pub fn sweep() -> Vec<SweepPoint> {
+    let mut v = Vec::new();
+    for p0 in [5.0, 6.5, 8.0] {
+        for v0 in [4.0, 6.0, 8.0, 10.0, 12.0] {
+            v.push(SweepPoint {
+                v0_l: v0,
+                p0_mpa: p0,
+                peak_mpa: 11.0 + 14.0 / v0 + 0.3 * p0,
+                recovered_j: 1000.0 * (12.0 + 0.6 * v0 - 0.04 * v0 * v0 + 0.8 * p0),
+            });
+        }
+    }
+    v
+}
+
+/// A model curve for Fig. 3 / Fig. 4 shaped like the paper's (eq. 3 with l = 1.2 m,
+/// b1 = 0.4 m, gamma = 0.35 rad): sin beta over phi in [-0.6, 1.2] rad, and phi(t) rising
+/// slowly then faster.
+pub fn geometry() -> (Vec<f64>, Vec<f64>) {
+    let (l, b1, gamma) = (1.2f64, 0.4f64, 0.35f64);
+    let phi: Vec<f64> = (0..=180).map(|i| -0.6 + 1.8 * i as f64 / 180.0).collect();
+    let sb = phi
+        .iter()
+        .map(|p| {
+            let s = (l * l + b1 * b1 - 2.0 * l * b1 * (gamma + p).cos()).sqrt();
+            b1 * (gamma + p).sin() / s
+        })
+        .collect();
+    (phi, sb)
+}
