@@ -357,10 +357,10 @@ pub fn peak_boxplots(without_mpa: &[f64], with_mpa: &[f64], lang: Lang) -> Resul
                 TextStyle::from((FAMILY, AXIS_PX).into_font())
                     .pos(Pos::new(HPos::Center, VPos::Top)),
             ))?;
-            let (_, py) = chart.backend_coord(&(x, mean));
+            let (bx, py) = chart.backend_coord(&(x - w, mean));
             root.draw(&Text::new(
                 format!("{} {}", tx.mean, num(lang, mean, 3)),
-                (px - 110, py),
+                (bx - 12, py),
                 TextStyle::from((FAMILY, LEGEND_PX).into_font())
                     .pos(Pos::new(HPos::Right, VPos::Center)),
             ))?;
@@ -585,7 +585,9 @@ pub fn design_sweep(points: &[SweepPoint], lang: Lang) -> Result<Vec<u8>> {
     left.ranges()?;
     right.ranges()?;
     render(what, SWEEP_SIZE, |root| {
-        let root = root.titled(tx.sweep_title, (FAMILY, TITLE_PX))?;
+        let root = root
+            .margin(12, 0, 0, 0)
+            .titled(tx.sweep_title, (FAMILY, TITLE_PX))?;
         let panels = root.split_evenly((1, 2));
         left.draw(&panels[0], lang)?;
         right.draw(&panels[1], lang)?;
@@ -713,10 +715,23 @@ impl LineChart<'_> {
         } else {
             (x0, x1)
         };
-        let (y0, y1) = padded(&ys, self.y_from_zero);
-        // Room above the data for the legend box.
-        let legend_room = if self.legend.is_some() { 0.18 } else { 0.0 };
-        Ok((x, (y0, y1 + legend_room * (y1 - y0))))
+        // Markers are drawn whole: pad x so the end points are not cut by the axes.
+        let x = if self.markers {
+            let pad = 0.04 * (x.1 - x.0);
+            (x.0 - pad, x.1 + pad)
+        } else {
+            x
+        };
+        Ok((x, padded(&ys, self.y_from_zero)))
+    }
+
+    /// Legend entries: lines, shaded phase kinds present, peaks.
+    fn legend_entries(&self) -> usize {
+        let kinds = [PhaseKind::Lift, PhaseKind::Lower, PhaseKind::Hold]
+            .iter()
+            .filter(|k| self.phases.iter().any(|p| p.kind == **k))
+            .count();
+        self.lines.len() + kinds + usize::from(!self.peaks.is_empty())
     }
 
     /// Validates the data, then draws the chart alone on a canvas of `size`.
@@ -730,6 +745,16 @@ impl LineChart<'_> {
         DB::ErrorType: 'static,
     {
         let ((x0, x1), (y0, y1)) = self.ranges()?;
+        // Head room above the data, as tall as the legend box, so the legend covers no data:
+        // the plot is the area less margins (2 x 20), caption and x label area (70).
+        let y1 = if self.legend.is_some() {
+            let plot_px = area.dim_in_pixel().1 as f64 - 40.0 - 1.6 * self.title_px as f64 - 70.0;
+            let legend_px =
+                (self.legend_entries() as f64 * (LEGEND_PX as f64 + 6.0) + 36.0).min(0.6 * plot_px);
+            y1 + (y1 - y0) * legend_px / (plot_px - legend_px)
+        } else {
+            y1
+        };
         let mut chart = ChartBuilder::on(area)
             .caption(&self.title, (FAMILY, self.title_px))
             .margin(20)
