@@ -144,15 +144,25 @@ class PyRecording:
     attachments: list
 
 
+_PY_CACHE: dict[Path, PyRecording | None] = {}
+
+
 def py_read(s: Scenario, path: Path) -> PyRecording | None:
-    """Read a finished file with the official reader (summary, messages, metadata)."""
+    """Read a finished file with the official reader (summary, messages, metadata); once."""
+    if path not in _PY_CACHE:
+        _PY_CACHE[path] = _py_read(s, path)
+    return _PY_CACHE[path]
+
+
+def _py_read(s: Scenario, path: Path) -> PyRecording | None:
     from mcap.reader import make_reader
 
     try:
         with open(path, "rb") as f:
             reader = make_reader(f)
             summary = reader.get_summary()
-            msgs = [(c, m.log_time, m.data) for _, c, m in reader.iter_messages(log_time_order=False)]
+            msgs = [(c, m.log_time, m.data)
+                    for _, c, m in reader.iter_messages(log_time_order=True)]
             metadata = {m.name: dict(m.metadata) for m in reader.iter_metadata()}
             attachments = [a.name for a in reader.iter_attachments()]
     except Exception as e:  # the official reader refusing the file is the finding
@@ -183,26 +193,43 @@ def py_stream(path: Path) -> tuple[list, str]:
     return msgs, end
 
 
+RAW_TOPIC = "/can/"  # acquire/src/sink.rs: one raw channel per interface, /can/<iface>
+RAW_SCHEMA = "hydrobench.CanFrame"
+
+
 def raw_channels(rec: PyRecording, iface: str | None = None) -> list:
-    """The raw-frame channels (one per interface), optionally of one interface: channels whose
-    topic names the interface and are not decoded-signal channels."""
-    out = []
-    for ch in rec.channels.values():
-        t = ch.topic.lower()
-        if iface is not None and iface not in t:
-            continue
-        if iface is None and "vcan" not in t:
-            continue
-        if any(w in t for w in ("decoded", "signal", "/msg", "message")):
-            continue
-        out.append(ch)
-    return out
+    """The raw-frame channels `/can/<iface>` (all, or the one of `iface`)."""
+    return [ch for ch in rec.channels.values() if ch.topic.startswith(RAW_TOPIC)
+            and (iface is None or ch.topic == RAW_TOPIC + iface)]
 
 
 def raw_messages(rec: PyRecording, iface: str | None = None) -> list:
     """(log_time_ns, data) of the raw-frame messages, in log-time order."""
     ids = {c.id for c in raw_channels(rec, iface)}
     return sorted((t, d) for c, t, d in rec.messages if c.id in ids)
+
+
+def decode_raw(t_ns: int, iface: str, b: bytes) -> canlog.Frame:
+    """One raw message in the layout of the `hydrobench.CanFrame` schema (decoded here from
+    the schema text, independently of the recorder's code): u32 id LE; u8 flags (bit0
+    extended, 1 remote, 2 FD, 3 BRS, 4 ESI, 5 error, 6 FDF); u8 len; u8 raw_dlc; u8 0; data."""
+    can_id = int.from_bytes(b[0:4], "little")
+    flags, n = b[4], b[5]
+    data = bytes(b[8:8 + n]) if not flags & 2 else b""
+    if len(b) != 8 + len(data):
+        raise ValueError(f"raw message of {len(b)} bytes at {t_ns} ns, header says len {n}")
+    return canlog.Frame(t_ns, iface, can_id, data, extended=bool(flags & 1), rtr=bool(flags & 2),
+                        fd=bool(flags & 4), fd_flags=(flags >> 3 & 1) | (flags >> 4 & 1) << 1,
+                        error=bool(flags & 32))
+
+
+def py_frames(rec: PyRecording, iface: str | None = None) -> list[canlog.Frame]:
+    """The raw frames as the python reader decodes them, ordered by (log_time, sequence)."""
+    out = []
+    for c, t, d in rec.messages:
+        if c.topic.startswith(RAW_TOPIC) and (iface is None or c.topic == RAW_TOPIC + iface):
+            out.append(decode_raw(t, c.topic[len(RAW_TOPIC):], d))
+    return sorted(out, key=lambda f: f.t_ns)
 
 
 def same_frames(s: Scenario, what: str, got: list, want: list, tol_ns: int = MS) -> None:
@@ -249,11 +276,7 @@ def check_replay(s: Scenario) -> None:
     rec = py_read(s, mcap)
     if rec is None:
         return
-    raw = raw_messages(rec, "vcan0")
-    s.check(len(raw) == len(seen), f"python reader: {len(raw)} raw messages on vcan0, "
-            f"candump saw {len(seen)}")
-    worst = max((abs(t - f.t_ns) for (t, _), f in zip(raw, sorted(seen, key=lambda f: f.t_ns))), default=0)
-    s.check(worst <= MS, f"python reader: log_time within 1 ms of candump's (worst {worst / 1000:.1f} us)")
+    same_frames(s, "python reader /can/vcan0", py_frames(rec, "vcan0"), seen)
     # Decoded pressures: every pressure signal of every pressure frame candump saw, against the
     # JSON the recorder wrote on the decoded channel of that message at the same log_time.
     dbc = standdbc.parse(s.repo / "data" / "stand.dbc")
@@ -305,8 +328,8 @@ def check_two_ifaces(s: Scenario) -> None:
         chans = raw_channels(rec, iface)
         s.check(len(chans) == 1, f"python reader: one raw channel for {iface}, found "
                 f"{[c.topic for c in chans]}")
-        k = len(raw_messages(rec, iface))
-        s.check(k == n, f"python reader: {k} messages on {iface}'s channel, expected {n}")
+        same_frames(s, f"python reader /can/{iface}", py_frames(rec, iface),
+                    [f for f in seen if f.iface == iface])
 
 
 def check_canfd(s: Scenario) -> None:
@@ -317,8 +340,12 @@ def check_canfd(s: Scenario) -> None:
     s.check(nfd >= 150 and any(len(f.data) > 8 for f in seen),
             f"{nfd} FD frames among them, some longer than 8 bytes")
     recorder_exit(s)
-    got = exported(s, s.file("rec.mcap"))
+    mcap = s.file("rec.mcap")
+    got = exported(s, mcap)
     same_frames(s, "export", got, seen)
+    rec = py_read(s, mcap)
+    if rec is not None:
+        same_frames(s, "python reader /can/vcan0", py_frames(rec, "vcan0"), seen)
     s.check(sum(f.fd for f in got) == nfd, "export keeps every FD frame's FD kind and flags")
     s.check([f.fd_flags for f in got if f.fd] == [f.fd_flags for f in seen if f.fd],
             "export keeps BRS/ESI flags of every FD frame")
@@ -336,6 +363,9 @@ def check_errors(s: Scenario) -> None:
     got = exported(s, mcap)
     same_frames(s, "export", got, seen)
     s.check(sum(f.can_id == 0x102 for f in got) == 100, "all 100 frames sent after the gap recorded")
+    rec = py_read(s, mcap)
+    if rec is not None:
+        same_frames(s, "python reader /can/vcan0", py_frames(rec, "vcan0"), seen)
     c = counters(s, mcap)
     for src in ("metadata", "info"):
         nerr = find_number(c[src], "error_frames", "errors", "error_frame_count")
@@ -343,7 +373,6 @@ def check_errors(s: Scenario) -> None:
         nbo = find_number(c[src], "bus_off", "bus_offs", "bus_off_events", "busoff")
         s.check(nbo == 1, f"{src}: bus-off events {nbo}, expected 1")
     text = (s.out / "acquire.log").read_text(errors="replace").lower()
-    rec = py_read(s, mcap)
     if rec is not None:
         text += json.dumps(rec.metadata).lower()
         for ch, _, data in rec.messages:
@@ -412,8 +441,7 @@ def check_stopping(s: Scenario) -> None:
         return
     kill = s.file("kill.mcap")
     msgs, end = py_stream(kill)
-    got = {t for ch, t, _ in msgs if ch is not None and "vcan0" in ch.topic
-           and not any(w in ch.topic.lower() for w in ("decoded", "signal"))}
+    got = {t for ch, t, _ in msgs if ch is not None and ch.topic == RAW_TOPIC + "vcan0"}
     # Older than the flush interval, plus 250 ms for the emulated CPU's scheduling.
     horizon = marker.t_ns - int((FLUSH_S + 0.25) * 1e9)
     old = [f for f in seen if f.t_ns < horizon]
