@@ -1,2 +1,77 @@
-//! hydrobench-acquire.
+//! hydrobench-acquire: CAN frames from the test stand -> decoded signals -> MCAP.
+//!
+//! The data path, one module per arrow:
+//!
+//! - [`source`]: a [`source::Source`] yields timestamped [`frame::Frame`]s (candump
+//!   logs, SocketCAN; a virtual stand later) and events such as kernel drops.
+//! - [`decode`]: the stand's DBC turns a frame into [`decode::Sample`]s in engineering
+//!   units, flagged when J1939 says error/not available or the value is out of range;
+//!   [`stand`] maps DBC signals to the trace roles (`p_piston`, `phi`, ...).
+//! - [`sink`]: writes raw frames, decoded signals, metadata and the stand files into
+//!   an MCAP file with chunks closed every 500 ms; [`reader`] reads it back (also
+//!   unfinished files), [`recover`] rewrites a damaged one as a valid indexed file.
+//! - [`candump`]: the `candump -l` text format, parsed and written byte-level.
+//!
+//! Byte-level code ([`candump`], [`decode`], the MCAP mapping) does no I/O.
+//!
+//! ```
+//! use hydrobench_acquire::{decode::Decoder, frame::Frame, stand::{Role, StandConfig}};
+//!
+//! let stand = StandConfig::from_toml_str(hydrobench_acquire::STAND_TOML)?;
+//! let decoder = Decoder::new(hydrobench_acquire::STAND_DBC, &stand)?;
+//! // PressuresBoom (0x101): P_Piston = raw 0x3039 = 12345 * 0.001 MPa, little-endian.
+//! let frame = Frame::data(0, 0, 0x101, &[0x39, 0x30, 0xF4, 0x01, 0, 0x0F, 0, 0]);
+//! let mut piston = None;
+//! decoder.decode(&frame, &mut |s| if s.role == Some(Role::PPiston) { piston = Some(s.value) });
+//! assert!((piston.unwrap_or_default() - 12.345).abs() < 1e-9);
+//! # Ok::<(), hydrobench_acquire::Error>(())
+//! ```
 #![warn(missing_docs)]
+
+pub mod candump;
+pub mod decode;
+pub mod frame;
+pub mod reader;
+pub mod recover;
+pub mod sink;
+pub mod source;
+pub mod stand;
+
+/// The repository's `data/stand.dbc`, embedded as the default stand description.
+pub const STAND_DBC: &str = include_str!("../../data/stand.dbc");
+/// The repository's `data/stand.toml`, embedded as the default role mapping.
+pub const STAND_TOML: &str = include_str!("../../data/stand.toml");
+
+/// Everything that can go wrong in this crate; messages carry the evidence.
+#[derive(Debug, thiserror::Error)]
+pub enum Error {
+    /// A candump line was rejected.
+    #[error("candump line {line}, {reason}")]
+    Candump {
+        /// 1-based line number.
+        line: u64,
+        /// The column and what was expected there.
+        reason: String,
+    },
+    /// `stand.toml` is invalid or does not fit the DBC.
+    #[error("stand.toml: {0}")]
+    Stand(String),
+    /// The DBC could not be parsed or is inconsistent.
+    #[error("DBC: {0}")]
+    Dbc(String),
+    /// The MCAP library failed.
+    #[error("MCAP: {0}")]
+    Mcap(#[from] mcap::McapError),
+    /// A recording is not what this crate writes, or is damaged beyond reading.
+    #[error("recording: {0}")]
+    Recording(String),
+    /// SocketCAN is unavailable or failed.
+    #[error("SocketCAN: {0}")]
+    SocketCan(String),
+    /// An I/O error (the caller adds the path).
+    #[error(transparent)]
+    Io(#[from] std::io::Error),
+}
+
+/// Result with this crate's [`Error`].
+pub type Result<T> = std::result::Result<T, Error>;

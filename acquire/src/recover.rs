@@ -1,0 +1,114 @@
+//! `recover`: rewrite a damaged or unfinished recording as a valid indexed MCAP file.
+//!
+//! Everything the scan of [`crate::reader`] can still read (schemas, channels, every
+//! message of every closed chunk, attachments, metadata) is copied with its ids; a
+//! `recovery` metadata record says what was cut.
+
+use std::collections::{BTreeMap, BTreeSet};
+use std::io::{Seek, Write};
+
+use mcap::records::{MessageHeader, Metadata};
+use mcap::{Attachment, WriteOptions};
+
+use crate::Result;
+use crate::reader::{Item, scan};
+
+/// What [`recover`] copied.
+#[derive(Debug, Clone, Default, PartialEq, Eq)]
+pub struct RecoveryReport {
+    /// Messages copied.
+    pub messages: u64,
+    /// Messages dropped because their channel record was lost.
+    pub orphans: u64,
+    /// Attachments copied.
+    pub attachments: u64,
+    /// Metadata records copied.
+    pub metadata: u64,
+    /// What was damaged in the input (None if it was intact).
+    pub damage: Option<String>,
+}
+
+/// Copies what is readable in `input` into a new indexed MCAP written to `out`.
+pub fn recover<W: Write + Seek>(input: &[u8], out: W) -> Result<(RecoveryReport, W)> {
+    let mut writer = WriteOptions::new()
+        .compression(Some(mcap::Compression::Zstd))
+        .compression_threads(0)
+        .library(concat!(
+            "hydrobench-acquire ",
+            env!("CARGO_PKG_VERSION"),
+            " recover"
+        ))
+        .create(out)?;
+    let mut report = RecoveryReport::default();
+    let mut channels = BTreeSet::new();
+    let damage = scan(input, &mut |item| {
+        match item {
+            Item::Schema {
+                id,
+                name,
+                encoding,
+                data,
+            } => {
+                writer.add_schema_with_id(id, name, encoding, data)?;
+            }
+            Item::Channel(c) => {
+                writer.add_channel_with_id(
+                    c.id,
+                    c.schema_id,
+                    &c.topic,
+                    &c.message_encoding,
+                    &c.metadata,
+                )?;
+                channels.insert(c.id);
+            }
+            Item::Message { header, data } => {
+                if channels.contains(&header.channel_id) {
+                    let h = MessageHeader { ..header };
+                    writer.write_to_known_channel(&h, data)?;
+                    report.messages += 1;
+                } else {
+                    report.orphans += 1;
+                }
+            }
+            Item::Attachment {
+                log_time,
+                create_time,
+                name,
+                media_type,
+                data,
+            } => {
+                writer.attach(&Attachment {
+                    log_time,
+                    create_time,
+                    name: name.to_owned(),
+                    media_type: media_type.to_owned(),
+                    data: data.into(),
+                })?;
+                report.attachments += 1;
+            }
+            Item::Metadata(m) => {
+                writer.write_metadata(m)?;
+                report.metadata += 1;
+            }
+        }
+        Ok(())
+    })?;
+    report.damage = damage;
+    let mut meta = BTreeMap::new();
+    meta.insert(
+        "damage".to_owned(),
+        report.damage.clone().unwrap_or_else(|| "none".into()),
+    );
+    meta.insert("input_bytes".to_owned(), input.len().to_string());
+    meta.insert("messages_recovered".to_owned(), report.messages.to_string());
+    meta.insert(
+        "orphan_messages_dropped".to_owned(),
+        report.orphans.to_string(),
+    );
+    writer.write_metadata(&Metadata {
+        name: "recovery".into(),
+        metadata: meta,
+    })?;
+    writer.finish()?;
+    Ok((report, writer.into_inner()))
+}
