@@ -181,3 +181,151 @@ pub fn geometry() -> (Vec<f64>, Vec<f64>) {
         .collect();
     (phi, sb)
 }
+
+/// The note a hostile (or careless) operator typed: must show as text, never run.
+pub const HOSTILE_NOTE: &str =
+    "<script>alert(1)</script><img src=x onerror=\"document.title='pwned'\">";
+
+/// A complete report in `lang`: every figure, both tables, energy, flags, a hostile note in
+/// the metadata and a hashed input file (`input`, written by the caller).
+pub fn sample_report(
+    lang: hydrobench_reports::Lang,
+    input: &std::path::Path,
+) -> hydrobench_reports::Report {
+    use hydrobench_reports::{CycleRow, Flag, InputFile, Report, RunMeta, Software, Table2};
+    let (pw, pa) = table1_peaks();
+    let mut software = Software::new("hydrobench", "0.1.0");
+    let mut cycles = Vec::new();
+    for (series, run_name, peaks) in [("without", "without.mcap", &pw), ("with", "with.mcap", &pa)]
+    {
+        for (i, p) in peaks.iter().enumerate() {
+            cycles.push(CycleRow {
+                series: series.into(),
+                run: run_name.into(),
+                cycle: i as u32 + 1,
+                peak_mpa: *p,
+            });
+        }
+    }
+    software
+        .details
+        .push(("command".into(), "hydrobench report <fixture>".into()));
+    Report {
+        lang,
+        title: String::new(),
+        generated: "2026-01-01T00:00:00Z".into(),
+        software: Some(software),
+        inputs: vec![
+            InputFile::hash(input).expect("hash fixture"),
+            InputFile::from_bytes("params (in memory)", b"abc"),
+        ],
+        runs: vec![
+            RunMeta {
+                name: "without.mcap".into(),
+                series: "without".into(),
+                cycles: 11,
+                metadata: vec![
+                    ("operator".into(), "Иванов & <b>Petrov</b>".into()),
+                    ("notes".into(), HOSTILE_NOTE.into()),
+                    ("<key>".into(), "value \"quoted\" 'single'".into()),
+                ],
+            },
+            RunMeta {
+                name: "with.mcap".into(),
+                series: "with".into(),
+                cycles: 11,
+                metadata: vec![],
+            },
+        ],
+        table1: Some(table1()),
+        table2: Some(Table2 {
+            multiple_r: 0.974,
+            r_squared: 0.948,
+            spearman: 0.9736,
+            pearson: 0.974,
+            observations: Some(11),
+            f_statistic: Some(164.1),
+            significance_f: Some(4.4e-7),
+        }),
+        peak_ratio: Some(17.933 / 10.460363636363637),
+        accumulator_energy_share: Some(0.3),
+        cycles,
+        energy: energy(),
+        flags: vec![
+            Flag::seal_wear(0.61, lang),
+            Flag::seal_wear(0.52, lang),
+            Flag::relief_valve(20.013, 22.0, lang),
+        ],
+        figures: sample_figures(lang),
+    }
+}
+
+/// The figures of [`sample_report`], drawn once per language and test binary.
+pub fn sample_figures(lang: hydrobench_reports::Lang) -> Vec<hydrobench_reports::Figure> {
+    use std::sync::OnceLock;
+    static EN: OnceLock<Vec<hydrobench_reports::Figure>> = OnceLock::new();
+    static RU: OnceLock<Vec<hydrobench_reports::Figure>> = OnceLock::new();
+    let cell = match lang {
+        hydrobench_reports::Lang::En => &EN,
+        hydrobench_reports::Lang::Ru => &RU,
+    };
+    cell.get_or_init(|| draw_sample_figures(lang)).clone()
+}
+
+fn draw_sample_figures(lang: hydrobench_reports::Lang) -> Vec<hydrobench_reports::Figure> {
+    use hydrobench_reports::{Figure, RunPlot, figures};
+    let (pw, pa) = table1_peaks();
+    let run_without = run(&pw);
+    let run_with = run(&pa);
+    let (phi, sb) = geometry();
+    let model_peaks: Vec<f64> = pw
+        .iter()
+        .map(|p| 0.95 * p + 0.7 + 0.2 * (p * 7.0).sin())
+        .collect();
+    let plot = |name, r: &'_ Run| {
+        figures::run_pressures(
+            &RunPlot {
+                name,
+                t_s: &r.t_s,
+                p_piston_mpa: &r.p_piston_mpa,
+                p_accumulator_mpa: Some(&r.p_accumulator_mpa),
+                phases: &r.phases,
+                peaks: &r.peaks,
+            },
+            lang,
+        )
+        .expect("run figure")
+    };
+    let fig = |caption: &str, png: Vec<u8>| Figure {
+        caption: caption.to_owned(),
+        png,
+    };
+    vec![
+        fig(
+            "Fig. 3",
+            figures::sin_beta_vs_phi(&phi, &sb, lang).expect("fig3"),
+        ),
+        fig("without.mcap", plot("without.mcap", &run_without)),
+        fig("with.mcap", plot("with.mcap", &run_with)),
+        fig(
+            "Table 1",
+            figures::peak_boxplots(&pw, &pa, lang).expect("box"),
+        ),
+        fig(
+            "energy",
+            figures::energy_per_cycle(&energy(), lang).expect("energy"),
+        ),
+        fig(
+            "Table 2",
+            figures::regression_scatter(&pw, &model_peaks, lang).expect("scatter"),
+        ),
+        fig(
+            "sweep",
+            figures::design_sweep(&sweep(), lang).expect("sweep"),
+        ),
+        fig(
+            HOSTILE_NOTE,
+            figures::phi_vs_time(&phi, &sb, lang).expect("fig4"),
+        ),
+    ]
+}
