@@ -159,7 +159,7 @@ def _py_read(s: Scenario, path: Path) -> PyRecording | None:
 
     try:
         with open(path, "rb") as f:
-            reader = make_reader(f)
+            reader = make_reader(f, validate_crcs=True)
             summary = reader.get_summary()
             msgs = [(c, m.log_time, m.data)
                     for _, c, m in reader.iter_messages(log_time_order=True)]
