@@ -417,7 +417,7 @@ static EN: Words = Words {
     quantity: "Quantity",
     limit: "Limit",
     status: "Status",
-    meaning: "Meaning",
+    meaning: "Conclusion",
     statuses: ["OK", "warning", "ALARM"],
     figures: "Figures",
     definitions: "Definitions",
@@ -545,7 +545,7 @@ static RU: Words = Words {
     quantity: "Величина",
     limit: "Предел",
     status: "Состояние",
-    meaning: "Значение",
+    meaning: "Вывод",
     statuses: ["норма", "внимание", "ТРЕВОГА"],
     figures: "Графики",
     definitions: "Определения",
@@ -625,8 +625,8 @@ fn words(lang: Lang) -> &'static Words {
 
 const CSS: &str = "body{font-family:'DejaVu Sans',Arial,sans-serif;margin:2em auto;max-width:1250px;padding:0 1em;color:#222}\
 h1{font-size:1.6em}h2{margin-top:1.6em;border-bottom:1px solid #ccc}\
-table{border-collapse:collapse;margin:.6em 0}th,td{border:1px solid #999;padding:.25em .6em}\
-th{background:#eee}td.num{text-align:right;font-variant-numeric:tabular-nums}\
+table{border-collapse:collapse;margin:.6em 0;min-width:34em}th,td{border:1px solid #999;padding:.25em .6em}\
+th{background:#eee}td.num{text-align:right;white-space:nowrap;font-variant-numeric:tabular-nums}\
 caption{caption-side:top;text-align:left;font-weight:bold;padding:.3em 0}\
 figure{margin:1.2em 0}img{max-width:100%;height:auto;border:1px solid #ddd}\
 .ok{color:#176b2c}.warning{color:#9a6a00}.alarm{color:#b00020;font-weight:bold}\
