@@ -390,8 +390,8 @@ pub fn energy_per_cycle(cycles: &[crate::CycleEnergy], lang: Lang) -> Result<Vec
             detail: format!("cycle {} has a non-finite energy: {c:?}", c.cycle),
         });
     }
-    let max_kj = cycles.iter().flat_map(|c| bars(c)).fold(0.0f64, f64::max) / 1e3;
-    let min_kj = cycles.iter().flat_map(|c| bars(c)).fold(0.0f64, f64::min) / 1e3;
+    let max_kj = cycles.iter().flat_map(bars).fold(0.0f64, f64::max) / 1e3;
+    let min_kj = cycles.iter().flat_map(bars).fold(0.0f64, f64::min) / 1e3;
     let span = (max_kj - min_kj).max(1e-9);
     let names = [tx.lift_energy, tx.stored_energy, tx.returned_energy];
     let colors = [GREY, ORANGE, GREEN];
