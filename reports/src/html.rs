@@ -16,6 +16,9 @@ use crate::{Lang, Result};
 
 /// Excel's Descriptive Statistics of one series (the rows of the paper's Table 1).
 ///
+/// Field names and optionality are those of `hydrobench_analyse::stats::Descriptive`, so
+/// the mapping is one field each and both serialise to the same JSON.
+///
 /// Definitions as in Excel: standard error s/√n, sample variance s² with n − 1,
 /// kurtosis KURT (excess), skewness SKEW, range max − min, confidence level
 /// t(0.975, n − 1) s/√n.
@@ -23,20 +26,20 @@ use crate::{Lang, Result};
 pub struct DescriptiveStats {
     /// Mean.
     pub mean: f64,
-    /// Standard error of the mean.
-    pub standard_error: f64,
+    /// Standard error of the mean; `None` where Excel prints an error (too few values, s = 0).
+    pub standard_error: Option<f64>,
     /// Median.
     pub median: f64,
     /// Mode; `None` when no value repeats (Excel prints #N/A).
     pub mode: Option<f64>,
-    /// Sample standard deviation s.
-    pub standard_deviation: f64,
-    /// Sample variance s².
-    pub sample_variance: f64,
-    /// Excess kurtosis (Excel KURT).
-    pub kurtosis: f64,
-    /// Skewness (Excel SKEW).
-    pub skewness: f64,
+    /// Sample standard deviation s; `None` where Excel prints an error (too few values, s = 0).
+    pub standard_deviation: Option<f64>,
+    /// Sample variance s²; `None` where Excel prints an error (too few values, s = 0).
+    pub sample_variance: Option<f64>,
+    /// Excess kurtosis (Excel KURT); `None` where Excel prints an error (too few values, s = 0).
+    pub kurtosis: Option<f64>,
+    /// Skewness (Excel SKEW); `None` where Excel prints an error (too few values, s = 0).
+    pub skewness: Option<f64>,
     /// Maximum − minimum.
     pub range: f64,
     /// Minimum.
@@ -47,8 +50,8 @@ pub struct DescriptiveStats {
     pub sum: f64,
     /// Number of values n.
     pub count: usize,
-    /// Half-width of the 95 % confidence interval of the mean.
-    pub confidence_level_95: f64,
+    /// Half-width of the 95 % confidence interval of the mean; `None` where Excel prints an error (too few values, s = 0).
+    pub confidence_level_95: Option<f64>,
 }
 
 /// The paper's Table 1: the statistics of the per-cycle peak pressure [MPa] of both series.
@@ -61,6 +64,8 @@ pub struct Table1 {
 }
 
 /// The paper's Table 2: regression and correlation of model against experiment.
+///
+/// Field names are those of `hydrobench_analyse::stats::Regression` (a subset).
 #[derive(Debug, Clone, PartialEq, serde::Serialize, serde::Deserialize)]
 pub struct Table2 {
     /// Excel's "Multiple R" (the paper's "regression coefficient"), |Pearson r|.
@@ -71,11 +76,11 @@ pub struct Table2 {
     pub spearman: f64,
     /// Pearson's correlation.
     pub pearson: f64,
-    /// Number of pairs, if known.
-    pub observations: Option<usize>,
-    /// Regression ANOVA F, if computed.
-    pub f_statistic: Option<f64>,
-    /// p-value of F (Excel's "Significance F"), if computed.
+    /// Number of pairs n.
+    pub observations: usize,
+    /// Regression ANOVA F (`None` for a perfect fit, Excel's #NUM!).
+    pub f: Option<f64>,
+    /// P(F(1, n − 2) > F), Excel's "Significance F" (`None` for a perfect fit).
     pub significance_f: Option<f64>,
 }
 
@@ -716,22 +721,23 @@ pub fn render(report: &Report) -> String {
             w.name,
             w.value
         );
+        let na = |v: Option<f64>, digits| v.map_or(w.na.to_owned(), |v| sig(lang, v, digits));
         let rows = |s: &DescriptiveStats| -> [String; 14] {
             [
                 sig(lang, s.mean, 5),
-                sig(lang, s.standard_error, 4),
+                na(s.standard_error, 4),
                 sig(lang, s.median, 5),
-                s.mode.map_or(w.na.to_owned(), |m| sig(lang, m, 5)),
-                sig(lang, s.standard_deviation, 5),
-                sig(lang, s.sample_variance, 5),
-                sig(lang, s.kurtosis, 4),
-                sig(lang, s.skewness, 4),
+                na(s.mode, 5),
+                na(s.standard_deviation, 5),
+                na(s.sample_variance, 5),
+                na(s.kurtosis, 4),
+                na(s.skewness, 4),
                 sig(lang, s.range, 5),
                 sig(lang, s.minimum, 5),
                 sig(lang, s.maximum, 5),
                 sig(lang, s.sum, 6),
                 s.count.to_string(),
-                sig(lang, s.confidence_level_95, 4),
+                na(s.confidence_level_95, 4),
             ]
         };
         let (a, b) = (rows(&t1.without), rows(&t1.with));
@@ -767,14 +773,12 @@ pub fn render(report: &Report) -> String {
                 sig(lang, v, 4)
             );
         }
-        if let Some(n) = t2.observations {
-            let _ = writeln!(
-                h,
-                "<tr><th>{}</th><td class=\"num\">{n}</td></tr>",
-                w.observations
-            );
-        }
-        if let Some(f) = t2.f_statistic {
+        let _ = writeln!(
+            h,
+            "<tr><th>{}</th><td class=\"num\">{}</td></tr>",
+            w.observations, t2.observations
+        );
+        if let Some(f) = t2.f {
             let _ = writeln!(
                 h,
                 "<tr><th>{}</th><td class=\"num\">{}</td></tr>",

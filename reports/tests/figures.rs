@@ -32,7 +32,9 @@ fn all_figures(lang: Lang) -> Vec<(&'static str, Vec<u8>)> {
         if t < 0.1 {
             9.0 + amp * t / 0.1
         } else {
-            11.0 + (amp - 2.0) * (-(t - 0.1) / 0.25).exp() * (2.0 * std::f64::consts::PI * 3.0 * (t - 0.1)).cos()
+            11.0 + (amp - 2.0)
+                * (-(t - 0.1) / 0.25).exp()
+                * (2.0 * std::f64::consts::PI * 3.0 * (t - 0.1)).cos()
         }
     };
     let without: Vec<f64> = t.iter().map(|t| ring(9.0, *t)).collect();
