@@ -290,7 +290,7 @@ pub struct McapSink<W: Write + Seek> {
     latest: [Option<f64>; 7],
 }
 
-const EVENTS_SCHEMA: &str = r#"{"type":"object","title":"hydrobench event","properties":{"kind":{"type":"string","enum":["drop"]},"iface":{"type":"string"},"iface_index":{"type":"integer"},"dropped":{"type":"integer"},"total":{"type":"integer"}},"required":["kind","iface","iface_index"]}"#;
+const EVENTS_SCHEMA: &str = r#"{"type":"object","title":"hydrobench event","properties":{"kind":{"type":"string","enum":["drop","notice"]},"message":{"type":"string"},"iface":{"type":"string"},"iface_index":{"type":"integer"},"dropped":{"type":"integer"},"total":{"type":"integer"}},"required":["kind","iface","iface_index"]}"#;
 
 impl<W: Write + Seek> McapSink<W> {
     /// Starts a recording: writes the `run` metadata and the `stand.dbc`/`stand.toml`
@@ -548,6 +548,26 @@ impl<W: Write + Seek> McapSink<W> {
         Ok(())
     }
 
+    /// Records a notice (e.g. an interface went down) on `/events`.
+    pub fn write_notice(&mut self, t_ns: u64, iface: u16, message: &str) -> Result<()> {
+        let name = self
+            .interfaces
+            .get(usize::from(iface))
+            .cloned()
+            .unwrap_or_default();
+        let text = serde_json::json!({"kind": "notice", "iface": name, "iface_index": iface, "message": message}).to_string();
+        let sequence = self.next_seq();
+        let header = MessageHeader {
+            channel_id: self.events_channel,
+            sequence,
+            log_time: t_ns,
+            publish_time: t_ns,
+        };
+        self.writer
+            .write_to_known_channel(&header, text.as_bytes())?;
+        Ok(())
+    }
+
     /// Counts an input line that was skipped as malformed.
     pub fn count_bad_line(&mut self) {
         self.counters.bad_lines += 1;
@@ -735,6 +755,11 @@ impl FileSink {
     /// Records a kernel drop report.
     pub fn write_drop(&mut self, t_ns: u64, iface: u16, dropped: u32, total: u32) -> Result<()> {
         self.sink()?.write_drop(t_ns, iface, dropped, total)
+    }
+
+    /// Records a notice.
+    pub fn write_notice(&mut self, t_ns: u64, iface: u16, message: &str) -> Result<()> {
+        self.sink()?.write_notice(t_ns, iface, message)
     }
 
     /// Counts a skipped input line.

@@ -1,1 +1,66 @@
-//! x
+//! Sources of CAN frames. A source yields timestamped frames in order, reports
+//! events (new interface, kernel drops, skipped lines, notices) and says when the
+//! stream ended; it knows nothing of sinks.
+//!
+//! Every source passes the shared conformance test in `acquire/tests/source_conformance.rs`
+//! (ordered timestamps, every input accounted for, end of stream reported and sticky).
+//! A virtual stand (frames generated from the model's bench series) is one more
+//! module implementing [`Source`].
+
+use crate::Result;
+use crate::frame::Frame;
+
+mod candump;
+pub mod socketcan;
+
+pub use self::candump::CandumpSource;
+pub use self::socketcan::{SocketCanOptions, SocketCanSource};
+
+/// What a source hands out.
+#[derive(Debug, Clone, PartialEq, Eq)]
+pub enum SourceEvent {
+    /// A new interface: frames with `iface` come from `name`. Sent before its first frame.
+    Interface {
+        /// Index used by [`Frame::iface`].
+        iface: u16,
+        /// Interface name.
+        name: String,
+    },
+    /// A frame.
+    Frame(Frame),
+    /// The kernel dropped frames (SO_RXQ_OVFL delta, or a candump DROPCOUNT line).
+    Drop {
+        /// Time of the report [ns] (the last frame's time for candump logs).
+        t_ns: u64,
+        /// Interface index.
+        iface: u16,
+        /// Frames dropped since the previous report.
+        dropped: u32,
+        /// Total drops on this socket.
+        total: u32,
+    },
+    /// A malformed input line was skipped (only when the source was told to skip).
+    BadLine {
+        /// 1-based line number.
+        line: u64,
+        /// Why it was rejected.
+        reason: String,
+    },
+    /// Something worth logging that is not a frame (e.g. an interface went down).
+    Notice {
+        /// Time [ns].
+        t_ns: u64,
+        /// Interface index.
+        iface: u16,
+        /// What happened.
+        message: String,
+    },
+    /// Nothing arrived for a while (live sources); a chance to flush and check for stop.
+    Idle,
+}
+
+/// A stream of frames and events.
+pub trait Source {
+    /// The next event, `Ok(None)` at the end of the stream (and on every call after it).
+    fn next_event(&mut self) -> Result<Option<SourceEvent>>;
+}

@@ -1,0 +1,376 @@
+//! [`SocketCanSource`]: live frames from one or more SocketCAN interfaces.
+//!
+//! Sockets are opened with the `socketcan` crate (CAN FD enabled, all error classes
+//! through the error filter). Frames are read with `recvmsg(2)` because the kernel
+//! delivers the receive timestamp (`SO_TIMESTAMPING` hardware stamp when the driver
+//! has one, else `SO_TIMESTAMPNS`) and the drop counter (`SO_RXQ_OVFL`) only as
+//! control messages, which the crate does not expose.
+
+// unsafe: recvmsg(2), setsockopt(2), poll(2) and the CMSG_* walk over the control
+// buffer have no safe wrapper in the socketcan crate or std; each block below is the
+// plain libc call with buffers owned by this module.
+#![allow(unsafe_code)]
+
+use std::collections::VecDeque;
+use std::ffi::CString;
+use std::io;
+use std::os::fd::AsRawFd;
+
+use socketcan::{CanFdSocket, Socket, SocketOptions};
+
+use super::{Source, SourceEvent};
+use crate::frame::{Frame, FrameKind};
+use crate::{Error, Result};
+
+const CAN_EFF_FLAG: u32 = 0x8000_0000;
+const CAN_RTR_FLAG: u32 = 0x4000_0000;
+const CAN_ERR_FLAG: u32 = 0x2000_0000;
+const CAN_MTU: usize = 16;
+const CANFD_MTU: usize = 72;
+const SOF_TIMESTAMPING_RX_HARDWARE: u32 = 1 << 2;
+const SOF_TIMESTAMPING_RX_SOFTWARE: u32 = 1 << 3;
+const SOF_TIMESTAMPING_SOFTWARE: u32 = 1 << 4;
+const SOF_TIMESTAMPING_RAW_HARDWARE: u32 = 1 << 6;
+
+/// Options for opening the sockets.
+#[derive(Debug, Clone, Copy, Default, PartialEq, Eq)]
+pub struct SocketCanOptions {
+    /// Receive buffer size (`SO_RCVBUF`) in bytes; the kernel default when `None`.
+    pub rcvbuf: Option<usize>,
+    /// Poll timeout after which [`SourceEvent::Idle`] is returned [ms] (default 100).
+    pub idle_ms: Option<u16>,
+}
+
+struct Iface {
+    socket: CanFdSocket,
+    name: String,
+    drops: u32,
+}
+
+/// Frames from several interfaces, merged in timestamp order per read round.
+pub struct SocketCanSource {
+    ifaces: Vec<Iface>,
+    pending: VecDeque<SourceEvent>,
+    round: Vec<SourceEvent>,
+    idle_ms: i32,
+}
+
+fn no_can(name: &str, e: &io::Error) -> Error {
+    Error::SocketCan(format!(
+        "cannot open a CAN socket for {name}: {e}. This kernel has no SocketCAN support loaded: \
+         load the modules can and can-raw (modprobe can can-raw; vcan for a virtual bus: \
+         modprobe vcan && ip link add dev vcan0 type vcan && ip link set up vcan0)"
+    ))
+}
+
+fn setsockopt<T>(fd: i32, level: i32, name: i32, value: &T) -> io::Result<()> {
+    // SAFETY: value points to a live T of the given size for the duration of the call.
+    let r = unsafe {
+        libc::setsockopt(
+            fd,
+            level,
+            name,
+            (value as *const T).cast(),
+            std::mem::size_of::<T>() as libc::socklen_t,
+        )
+    };
+    if r == 0 {
+        Ok(())
+    } else {
+        Err(io::Error::last_os_error())
+    }
+}
+
+impl SocketCanSource {
+    /// Opens every interface. Errors name the interface: unknown interface, no CAN
+    /// support in the kernel (naming the modules to load), or a failing option.
+    pub fn open(names: &[String], opts: SocketCanOptions) -> Result<SocketCanSource> {
+        if names.is_empty() {
+            return Err(Error::SocketCan("no interface given (--iface can0)".into()));
+        }
+        let mut ifaces = Vec::new();
+        let mut pending = VecDeque::new();
+        for (i, name) in names.iter().enumerate() {
+            let cname = CString::new(name.as_str()).map_err(|_| {
+                Error::SocketCan(format!("interface name {name:?} contains a NUL byte"))
+            })?;
+            // SAFETY: cname is a valid NUL-terminated string.
+            let index = unsafe { libc::if_nametoindex(cname.as_ptr()) };
+            if index == 0 {
+                return Err(Error::SocketCan(format!(
+                    "unknown interface {name}: no such network interface (see `ip link`; for a virtual bus: ip link add dev {name} type vcan)"
+                )));
+            }
+            let socket = CanFdSocket::open_iface(index).map_err(|e| no_can(name, &e))?;
+            let fd = socket.as_raw_fd();
+            let ctx = |what: &str, e: io::Error| Error::SocketCan(format!("{name}: {what}: {e}"));
+            socket
+                .set_error_filter_accept_all()
+                .map_err(|e| ctx("error filter", e))?;
+            socket
+                .set_nonblocking(true)
+                .map_err(|e| ctx("non-blocking mode", e))?;
+            let one: libc::c_int = 1;
+            setsockopt(fd, libc::SOL_SOCKET, libc::SO_RXQ_OVFL, &one)
+                .map_err(|e| ctx("SO_RXQ_OVFL", e))?;
+            setsockopt(fd, libc::SOL_SOCKET, libc::SO_TIMESTAMPNS, &one)
+                .map_err(|e| ctx("SO_TIMESTAMPNS", e))?;
+            // Hardware timestamps when the driver has them; harmless when it does not.
+            let ts_flags: libc::c_int = (SOF_TIMESTAMPING_RX_HARDWARE
+                | SOF_TIMESTAMPING_RAW_HARDWARE
+                | SOF_TIMESTAMPING_RX_SOFTWARE
+                | SOF_TIMESTAMPING_SOFTWARE) as libc::c_int;
+            let _ = setsockopt(fd, libc::SOL_SOCKET, libc::SO_TIMESTAMPING, &ts_flags);
+            if let Some(bytes) = opts.rcvbuf {
+                let v = libc::c_int::try_from(bytes).unwrap_or(libc::c_int::MAX);
+                setsockopt(fd, libc::SOL_SOCKET, libc::SO_RCVBUF, &v)
+                    .map_err(|e| ctx("SO_RCVBUF", e))?;
+            }
+            pending.push_back(SourceEvent::Interface {
+                iface: i as u16,
+                name: name.clone(),
+            });
+            ifaces.push(Iface {
+                socket,
+                name: name.clone(),
+                drops: 0,
+            });
+        }
+        Ok(SocketCanSource {
+            ifaces,
+            pending,
+            round: Vec::new(),
+            idle_ms: i32::from(opts.idle_ms.unwrap_or(100)),
+        })
+    }
+
+    /// The interface names, by index.
+    pub fn interfaces(&self) -> Vec<String> {
+        self.ifaces.iter().map(|i| i.name.clone()).collect()
+    }
+
+    /// Reads everything available on interface `i` into `self.round`.
+    fn drain(&mut self, i: usize) {
+        let iface = &mut self.ifaces[i];
+        let fd = iface.socket.as_raw_fd();
+        loop {
+            let mut frame = [0u8; CANFD_MTU];
+            let mut control = [0u64; 64];
+            let mut iov = libc::iovec {
+                iov_base: frame.as_mut_ptr().cast(),
+                iov_len: frame.len(),
+            };
+            // SAFETY: msghdr is plain data; zeroed is a valid initial state.
+            let mut msg: libc::msghdr = unsafe { std::mem::zeroed() };
+            msg.msg_iov = &mut iov;
+            msg.msg_iovlen = 1;
+            msg.msg_control = control.as_mut_ptr().cast();
+            msg.msg_controllen = std::mem::size_of_val(&control) as _;
+            // SAFETY: msg points to buffers that live until the call returns.
+            let n = unsafe { libc::recvmsg(fd, &mut msg, libc::MSG_DONTWAIT) };
+            if n < 0 {
+                let e = io::Error::last_os_error();
+                match e.kind() {
+                    io::ErrorKind::WouldBlock | io::ErrorKind::Interrupted => return,
+                    _ => {
+                        self.round.push(SourceEvent::Notice {
+                            t_ns: now_ns(),
+                            iface: i as u16,
+                            message: format!("{}: receive failed (link down?): {e}", iface.name),
+                        });
+                        return;
+                    }
+                }
+            }
+            let n = n as usize;
+            let (mut sw, mut hw, mut drops) = (None, None, None);
+            // SAFETY: the CMSG_* macros walk the control buffer the kernel filled in,
+            // bounded by msg_controllen; data is read unaligned.
+            unsafe {
+                let mut c = libc::CMSG_FIRSTHDR(&msg);
+                while !c.is_null() {
+                    let (level, kind) = ((*c).cmsg_level, (*c).cmsg_type);
+                    let data = libc::CMSG_DATA(c);
+                    if level == libc::SOL_SOCKET && kind == libc::SCM_TIMESTAMPNS {
+                        let ts: libc::timespec = std::ptr::read_unaligned(data.cast());
+                        sw = Some(ts_ns(&ts));
+                    } else if level == libc::SOL_SOCKET && kind == libc::SCM_TIMESTAMPING {
+                        let ts: [libc::timespec; 3] = std::ptr::read_unaligned(data.cast());
+                        if ts[2].tv_sec != 0 || ts[2].tv_nsec != 0 {
+                            hw = Some(ts_ns(&ts[2]));
+                        }
+                        if sw.is_none() && (ts[0].tv_sec != 0 || ts[0].tv_nsec != 0) {
+                            sw = Some(ts_ns(&ts[0]));
+                        }
+                    } else if level == libc::SOL_SOCKET && kind == libc::SO_RXQ_OVFL {
+                        let v: u32 = std::ptr::read_unaligned(data.cast());
+                        drops = Some(v);
+                    }
+                    c = libc::CMSG_NXTHDR(&msg, c);
+                }
+            }
+            let t_ns = hw.or(sw).unwrap_or_else(now_ns);
+            if let Some(total) = drops
+                && total != iface.drops
+            {
+                let dropped = total.wrapping_sub(iface.drops);
+                iface.drops = total;
+                self.round.push(SourceEvent::Drop {
+                    t_ns,
+                    iface: i as u16,
+                    dropped,
+                    total,
+                });
+            }
+            if let Some(f) = parse_kernel_frame(&frame[..n], t_ns, i as u16) {
+                self.round.push(SourceEvent::Frame(f));
+            }
+        }
+    }
+}
+
+fn ts_ns(ts: &libc::timespec) -> u64 {
+    (ts.tv_sec as u64)
+        .saturating_mul(1_000_000_000)
+        .saturating_add(ts.tv_nsec as u64)
+}
+
+fn now_ns() -> u64 {
+    std::time::SystemTime::now()
+        .duration_since(std::time::UNIX_EPOCH)
+        .map_or(0, |d| d.as_nanos() as u64)
+}
+
+/// Parses a kernel `struct can_frame` (16 bytes) or `struct canfd_frame` (72 bytes).
+pub fn parse_kernel_frame(bytes: &[u8], t_ns: u64, iface: u16) -> Option<Frame> {
+    if bytes.len() != CAN_MTU && bytes.len() != CANFD_MTU {
+        return None;
+    }
+    let can_id = u32::from_ne_bytes([bytes[0], bytes[1], bytes[2], bytes[3]]);
+    let len = bytes[4];
+    let fd = bytes.len() == CANFD_MTU;
+    let mut f = Frame::data(t_ns, iface, 0, &[]);
+    f.extended = can_id & CAN_EFF_FLAG != 0;
+    f.id = if f.extended {
+        can_id & 0x1FFF_FFFF
+    } else {
+        can_id & 0x7FF
+    };
+    f.len = len.min(if fd { 64 } else { 8 });
+    if can_id & CAN_ERR_FLAG != 0 {
+        f.kind = FrameKind::Error;
+        f.extended = false;
+        f.id = can_id & 0x1FFF_FFFF;
+    } else if fd {
+        let flags = bytes[5];
+        f.kind = FrameKind::Fd {
+            brs: flags & 1 != 0,
+            esi: flags & 2 != 0,
+            fdf: flags & 4 != 0,
+        };
+    } else if can_id & CAN_RTR_FLAG != 0 {
+        f.kind = FrameKind::Remote;
+    }
+    if !fd && f.len == 8 && (9..=15).contains(&bytes[7]) {
+        f.raw_dlc = bytes[7];
+    }
+    if f.kind != FrameKind::Remote {
+        let n = usize::from(f.len);
+        f.data[..n].copy_from_slice(&bytes[8..8 + n]);
+    }
+    Some(f)
+}
+
+impl Source for SocketCanSource {
+    fn next_event(&mut self) -> Result<Option<SourceEvent>> {
+        loop {
+            if let Some(e) = self.pending.pop_front() {
+                return Ok(Some(e));
+            }
+            let mut fds: Vec<libc::pollfd> = self
+                .ifaces
+                .iter()
+                .map(|i| libc::pollfd {
+                    fd: i.socket.as_raw_fd(),
+                    events: libc::POLLIN,
+                    revents: 0,
+                })
+                .collect();
+            // SAFETY: fds is a live array of fds.len() pollfd structs.
+            let r =
+                unsafe { libc::poll(fds.as_mut_ptr(), fds.len() as libc::nfds_t, self.idle_ms) };
+            if r < 0 {
+                let e = io::Error::last_os_error();
+                if e.kind() == io::ErrorKind::Interrupted {
+                    return Ok(Some(SourceEvent::Idle));
+                }
+                return Err(Error::SocketCan(format!("poll: {e}")));
+            }
+            if r == 0 {
+                return Ok(Some(SourceEvent::Idle));
+            }
+            for (i, p) in fds.iter().enumerate() {
+                if p.revents != 0 {
+                    self.drain(i);
+                }
+            }
+            let t = |e: &SourceEvent| match e {
+                SourceEvent::Frame(f) => f.t_ns,
+                SourceEvent::Drop { t_ns, .. } | SourceEvent::Notice { t_ns, .. } => *t_ns,
+                _ => 0,
+            };
+            self.round.sort_by_key(t);
+            self.pending.extend(self.round.drain(..));
+            if self.pending.is_empty() {
+                return Ok(Some(SourceEvent::Idle));
+            }
+        }
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn kernel_frames_are_parsed() {
+        // struct can_frame: id 0x123 | RTR, len 4 -> remote request of 4 bytes
+        let mut b = [0u8; CAN_MTU];
+        b[..4].copy_from_slice(&(0x123 | CAN_RTR_FLAG).to_ne_bytes());
+        b[4] = 4;
+        let f = parse_kernel_frame(&b, 7, 1).expect("16 bytes is a can_frame");
+        assert_eq!(
+            (f.id, f.kind, f.len, f.payload().len()),
+            (0x123, FrameKind::Remote, 4, 0)
+        );
+        // struct canfd_frame: EFF id 0x18FEEE00, 12 bytes, flags BRS|FDF
+        let mut b = [0u8; CANFD_MTU];
+        b[..4].copy_from_slice(&(0x18FE_EE00 | CAN_EFF_FLAG).to_ne_bytes());
+        b[4] = 12;
+        b[5] = 0x05;
+        b[8 + 11] = 0xAA;
+        let f = parse_kernel_frame(&b, 7, 0).expect("72 bytes is a canfd_frame");
+        assert!(f.extended);
+        assert_eq!(
+            f.kind,
+            FrameKind::Fd {
+                brs: true,
+                esi: false,
+                fdf: true
+            }
+        );
+        assert_eq!(f.payload()[11], 0xAA);
+        assert!(parse_kernel_frame(&b[..20], 0, 0).is_none());
+    }
+
+    #[test]
+    fn unknown_interface_is_named() {
+        let e = SocketCanSource::open(&["nosuchcan7".into()], SocketCanOptions::default())
+            .err()
+            .expect("no such interface");
+        assert!(
+            e.to_string().contains("unknown interface nosuchcan7"),
+            "{e}"
+        );
+    }
+}
