@@ -60,7 +60,7 @@ pub enum Error {
     #[error("DBC: {0}")]
     Dbc(String),
     /// The MCAP library failed.
-    #[error("MCAP: {0}")]
+    #[error("MCAP: {}", chain(.0))]
     Mcap(#[from] mcap::McapError),
     /// A recording is not what this crate writes, or is damaged beyond reading.
     #[error("recording: {0}")]
@@ -71,6 +71,19 @@ pub enum Error {
     /// An I/O error (the caller adds the path).
     #[error(transparent)]
     Io(#[from] std::io::Error),
+}
+
+/// An error and its sources on one line (the MCAP crate's I/O errors hide the OS
+/// error, e.g. "No space left on device", in their source).
+fn chain(e: &dyn std::error::Error) -> String {
+    let mut s = e.to_string();
+    let mut cur = e.source();
+    while let Some(c) = cur {
+        s.push_str(": ");
+        s.push_str(&c.to_string());
+        cur = c.source();
+    }
+    s
 }
 
 /// Result with this crate's [`Error`].

@@ -18,7 +18,10 @@ type TestResult = Result<(), Box<dyn std::error::Error>>;
 fn recording() -> Result<Vec<u8>, Box<dyn std::error::Error>> {
     let stand = StandConfig::from_toml_str(hydrobench_acquire::STAND_TOML)?;
     let decoder = Decoder::new(hydrobench_acquire::STAND_DBC, &stand)?;
-    let opts = SinkOptions { flush_ns: 20_000_000, ..SinkOptions::default() };
+    let opts = SinkOptions {
+        flush_ns: 20_000_000,
+        ..SinkOptions::default()
+    };
     let mut sink = McapSink::new(
         Cursor::new(Vec::new()),
         decoder,
@@ -30,7 +33,12 @@ fn recording() -> Result<Vec<u8>, Box<dyn std::error::Error>> {
     sink.add_interface("can0")?;
     for k in 0..300u64 {
         let raw = (k * 37 % 40_000) as u16;
-        sink.write_frame(&Frame::data(1_000_000_000 + k * 1_000_000, 0, 0x101, &[raw as u8, (raw >> 8) as u8, 0, 0, 0, 0, 0, 0]))?;
+        sink.write_frame(&Frame::data(
+            1_000_000_000 + k * 1_000_000,
+            0,
+            0x101,
+            &[raw as u8, (raw >> 8) as u8, 0, 0, 0, 0, 0, 0],
+        ))?;
     }
     Ok(sink.finish()?.into_inner())
 }
@@ -52,13 +60,25 @@ fn truncated_chunk_is_recovered() -> TestResult {
     assert_eq!(full.frames.len(), 300);
     for cut in (8..bytes.len()).step_by(97).chain([bytes.len() - 1]) {
         let rec = read_recording(&bytes[..cut])?;
-        let closed: u64 = chunks.iter().filter(|(end, _)| *end as usize <= cut).map(|(_, n)| n).sum();
+        let closed: u64 = chunks
+            .iter()
+            .filter(|(end, _)| *end as usize <= cut)
+            .map(|(_, n)| n)
+            .sum();
         assert_eq!(rec.message_count, closed, "cut at {cut}");
         assert!(rec.damage.is_some(), "cut at {cut} not reported");
         // raw frames are a prefix of the full recording's
-        assert_eq!(rec.frames[..], full.frames[..rec.frames.len()], "cut at {cut}");
+        assert_eq!(
+            rec.frames[..],
+            full.frames[..rec.frames.len()],
+            "cut at {cut}"
+        );
         if cut as u64 >= summary.chunk_indexes[0].chunk_start_offset {
-            assert_eq!(rec.attachments.len(), 2, "attachments come before the first chunk");
+            assert_eq!(
+                rec.attachments.len(),
+                2,
+                "attachments come before the first chunk"
+            );
             assert!(rec.metadata.contains_key("run"), "run metadata comes first");
         }
     }
@@ -71,7 +91,9 @@ fn truncated_chunk_is_recovered() -> TestResult {
     let fixed = out.into_inner();
     assert_eq!(report.messages, cut_rec.message_count);
     // valid and indexed for the official reader (strict: needs the summary and end magic)
-    let n = mcap::MessageStream::new(&fixed)?.collect::<Result<Vec<_>, _>>()?.len() as u64;
+    let n = mcap::MessageStream::new(&fixed)?
+        .collect::<Result<Vec<_>, _>>()?
+        .len() as u64;
     assert_eq!(n, cut_rec.message_count);
     assert!(mcap::Summary::read(&fixed)?.is_some_and(|s| !s.chunk_indexes.is_empty()));
     let again = read_recording(&fixed)?;
