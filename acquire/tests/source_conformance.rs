@@ -1,0 +1,118 @@
+//! The conformance test every [`Source`] passes: ordered timestamps, every input
+//! accounted for (frames, drops, skipped lines), interfaces announced before their
+//! frames, end of stream reported and sticky. SocketCAN runs it in the VM harness
+//! (tests/vcan); this kernel has no CAN.
+
+mod common;
+
+use hydrobench_acquire::source::{CandumpSource, Source, SourceEvent};
+
+/// What a source yielded, checked.
+#[derive(Debug, Default)]
+struct Seen {
+    frames: usize,
+    drops: usize,
+    bad: usize,
+}
+
+fn conformance(src: &mut dyn Source) -> Result<Seen, Box<dyn std::error::Error>> {
+    let mut seen = Seen::default();
+    let mut announced: Vec<u16> = Vec::new();
+    let mut last_t = 0u64;
+    while let Some(e) = src.next_event()? {
+        match e {
+            SourceEvent::Interface { iface, name } => {
+                assert!(!name.is_empty());
+                assert_eq!(
+                    usize::from(iface),
+                    announced.len(),
+                    "interfaces are numbered in order"
+                );
+                announced.push(iface);
+            }
+            SourceEvent::Frame(f) => {
+                assert!(
+                    announced.contains(&f.iface),
+                    "frame on unannounced interface {}",
+                    f.iface
+                );
+                assert!(
+                    f.t_ns >= last_t,
+                    "timestamps go back: {} after {last_t}",
+                    f.t_ns
+                );
+                last_t = f.t_ns;
+                seen.frames += 1;
+            }
+            SourceEvent::Drop { iface, dropped, .. } => {
+                assert!(announced.contains(&iface));
+                assert!(dropped > 0, "a drop report drops something");
+                seen.drops += 1;
+            }
+            SourceEvent::BadLine { line, reason } => {
+                assert!(line > 0 && !reason.is_empty());
+                seen.bad += 1;
+            }
+            SourceEvent::Notice { .. } | SourceEvent::Idle => {}
+        }
+    }
+    assert!(src.next_event()?.is_none(), "end of stream is sticky");
+    Ok(seen)
+}
+
+#[test]
+fn candump_source_conforms() -> Result<(), Box<dyn std::error::Error>> {
+    let text = common::every_kind_log();
+    let lines = text.lines().count();
+    let seen = conformance(&mut CandumpSource::new(text.as_bytes(), false))?;
+    assert_eq!(
+        seen.frames + seen.drops,
+        lines,
+        "every line is a frame or a drop report"
+    );
+    assert_eq!(seen.drops, 4);
+    Ok(())
+}
+
+#[test]
+fn candump_source_from_a_file_with_skipped_lines_conforms() -> Result<(), Box<dyn std::error::Error>>
+{
+    let dir = tempfile::tempdir()?;
+    let path = dir.path().join("in.log");
+    let text = format!(
+        "{}garbage line\n\n(1800000000.000000) can0 101#00\n",
+        common::every_kind_log()
+    );
+    std::fs::write(&path, &text)?;
+    let mut src = CandumpSource::open(path.to_str().ok_or("utf8")?, true)?;
+    let seen = conformance(&mut src)?;
+    // one empty line carries nothing; everything else is accounted for
+    assert_eq!(
+        seen.frames + seen.drops + seen.bad,
+        text.lines().count() - 1
+    );
+    assert_eq!(seen.bad, 1);
+    Ok(())
+}
+
+#[test]
+fn candump_source_stops_at_a_bad_line_without_skip() {
+    let mut src = CandumpSource::new(
+        &b"(1.000000) can0 101#00\n(2.000000) can0 10#00\n"[..],
+        false,
+    );
+    let mut frames = 0;
+    let err = loop {
+        match src.next_event() {
+            Ok(Some(SourceEvent::Frame(_))) => frames += 1,
+            Ok(Some(_)) => {}
+            Ok(None) => panic!("the bad line was not reported"),
+            Err(e) => break e,
+        }
+    };
+    assert_eq!(frames, 1);
+    assert!(
+        err.to_string().starts_with("candump line 2, column 17"),
+        "{err}"
+    );
+}
