@@ -377,8 +377,8 @@ static EN: Words = Words {
     cycles: "Cycles",
     value: "Value",
     no_metadata: "no metadata recorded",
-    table1_caption: "Table 1. System pressure analysis statistics without and with accumulator (per-cycle peak pressure, MPa)",
-    table2_caption: "Table 2. Coefficients obtained in the course of analysis of variance and correlation (model vs experiment)",
+    table1_caption: "System pressure analysis statistics without and with accumulator (per-cycle peak pressure, MPa)",
+    table2_caption: "Coefficients obtained in the course of analysis of variance and correlation (model vs experiment)",
     name: "Name",
     without: "Without accumulator",
     with: "With accumulator",
@@ -409,7 +409,7 @@ static EN: Words = Words {
     f_stat: "F",
     significance_f: "Significance F",
     peaks_caption: "Per-cycle peak pressure",
-    peak_mpa: "Peak, MPa",
+    peak_mpa: "peak, MPa",
     energy_caption: "Energy per cycle (with accumulator)",
     cycle: "Cycle",
     lift_kj: "Lift work, kJ",
@@ -505,8 +505,8 @@ static RU: Words = Words {
     cycles: "Циклов",
     value: "Значение",
     no_metadata: "метаданные не записаны",
-    table1_caption: "Таблица 1. Статистические данные анализа давления системы без аккумулятора и с аккумулятором (пиковое давление за цикл, МПа)",
-    table2_caption: "Таблица 2. Коэффициенты, полученные в ходе дисперсионного и корреляционного анализа (модель и эксперимент)",
+    table1_caption: "Статистические данные анализа давления системы без аккумулятора и с аккумулятором (пиковое давление за цикл, МПа)",
+    table2_caption: "Коэффициенты, полученные в ходе дисперсионного и корреляционного анализа (модель и эксперимент)",
     name: "Название",
     without: "Без аккумулятора",
     with: "С аккумулятором",
@@ -537,7 +537,7 @@ static RU: Words = Words {
     f_stat: "F",
     significance_f: "Значимость F",
     peaks_caption: "Пиковое давление по циклам",
-    peak_mpa: "Пик, МПа",
+    peak_mpa: "пик, МПа",
     energy_caption: "Энергия за цикл (с аккумулятором)",
     cycle: "Цикл",
     lift_kj: "Работа подъёма, кДж",
@@ -631,7 +631,7 @@ fn words(lang: Lang) -> &'static Words {
 const CSS: &str = "body{font-family:'DejaVu Sans',Arial,sans-serif;margin:2em auto;max-width:1250px;padding:0 1em;color:#222}\
 h1{font-size:1.6em}h2{margin-top:1.6em;border-bottom:1px solid #ccc}\
 table{border-collapse:collapse;margin:.6em 0;min-width:34em}th,td{border:1px solid #999;padding:.25em .6em}\
-th{background:#eee}td.num{text-align:right;white-space:nowrap;font-variant-numeric:tabular-nums}\
+th{background:#eee}tr th:first-child{text-align:left}td.num{text-align:right;white-space:nowrap;font-variant-numeric:tabular-nums}\
 caption{caption-side:top;text-align:left;font-weight:bold;padding:.3em 0}\
 figure{margin:1.2em 0}img{max-width:100%;height:auto;border:1px solid #ddd}\
 .ok{color:#176b2c}.warning{color:#9a6a00}.alarm{color:#b00020;font-weight:bold}\
@@ -797,22 +797,43 @@ pub fn render(report: &Report) -> String {
         h.push_str("</table>\n");
     }
 
-    // Per-cycle peaks.
+    // Per-cycle peaks: one row per cycle number, one column per run.
     if !report.cycles.is_empty() {
-        let _ = writeln!(
-            h,
-            "<h2 id=\"peaks\">{}</h2>\n<table id=\"peaks-table\">\n<tr><th>{}</th><th>{}</th><th>{}</th><th>{}</th></tr>",
-            w.peaks_caption, w.series, w.run, w.cycle, w.peak_mpa
-        );
+        let mut runs: Vec<(&str, &str)> = Vec::new();
         for c in &report.cycles {
-            let _ = writeln!(
+            if !runs.contains(&(c.run.as_str(), c.series.as_str())) {
+                runs.push((c.run.as_str(), c.series.as_str()));
+            }
+        }
+        let mut numbers: Vec<u32> = report.cycles.iter().map(|c| c.cycle).collect();
+        numbers.sort_unstable();
+        numbers.dedup();
+        let _ = write!(
+            h,
+            "<h2 id=\"peaks\">{}</h2>\n<table id=\"peaks-table\">\n<tr><th>{}</th>",
+            w.peaks_caption, w.cycle
+        );
+        for (run, series) in &runs {
+            let _ = write!(
                 h,
-                "<tr><td>{}</td><td>{}</td><td class=\"num\">{}</td><td class=\"num\">{}</td></tr>",
-                escape(&series_name(lang, &c.series)),
-                escape(&c.run),
-                c.cycle,
-                num(lang, c.peak_mpa, 3)
+                "<th>{}<br>{}, {}</th>",
+                escape(run),
+                escape(&series_name(lang, series)),
+                w.peak_mpa
             );
+        }
+        h.push_str("</tr>\n");
+        for n in numbers {
+            let _ = write!(h, "<tr><th>{n}</th>");
+            for (run, series) in &runs {
+                let cell = report
+                    .cycles
+                    .iter()
+                    .find(|c| c.cycle == n && c.run == *run && c.series == *series)
+                    .map_or(String::new(), |c| num(lang, c.peak_mpa, 3));
+                let _ = write!(h, "<td class=\"num\">{cell}</td>");
+            }
+            h.push_str("</tr>\n");
         }
         h.push_str("</table>\n");
     }

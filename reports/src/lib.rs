@@ -20,6 +20,42 @@
 //! assert_eq!(&png[1..4], b"PNG");
 //! # Ok::<(), hydrobench_reports::Error>(())
 //! ```
+//!
+//! A report: fill a [`Report`] (every field is optional or a list), then write
+//! `index.html` and `summary.json` into one folder.
+//!
+//! ```
+//! use hydrobench_reports::{
+//!     figures, write_report, write_summary, summary_json, Figure, Flag, InputFile, Lang, Report,
+//!     RunMeta, Software,
+//! };
+//!
+//! let dir = tempfile::tempdir().expect("tempdir");
+//! let lang: Lang = "ru".parse()?;
+//! let report = Report {
+//!     lang,
+//!     software: Some(Software::new("hydrobench", "0.1.0")),
+//!     inputs: vec![InputFile::from_bytes("params.toml", b"d_c = 0.11\n")],
+//!     runs: vec![RunMeta {
+//!         name: "with.mcap".into(),
+//!         series: "with".into(),
+//!         cycles: 11,
+//!         metadata: vec![("notes".into(), "<script>alert(1)</script>".into())],
+//!     }],
+//!     flags: vec![Flag::seal_wear(0.52, lang)],
+//!     figures: vec![Figure {
+//!         caption: "Peaks".into(),
+//!         png: figures::peak_boxplots(&[17.0, 18.0, 19.5], &[10.0, 10.5, 11.0], lang)?,
+//!     }],
+//!     ..Report::default()
+//! };
+//! let index = write_report(dir.path(), &report)?;
+//! write_summary(dir.path(), &summary_json(&report)?)?;
+//! let html = std::fs::read_to_string(index).expect("read");
+//! assert!(html.contains("&lt;script&gt;alert(1)&lt;/script&gt;"));
+//! assert!(!html.contains("<script>"));
+//! # Ok::<(), hydrobench_reports::Error>(())
+//! ```
 #![warn(missing_docs)]
 
 pub mod figures;
