@@ -550,7 +550,7 @@ pub fn write_frame(out: &mut Vec<u8>, iface: &str, frame: &Frame, format: LineFo
 pub fn export_format(t_ns: u64, iface: &str, width: usize) -> LineFormat {
     LineFormat {
         sec_width: 10,
-        decimals: if t_ns % 1_000 == 0 { 6 } else { 9 },
+        decimals: if t_ns.is_multiple_of(1_000) { 6 } else { 9 },
         iface_pad: width.saturating_sub(iface.len()).min(255) as u8,
     }
 }

@@ -190,7 +190,7 @@ fn parse_duration_ns(text: &str) -> Result<u64> {
     let n: f64 = num
         .parse()
         .with_context(|| format!("--rotate-duration {text:?}: expected seconds, e.g. 10m"))?;
-    if !(n > 0.0) {
+    if n.is_nan() || n <= 0.0 {
         bail!("--rotate-duration {text:?}: must be positive");
     }
     Ok((n * mult * 1e9) as u64)

@@ -404,10 +404,10 @@ pub fn read_recording(bytes: &[u8]) -> Result<Recording> {
                             });
                         }
                     }
-                } else if ch.topic == EVENTS_TOPIC {
-                    if let Some(e) = parse_event(header.log_time, data) {
-                        rec.events.push(e);
-                    }
+                } else if ch.topic == EVENTS_TOPIC
+                    && let Some(e) = parse_event(header.log_time, data)
+                {
+                    rec.events.push(e);
                 }
             }
             Item::Attachment {

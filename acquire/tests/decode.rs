@@ -67,7 +67,7 @@ fn big_endian_motorola_pressures() {
 #[test]
 fn angle_offset_degrees_to_radians_and_signed_rate() {
     // Phi 7|16@0+ (0.01,-180): 45 deg = (45 + 180) / 0.01 = 22500 = 0x57E4 -> 57 E4;
-    // delivered in rad: 45 * pi / 180 = 0.7853981633974483
+    // delivered in rad: 45 * pi / 180 = pi / 4 = 0.7853981633974483
     // PhiRate 16|16@1- (0.01,0): -12.5 deg/s = -1250 = 65536 - 1250 = 64286 = 0xFB1E -> 1E FB
     let v = decode(
         &decoder(),
@@ -75,7 +75,7 @@ fn angle_offset_degrees_to_radians_and_signed_rate() {
     );
     let (phi, s) = get(&v, "Phi");
     assert!(
-        close(phi, 0.785_398_163_397_448_3) && s == SampleStatus::Valid,
+        close(phi, std::f64::consts::FRAC_PI_4) && s == SampleStatus::Valid,
         "{phi}"
     );
     assert!(close(get(&v, "PhiRate").0, -12.5));
