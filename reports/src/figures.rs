@@ -17,9 +17,9 @@ use hydrobench_model::trace::Trace;
 
 type DrawResult<T> = std::result::Result<T, Box<dyn std::error::Error>>;
 
-/// Size of single-panel figures [px].
+/// Size of single-panel figures \[px\].
 const SIZE: (u32, u32) = (1200, 720);
-/// Size of the two-panel design-sweep figure [px].
+/// Size of the two-panel design-sweep figure \[px\].
 const SWEEP_SIZE: (u32, u32) = (1600, 720);
 
 const TITLE_PX: u32 = 30;
@@ -38,7 +38,7 @@ const PALETTE: [RGBColor; 6] = [BLUE, RED, GREEN, ORANGE, RGBColor(130, 60, 170)
 /// A curve: `y` sampled at `x`, both the same length.
 #[derive(Debug, Clone, Copy)]
 pub struct Xy<'a> {
-    /// Abscissae (usually time [s]).
+    /// Abscissae (usually time \[s\]).
     pub x: &'a [f64],
     /// Ordinates (in the unit of the figure's y axis).
     pub y: &'a [f64],
@@ -78,20 +78,20 @@ pub enum PhaseKind {
 /// A phase of a cycle: `[t_start_s, t_end_s]` of kind `kind`.
 #[derive(Debug, Clone, Copy, PartialEq)]
 pub struct Phase {
-    /// Start [s].
+    /// Start \[s\].
     pub t_start_s: f64,
-    /// End [s].
+    /// End \[s\].
     pub t_end_s: f64,
     /// Lift, lower or hold.
     pub kind: PhaseKind,
 }
 
-/// A marked peak: the value `p_mpa` [MPa] at time `t_s` [s].
+/// A marked peak: the value `p_mpa` \[MPa\] at time `t_s` \[s\].
 #[derive(Debug, Clone, Copy, PartialEq)]
 pub struct Peak {
-    /// Time of the peak [s].
+    /// Time of the peak \[s\].
     pub t_s: f64,
-    /// Pressure at the peak [MPa].
+    /// Pressure at the peak \[MPa\].
     pub p_mpa: f64,
 }
 
@@ -100,11 +100,11 @@ pub struct Peak {
 pub struct RunPlot<'a> {
     /// Run name shown in the title (a file name, for instance). Drawn as pixels, not markup.
     pub name: &'a str,
-    /// Time [s].
+    /// Time \[s\].
     pub t_s: &'a [f64],
-    /// Piston-side line pressure p [MPa], same length as `t_s`.
+    /// Piston-side line pressure p \[MPa\], same length as `t_s`.
     pub p_piston_mpa: &'a [f64],
-    /// Accumulator pressure P_A [MPa], same length as `t_s`, if recorded.
+    /// Accumulator pressure P_A \[MPa\], same length as `t_s`, if recorded.
     pub p_accumulator_mpa: Option<&'a [f64]>,
     /// Cycle phases to shade.
     pub phases: &'a [Phase],
@@ -115,13 +115,13 @@ pub struct RunPlot<'a> {
 /// One point of the design sweep for [`design_sweep`].
 #[derive(Debug, Clone, Copy, PartialEq, serde::Serialize, serde::Deserialize)]
 pub struct SweepPoint {
-    /// Accumulator volume V0 [L].
+    /// Accumulator volume V0 \[L\].
     pub v0_l: f64,
-    /// Precharge pressure P0 [MPa].
+    /// Precharge pressure P0 \[MPa\].
     pub p0_mpa: f64,
-    /// Peak piston-side pressure of the simulated cycle [MPa].
+    /// Peak piston-side pressure of the simulated cycle \[MPa\].
     pub peak_mpa: f64,
-    /// Energy returned by the accumulator per cycle [J].
+    /// Energy returned by the accumulator per cycle \[J\].
     pub recovered_j: f64,
 }
 
@@ -187,7 +187,7 @@ pub fn linear_fit(x: &[f64], y: &[f64]) -> Result<LinearFit> {
 // ----------------------------------------------------------------------------------------
 // Model figures (paper, Figs. 3-5)
 
-/// The paper's Fig. 3: sin β of the boom cylinder against the boom angle φ [rad] (eq. 3).
+/// The paper's Fig. 3: sin β of the boom cylinder against the boom angle φ \[rad\] (eq. 3).
 pub fn sin_beta_vs_phi(phi_rad: &[f64], sin_beta: &[f64], lang: Lang) -> Result<Vec<u8>> {
     let tx = text(lang);
     let chart = LineChart {
@@ -202,7 +202,7 @@ pub fn sin_beta_vs_phi(phi_rad: &[f64], sin_beta: &[f64], lang: Lang) -> Result<
     chart.render(SIZE, lang)
 }
 
-/// The paper's Fig. 4: boom angle φ [rad] over time [s].
+/// The paper's Fig. 4: boom angle φ \[rad\] over time \[s\].
 pub fn phi_vs_time(t_s: &[f64], phi_rad: &[f64], lang: Lang) -> Result<Vec<u8>> {
     let tx = text(lang);
     let chart = LineChart {
@@ -217,8 +217,8 @@ pub fn phi_vs_time(t_s: &[f64], phi_rad: &[f64], lang: Lang) -> Result<Vec<u8>> 
     chart.render(SIZE, lang)
 }
 
-/// The paper's Fig. 5: piston-side pressure p(t) [MPa] without and with the accumulator,
-/// optionally with the accumulator pressure P_A(t) [MPa] of the run with it.
+/// The paper's Fig. 5: piston-side pressure p(t) \[MPa\] without and with the accumulator,
+/// optionally with the accumulator pressure P_A(t) \[MPa\] of the run with it.
 pub fn pressure_with_without(
     without: Xy<'_>,
     with: Xy<'_>,
@@ -247,7 +247,7 @@ pub fn pressure_with_without(
 // ----------------------------------------------------------------------------------------
 // Recording figures
 
-/// Pressure traces of one run: piston side and accumulator [MPa] over time [s], the cycle
+/// Pressure traces of one run: piston side and accumulator \[MPa\] over time \[s\], the cycle
 /// phases shaded (lift, lower, hold) and the per-cycle peaks marked.
 pub fn run_pressures(run: &RunPlot<'_>, lang: Lang) -> Result<Vec<u8>> {
     let tx = text(lang);
@@ -284,7 +284,7 @@ pub fn run_pressures(run: &RunPlot<'_>, lang: Lang) -> Result<Vec<u8>> {
     chart.render(SIZE, lang)
 }
 
-/// Per-cycle peaks [MPa] of the series without and with the accumulator as box plots
+/// Per-cycle peaks \[MPa\] of the series without and with the accumulator as box plots
 /// (Table 1 as a picture): box from the first to the third quartile (Excel QUARTILE.INC),
 /// median line, whiskers to the minimum and maximum, mean as a diamond, every cycle's peak
 /// as a dot.
@@ -369,7 +369,7 @@ pub fn peak_boxplots(without_mpa: &[f64], with_mpa: &[f64], lang: Lang) -> Resul
     })
 }
 
-/// Energy per cycle [J in, kJ drawn] as grouped bars: the hydraulic work of the lift, the
+/// Energy per cycle \[J in, kJ drawn\] as grouped bars: the hydraulic work of the lift, the
 /// energy stored in the accumulator when lowering and the energy it returned on the lift.
 pub fn energy_per_cycle(cycles: &[crate::CycleEnergy], lang: Lang) -> Result<Vec<u8>> {
     let what = "energy per cycle";
@@ -450,7 +450,7 @@ pub fn energy_per_cycle(cycles: &[crate::CycleEnergy], lang: Lang) -> Result<Vec
 // ----------------------------------------------------------------------------------------
 // Model vs experiment
 
-/// Model and experiment piston-side pressure [MPa] over time [s], overlaid.
+/// Model and experiment piston-side pressure \[MPa\] over time \[s\], overlaid.
 pub fn model_vs_experiment(model: Xy<'_>, experiment: Xy<'_>, lang: Lang) -> Result<Vec<u8>> {
     let tx = text(lang);
     let chart = LineChart {
@@ -467,7 +467,7 @@ pub fn model_vs_experiment(model: Xy<'_>, experiment: Xy<'_>, lang: Lang) -> Res
     chart.render(SIZE, lang)
 }
 
-/// Per-cycle peaks, model against experiment [MPa], with the least-squares line
+/// Per-cycle peaks, model against experiment \[MPa\], with the least-squares line
 /// ([`linear_fit`]), its R² and the line model = experiment (Table 2 as a picture).
 pub fn regression_scatter(
     experiment_mpa: &[f64],
@@ -520,8 +520,8 @@ pub fn regression_scatter(
     })
 }
 
-/// The design sweep: peak pressure [MPa] (left) and recovered energy [kJ] (right) over the
-/// accumulator volume V0 [L], one line per precharge P0 [MPa].
+/// The design sweep: peak pressure \[MPa\] (left) and recovered energy \[kJ\] (right) over the
+/// accumulator volume V0 \[L\], one line per precharge P0 \[MPa\].
 pub fn design_sweep(points: &[SweepPoint], lang: Lang) -> Result<Vec<u8>> {
     let what = "design sweep";
     let tx = text(lang);

@@ -54,7 +54,7 @@ pub struct DescriptiveStats {
     pub confidence_level_95: Option<f64>,
 }
 
-/// The paper's Table 1: the statistics of the per-cycle peak pressure [MPa] of both series.
+/// The paper's Table 1: the statistics of the per-cycle peak pressure \[MPa\] of both series.
 #[derive(Debug, Clone, PartialEq, serde::Serialize, serde::Deserialize)]
 pub struct Table1 {
     /// Series without the accumulator.
@@ -84,16 +84,16 @@ pub struct Table2 {
     pub significance_f: Option<f64>,
 }
 
-/// Energies of one cycle [J].
+/// Energies of one cycle \[J\].
 #[derive(Debug, Clone, Copy, PartialEq, serde::Serialize, serde::Deserialize)]
 pub struct CycleEnergy {
     /// Cycle number (1-based, as the analysis numbers them).
     pub cycle: u32,
-    /// Hydraulic work delivered to the boom cylinder during the lift [J].
+    /// Hydraulic work delivered to the boom cylinder during the lift \[J\].
     pub lift_j: f64,
-    /// Energy stored in the accumulator while lowering [J].
+    /// Energy stored in the accumulator while lowering \[J\].
     pub stored_j: f64,
-    /// Energy the accumulator returned during the lift [J].
+    /// Energy the accumulator returned during the lift \[J\].
     pub returned_j: f64,
 }
 
@@ -106,7 +106,7 @@ pub struct CycleRow {
     pub run: String,
     /// Cycle number (1-based within its run).
     pub cycle: u32,
-    /// Peak piston-side pressure [MPa].
+    /// Peak piston-side pressure \[MPa\].
     pub peak_mpa: f64,
 }
 
@@ -138,7 +138,7 @@ pub struct Flag {
 }
 
 /// Limit of the logarithmic decrement of pressure oscillations below which the seals are
-/// worn out and the cylinder goes to repair (paper, introduction, ref. [1]).
+/// worn out and the cylinder goes to repair (paper, introduction, ref. \[1\]).
 pub const SEAL_WEAR_LOG_DECREMENT: f64 = 0.533;
 
 impl Flag {
@@ -186,7 +186,7 @@ impl Flag {
         }
     }
 
-    /// Peak pressure against the relief-valve setting [MPa]: alarm when the peak reaches it
+    /// Peak pressure against the relief-valve setting \[MPa\]: alarm when the peak reaches it
     /// (the relief valve then turns the flow's energy into heat).
     pub fn relief_valve(peak_mpa: f64, relief_mpa: f64, lang: Lang) -> Flag {
         let over = peak_mpa >= relief_mpa;

@@ -34,7 +34,7 @@ impl Software {
 pub struct InputFile {
     /// The path as the user gave it (shown escaped).
     pub path: String,
-    /// Size [bytes].
+    /// Size \[bytes\].
     pub bytes: u64,
     /// SHA-256 of the content, 64 lowercase hex digits.
     pub sha256: String,
