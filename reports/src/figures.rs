@@ -112,6 +112,31 @@ pub struct RunPlot<'a> {
     pub peaks: &'a [Peak],
 }
 
+impl<'a> RunPlot<'a> {
+    /// A run from a trace of the shared schema: its [`P_PISTON_MPA`] column (required) and
+    /// [`P_ACCUMULATOR_MPA`] column (if present) over [`T_S`].
+    ///
+    /// [`P_PISTON_MPA`]: hydrobench_model::trace::P_PISTON_MPA
+    /// [`P_ACCUMULATOR_MPA`]: hydrobench_model::trace::P_ACCUMULATOR_MPA
+    /// [`T_S`]: hydrobench_model::trace::T_S
+    pub fn from_trace(
+        name: &'a str,
+        trace: &'a Trace,
+        phases: &'a [Phase],
+        peaks: &'a [Peak],
+    ) -> Result<Self> {
+        let piston = Xy::from_trace(trace, hydrobench_model::trace::P_PISTON_MPA)?;
+        Ok(RunPlot {
+            name,
+            t_s: piston.x,
+            p_piston_mpa: piston.y,
+            p_accumulator_mpa: trace.column(hydrobench_model::trace::P_ACCUMULATOR_MPA),
+            phases,
+            peaks,
+        })
+    }
+}
+
 /// One point of the design sweep for [`design_sweep`].
 #[derive(Debug, Clone, Copy, PartialEq, serde::Serialize, serde::Deserialize)]
 pub struct SweepPoint {

@@ -159,3 +159,18 @@ fn trace_column_missing_is_named() {
     let err = Xy::from_trace(&trace, hydrobench_model::trace::P_PISTON_MPA).expect_err("must fail");
     assert!(err.to_string().contains("p_piston_mpa"), "{err}");
 }
+
+#[test]
+fn run_plot_from_a_trace_uses_the_schema_columns() {
+    use hydrobench_model::trace::{P_ACCUMULATOR_MPA, P_PISTON_MPA, Trace};
+    let mut trace = Trace::new(vec![0.0, 0.5, 1.0]);
+    trace.set_column(P_PISTON_MPA, vec![10.0, 18.0, 12.0]);
+    let plot = RunPlot::from_trace("a.mcap", &trace, &[], &[]).expect("piston column present");
+    assert_eq!(plot.p_piston_mpa, &[10.0, 18.0, 12.0]);
+    assert!(plot.p_accumulator_mpa.is_none());
+    trace.set_column(P_ACCUMULATOR_MPA, vec![9.0, 9.5, 9.2]);
+    let plot = RunPlot::from_trace("a.mcap", &trace, &[], &[]).expect("both columns");
+    assert_eq!(plot.p_accumulator_mpa, Some(&[9.0, 9.5, 9.2][..]));
+    let (w, h, _) = inspect(&figures::run_pressures(&plot, Lang::Ru).expect("draw"));
+    assert_eq!((w, h), (1200, 720));
+}
