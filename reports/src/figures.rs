@@ -484,7 +484,11 @@ pub fn model_vs_experiment(model: Xy<'_>, experiment: Xy<'_>, lang: Lang) -> Res
         x_desc: tx.time_s,
         y_desc: tx.pressure_mpa,
         lines: vec![
-            Line::new(experiment, tx.experiment, GREY),
+            // Wide and light underneath, so the model drawn on top stays visible.
+            Line {
+                width: 5,
+                ..Line::new(experiment, tx.experiment, RGBColor(160, 160, 160))
+            },
             Line::new(model, tx.model, BLUE),
         ],
         ..LineChart::default()
@@ -642,6 +646,7 @@ fn sweep_panel<'a>(
                 xy: Xy::new(x, y),
                 label: label.clone(),
                 color: PALETTE[i % PALETTE.len()],
+                width: 2,
             })
             .collect(),
         markers: true,
@@ -664,6 +669,7 @@ struct Line<'a> {
     xy: Xy<'a>,
     label: String,
     color: RGBColor,
+    width: u32,
 }
 
 impl<'a> Line<'a> {
@@ -672,6 +678,7 @@ impl<'a> Line<'a> {
             xy,
             label: label.to_owned(),
             color,
+            width: 2,
         }
     }
 }
@@ -808,13 +815,13 @@ impl LineChart<'_> {
                 });
         }
         for l in &self.lines {
-            let color = l.color;
+            let (color, width) = (l.color, l.width);
             let mut first = true;
             for seg in segments(l.xy) {
-                let s = chart.draw_series(LineSeries::new(seg, color.stroke_width(2)))?;
+                let s = chart.draw_series(LineSeries::new(seg, color.stroke_width(width)))?;
                 if first {
                     s.label(l.label.as_str()).legend(move |(x, y)| {
-                        PathElement::new(vec![(x, y), (x + 24, y)], color.stroke_width(3))
+                        PathElement::new(vec![(x, y), (x + 24, y)], color.stroke_width(width + 1))
                     });
                     first = false;
                 }
