@@ -80,7 +80,10 @@ impl Trace {
 
     /// The time column [s].
     pub fn t_s(&self) -> &[f64] {
-        self.columns.first().map(|(_, v)| v.as_slice()).unwrap_or(&[])
+        self.columns
+            .first()
+            .map(|(_, v)| v.as_slice())
+            .unwrap_or(&[])
     }
 
     /// All columns in order, time first.
@@ -98,3 +101,63 @@ impl Trace {
         self.len() == 0
     }
 }
+
+/// Boom speed phi' [rad/s] (model only).
+pub const OMEGA_RAD_S: &str = "omega_rad_s";
+/// Pump flow into the piston-side line [L/min] (model only).
+pub const Q_PUMP_LPM: &str = "q_pump_lpm";
+/// Flow from the accumulator through the damper into the line [L/min], negative while the
+/// line charges it (model only).
+pub const Q_ACC_LPM: &str = "q_acc_lpm";
+/// Flow swept by the boom cylinder A r phi' [L/min] (model only).
+pub const Q_CYL_LPM: &str = "q_cyl_lpm";
+/// Flow from the recuperation cylinder into the accumulator [L/min] (model only).
+pub const Q_RECUP_LPM: &str = "q_recup_lpm";
+/// Flow through the relief valve [L/min] (model only).
+pub const Q_RELIEF_LPM: &str = "q_relief_lpm";
+/// sin(beta) of eq. (3) at the current angle (model only; the paper's Fig. 3).
+pub const SIN_BETA: &str = "sin_beta";
+/// Bench cycle number, 1-based (model only).
+pub const CYCLE: &str = "cycle";
+/// Cumulative pump energy into the line [kJ] (model only).
+pub const E_PUMP_KJ: &str = "e_pump_kj";
+/// Cumulative accumulator energy delivered into the line [kJ] (model only).
+pub const E_ACC_KJ: &str = "e_acc_kj";
+/// Cumulative hydraulic energy delivered to the boom cylinder [kJ] (model only).
+pub const E_CYL_KJ: &str = "e_cyl_kj";
+/// Cumulative throttle (damper) loss [kJ] (model only).
+pub const E_THROTTLE_KJ: &str = "e_throttle_kj";
+/// Cumulative energy pumped into the accumulator by the recuperation cylinder [kJ].
+pub const E_RECUP_KJ: &str = "e_recup_kj";
+/// Potential energy of boom and load relative to phi = alpha [kJ] (model only).
+pub const E_POTENTIAL_KJ: &str = "e_potential_kj";
+/// Energy stored in the accumulator relative to empty (P0) [kJ] (model only).
+pub const E_ACC_STORED_KJ: &str = "e_acc_stored_kj";
+
+/// The columns of a simulated trace, in order: time, the stand's roles, then model-only
+/// columns.
+pub const MODEL_COLUMNS: [&str; 23] = [
+    T_S,
+    PHI_RAD,
+    P_PISTON_MPA,
+    P_ROD_MPA,
+    P_ACCUMULATOR_MPA,
+    P_PUMP_MPA,
+    VALVE_PCT,
+    T_OIL_C,
+    OMEGA_RAD_S,
+    Q_PUMP_LPM,
+    Q_ACC_LPM,
+    Q_CYL_LPM,
+    Q_RECUP_LPM,
+    Q_RELIEF_LPM,
+    SIN_BETA,
+    CYCLE,
+    E_PUMP_KJ,
+    E_ACC_KJ,
+    E_CYL_KJ,
+    E_THROTTLE_KJ,
+    E_RECUP_KJ,
+    E_POTENTIAL_KJ,
+    E_ACC_STORED_KJ,
+];

@@ -1,0 +1,125 @@
+//! The crate's one error type.
+
+/// Everything that can go wrong in this crate; messages carry the evidence (key, expected vs
+/// found, time and state of a failed integration).
+#[derive(Debug, thiserror::Error)]
+pub enum Error {
+    /// A TOML document that does not parse (syntax, or a field of the wrong type).
+    #[error("{what}: {message}")]
+    Toml {
+        /// What was being read ("parameters", "scenario").
+        what: &'static str,
+        /// The parser's message (it names line and column).
+        message: String,
+    },
+    /// A parameter key the model needs is not in the file.
+    #[error("parameter {key:?} is missing (expected unit {unit:?}: {meaning})")]
+    MissingKey {
+        /// The key.
+        key: &'static str,
+        /// The unit it must be given in.
+        unit: &'static str,
+        /// What the parameter is.
+        meaning: &'static str,
+    },
+    /// A parameter key the model does not know (a typo would otherwise be ignored silently).
+    #[error("unknown parameter {key:?}; known keys are {known}")]
+    UnknownKey {
+        /// The key found.
+        key: String,
+        /// The known keys, comma-separated.
+        known: String,
+    },
+    /// A parameter given in another unit than the one the model expects.
+    #[error("parameter {key:?} has unit {found:?}, expected {expected:?}")]
+    WrongUnit {
+        /// The key.
+        key: String,
+        /// The unit expected.
+        expected: &'static str,
+        /// The unit found.
+        found: String,
+    },
+    /// A non-physical or out-of-range value.
+    #[error("parameter {key:?} = {value}: {reason}")]
+    BadValue {
+        /// The key (or scenario field).
+        key: String,
+        /// The offending value.
+        value: f64,
+        /// Why it is rejected, with the limit.
+        reason: String,
+    },
+    /// An invalid scenario field.
+    #[error("scenario field {field:?}: {reason}")]
+    Scenario {
+        /// The field.
+        field: String,
+        /// What is wrong, with the value found.
+        reason: String,
+    },
+    /// The paper's explicit scheme blew up: the step is too large.
+    #[error(
+        "the paper's scheme diverged at t = {t_s:.4} s with step h = {h_s:e} s ({state}); \
+         the linearised explicit step is stable for h below {h_stable_s:.2e} s here"
+    )]
+    Diverged {
+        /// Time of detection [s].
+        t_s: f64,
+        /// Step used [s].
+        h_s: f64,
+        /// The offending state.
+        state: String,
+        /// Largest stable step of the linearisation at the last finite state [s].
+        h_stable_s: f64,
+    },
+    /// The adaptive solver could not meet its tolerance.
+    #[error("adaptive solver failed at t = {t_s:.6} s: {reason}")]
+    SolverFailed {
+        /// Time of failure [s].
+        t_s: f64,
+        /// Why (step underflow, singular matrix, too many steps), with numbers.
+        reason: String,
+    },
+    /// A motion that does not reach its target angle within the allowed time.
+    #[error(
+        "{phase} did not reach phi = {target_rad:.4} rad within {max_s} s (phi = {phi_rad:.4} rad at the end)"
+    )]
+    TargetNotReached {
+        /// "lift" or "lower".
+        phase: &'static str,
+        /// The target angle [rad].
+        target_rad: f64,
+        /// The time allowed [s].
+        max_s: f64,
+        /// The angle reached [rad].
+        phi_rad: f64,
+    },
+    /// The boom cylinder left its stroke (the scenario asks for more motion than it has).
+    #[error(
+        "boom cylinder out of stroke at t = {t_s:.3} s: length {s_m:.4} m outside [{min_m}, {max_m}] m (phi = {phi_rad:.4} rad)"
+    )]
+    OutOfStroke {
+        /// Time [s].
+        t_s: f64,
+        /// Cylinder length [m].
+        s_m: f64,
+        /// Shortest length [m].
+        min_m: f64,
+        /// Longest length [m].
+        max_m: f64,
+        /// Boom angle [rad].
+        phi_rad: f64,
+    },
+    /// Reading a file failed.
+    #[error("reading {path}: {source}")]
+    Io {
+        /// The file.
+        path: String,
+        /// The cause.
+        source: std::io::Error,
+    },
+}
+
+/// This crate's result type.
+pub type Result<T> = std::result::Result<T, Error>;

@@ -1,0 +1,781 @@
+//! Scenarios (`data/scenarios/*.toml`) and the runner that turns one into a [`Trace`] and a
+//! [`RunSummary`].
+//!
+//! A scenario is a sequence of *moves*. A move opens the directional valve with a linear
+//! ramp, holds it until the boom reaches its target angle (an event located on the solver's
+//! dense output), closes it with a ramp and dwells. `kind = "lift"` is one lift from rest
+//! (the paper's calculated case), padded with rest to `t_end_s`; `kind = "bench-series"` is
+//! `cycles` times (lower with load, lift), the load of each cycle taken from `loads_kg`.
+//! At the start of each bench cycle the load is exchanged quasi-statically while the boom
+//! is held: the line pressure is set to the holding pressure of the new load (the only
+//! state reset; angle, speed and accumulator pressure carry over).
+
+use std::path::Path;
+
+use serde::{Deserialize, Serialize};
+
+use crate::error::{Error, Result};
+use crate::params::Params;
+use crate::solver::{
+    DivergenceLimits, Event, Outcome, Rosenbrock, SolverStats, Step, paper_scheme,
+};
+use crate::system::{
+    Dynamics, E_ACC, E_CYL, E_FRICTION, E_LEAK, E_PUMP, E_RECUP, E_RELIEF, E_THROTTLE, E_VALVE, N,
+    NE, OMEGA, P, PA, PHI, Valve,
+};
+use crate::trace::{self, Trace};
+
+/// Pa per MPa.
+const MPA: f64 = 1e6;
+/// m^3/s per L/min.
+const LPM: f64 = 1e-3 / 60.0;
+
+/// The bench scenario shipped with the crate.
+pub const BENCH_SERIES_TOML: &str = include_str!("../../data/scenarios/bench-series.toml");
+/// The paper's calculated case shipped with the crate.
+pub const PAPER_LIFT_TOML: &str = include_str!("../../data/scenarios/paper-lift.toml");
+
+/// What a scenario does.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Deserialize, Serialize)]
+#[serde(rename_all = "kebab-case")]
+pub enum Kind {
+    /// One lift from rest to `phi_top_rad`, then rest until `t_end_s`.
+    Lift,
+    /// `cycles` x (lower to `phi_bottom_rad`, lift to `phi_top_rad`).
+    BenchSeries,
+}
+
+/// A scenario file.
+#[derive(Debug, Clone, PartialEq, Deserialize, Serialize)]
+#[serde(deny_unknown_fields)]
+pub struct Scenario {
+    /// Short name.
+    pub name: String,
+    /// What it models.
+    pub description: String,
+    /// Lift or bench series.
+    pub kind: Kind,
+    /// Oil temperature written to the trace [°C] (constant: the model is isothermal).
+    pub t_oil_c: f64,
+    /// Sampling interval of the trace [s].
+    pub output_dt_s: f64,
+    /// Duration of each valve ramp (opening and closing) [s].
+    pub ramp_s: f64,
+    /// Rest before the first move and after every move [s].
+    pub dwell_s: f64,
+    /// Valve opening when lifting [%] (0..100).
+    pub valve_lift_pct: f64,
+    /// Valve opening when lowering [%] (0..100, magnitude).
+    pub valve_lower_pct: f64,
+    /// Boom angle at the start [rad].
+    pub phi_start_rad: f64,
+    /// Angle at which the lift valve starts closing [rad].
+    pub phi_top_rad: f64,
+    /// Angle at which the lowering valve starts closing [rad] (bench series).
+    pub phi_bottom_rad: f64,
+    /// Accumulator pressure at the start [MPa] (with the accumulator).
+    pub p_accumulator_start_mpa: f64,
+    /// End of the run [s] (lift: rest is added up to this time).
+    pub t_end_s: f64,
+    /// Number of bench cycles.
+    pub cycles: usize,
+    /// Load in the grab per cycle [kg] (bench series: one per cycle; lift: empty = the
+    /// parameter file's G_logs, J_logs, or one value).
+    pub loads_kg: Vec<f64>,
+    /// Longest time a move may hold the valve open before it is an error [s].
+    pub max_move_s: f64,
+}
+
+impl Scenario {
+    /// Reads and validates a scenario file.
+    pub fn load(path: &Path) -> Result<Scenario> {
+        let text = std::fs::read_to_string(path).map_err(|source| Error::Io {
+            path: path.display().to_string(),
+            source,
+        })?;
+        Scenario::from_toml_str(&text)
+    }
+
+    /// Parses and validates a scenario document.
+    pub fn from_toml_str(text: &str) -> Result<Scenario> {
+        let s: Scenario = toml::from_str(text).map_err(|e| Error::Toml {
+            what: "scenario",
+            message: e.to_string(),
+        })?;
+        s.validate()?;
+        Ok(s)
+    }
+
+    /// The paper's calculated case (`data/scenarios/paper-lift.toml`).
+    pub fn paper_lift() -> Result<Scenario> {
+        Scenario::from_toml_str(PAPER_LIFT_TOML)
+    }
+
+    /// The bench series (`data/scenarios/bench-series.toml`).
+    pub fn bench_series() -> Result<Scenario> {
+        Scenario::from_toml_str(BENCH_SERIES_TOML)
+    }
+
+    fn validate(&self) -> Result<()> {
+        let field = |f: &str, reason: String| Error::Scenario {
+            field: f.to_owned(),
+            reason,
+        };
+        let positive = [
+            ("output_dt_s", self.output_dt_s),
+            ("ramp_s", self.ramp_s),
+            ("t_end_s", self.t_end_s),
+            ("max_move_s", self.max_move_s),
+            ("p_accumulator_start_mpa", self.p_accumulator_start_mpa),
+        ];
+        for (name, v) in positive {
+            if !(v.is_finite() && v > 0.0) {
+                return Err(field(name, format!("must be positive, found {v}")));
+            }
+        }
+        if !(self.dwell_s.is_finite() && self.dwell_s >= 0.0) {
+            return Err(field(
+                "dwell_s",
+                format!("must not be negative, found {}", self.dwell_s),
+            ));
+        }
+        for (name, v) in [
+            ("valve_lift_pct", self.valve_lift_pct),
+            ("valve_lower_pct", self.valve_lower_pct),
+        ] {
+            if !(v > 0.0 && v <= 100.0) {
+                return Err(field(name, format!("must lie in (0, 100] %, found {v}")));
+            }
+        }
+        if self.kind == Kind::Lift && self.phi_top_rad <= self.phi_start_rad {
+            return Err(field(
+                "phi_top_rad",
+                format!(
+                    "must be above phi_start_rad = {}, found {}",
+                    self.phi_start_rad, self.phi_top_rad
+                ),
+            ));
+        }
+        if let Some(m) = self.loads_kg.iter().find(|m| !(m.is_finite() && **m > 0.0)) {
+            return Err(field(
+                "loads_kg",
+                format!("masses must be positive, found {m}"),
+            ));
+        }
+        match self.kind {
+            Kind::BenchSeries => {
+                if self.cycles == 0 {
+                    return Err(field("cycles", "must be at least 1".into()));
+                }
+                if self.loads_kg.len() != self.cycles {
+                    return Err(field(
+                        "loads_kg",
+                        format!(
+                            "needs one load per cycle: {} cycles, {} loads",
+                            self.cycles,
+                            self.loads_kg.len()
+                        ),
+                    ));
+                }
+                if self.phi_bottom_rad >= self.phi_top_rad {
+                    return Err(field(
+                        "phi_bottom_rad",
+                        format!(
+                            "must be below phi_top_rad = {}, found {}",
+                            self.phi_top_rad, self.phi_bottom_rad
+                        ),
+                    ));
+                }
+            }
+            Kind::Lift => {
+                if self.loads_kg.len() > 1 {
+                    return Err(field(
+                        "loads_kg",
+                        format!(
+                            "a lift takes at most one load, found {}",
+                            self.loads_kg.len()
+                        ),
+                    ));
+                }
+            }
+        }
+        Ok(())
+    }
+}
+
+/// Which integrator to use.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub enum SolverChoice {
+    /// The adaptive Rosenbrock method with relative tolerance `rtol`.
+    Adaptive {
+        /// Relative tolerance (absolute tolerances are `rtol` times the states' scales).
+        rtol: f64,
+    },
+    /// The paper's explicit scheme with step `h` [s].
+    Paper {
+        /// Grid step [s].
+        h: f64,
+    },
+}
+
+impl Default for SolverChoice {
+    fn default() -> Self {
+        SolverChoice::Adaptive { rtol: 1e-6 }
+    }
+}
+
+/// Energies of one stretch of a run [kJ] (the `E_*` integrals of [`crate::system`] plus the
+/// change of the stored energies).
+#[derive(Debug, Clone, Copy, PartialEq, Default, Serialize)]
+pub struct Energies {
+    /// Pump energy into the line.
+    pub pump_kj: f64,
+    /// Accumulator energy delivered into the line (negative when the line charged it).
+    pub accumulator_kj: f64,
+    /// Hydraulic energy delivered to the boom cylinder.
+    pub cylinder_kj: f64,
+    /// Throttle (damper) loss.
+    pub throttle_kj: f64,
+    /// Leakage loss.
+    pub leakage_kj: f64,
+    /// Relief valve loss.
+    pub relief_kj: f64,
+    /// Directional valve loss while lowering.
+    pub valve_kj: f64,
+    /// Energy pumped into the accumulator by the recuperation cylinder.
+    pub recuperated_kj: f64,
+    /// Friction loss.
+    pub friction_kj: f64,
+    /// Change of potential energy.
+    pub d_potential_kj: f64,
+    /// Change of kinetic energy.
+    pub d_kinetic_kj: f64,
+    /// Change of the energy stored by compressing the line.
+    pub d_line_kj: f64,
+    /// Change of the energy stored in the accumulator.
+    pub d_accumulator_kj: f64,
+}
+
+impl Energies {
+    fn between(
+        dynamics: &Dynamics,
+        y0: &[f64; N],
+        z0: &[f64; NE],
+        y1: &[f64; N],
+        z1: &[f64; NE],
+    ) -> Energies {
+        let d = |i: usize| (z1[i] - z0[i]) / 1e3;
+        let s0 = dynamics.stored_energy(y0);
+        let s1 = dynamics.stored_energy(y1);
+        let ds = |i: usize| (s1[i] - s0[i]) / 1e3;
+        Energies {
+            pump_kj: d(E_PUMP),
+            accumulator_kj: d(E_ACC),
+            cylinder_kj: d(E_CYL),
+            throttle_kj: d(E_THROTTLE),
+            leakage_kj: d(E_LEAK),
+            relief_kj: d(E_RELIEF),
+            valve_kj: d(E_VALVE),
+            recuperated_kj: d(E_RECUP),
+            friction_kj: d(E_FRICTION),
+            d_potential_kj: ds(0),
+            d_kinetic_kj: ds(1),
+            d_line_kj: ds(2),
+            d_accumulator_kj: ds(3),
+        }
+    }
+
+    fn add(&mut self, o: &Energies) {
+        self.pump_kj += o.pump_kj;
+        self.accumulator_kj += o.accumulator_kj;
+        self.cylinder_kj += o.cylinder_kj;
+        self.throttle_kj += o.throttle_kj;
+        self.leakage_kj += o.leakage_kj;
+        self.relief_kj += o.relief_kj;
+        self.valve_kj += o.valve_kj;
+        self.recuperated_kj += o.recuperated_kj;
+        self.friction_kj += o.friction_kj;
+        self.d_potential_kj += o.d_potential_kj;
+        self.d_kinetic_kj += o.d_kinetic_kj;
+        self.d_line_kj += o.d_line_kj;
+        self.d_accumulator_kj += o.d_accumulator_kj;
+    }
+
+    /// Energy released by the accumulator: -(change of stored energy) [kJ].
+    pub fn accumulator_released_kj(&self) -> f64 {
+        -self.d_accumulator_kj
+    }
+
+    /// Residual of the energy balance, pump + accumulator released = potential gained +
+    /// throttle, leakage, relief, valve and friction losses + change of kinetic and line
+    /// energy, relative to pump + |released| + recuperated (the recuperated energy is inside
+    /// the accumulator's change of stored energy).
+    pub fn balance_residual(&self) -> f64 {
+        let lhs = self.pump_kj + self.accumulator_released_kj();
+        let rhs = self.d_potential_kj
+            + self.throttle_kj
+            + self.leakage_kj
+            + self.relief_kj
+            + self.valve_kj
+            + self.friction_kj
+            + self.d_kinetic_kj
+            + self.d_line_kj;
+        let scale =
+            self.pump_kj.abs() + self.accumulator_released_kj().abs() + self.recuperated_kj.abs();
+        if scale == 0.0 {
+            0.0
+        } else {
+            (lhs - rhs) / scale
+        }
+    }
+}
+
+/// One bench cycle (or the one lift of a lift scenario).
+#[derive(Debug, Clone, PartialEq, Serialize)]
+pub struct CycleSummary {
+    /// 1-based cycle number.
+    pub cycle: usize,
+    /// Load in the grab [kg] (NaN when the parameter file's load is used).
+    pub load_kg: f64,
+    /// Start time [s].
+    pub t_start_s: f64,
+    /// Highest piston-side pressure in the cycle [MPa].
+    pub peak_pressure_mpa: f64,
+    /// Highest piston-side pressure during the lift [MPa].
+    pub peak_lift_mpa: f64,
+    /// Time from opening the valve to reaching phi_top [s].
+    pub lift_time_s: f64,
+    /// Accumulator pressure at the start of the lift [MPa].
+    pub p_accumulator_lift_start_mpa: f64,
+    /// Energies during the lift (opening ramp, hold, closing ramp).
+    pub lift: Energies,
+    /// Energies during the whole cycle.
+    pub cycle_energies: Energies,
+}
+
+/// Headline figures of one run.
+#[derive(Debug, Clone, PartialEq, Serialize)]
+pub struct RunSummary {
+    /// True with the accumulator connected.
+    pub accumulator: bool,
+    /// Highest piston-side pressure of the run [MPa].
+    pub peak_pressure_mpa: f64,
+    /// When it occurred [s].
+    pub peak_time_s: f64,
+    /// Accumulator energy delivered into the line during the lifts / hydraulic energy
+    /// delivered to the boom cylinder during the lifts (the definition).
+    pub accumulator_energy_share: f64,
+    /// Energies of the whole run (sums over cycles).
+    pub energies: Energies,
+    /// Energies of all lifts.
+    pub lift_energies: Energies,
+    /// Largest relative energy-balance residual of any cycle.
+    pub max_balance_residual: f64,
+    /// Mean lift time [s].
+    pub mean_lift_time_s: f64,
+    /// Per cycle.
+    pub cycles: Vec<CycleSummary>,
+    /// Solver counters.
+    pub stats: SolverStats,
+}
+
+/// A simulated run: the trace and its summary.
+#[derive(Debug, Clone)]
+pub struct Run {
+    /// The sampled trace (shared schema of [`crate::trace`]).
+    pub trace: Trace,
+    /// Headline figures.
+    pub summary: RunSummary,
+}
+
+/// Scales of the states (for tolerances and finite differences).
+const SCALE: [f64; N] = [1.0, 0.1, 1e7, 1e7];
+
+/// Samples steps onto the output grid and builds the trace.
+struct Recorder {
+    dt: f64,
+    next: usize,
+    rows: Vec<[f64; trace::MODEL_COLUMNS.len()]>,
+    t_oil_c: f64,
+    cycle: f64,
+    peak: (f64, f64),
+    stroke_violation: Option<(f64, f64, f64)>,
+}
+
+impl Recorder {
+    fn take(&mut self, dynamics: &Dynamics, step: &Step<N, NE>) {
+        let p = &dynamics.params;
+        let (t, y) = (step.t1, step.y1);
+        if y[P] > self.peak.0 {
+            self.peak = (y[P], t);
+        }
+        let s = crate::physics::cylinder_length(p.l, p.b1, p.gamma, y[PHI]);
+        if (s < p.s_min || s > p.s_max) && self.stroke_violation.is_none() {
+            self.stroke_violation = Some((t, s, y[PHI]));
+        }
+        loop {
+            let t = self.next as f64 * self.dt;
+            if t > step.t1 + 1e-12 {
+                break;
+            }
+            if t + 1e-12 < step.t0 {
+                self.next += 1;
+                continue;
+            }
+            let (y, z) = step.at(t);
+            let f = dynamics.flows(t, &y);
+            let stored = dynamics.stored_energy(&y);
+            if y[P] > self.peak.0 {
+                self.peak = (y[P], t);
+            }
+            let sin_beta = crate::physics::sin_beta(p.l, p.b1, p.gamma, y[PHI]);
+            self.rows.push([
+                t,
+                y[PHI],
+                y[P] / MPA,
+                f.p_rod / MPA,
+                y[PA] / MPA,
+                f.p_pump / MPA,
+                f.u * 100.0,
+                self.t_oil_c,
+                y[OMEGA],
+                f.q_pump / LPM,
+                f.q_acc / LPM,
+                f.q_cyl / LPM,
+                f.q_recup / LPM,
+                f.q_relief / LPM,
+                sin_beta,
+                self.cycle,
+                z[E_PUMP] / 1e3,
+                z[E_ACC] / 1e3,
+                z[E_CYL] / 1e3,
+                z[E_THROTTLE] / 1e3,
+                z[E_RECUP] / 1e3,
+                stored[0] / 1e3,
+                stored[3] / 1e3,
+            ]);
+            self.next += 1;
+        }
+    }
+
+    fn into_trace(self) -> Trace {
+        let n = self.rows.len();
+        let mut trace = Trace::new(self.rows.iter().map(|r| r[0]).collect());
+        for (c, name) in trace::MODEL_COLUMNS.iter().enumerate().skip(1) {
+            let mut col = Vec::with_capacity(n);
+            col.extend(self.rows.iter().map(|r| r[c]));
+            trace.set_column(name, col);
+        }
+        trace
+    }
+}
+
+/// Runs the scenario's moves with one solver.
+struct Runner<'a> {
+    dynamics: Dynamics,
+    solver: SolverChoice,
+    scenario: &'a Scenario,
+    t: f64,
+    y: [f64; N],
+    z: [f64; NE],
+    h: f64,
+    stats: SolverStats,
+    rec: Recorder,
+}
+
+impl Runner<'_> {
+    /// Integrates over `duration` with `valve`, or until the event; returns true on event.
+    fn segment(
+        &mut self,
+        valve: Valve,
+        duration: f64,
+        event: Option<Event<'_, N>>,
+    ) -> Result<bool> {
+        self.dynamics.valve = valve;
+        let t_end = self.t + duration;
+        let dynamics = &self.dynamics;
+        let rec = &mut self.rec;
+        let mut sink = |s: &Step<N, NE>| rec.take(dynamics, s);
+        let out: Outcome<N, NE> = match self.solver {
+            SolverChoice::Adaptive { rtol } => {
+                let rb = Rosenbrock {
+                    rtol,
+                    atol: SCALE.map(|s| s * rtol),
+                    h_max: 0.05,
+                    max_steps: 2_000_000,
+                    scale: SCALE,
+                };
+                rb.integrate(
+                    &Model(dynamics),
+                    self.t,
+                    self.y,
+                    self.z,
+                    t_end,
+                    self.h,
+                    event,
+                    &mut self.stats,
+                    &mut sink,
+                )?
+            }
+            SolverChoice::Paper { h } => {
+                let n = ((duration / h).round() as usize).max(1);
+                let p = &dynamics.params;
+                let limits = DivergenceLimits {
+                    max_abs: [
+                        std::f64::consts::PI,
+                        20.0,
+                        10.0 * p.p_relief,
+                        10.0 * p.p_relief,
+                    ],
+                };
+                paper_scheme(
+                    &Model(dynamics),
+                    self.t,
+                    self.y,
+                    self.z,
+                    h,
+                    n,
+                    event,
+                    &limits,
+                    &mut self.stats,
+                    &mut sink,
+                )?
+            }
+        };
+        if let Some((t_s, s_m, phi_rad)) = self.rec.stroke_violation {
+            let p = &self.dynamics.params;
+            return Err(Error::OutOfStroke {
+                t_s,
+                s_m,
+                min_m: p.s_min,
+                max_m: p.s_max,
+                phi_rad,
+            });
+        }
+        self.t = out.t;
+        self.y = out.y;
+        self.z = out.z;
+        self.h = out.h_next;
+        Ok(out.event)
+    }
+
+    /// Opens the valve to `u`, holds until `phi` reaches `target` (from below when lifting,
+    /// from above when lowering), closes it. Returns the time from opening to the target.
+    fn mov(&mut self, u: f64, target: f64) -> Result<f64> {
+        let lifting = u > 0.0;
+        let ev_lift = move |y: &[f64; N]| y[PHI] - target;
+        let ev_lower = move |y: &[f64; N]| target - y[PHI];
+        let ev: Event<'_, N> = if lifting { &ev_lift } else { &ev_lower };
+        let ramp = self.scenario.ramp_s;
+        let t_open = self.t;
+        let hit = self.segment(
+            Valve {
+                t0: self.t,
+                t1: self.t + ramp,
+                u0: 0.0,
+                u1: u,
+            },
+            ramp,
+            Some(ev),
+        )?;
+        let mut u_close = u;
+        if hit {
+            u_close = self.dynamics.valve.at(self.t);
+        } else {
+            let max_s = self.scenario.max_move_s;
+            if !self.segment(Valve::constant(u), max_s, Some(ev))? {
+                return Err(Error::TargetNotReached {
+                    phase: if lifting { "lift" } else { "lower" },
+                    target_rad: target,
+                    max_s,
+                    phi_rad: self.y[PHI],
+                });
+            }
+        }
+        let move_time = self.t - t_open;
+        self.segment(
+            Valve {
+                t0: self.t,
+                t1: self.t + ramp,
+                u0: u_close,
+                u1: 0.0,
+            },
+            ramp,
+            None,
+        )?;
+        Ok(move_time)
+    }
+
+    fn dwell(&mut self, duration: f64) -> Result<()> {
+        if duration > 0.0 {
+            self.segment(Valve::constant(0.0), duration, None)?;
+        }
+        Ok(())
+    }
+}
+
+/// Adapter: [`Dynamics`] as an [`crate::solver::Ode`].
+struct Model<'a>(&'a Dynamics);
+
+impl crate::solver::Ode<N, NE> for Model<'_> {
+    fn rhs(&self, t: f64, y: &[f64; N], dy: &mut [f64; N], dz: &mut [f64; NE]) {
+        self.0.rhs(t, y, dy, dz);
+    }
+}
+
+/// Simulates `scenario` with or without the accumulator.
+pub fn run(
+    params: &Params,
+    scenario: &Scenario,
+    accumulator: bool,
+    solver: SolverChoice,
+) -> Result<Run> {
+    if let SolverChoice::Paper { h } = solver
+        && !(h.is_finite() && h > 0.0)
+    {
+        return Err(Error::Scenario {
+            field: "step".into(),
+            reason: format!("must be positive, found {h}"),
+        });
+    }
+    let mut dynamics = Dynamics::new(params, accumulator);
+    let first_load = scenario.loads_kg.first().copied();
+    if let Some(m) = first_load {
+        dynamics.set_load_mass(m);
+    }
+    let phi0 = scenario.phi_start_rad;
+    let y0 = [
+        phi0,
+        0.0,
+        dynamics.holding_pressure(phi0),
+        scenario.p_accumulator_start_mpa * MPA,
+    ];
+    let mut runner = Runner {
+        dynamics,
+        solver,
+        scenario,
+        t: 0.0,
+        y: y0,
+        z: [0.0; NE],
+        h: 1e-4,
+        stats: SolverStats::default(),
+        rec: Recorder {
+            dt: scenario.output_dt_s,
+            next: 0,
+            rows: Vec::new(),
+            t_oil_c: scenario.t_oil_c,
+            cycle: 1.0,
+            peak: (f64::NEG_INFINITY, 0.0),
+            stroke_violation: None,
+        },
+    };
+    let lift_u = scenario.valve_lift_pct / 100.0;
+    let lower_u = -scenario.valve_lower_pct / 100.0;
+    let mut cycles = Vec::new();
+    let n_cycles = match scenario.kind {
+        Kind::Lift => 1,
+        Kind::BenchSeries => scenario.cycles,
+    };
+    for c in 0..n_cycles {
+        let load = scenario.loads_kg.get(c).copied();
+        if c > 0 {
+            if let Some(m) = load {
+                runner.dynamics.set_load_mass(m);
+            }
+            // Quasi-static load exchange while held: the line takes the new holding pressure.
+            runner.y[P] = runner.dynamics.holding_pressure(runner.y[PHI]);
+        }
+        runner.rec.cycle = (c + 1) as f64;
+        let t_start = runner.t;
+        let (y_start, z_start) = (runner.y, runner.z);
+        let peak_before = runner.rec.peak;
+        runner.rec.peak = (f64::NEG_INFINITY, 0.0);
+        runner.dwell(scenario.dwell_s)?;
+        if scenario.kind == Kind::BenchSeries {
+            runner.mov(lower_u, scenario.phi_bottom_rad)?;
+            runner.dwell(scenario.dwell_s)?;
+        }
+        let (y_lift, z_lift) = (runner.y, runner.z);
+        let lift_peak_before = runner.rec.peak;
+        runner.rec.peak = (f64::NEG_INFINITY, 0.0);
+        let lift_time = runner.mov(lift_u, scenario.phi_top_rad)?;
+        let lift_peak = runner.rec.peak;
+        let lift = Energies::between(&runner.dynamics, &y_lift, &z_lift, &runner.y, &runner.z);
+        let rest = match scenario.kind {
+            Kind::Lift => (scenario.t_end_s - runner.t).max(scenario.dwell_s),
+            Kind::BenchSeries => scenario.dwell_s,
+        };
+        runner.dwell(rest)?;
+        let cycle_peak = [lift_peak_before, lift_peak, runner.rec.peak]
+            .into_iter()
+            .fold(
+                (f64::NEG_INFINITY, 0.0),
+                |a, b| if b.0 > a.0 { b } else { a },
+            );
+        runner.rec.peak = if cycle_peak.0 > peak_before.0 {
+            cycle_peak
+        } else {
+            peak_before
+        };
+        cycles.push((
+            CycleSummary {
+                cycle: c + 1,
+                load_kg: load.unwrap_or(f64::NAN),
+                t_start_s: t_start,
+                peak_pressure_mpa: cycle_peak.0 / MPA,
+                peak_lift_mpa: lift_peak.0 / MPA,
+                lift_time_s: lift_time,
+                p_accumulator_lift_start_mpa: y_lift[PA] / MPA,
+                lift,
+                cycle_energies: Energies::between(
+                    &runner.dynamics,
+                    &y_start,
+                    &z_start,
+                    &runner.y,
+                    &runner.z,
+                ),
+            },
+            cycle_peak,
+        ));
+    }
+    let (peak, peak_time) =
+        cycles
+            .iter()
+            .map(|(_, p)| *p)
+            .fold(
+                (f64::NEG_INFINITY, 0.0),
+                |a, b| if b.0 > a.0 { b } else { a },
+            );
+    let mut energies = Energies::default();
+    let mut lift_energies = Energies::default();
+    let mut max_residual: f64 = 0.0;
+    let mut lift_time_sum = 0.0;
+    for (c, _) in &cycles {
+        energies.add(&c.cycle_energies);
+        lift_energies.add(&c.lift);
+        max_residual = max_residual.max(c.cycle_energies.balance_residual().abs());
+        lift_time_sum += c.lift_time_s;
+    }
+    let share = if lift_energies.cylinder_kj > 0.0 {
+        lift_energies.accumulator_kj / lift_energies.cylinder_kj
+    } else {
+        0.0
+    };
+    let cycles: Vec<CycleSummary> = cycles.into_iter().map(|(c, _)| c).collect();
+    let summary = RunSummary {
+        accumulator,
+        peak_pressure_mpa: peak / MPA,
+        peak_time_s: peak_time,
+        accumulator_energy_share: share,
+        energies,
+        lift_energies,
+        max_balance_residual: max_residual,
+        mean_lift_time_s: lift_time_sum / cycles.len() as f64,
+        cycles,
+        stats: runner.stats,
+    };
+    Ok(Run {
+        trace: runner.rec.into_trace(),
+        summary,
+    })
+}
