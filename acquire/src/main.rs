@@ -588,8 +588,7 @@ fn info(a: InfoArgs) -> Result<ExitCode> {
             "attachments": rec.attachments.iter().map(|x| serde_json::json!({
                 "name": x.name, "media_type": x.media_type, "bytes": x.data.len()})).collect::<Vec<_>>(),
         });
-        println!("{}", serde_json::to_string_pretty(&j)?);
-        return Ok(ExitCode::SUCCESS);
+        return print_out(&format!("{}\n", serde_json::to_string_pretty(&j)?));
     }
     let mut o = String::new();
     use std::fmt::Write as _;
@@ -641,8 +640,16 @@ fn info(a: InfoArgs) -> Result<ExitCode> {
             x.data.len()
         );
     }
-    print!("{o}");
-    Ok(ExitCode::SUCCESS)
+    print_out(&o)
+}
+
+/// Writes to stdout; a closed pipe (`info | head`) is not an error.
+fn print_out(text: &str) -> Result<ExitCode> {
+    let mut out = std::io::stdout().lock();
+    match out.write_all(text.as_bytes()).and_then(|()| out.flush()) {
+        Err(e) if e.kind() != std::io::ErrorKind::BrokenPipe => Err(e).context("writing to stdout"),
+        _ => Ok(ExitCode::SUCCESS),
+    }
 }
 
 fn recover(a: RecoverArgs) -> Result<ExitCode> {

@@ -284,6 +284,7 @@ pub struct McapSink<W: Write + Seek> {
     seq: u32,
     buf: Vec<u8>,
     samples: Vec<Sample>,
+    floats: ryu::Buffer,
     last_flush_t: Option<u64>,
     last_flush_wall: Instant,
     counters: Counters,
@@ -382,6 +383,7 @@ impl<W: Write + Seek> McapSink<W> {
             seq: 0,
             buf: Vec::with_capacity(512),
             samples: Vec::with_capacity(64),
+            floats: ryu::Buffer::new(),
             last_flush_t: None,
             last_flush_wall: Instant::now(),
             counters: Counters::default(),
@@ -478,14 +480,22 @@ impl<W: Write + Seek> McapSink<W> {
             }
             let name = &signals[usize::from(s.signal)].name;
             if s.status == SampleStatus::Valid {
-                let _ = write!(self.buf, "\"{name}\":{}", s.value);
+                // ryu: shortest round-trip text, ~5x faster than `{}` for f64; valid JSON
+                // because only finite values are Valid.
+                self.buf.push(b'"');
+                self.buf.extend_from_slice(name.as_bytes());
+                self.buf.extend_from_slice(b"\":");
+                self.buf
+                    .extend_from_slice(self.floats.format_finite(s.value).as_bytes());
                 if let Some(r) = s.role
                     && let Some(i) = Role::ALL.iter().position(|x| *x == r)
                 {
                     self.latest[i] = Some(s.value);
                 }
             } else {
-                let _ = write!(self.buf, "\"{name}\":null");
+                self.buf.push(b'"');
+                self.buf.extend_from_slice(name.as_bytes());
+                self.buf.extend_from_slice(b"\":null");
             }
         }
         if self.samples.iter().any(|s| s.status != SampleStatus::Valid) {
