@@ -88,7 +88,8 @@ def exported(s: Scenario, mcap: Path) -> list[canlog.Frame]:
     """The frames of a recording as `hydrobench-acquire export --candump` writes them."""
     out = mcap.with_suffix(".export.log")
     r = acquire("export", str(mcap), "--candump", str(out), check=False)
-    if not s.check(r.returncode == 0, f"export {mcap.name} exit {r.returncode} {r.stderr[-300:]}"):
+    if not s.check(r.returncode == 0, f"export {mcap.name} exit {r.returncode}"
+                   + (f": {r.stderr[-300:].strip()}" if r.returncode else "")):
         return []
     return canlog.read(out)
 
@@ -96,40 +97,10 @@ def exported(s: Scenario, mcap: Path) -> list[canlog.Frame]:
 def info(s: Scenario, mcap: Path) -> dict:
     """`hydrobench-acquire info --json` of a recording ({} and a FAIL when it fails)."""
     r = acquire("info", str(mcap), "--json", check=False)
-    if not s.check(r.returncode == 0, f"info {mcap.name} exit {r.returncode} {r.stderr[-300:]}"):
+    if not s.check(r.returncode == 0, f"info {mcap.name} exit {r.returncode}"
+                   + (f": {r.stderr[-300:].strip()}" if r.returncode else "")):
         return {}
     return json.loads(r.stdout)
-
-
-def find_number(obj, *names: str):
-    """The first number under a key whose name (case-insensitive, '-'/' ' as '_') is one of
-    `names`, searching nested dicts/lists depth-first; JSON strings holding JSON are opened."""
-    want = {n.lower() for n in names}
-    if isinstance(obj, str):
-        try:
-            obj = json.loads(obj)
-        except ValueError:
-            return None
-    if isinstance(obj, dict):
-        for k, v in obj.items():
-            if k.lower().replace("-", "_").replace(" ", "_") in want:
-                if isinstance(v, (int, float)) and not isinstance(v, bool):
-                    return v
-                if isinstance(v, str):
-                    try:
-                        return float(v)
-                    except ValueError:
-                        pass
-        for v in obj.values():
-            found = find_number(v, *names)
-            if found is not None:
-                return found
-    if isinstance(obj, list):
-        for v in obj:
-            found = find_number(v, *names)
-            if found is not None:
-                return found
-    return None
 
 
 @dataclass
@@ -251,12 +222,22 @@ def recorder_exit(s: Scenario, name: str = "acquire") -> None:
 
 
 def counters(s: Scenario, mcap: Path) -> dict:
-    """The final `acquisition` counters: the metadata record (python reader) merged with
-    `info --json` (the project's reader)."""
+    """The final `acquisition` counters two ways: the metadata record as the python reader
+    sees it (strings, acquire/src/sink.rs Counters::to_metadata) and `info --json`'s
+    "counters" object (the project's reader)."""
     rec = py_read(s, mcap)
     meta = rec.metadata.get("acquisition") if rec else None
     s.check(meta is not None, f"{mcap.name} has an 'acquisition' metadata record")
-    return {"metadata": meta or {}, "info": info(s, mcap)}
+    return {"metadata": meta or {}, "info": info(s, mcap).get("counters", {})}
+
+
+def counter(c: dict, src: str, key: str) -> int | None:
+    """One counter (None when absent or not a number)."""
+    v = c[src].get(key)
+    try:
+        return int(v)
+    except (TypeError, ValueError):
+        return None
 
 
 # ---- scenarios that need the recorder --------------------------------------------------------
@@ -270,6 +251,8 @@ def check_replay(s: Scenario) -> None:
     seen = canlog.read(s.file("candump.log"))
     s.check(len(seen) == len(played), f"candump saw {len(seen)} of the {len(played)} frames "
             f"canplayer replayed (log from {src})")
+    s.check([f.key()[1:] for f in seen] == [f.key()[1:] for f in played],
+            "candump saw the log's frames (ids, payloads) in the log's order")
     recorder_exit(s)
     mcap = s.file("rec.mcap")
     same_frames(s, "export", exported(s, mcap), seen)
@@ -300,12 +283,10 @@ def check_replay(s: Scenario) -> None:
             if not cands:  # recorder log_time may be rounded differently: nearest within 1 ms
                 near = [t for t in by_time if abs(t - f.t_ns) <= MS]
                 cands = [m for t in near for m in by_time[t]]
-            role = {"P_Piston": "p_piston", "P_Rod": "p_rod", "P_Accumulator": "p_accumulator",
-                    "P_Pump": "p_pump"}.get(sig.name, sig.name)
-            got = [v for m in cands
-                   if (v := find_number(m, sig.name, role, f"{role}_mpa")) is not None]
+            # /decoded/<Msg>: {"Sig": value|null, "invalid": {...}} (acquire/src/sink.rs)
+            got = [v for m in cands if isinstance(v := m.get(sig.name), (int, float))]
             checked += 1
-            if not any(abs(g - want) <= 0.0005 or abs(g - want * 1e6) <= 500 for g in got):
+            if not any(abs(g - want) <= 0.0005 for g in got):  # MPa, the role column unit
                 bad.append((f.t_ns, sig.name, want, got[:3]))
     s.check(checked > 0 and not bad, f"decoded pressures equal the log's: {checked - len(bad)} of "
             f"{checked} values within 0.0005 MPa" + (f"; first misses {bad[:3]}" if bad else ""))
@@ -368,17 +349,24 @@ def check_errors(s: Scenario) -> None:
         same_frames(s, "python reader /can/vcan0", py_frames(rec, "vcan0"), seen)
     c = counters(s, mcap)
     for src in ("metadata", "info"):
-        nerr = find_number(c[src], "error_frames", "errors", "error_frame_count")
+        nerr = counter(c, src, "error_frames")
         s.check(nerr == 3, f"{src}: error frames counted {nerr}, expected 3")
-        nbo = find_number(c[src], "bus_off", "bus_offs", "bus_off_events", "busoff")
+        nbo = counter(c, src, "bus_off")
         s.check(nbo == 1, f"{src}: bus-off events {nbo}, expected 1")
-    text = (s.out / "acquire.log").read_text(errors="replace").lower()
+    # The gap: the recorder's notice on stderr (acquire/src/main.rs prints "notice: ...").
+    log = (s.out / "acquire.log").read_text(errors="replace")
+    notice = [ln for ln in log.splitlines() if "vcan0" in ln and "down" in ln.lower()]
+    s.check(bool(notice), f"the gap is logged by the recorder: {notice[:1] or log[-300:]}")
     if rec is not None:
-        text += json.dumps(rec.metadata).lower()
-        for ch, _, data in rec.messages:
-            if ch.message_encoding == "json" and b"vcan0" in data:
-                text += data.decode(errors="replace").lower()
-    s.check("down" in text, "the gap (vcan0 down) is logged by the recorder (log or file)")
+        # ... and in the file: a /events notice between the last frame before the gap and the
+        # first one after it.
+        events = [(t, json.loads(d)) for c, t, d in rec.messages if c.topic == "/events"]
+        gap = [t for t, e in events if e.get("kind") == "notice" and e.get("iface") == "vcan0"
+               and "down" in str(e.get("message", "")).lower()]
+        before = max((f.t_ns for f in seen if f.error), default=0)
+        after = min((f.t_ns for f in seen if f.can_id == 0x102), default=0)
+        s.check(len(gap) == 1 and before < gap[0] < after, f"the gap is in the file: {len(gap)} "
+                f"/events notice(s) on vcan0 between the error frames and the frames after the gap")
 
 
 def check_overload(s: Scenario) -> None:
@@ -397,8 +385,7 @@ def check_overload(s: Scenario) -> None:
         got = exported(s, mcap)
         rx = sum(f.can_id == 0x123 for f in got)
         c = counters(s, mcap)
-        drops = {src: find_number(c[src], "kernel_drops", "drops", "dropped", "rxq_ovfl")
-                 for src in ("metadata", "info")}
+        drops = {src: counter(c, src, "kernel_drops.vcan0") for src in ("metadata", "info")}
         s.check(drops["metadata"] == drops["info"], f"{part}: kernel drops in metadata "
                 f"{drops['metadata']} = info's {drops['info']}")
         d = drops["metadata"] or 0
@@ -451,7 +438,7 @@ def check_stopping(s: Scenario) -> None:
             f"reader ({len(msgs)} messages; stream ended: {end[:120]})")
     fixed = s.out / "fixed.mcap"
     r = acquire("recover", str(kill), "--out", str(fixed), check=False)
-    if not s.check(r.returncode == 0, f"recover exit {r.returncode} {r.stderr[-300:]}"):
+    if not s.check(r.returncode == 0, f"recover exit {r.returncode}: {r.stderr[-300:].strip()}"):
         return
     rec = py_read(s, fixed)
     if rec is not None:
@@ -495,8 +482,8 @@ def main() -> int:
         else:
             rc = (s.out / "guest.rc").read_text().strip()
             span = (s.out / "guest.uptime").read_text().split()
-            s.check(rc == "0", f"guest half exited {rc} (124 = time limit) after "
-                    f"{float(span[1]) - float(span[0]):.1f} s")
+            s.check(rc == "0", f"guest half exited {rc}" + (" (its time limit)" if rc == "124" else "")
+                    + f" after {float(span[1]) - float(span[0]):.1f} s of VM time")
             try:
                 fn(s)
             except Missing as e:
