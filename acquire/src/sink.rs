@@ -125,7 +125,7 @@ impl Default for SinkOptions {
 pub struct Counters {
     /// Frames per interface index.
     pub frames_per_iface: Vec<u64>,
-    /// Frames per (interface, id | extended << 31).
+    /// Frames per (interface, id | extended << 31; error frames: class bits | 1 << 30).
     pub frames_per_id: HashMap<(u16, u32), u64>,
     /// Kernel drops per interface index (sum of DROPCOUNT / SO_RXQ_OVFL deltas).
     pub kernel_drops: Vec<u64>,
@@ -147,8 +147,13 @@ pub struct Counters {
     pub span_ns: Option<(u64, u64)>,
 }
 
+/// Bit 30 of a counter key marks an error frame (its id holds error class bits).
+const ERROR_KEY: u32 = 1 << 30;
+
 fn id_text(key: u32) -> String {
-    if key & 1 << 31 != 0 {
+    if key & ERROR_KEY != 0 {
+        format!("ERR{:08X}", key & 0x1FFF_FFFF)
+    } else if key & 1 << 31 != 0 {
         format!("{:08X}", key & 0x1FFF_FFFF)
     } else {
         format!("{key:03X}")
@@ -162,7 +167,7 @@ impl Counters {
     }
 
     /// The counters as metadata: `frames`, `frames.<iface>`, `frames.<iface>.<id>` (id as
-    /// candump writes it), `kernel_drops[.<iface>]`, `error_frames`, `bus_off`,
+    /// candump writes it; error frames as `ERR<class bits>`), `kernel_drops[.<iface>]`, `error_frames`, `bus_off`,
     /// `remote_frames`, `unknown_id_frames`, `unknown_ids`, `values.<status>`,
     /// `bad_lines_skipped`, `first_frame_ns`, `last_frame_ns`.
     pub fn to_metadata(&self, interfaces: &[String]) -> BTreeMap<String, String> {
@@ -445,7 +450,11 @@ impl<W: Write + Seek> McapSink<W> {
         self.writer.write_to_known_channel(&header, &self.buf)?;
         let c = &mut self.counters;
         c.frames_per_iface[iface] += 1;
-        let key = frame.id | u32::from(frame.extended) << 31;
+        let key = if frame.kind == FrameKind::Error {
+            frame.id | ERROR_KEY
+        } else {
+            frame.id | u32::from(frame.extended) << 31
+        };
         *c.frames_per_id.entry((frame.iface, key)).or_insert(0) += 1;
         c.span_ns = Some(match c.span_ns {
             None => (frame.t_ns, frame.t_ns),

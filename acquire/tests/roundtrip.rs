@@ -113,3 +113,33 @@ fn library_round_trip_through_a_cursor_keeps_frames_and_drops() -> TestResult {
     assert_eq!(decoder.messages().len(), 6);
     Ok(())
 }
+
+#[test]
+fn import_reads_standard_input() -> TestResult {
+    use std::io::Write;
+    let dir = tempfile::tempdir()?;
+    let mcap = dir.path().join("stdin.mcap");
+    let mut child = common::bin()
+        .args(["import", "-", "--out"])
+        .arg(&mcap)
+        .stdin(std::process::Stdio::piped())
+        .stderr(std::process::Stdio::piped())
+        .spawn()?;
+    child
+        .stdin
+        .take()
+        .ok_or("stdin")?
+        .write_all(common::every_kind_log().as_bytes())?;
+    let out = child.wait_with_output()?;
+    assert!(
+        out.status.success(),
+        "{}",
+        String::from_utf8_lossy(&out.stderr)
+    );
+    let rec = hydrobench_acquire::reader::Recording::open(&mcap)?;
+    assert_eq!(rec.frames.len(), 124);
+    assert_eq!(rec.metadata["run"]["source"], "candump:-");
+    // error frames are counted apart from data frames with the same number
+    assert_eq!(rec.metadata["acquisition"]["frames.can0.ERR00000040"], "4");
+    Ok(())
+}
