@@ -201,7 +201,7 @@ struct Prepared {
     out: PathBuf,
 }
 
-fn prepare(run: &RunArgs, source: &str) -> Result<Prepared> {
+fn prepare(run: &RunArgs, source: &str, fsync: bool) -> Result<Prepared> {
     let dbc = read_text(&run.dbc, hydrobench_acquire::STAND_DBC)?;
     let stand_text = read_text(&run.stand, hydrobench_acquire::STAND_TOML)?;
     let stand = StandConfig::from_toml_str(&stand_text).with_context(|| {
@@ -262,6 +262,7 @@ fn prepare(run: &RunArgs, source: &str) -> Result<Prepared> {
     }
     let opts = SinkOptions {
         flush_ns: run.flush_ms * 1_000_000,
+        fsync,
         ..SinkOptions::default()
     };
     let rotation = Rotation {
@@ -419,7 +420,8 @@ fn record(a: RecordArgs) -> Result<ExitCode> {
         },
     )?;
     let stop = stop_flag()?;
-    let Prepared { mut sink, out } = prepare(&a.run, &format!("socketcan:{}", a.ifaces.join(",")))?;
+    let Prepared { mut sink, out } =
+        prepare(&a.run, &format!("socketcan:{}", a.ifaces.join(",")), true)?;
     eprintln!(
         "recording {} into {} (Ctrl-C to stop)",
         a.ifaces.join(", "),
@@ -444,7 +446,7 @@ fn record(a: RecordArgs) -> Result<ExitCode> {
 fn import(a: ImportArgs) -> Result<ExitCode> {
     let mut source = CandumpSource::open(&a.input, a.skip_bad)?;
     let stop = stop_flag()?;
-    let Prepared { mut sink, out } = prepare(&a.run, &format!("candump:{}", a.input))?;
+    let Prepared { mut sink, out } = prepare(&a.run, &format!("candump:{}", a.input), false)?;
     let total = if a.input == "-" {
         0
     } else {

@@ -109,6 +109,9 @@ pub struct SinkOptions {
     pub flush_ns: u64,
     /// zstd level.
     pub zstd_level: u32,
+    /// [`FileSink`] only: `fsync` the file at every chunk flush, so that a power loss
+    /// loses at most `flush_ns` (the recorder sets it; imports do not need it).
+    pub fsync: bool,
 }
 
 impl Default for SinkOptions {
@@ -116,6 +119,7 @@ impl Default for SinkOptions {
         SinkOptions {
             flush_ns: 500_000_000,
             zstd_level: 3,
+            fsync: false,
         }
     }
 }
@@ -651,6 +655,32 @@ impl<W: Write + Seek> McapSink<W> {
     }
 }
 
+/// A file whose `flush` also syncs its data to the disk when `sync` is set.
+#[derive(Debug)]
+pub struct SyncFile {
+    file: File,
+    sync: bool,
+}
+
+impl Write for SyncFile {
+    fn write(&mut self, buf: &[u8]) -> io::Result<usize> {
+        self.file.write(buf)
+    }
+    fn flush(&mut self) -> io::Result<()> {
+        if self.sync {
+            self.file.sync_data()
+        } else {
+            Ok(())
+        }
+    }
+}
+
+impl Seek for SyncFile {
+    fn seek(&mut self, pos: SeekFrom) -> io::Result<u64> {
+        self.file.seek(pos)
+    }
+}
+
 /// When to start a new file.
 #[derive(Debug, Clone, Copy, Default, PartialEq, Eq)]
 pub struct Rotation {
@@ -664,7 +694,7 @@ pub struct Rotation {
 /// writes `out` itself; with rotation `stem-000.mcap`, `stem-001.mcap`, ... each a
 /// complete recording (run metadata, attachments, its own counters).
 pub struct FileSink {
-    sink: Option<McapSink<Counting<BufWriter<File>>>>,
+    sink: Option<McapSink<Counting<BufWriter<SyncFile>>>>,
     decoder: Decoder,
     dbc: String,
     stand: String,
@@ -723,7 +753,10 @@ impl FileSink {
         let path = self.path_for(self.files.len());
         let file = File::create(&path)
             .map_err(|e| io::Error::new(e.kind(), format!("creating {}: {e}", path.display())))?;
-        let counting = Counting::new(BufWriter::new(file));
+        let counting = Counting::new(BufWriter::new(SyncFile {
+            file,
+            sync: self.opts.fsync,
+        }));
         self.written = counting.written();
         let mut sink = McapSink::new(
             counting,
@@ -742,7 +775,7 @@ impl FileSink {
         Ok(())
     }
 
-    fn sink(&mut self) -> Result<&mut McapSink<Counting<BufWriter<File>>>> {
+    fn sink(&mut self) -> Result<&mut McapSink<Counting<BufWriter<SyncFile>>>> {
         self.sink
             .as_mut()
             .ok_or_else(|| Error::Recording("sink used after an error closed it".into()))
@@ -807,7 +840,7 @@ impl FileSink {
             merge(&mut self.totals, sink.counters());
             let w = sink.finish()?;
             let file = w.into_inner().into_inner().map_err(|e| e.into_error())?;
-            file.sync_all()?;
+            file.file.sync_all()?;
         }
         Ok(())
     }
