@@ -212,11 +212,7 @@ fn walk<'a>(
             Record::Chunk { header, data } if !in_chunk => {
                 let inner = match header.compression.as_str() {
                     "" => Ok(data.into_owned()),
-                    "zstd" => zstd::bulk::decompress(
-                        &data,
-                        usize::try_from(header.uncompressed_size).unwrap_or(usize::MAX),
-                    )
-                    .map_err(|e| e.to_string()),
+                    "zstd" => unzstd(&data, header.uncompressed_size),
                     other => Err(format!("compression \"{other}\" is not supported")),
                 };
                 let inner = match inner {
@@ -257,6 +253,23 @@ fn walk<'a>(
         ))
     };
     Ok((pos, end, false))
+}
+
+/// Decompresses a zstd chunk that claims `size` bytes. Memory grows with the data
+/// actually decompressed, so a corrupt size field cannot demand a huge allocation.
+fn unzstd(data: &[u8], size: u64) -> std::result::Result<Vec<u8>, String> {
+    use std::io::Read;
+    let mut out = Vec::with_capacity(usize::try_from(size.min(16 << 20)).unwrap_or(0));
+    zstd::stream::read::Decoder::new(data)
+        .and_then(|d| d.take(size).read_to_end(&mut out))
+        .map_err(|e| e.to_string())?;
+    if out.len() as u64 != size {
+        return Err(format!(
+            "decompresses to {} bytes, the header says {size}",
+            out.len()
+        ));
+    }
+    Ok(out)
 }
 
 /// Scans an MCAP file's data section; returns the damage (None when intact).

@@ -110,3 +110,23 @@ fn garbage_is_not_an_mcap_file() {
     let e = read_recording(b"(1.000000) can0 123#00\n").expect_err("not MCAP");
     assert!(e.to_string().contains("not an MCAP file"), "{e}");
 }
+
+#[test]
+fn corrupted_bytes_never_panic() -> TestResult {
+    let bytes = recording()?;
+    // a fixed linear congruential sequence of positions and values (no rand crate)
+    let mut x: u64 = 0x2545_F491_4F6C_DD1D;
+    for _ in 0..300 {
+        x = x
+            .wrapping_mul(6_364_136_223_846_793_005)
+            .wrapping_add(1_442_695_040_888_963_407);
+        let mut bad = bytes.clone();
+        let at = (x >> 33) as usize % bad.len();
+        bad[at] ^= (x >> 8) as u8 | 1;
+        // Ok with damage, Ok (a byte the reader does not check), or a clear error: never a panic
+        if let Ok(rec) = read_recording(&bad) {
+            assert!(rec.frames.len() <= 300);
+        }
+    }
+    Ok(())
+}
