@@ -1,12 +1,188 @@
-//! Placeholder while the command is being built.
+//! `hydrobench simulate`: runs a scenario with the paper's model and writes the trace.
 
+use std::path::{Path, PathBuf};
 use std::process::ExitCode;
+
+use anyhow::{Context, bail};
+use hydrobench_model::params::Params;
+use hydrobench_model::scenario::{self, Run, Scenario, SolverChoice};
+use serde_json::json;
 
 /// Arguments.
 #[derive(clap::Args)]
-pub struct Args {}
+pub struct Args {
+    /// Parameter file (default: the built-in data/params/lv184a10.toml).
+    #[arg(long)]
+    pub params: Option<PathBuf>,
+    /// Scenario file (e.g. data/scenarios/paper-lift.toml or bench-series.toml).
+    #[arg(long)]
+    pub scenario: PathBuf,
+    /// Run only with (on) or without (off) the accumulator; both when omitted.
+    #[arg(long, value_parser = ["on", "off"])]
+    pub accumulator: Option<String>,
+    /// Integrator: adaptive (Rosenbrock, default) or paper (the paper's explicit scheme).
+    #[arg(long, default_value = "adaptive", value_parser = ["adaptive", "paper"])]
+    pub solver: String,
+    /// Step of the paper's scheme [s].
+    #[arg(long, default_value_t = 1e-4)]
+    pub step: f64,
+    /// Relative tolerance of the adaptive solver.
+    #[arg(long, default_value_t = 1e-6)]
+    pub rtol: f64,
+    /// Output trace (.csv or .parquet). With both configurations, `-with` and `-without` are
+    /// appended to the file stem.
+    #[arg(long)]
+    pub out: PathBuf,
+    /// Print a JSON summary on stdout.
+    #[arg(long)]
+    pub json: bool,
+}
+
+/// Loads the parameters (built-in default when `path` is None).
+pub fn load_params(path: Option<&Path>) -> anyhow::Result<Params> {
+    match path {
+        Some(p) => Params::load(p).with_context(|| format!("parameters {}", p.display())),
+        None => Params::lv184a10().context("built-in parameters"),
+    }
+}
+
+/// Writes named columns to .csv (here) or .parquet (analyse crate).
+pub fn write_columns(path: &Path, columns: &[(&str, &[f64])]) -> anyhow::Result<()> {
+    match path.extension().and_then(|e| e.to_str()) {
+        Some("csv") => write_csv(path, columns),
+        Some("parquet") => hydrobench_analyse::table::write_columns(path, columns)
+            .with_context(|| format!("writing {}", path.display())),
+        other => bail!(
+            "output {}: extension {other:?}, expected csv or parquet",
+            path.display()
+        ),
+    }
+}
+
+fn write_csv(path: &Path, columns: &[(&str, &[f64])]) -> anyhow::Result<()> {
+    use std::io::Write;
+    let file =
+        std::fs::File::create(path).with_context(|| format!("creating {}", path.display()))?;
+    let mut w = std::io::BufWriter::new(file);
+    let names: Vec<&str> = columns.iter().map(|(n, _)| *n).collect();
+    writeln!(w, "{}", names.join(","))?;
+    let rows = columns.first().map_or(0, |(_, c)| c.len());
+    let mut line = String::new();
+    for r in 0..rows {
+        line.clear();
+        for (k, (_, c)) in columns.iter().enumerate() {
+            if k > 0 {
+                line.push(',');
+            }
+            line.push_str(&c.get(r).map_or(String::new(), |v| v.to_string()));
+        }
+        writeln!(w, "{line}")?;
+    }
+    w.flush()
+        .with_context(|| format!("writing {}", path.display()))
+}
+
+fn out_path(out: &Path, suffix: Option<&str>) -> PathBuf {
+    match suffix {
+        None => out.to_path_buf(),
+        Some(s) => {
+            let stem = out.file_stem().and_then(|s| s.to_str()).unwrap_or("trace");
+            let ext = out.extension().and_then(|e| e.to_str()).unwrap_or("csv");
+            out.with_file_name(format!("{stem}-{s}.{ext}"))
+        }
+    }
+}
+
+fn summary_json(r: &Run, path: &Path) -> serde_json::Value {
+    let s = &r.summary;
+    json!({
+        "out": path.display().to_string(),
+        "peak_pressure_mpa": s.peak_pressure_mpa,
+        "peak_time_s": s.peak_time_s,
+        "accumulator_energy_share": s.accumulator_energy_share,
+        "energies_kj": s.energies,
+        "lift_energies_kj": s.lift_energies,
+        "energy_balance_residual": s.max_balance_residual,
+        "mean_lift_time_s": s.mean_lift_time_s,
+        "cycle_peaks_mpa": s.cycles.iter().map(|c| c.peak_pressure_mpa).collect::<Vec<_>>(),
+        "solver": s.stats,
+    })
+}
 
 /// Runs the command.
-pub fn run(_args: Args) -> anyhow::Result<ExitCode> {
-    anyhow::bail!("not built yet")
+fn run_cmd(args: Args) -> anyhow::Result<ExitCode> {
+    let params = load_params(args.params.as_deref())?;
+    let scenario = Scenario::load(&args.scenario)
+        .with_context(|| format!("scenario {}", args.scenario.display()))?;
+    let solver = match args.solver.as_str() {
+        "paper" => SolverChoice::Paper { h: args.step },
+        _ => SolverChoice::Adaptive { rtol: args.rtol },
+    };
+    let configs: Vec<bool> = match args.accumulator.as_deref() {
+        Some("on") => vec![true],
+        Some("off") => vec![false],
+        _ => vec![true, false],
+    };
+    let mut report = serde_json::Map::new();
+    let mut peaks = (None, None);
+    for &acc in &configs {
+        let name = if acc { "with" } else { "without" };
+        let r = scenario::run(&params, &scenario, acc, solver)
+            .with_context(|| format!("simulating {} {name} accumulator", scenario.name))?;
+        let path = out_path(&args.out, (configs.len() > 1).then_some(name));
+        let cols: Vec<(&str, &[f64])> = r.trace.columns().collect();
+        write_columns(&path, &cols)?;
+        if acc {
+            peaks.0 = Some(r.summary.peak_pressure_mpa);
+        } else {
+            peaks.1 = Some(r.summary.peak_pressure_mpa);
+        }
+        if !args.json {
+            eprintln!(
+                "{} {name} accumulator: peak {:.3} MPa, energy share {:.3}, {} steps ({} rejected), {:.1} ms -> {}",
+                scenario.name,
+                r.summary.peak_pressure_mpa,
+                r.summary.accumulator_energy_share,
+                r.summary.stats.steps,
+                r.summary.stats.rejected,
+                r.summary.stats.wall_time_s * 1e3,
+                path.display()
+            );
+        }
+        report.insert(name.to_owned(), summary_json(&r, &path));
+    }
+    let mut peak_obj = serde_json::Map::new();
+    if let Some(p) = peaks.0 {
+        peak_obj.insert("with".into(), json!(p));
+    }
+    if let Some(p) = peaks.1 {
+        peak_obj.insert("without".into(), json!(p));
+    }
+    report.insert(
+        "peak_pressure_mpa".into(),
+        serde_json::Value::Object(peak_obj),
+    );
+    if let (Some(with), Some(without)) = peaks {
+        report.insert("peak_ratio".into(), json!(without / with));
+    }
+    if let Some(with) = report
+        .get("with")
+        .and_then(|w| w.get("accumulator_energy_share"))
+        .cloned()
+    {
+        report.insert("accumulator_energy_share".into(), with);
+    }
+    report.insert("scenario".into(), json!(scenario.name));
+    if args.json {
+        println!(
+            "{}",
+            serde_json::to_string_pretty(&serde_json::Value::Object(report))?
+        );
+    }
+    Ok(ExitCode::SUCCESS)
+}
+
+/// Runs the command (entry point used by main.rs).
+pub fn run(args: Args) -> anyhow::Result<ExitCode> {
+    run_cmd(args)
 }

@@ -1,0 +1,93 @@
+//! End-to-end: `hydrobench simulate` and `hydrobench sweep` write their tables and summary.
+
+use std::process::Command;
+
+fn hydrobench() -> Command {
+    Command::new(env!("CARGO_BIN_EXE_hydrobench"))
+}
+
+fn scenario(name: &str) -> String {
+    format!("{}/data/scenarios/{name}.toml", env!("CARGO_MANIFEST_DIR"))
+}
+
+#[test]
+fn simulate_runs_both_configurations_and_prints_the_headline_json() {
+    let dir = tempfile::tempdir().expect("temp dir");
+    let out = dir.path().join("lift.csv");
+    let o = hydrobench()
+        .args([
+            "simulate",
+            "--scenario",
+            &scenario("paper-lift"),
+            "--json",
+            "--out",
+        ])
+        .arg(&out)
+        .output()
+        .expect("runs");
+    assert!(o.status.success(), "{}", String::from_utf8_lossy(&o.stderr));
+    let v: serde_json::Value = serde_json::from_slice(&o.stdout).expect("json");
+    let ratio = v["peak_ratio"].as_f64().expect("peak_ratio");
+    assert!((1.5..=1.6).contains(&ratio), "paper's 1.5-1.6x: {ratio}");
+    assert!(v["peak_pressure_mpa"]["with"].as_f64().is_some());
+    assert!(v["with"]["solver"]["steps"].as_u64().expect("steps") > 0);
+    for name in ["lift-with.csv", "lift-without.csv"] {
+        let text = std::fs::read_to_string(dir.path().join(name)).expect("trace written");
+        let header = text.lines().next().expect("header");
+        assert!(
+            header.starts_with("t_s,phi_rad,p_piston_mpa,p_rod_mpa,p_accumulator_mpa"),
+            "{header}"
+        );
+        // 10 s at 2 ms: 5001 rows + header.
+        assert_eq!(text.lines().count(), 5002, "{name}");
+    }
+}
+
+#[test]
+fn simulate_reports_a_diverging_paper_step() {
+    let dir = tempfile::tempdir().expect("temp dir");
+    let o = hydrobench()
+        .args([
+            "simulate",
+            "--scenario",
+            &scenario("paper-lift"),
+            "--accumulator",
+            "on",
+        ])
+        .args(["--solver", "paper", "--step", "0.02", "--out"])
+        .arg(dir.path().join("x.csv"))
+        .output()
+        .expect("runs");
+    assert_eq!(o.status.code(), Some(2));
+    let err = String::from_utf8_lossy(&o.stderr);
+    assert!(err.contains("diverged"), "{err}");
+}
+
+#[test]
+fn sweep_writes_one_row_per_design_point() {
+    let dir = tempfile::tempdir().expect("temp dir");
+    let out = dir.path().join("sweep.csv");
+    let o = hydrobench()
+        .args([
+            "sweep",
+            "--scenario",
+            &scenario("paper-lift"),
+            "--v0-l",
+            "6,10",
+            "--p0-mpa",
+            "7,8",
+        ])
+        .arg("--out")
+        .arg(&out)
+        .output()
+        .expect("runs");
+    assert!(o.status.success(), "{}", String::from_utf8_lossy(&o.stderr));
+    let text = std::fs::read_to_string(&out).expect("table");
+    assert_eq!(
+        text.lines().next(),
+        Some(
+            "v0_l,p0_mpa,d_ak_mm,peak_pressure_mpa,stored_kj,returned_kj,energy_share,lift_time_s"
+        )
+    );
+    assert_eq!(text.lines().count(), 5);
+}
