@@ -215,10 +215,12 @@ def same_frames(s: Scenario, what: str, got: list, want: list, tol_ns: int = MS)
 
 
 def recorder_exit(s: Scenario, name: str = "acquire") -> None:
-    """The recorder ended with status 0 on SIGTERM."""
+    """The recorder ended with status 0 on SIGTERM (its closing summary line is shown)."""
     rc = s.file(f"{name}.rc").read_text().strip()
     log = (s.out / f"{name}.log").read_text(errors="replace") if (s.out / f"{name}.log").exists() else ""
-    s.check(rc == "0", f"recorder {name} exited {rc} on SIGTERM" + ("" if rc == "0" else f": {log[-400:]}"))
+    last = log.strip().splitlines()[-1] if log.strip() else ""
+    s.check(rc == "0", f"recorder {name} exited {rc} on SIGTERM: "
+            + (last[:200] if rc == "0" else log[-400:]))
 
 
 def counters(s: Scenario, mcap: Path) -> dict:
@@ -255,6 +257,9 @@ def check_replay(s: Scenario) -> None:
             "candump saw the log's frames (ids, payloads) in the log's order")
     recorder_exit(s)
     mcap = s.file("rec.mcap")
+    c = counters(s, mcap)
+    drops = counter(c, "metadata", "kernel_drops")
+    s.check(drops == 0, f"no kernel drops on the recorder's socket (kernel_drops = {drops})")
     same_frames(s, "export", exported(s, mcap), seen)
     rec = py_read(s, mcap)
     if rec is None:

@@ -6,8 +6,12 @@
 vcan_up vcan0
 # The log's interface name (the simulator may write can0); canplayer maps it onto vcan0.
 src=$(head -n1 "$IN/stand.log" | cut -d' ' -f2)
-dump_start candump vcan0
-rec_start acquire --iface vcan0 --out "$OUT/rec.mcap" || exit 3
+# A 2 MiB receive buffer (the kernel doubles it: ~5000 frames) for both readers: the emulated
+# CPU is many times slower than a bench PC, and a stall of the recorder longer than the
+# default buffer (~280 frames, 0.13 s at 2.2 kframes/s) would drop frames. Drops are what the
+# overload scenario tests; this one tests fidelity.
+dump_start candump -r 2097152 vcan0
+rec_start acquire --iface vcan0 --rcvbuf 2097152 --out "$OUT/rec.mcap" || exit 3
 note "canplayer: $(wc -l <"$IN/stand.log") frames from $src"
 canplayer -I "$IN/stand.log" "vcan0=$src"
 note "canplayer done"
