@@ -638,6 +638,16 @@ pub fn run(
             reason: format!("must be positive, found {h}"),
         });
     }
+    if accumulator && scenario.p_accumulator_start_mpa * MPA < params.p0 {
+        return Err(Error::Scenario {
+            field: "p_accumulator_start_mpa".into(),
+            reason: format!(
+                "{} MPa is below the precharge P0 = {} MPa (the gas law holds for P_A >= P0)",
+                scenario.p_accumulator_start_mpa,
+                params.p0 / MPA
+            ),
+        });
+    }
     let mut dynamics = Dynamics::new(params, accumulator);
     let first_load = scenario.loads_kg.first().copied();
     if let Some(m) = first_load {

@@ -285,3 +285,65 @@ fn fig5_data_has_both_pressures() -> Result<(), Error> {
     assert!(f3[60].1 < f3[0].1, "sin(beta) falls over the lift (Fig. 3)");
     Ok(())
 }
+
+#[test]
+fn accumulator_stops_discharging_at_its_precharge() -> Result<(), Error> {
+    // A light load (100 kg) holds at a few MPa, below the accumulator: it discharges into the
+    // line until it is empty at P0 = 8 MPa and no further (gas law valid for P_A >= P0).
+    let mut lift = Scenario::paper_lift()?;
+    lift.loads_kg = vec![100.0];
+    lift.p_accumulator_start_mpa = 8.5;
+    let r = run(&params(), &lift, true, SolverChoice::default())?;
+    let pa = r.trace.column(trace::P_ACCUMULATOR_MPA).expect("P_A");
+    let min = pa.iter().cloned().fold(f64::MAX, f64::min);
+    let p0_mpa = params().p0 / 1e6;
+    assert!(
+        min >= p0_mpa - 1e-3,
+        "P_A fell to {min} MPa below P0 = {p0_mpa}"
+    );
+    assert!(
+        min < p0_mpa + 0.15,
+        "the accumulator emptied: min P_A {min}"
+    );
+    assert!(r.summary.lift_energies.accumulator_kj > 0.0);
+    Ok(())
+}
+
+#[test]
+fn relief_valve_limits_the_peak() -> Result<(), Error> {
+    // Without the accumulator the paper-lift peak is 18 MPa; a 14 MPa relief setting caps it
+    // (full pump flow passes at 14 MPa + 0.8 MPa with k_relief = 1e-9 m^3/(s Pa)).
+    let mut p = params();
+    p.set("p_relief", 1.4e7)?;
+    let r = run(&p, &Scenario::paper_lift()?, false, SolverChoice::default())?;
+    assert!(
+        r.summary.peak_pressure_mpa < 14.9,
+        "{}",
+        r.summary.peak_pressure_mpa
+    );
+    assert!(r.summary.energies.relief_kj > 0.0);
+    assert!(r.summary.max_balance_residual < 1e-4);
+    Ok(())
+}
+
+#[test]
+fn scenario_errors_name_the_field() -> Result<(), Error> {
+    let mut text =
+        hydrobench_model::scenario::BENCH_SERIES_TOML.replace("cycles = 11", "cycles = 12");
+    let err = Scenario::from_toml_str(&text).expect_err("12 cycles, 11 loads");
+    assert!(err.to_string().contains("\"loads_kg\""), "{err}");
+    text = hydrobench_model::scenario::PAPER_LIFT_TOML.replace("ramp_s = 0.28", "ramp_s = -1.0");
+    let err = Scenario::from_toml_str(&text).expect_err("negative ramp");
+    assert!(err.to_string().contains("\"ramp_s\""), "{err}");
+    // A lift beyond the cylinder's stroke is an error, not garbage.
+    let mut lift = Scenario::paper_lift()?;
+    lift.phi_top_rad = 1.2;
+    let err = run(&params(), &lift, false, SolverChoice::default()).expect_err("out of stroke");
+    assert!(matches!(err, Error::OutOfStroke { .. }), "{err}");
+    // An accumulator started below its precharge is not physical.
+    lift = Scenario::paper_lift()?;
+    lift.p_accumulator_start_mpa = 5.0;
+    let err = run(&params(), &lift, true, SolverChoice::default()).expect_err("below P0");
+    assert!(err.to_string().contains("p_accumulator_start_mpa"), "{err}");
+    Ok(())
+}
