@@ -91,3 +91,31 @@ fn sweep_writes_one_row_per_design_point() {
     );
     assert_eq!(text.lines().count(), 5);
 }
+
+#[test]
+fn simulate_names_the_bad_parameter() {
+    let dir = tempfile::tempdir().expect("temp dir");
+    let text = std::fs::read_to_string(format!(
+        "{}/data/params/lv184a10.toml",
+        env!("CARGO_MANIFEST_DIR")
+    ))
+    .expect("default parameters")
+    .replace("V0 = { value = 0.010,", "V0 = { value = -0.010,");
+    let params = dir.path().join("bad.toml");
+    std::fs::write(&params, text).expect("write");
+    let o = hydrobench()
+        .args([
+            "simulate",
+            "--scenario",
+            &scenario("paper-lift"),
+            "--params",
+        ])
+        .arg(&params)
+        .arg("--out")
+        .arg(dir.path().join("x.csv"))
+        .output()
+        .expect("runs");
+    assert_eq!(o.status.code(), Some(2));
+    let err = String::from_utf8_lossy(&o.stderr);
+    assert!(err.contains("\"V0\" = -0.01: must be positive"), "{err}");
+}

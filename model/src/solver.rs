@@ -909,6 +909,37 @@ mod tests {
     }
 
     #[test]
+    fn dense_output_is_accurate_between_steps() {
+        // Mid-step values of y1 = e^-t and z = 1 - e^-t from the cubic Hermite interpolant.
+        let sys = Test { lambda: -1.0 };
+        let mut st = SolverStats::default();
+        let mut worst: f64 = 0.0;
+        let mut steps = 0;
+        solver(1e-8)
+            .integrate(
+                &sys,
+                0.0,
+                [1.0, 1.0],
+                [0.0],
+                3.0,
+                1e-3,
+                None,
+                &mut st,
+                &mut |s| {
+                    let tm = 0.5 * (s.t0 + s.t1);
+                    let (y, z) = s.at(tm);
+                    worst = worst
+                        .max((y[0] - (-tm).exp()).abs())
+                        .max((z[0] - (1.0 - (-tm).exp())).abs());
+                    steps += 1;
+                },
+            )
+            .expect("integrates");
+        assert!(steps > 5);
+        assert!(worst < 1e-7, "worst mid-step error {worst:e}");
+    }
+
+    #[test]
     fn event_is_located_on_the_dense_output() {
         // y1 = e^-t crosses 0.5 at t = ln 2.
         let sys = Test { lambda: -1.0 };
