@@ -31,6 +31,10 @@ enum Command {
     Sweep(cli::sweep::Args),
     /// Write the PNG/HTML report for recordings.
     Report(cli::report::Args),
+    /// Fit free model parameters to recorded pressure traces (Levenberg-Marquardt).
+    Fit(cli::fit::Args),
+    /// Check the model against recordings; exit 1 when a threshold fails (a CI gate).
+    Check(cli::check::Args),
 }
 
 fn main() -> ExitCode {
@@ -43,6 +47,8 @@ fn main() -> ExitCode {
         Command::Simulate(args) => cli::simulate::run(args),
         Command::Sweep(args) => cli::sweep::run(args),
         Command::Report(args) => cli::report::run(args),
+        Command::Fit(args) => cli::fit::run(args),
+        Command::Check(args) => cli::check::run(args),
     };
     match result {
         Ok(code) => code,
