@@ -1,2 +1,86 @@
-//! hydrobench-analyse.
+//! hydrobench-analyse: trace tables, cycles, the paper's Table 1 and Table 2 statistics.
+//!
+//! The data path of this crate: a trace table (simulated by `hydrobench-model` or decoded
+//! from an MCAP recording) -> [`table`] (polars frames, CSV/Parquet) -> statistics
+//! ([`stats`]: Excel's Descriptive Statistics = Table 1, Excel's Regression + correlation =
+//! Table 2, the with/without-accumulator comparison).
+//!
+//! ```
+//! use hydrobench_analyse::stats::descriptive;
+//!
+//! // The paper's Table 1, "with accumulator" column (peaks from tests/data/table1-peaks.csv).
+//! let peaks = [8.742, 9.823, 9.875, 9.916, 9.953, 10.235, 10.266, 10.377, 11.659, 11.977, 12.241];
+//! let t1 = descriptive(&peaks)?;
+//! assert_eq!(format!("{:.3}", t1.mean), "10.460");
+//! assert_eq!(format!("{:.4}", t1.standard_error.expect("n > 1")), "0.3199");
+//! # Ok::<(), hydrobench_analyse::Error>(())
+//! ```
 #![warn(missing_docs)]
+
+pub mod print;
+pub mod stats;
+pub mod table;
+
+/// Everything that can go wrong in this crate; messages carry the evidence.
+#[derive(Debug, thiserror::Error)]
+pub enum Error {
+    /// A polars operation failed (reading, writing or converting a table).
+    #[error("table: {0}")]
+    Polars(#[from] polars::error::PolarsError),
+    /// Reading or writing a file failed.
+    #[error("i/o: {0}")]
+    Io(#[from] std::io::Error),
+    /// A table path whose extension is neither `.csv` nor `.parquet`.
+    #[error("unsupported table file extension {found:?}: expected \"csv\" or \"parquet\"")]
+    Extension {
+        /// The extension found (empty when there is none).
+        found: String,
+    },
+    /// A column that the caller asked for is not in the table.
+    #[error("no column {name:?}; the table has {available:?}")]
+    MissingColumn {
+        /// The column asked for.
+        name: String,
+        /// The columns the table has.
+        available: Vec<String>,
+    },
+    /// A column that cannot be read as numbers.
+    #[error("column {name:?} is not numeric (type {dtype})")]
+    NotNumeric {
+        /// The column.
+        name: String,
+        /// Its polars data type.
+        dtype: String,
+    },
+    /// Columns of unequal length where equal lengths are required.
+    #[error("column {name:?} has {found} values, expected {expected}")]
+    Length {
+        /// The column.
+        name: String,
+        /// Expected number of values.
+        expected: usize,
+        /// Number of values found.
+        found: usize,
+    },
+    /// A statistic that is undefined for so few values.
+    #[error("{statistic} needs at least {needed} values, found {found}")]
+    TooFew {
+        /// The statistic.
+        statistic: &'static str,
+        /// Minimum number of values.
+        needed: usize,
+        /// Number of values given.
+        found: usize,
+    },
+    /// A statistic that is undefined for this data (constant series, non-finite values...).
+    #[error("{statistic} is undefined: {reason}")]
+    Undefined {
+        /// The statistic.
+        statistic: &'static str,
+        /// Why, with the offending value.
+        reason: String,
+    },
+}
+
+/// This crate's result type.
+pub type Result<T> = std::result::Result<T, Error>;
