@@ -16,7 +16,9 @@
 
 use std::collections::HashMap;
 
-use can_dbc::{ByteOrder, Dbc, MessageId, MultiplexIndicator, NumericValue, ValueType};
+use can_dbc::{
+    AttributeValue, ByteOrder, Dbc, MessageId, MultiplexIndicator, NumericValue, ValueType,
+};
 
 use crate::frame::{Frame, FrameKind};
 use crate::stand::{Role, StandConfig};
@@ -119,7 +121,17 @@ pub struct MessageInfo {
     pub len: u8,
     /// Signals in DBC order.
     pub signals: Vec<SignalInfo>,
+    /// Transmission period from the DBC attribute `GenMsgCycleTime` [ms] (its default
+    /// when the message has none); `None` when it is 0 or absent (event-driven).
+    pub cycle_ms: Option<u32>,
     mux_signal: Option<usize>,
+}
+
+impl MessageInfo {
+    /// Index into [`MessageInfo::signals`] of the multiplexer switch, if the message has one.
+    pub fn multiplexor(&self) -> Option<usize> {
+        self.mux_signal
+    }
 }
 
 /// Decodes frames of the stand's DBC into [`Sample`]s.
@@ -227,12 +239,28 @@ impl Decoder {
                     m.name
                 )));
             }
+            let cycle_ms = match dbc.resolved_message_attribute(m.id, "GenMsgCycleTime") {
+                None => None,
+                Some(AttributeValue::Uint(v)) => u32::try_from(*v).ok(),
+                Some(AttributeValue::Int(v)) => u32::try_from(*v).ok(),
+                Some(AttributeValue::Double(v)) if v.is_finite() && *v >= 0.0 => {
+                    Some(v.round() as u32)
+                }
+                Some(other) => {
+                    return Err(Error::Dbc(format!(
+                        "message {} (0x{id:X}): GenMsgCycleTime {other:?}, expected a number of ms",
+                        m.name
+                    )));
+                }
+            }
+            .filter(|ms| *ms > 0);
             messages.push(MessageInfo {
                 name: m.name.clone(),
                 id,
                 extended,
                 len,
                 signals,
+                cycle_ms,
                 mux_signal,
             });
         }
