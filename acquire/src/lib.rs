@@ -3,13 +3,16 @@
 //! The data path, one module per arrow:
 //!
 //! - [`source`]: a [`source::Source`] yields timestamped [`frame::Frame`]s (candump
-//!   logs, SocketCAN; a virtual stand later) and events such as kernel drops.
+//!   logs, SocketCAN, the [`virtual_stand`] that turns a model trace into the frames a
+//!   real stand sends) and events such as kernel drops.
 //! - [`decode`]: the stand's DBC turns a frame into [`decode::Sample`]s in engineering
 //!   units, flagged when J1939 says error/not available or the value is out of range;
 //!   [`stand`] maps DBC signals to the trace roles (`p_piston`, `phi`, ...).
 //! - [`sink`]: writes raw frames, decoded signals, metadata and the stand files into
 //!   an MCAP file with chunks closed every 500 ms; [`reader`] reads it back (also
 //!   unfinished files), [`recover`] rewrites a damaged one as a valid indexed file.
+//! - [`pipeline`]: the one loop that moves a source's events into the sink.
+//! - [`encode`]: the inverse of [`decode`] (value -> quantised raw -> payload).
 //! - [`candump`]: the `candump -l` text format, parsed and written byte-level.
 //!
 //! Byte-level code ([`candump`], [`decode`], the MCAP mapping) does no I/O.
@@ -30,12 +33,16 @@
 
 pub mod candump;
 pub mod decode;
+pub mod encode;
 pub mod frame;
+pub mod pipeline;
 pub mod reader;
 pub mod recover;
 pub mod sink;
 pub mod source;
 pub mod stand;
+
+pub use source::virtual_stand;
 
 /// The repository's `data/stand.dbc`, embedded as the default stand description.
 pub const STAND_DBC: &str = include_str!("../../data/stand.dbc");

@@ -10,15 +10,21 @@ use std::sync::atomic::{AtomicBool, Ordering};
 use std::time::{Duration, Instant};
 
 use anyhow::{Context, Result, bail};
-use clap::{Args, Parser, Subcommand, ValueEnum};
+use clap::{ArgGroup, Args, Parser, Subcommand, ValueEnum};
 use hydrobench_acquire::candump::{export_format, write_frame};
 use hydrobench_acquire::decode::Decoder;
+use hydrobench_acquire::pipeline::{self, Outcome, Report};
 use hydrobench_acquire::reader::{EventKind, Recording};
 use hydrobench_acquire::sink::{FileSink, Rotation, SinkOptions};
+use hydrobench_acquire::source::socketcan::SocketCanSender;
 use hydrobench_acquire::source::{
-    CandumpSource, SocketCanOptions, SocketCanSource, Source, SourceEvent,
+    CandumpSource, SocketCanOptions, SocketCanSource, Source, SourceEvent, VirtualStand,
+    VirtualStandOptions,
 };
 use hydrobench_acquire::stand::{Role, StandConfig};
+use hydrobench_acquire::virtual_stand;
+use hydrobench_model::params::Params;
+use hydrobench_model::scenario::{Kind, Scenario, SolverChoice};
 use indicatif::{ProgressBar, ProgressDrawTarget, ProgressStyle};
 
 /// CAN acquisition for the hydrobench test stand.
@@ -41,6 +47,10 @@ enum Command {
     Info(InfoArgs),
     /// Rewrite a damaged or unfinished recording as a valid indexed file.
     Recover(RecoverArgs),
+    /// Virtual stand: simulate the bench series and send the frames a real stand would
+    /// send (DBC rates, noise, quantisation) into an MCAP file (the same decode path as
+    /// record/import), a candump log, or onto a SocketCAN interface (in real time).
+    Sim(SimArgs),
 }
 
 #[derive(Clone, Copy, ValueEnum)]
@@ -114,6 +124,65 @@ struct ImportArgs {
 }
 
 #[derive(Args)]
+#[command(group(ArgGroup::new("target").required(true).args(["out", "candump", "iface"])))]
+struct SimArgs {
+    /// Run the stand with or without the energy-recovering accumulator.
+    #[arg(long, value_enum, default_value = "on")]
+    accumulator: OnOff,
+    /// Number of bench cycles (default: the scenario's; loads repeat when more).
+    #[arg(long)]
+    cycles: Option<usize>,
+    /// Seed of the sensor noise.
+    #[arg(long, default_value_t = 1)]
+    seed: u64,
+    /// Model parameter file (default: data/params/lv184a10.toml, built in).
+    #[arg(long)]
+    params: Option<PathBuf>,
+    /// Scenario file (default: data/scenarios/bench-series.toml, built in).
+    #[arg(long)]
+    scenario: Option<PathBuf>,
+    /// Write an MCAP recording (decoded in-process, as record/import do).
+    #[arg(long)]
+    out: Option<PathBuf>,
+    /// Write a candump -l log (replayable with canplayer).
+    #[arg(long)]
+    candump: Option<PathBuf>,
+    /// Send onto this SocketCAN interface, paced in real time.
+    #[arg(long)]
+    iface: Option<String>,
+    /// Pace the frames in real time (always on with --iface).
+    #[arg(long)]
+    realtime: bool,
+    /// Time of the run's start [s since the Unix epoch, up to 6 decimals] (default: now).
+    #[arg(long)]
+    start: Option<f64>,
+    /// Interface name written into the MCAP file or candump log.
+    #[arg(long, default_value = "can0")]
+    iface_name: String,
+    /// Pressure noise, standard deviation [MPa].
+    #[arg(long, default_value_t = 0.02)]
+    noise_mpa: f64,
+    /// Angle noise, standard deviation [deg].
+    #[arg(long, default_value_t = 0.05)]
+    noise_deg: f64,
+    /// DBC file (default: the repository's data/stand.dbc, built in).
+    #[arg(long)]
+    dbc: Option<PathBuf>,
+    /// Stand role mapping (default: the repository's data/stand.toml, built in).
+    #[arg(long)]
+    stand: Option<PathBuf>,
+    /// Who ran the test.
+    #[arg(long)]
+    operator: Option<String>,
+    /// Free text.
+    #[arg(long)]
+    notes: Option<String>,
+    /// Extra run metadata, repeatable.
+    #[arg(long = "meta", value_name = "KEY=VALUE")]
+    meta: Vec<String>,
+}
+
+#[derive(Args)]
 struct ExportArgs {
     /// Recording.
     input: PathBuf,
@@ -148,6 +217,7 @@ fn main() -> ExitCode {
         Command::Export(a) => export(a),
         Command::Info(a) => info(a),
         Command::Recover(a) => recover(a),
+        Command::Sim(a) => sim(a),
     };
     match result {
         Ok(code) => code,
@@ -201,25 +271,39 @@ struct Prepared {
     out: PathBuf,
 }
 
-fn prepare(run: &RunArgs, source: &str, fsync: bool) -> Result<Prepared> {
-    let dbc = read_text(&run.dbc, hydrobench_acquire::STAND_DBC)?;
-    let stand_text = read_text(&run.stand, hydrobench_acquire::STAND_TOML)?;
-    let stand = StandConfig::from_toml_str(&stand_text).with_context(|| {
-        format!(
-            "stand file {}",
-            run.stand
-                .as_ref()
-                .map_or("(built in)".into(), |p| p.display().to_string())
-        )
-    })?;
-    let decoder = Decoder::new(&dbc, &stand).with_context(|| {
-        format!(
-            "DBC {}",
-            run.dbc
-                .as_ref()
-                .map_or("(built in)".into(), |p| p.display().to_string())
-        )
-    })?;
+/// The DBC and stand texts (files or the built-in ones), parsed.
+struct StandFiles {
+    dbc: String,
+    stand_text: String,
+    stand: StandConfig,
+    decoder: Decoder,
+}
+
+fn load_stand(dbc: &Option<PathBuf>, stand: &Option<PathBuf>) -> Result<StandFiles> {
+    let name = |p: &Option<PathBuf>| {
+        p.as_ref()
+            .map_or("(built in)".into(), |p| p.display().to_string())
+    };
+    let dbc_text = read_text(dbc, hydrobench_acquire::STAND_DBC)?;
+    let stand_text = read_text(stand, hydrobench_acquire::STAND_TOML)?;
+    let config = StandConfig::from_toml_str(&stand_text)
+        .with_context(|| format!("stand file {}", name(stand)))?;
+    let decoder = Decoder::new(&dbc_text, &config).with_context(|| format!("DBC {}", name(dbc)))?;
+    Ok(StandFiles {
+        dbc: dbc_text,
+        stand_text,
+        stand: config,
+        decoder,
+    })
+}
+
+/// The `run` metadata every command writes: stand, source, tool, start, operator, notes.
+fn run_meta(
+    stand: &StandConfig,
+    source: &str,
+    operator: &Option<String>,
+    notes: &Option<String>,
+) -> BTreeMap<String, String> {
     let mut meta = BTreeMap::new();
     meta.insert("stand".to_owned(), stand.name.clone());
     meta.insert("source".to_owned(), source.to_owned());
@@ -231,12 +315,37 @@ fn prepare(run: &RunArgs, source: &str, fsync: bool) -> Result<Prepared> {
         .duration_since(std::time::UNIX_EPOCH)
         .map_or(0, |d| d.as_nanos());
     meta.insert("started_unix_ns".to_owned(), started.to_string());
+    if let Some(v) = operator {
+        meta.insert("operator".to_owned(), v.clone());
+    }
+    if let Some(v) = notes {
+        meta.insert("notes".to_owned(), v.clone());
+    }
+    meta
+}
+
+/// Adds the `--meta KEY=VALUE` pairs (they override what is there).
+fn apply_meta_pairs(meta: &mut BTreeMap<String, String>, pairs: &[String]) -> Result<()> {
+    for kv in pairs {
+        let (k, v) = kv
+            .split_once('=')
+            .with_context(|| format!("--meta {kv:?}: expected KEY=VALUE"))?;
+        if k.is_empty() {
+            bail!("--meta {kv:?}: empty key");
+        }
+        meta.insert(k.to_owned(), v.to_owned());
+    }
+    Ok(())
+}
+
+fn prepare(run: &RunArgs, source: &str, fsync: bool) -> Result<Prepared> {
+    let files = load_stand(&run.dbc, &run.stand)?;
+    let mut meta = run_meta(&files.stand, source, &run.operator, &run.notes);
     let opt = |m: &mut BTreeMap<String, String>, k: &str, v: Option<String>| {
         if let Some(v) = v {
             m.insert(k.to_owned(), v);
         }
     };
-    opt(&mut meta, "operator", run.operator.clone());
     opt(
         &mut meta,
         "accumulator",
@@ -247,16 +356,7 @@ fn prepare(run: &RunArgs, source: &str, fsync: bool) -> Result<Prepared> {
     );
     opt(&mut meta, "load_kg", run.load_kg.map(|v| v.to_string()));
     opt(&mut meta, "t_oil_c", run.t_oil_c.map(|v| v.to_string()));
-    opt(&mut meta, "notes", run.notes.clone());
-    for kv in &run.meta {
-        let (k, v) = kv
-            .split_once('=')
-            .with_context(|| format!("--meta {kv:?}: expected KEY=VALUE"))?;
-        if k.is_empty() {
-            bail!("--meta {kv:?}: empty key");
-        }
-        meta.insert(k.to_owned(), v.to_owned());
-    }
+    apply_meta_pairs(&mut meta, &run.meta)?;
     if run.flush_ms == 0 {
         bail!("--flush-ms must be at least 1");
     }
@@ -273,8 +373,16 @@ fn prepare(run: &RunArgs, source: &str, fsync: bool) -> Result<Prepared> {
             .map(parse_duration_ns)
             .transpose()?,
     };
-    let sink = FileSink::create(&run.out, decoder, &dbc, &stand_text, &meta, opts, rotation)
-        .with_context(|| format!("creating {}", run.out.display()))?;
+    let sink = FileSink::create(
+        &run.out,
+        files.decoder,
+        &files.dbc,
+        &files.stand_text,
+        &meta,
+        opts,
+        rotation,
+    )
+    .with_context(|| format!("creating {}", run.out.display()))?;
     Ok(Prepared {
         sink,
         out: run.out.clone(),
@@ -292,97 +400,46 @@ fn progress(style: &str) -> ProgressBar {
     bar
 }
 
-struct Outcome {
-    bad_lines: Vec<(u64, String)>,
-    stopped: bool,
-}
-
-/// Moves events from `source` into `sink` until the end, a stop request or an error.
-fn pump<S: Source>(
-    source: &mut S,
+/// Runs [`pipeline::pump`] (the one source -> sink loop) with a progress display.
+fn drive(
+    source: &mut dyn Source,
     sink: &mut FileSink,
     stop: &AtomicBool,
     bar: &ProgressBar,
-    bytes: fn(&S) -> u64,
     live: bool,
 ) -> Result<Outcome> {
-    let mut out = Outcome {
-        bad_lines: Vec::new(),
-        stopped: false,
-    };
-    let mut last_draw = Instant::now();
-    let (mut frames, mut frames_at_draw) = (0u64, 0u64);
-    loop {
-        if stop.load(Ordering::Relaxed) {
-            out.stopped = true;
-            return Ok(out);
-        }
-        let Some(event) = source.next_event()? else {
-            return Ok(out);
-        };
-        match event {
-            SourceEvent::Interface { iface, name } => {
-                let got = sink.add_interface(&name)?;
-                if got != iface {
-                    bail!("interface {name}: source index {iface}, sink index {got}");
-                }
-            }
-            SourceEvent::Frame(f) => {
-                sink.write_frame(&f)?;
-                frames += 1;
-            }
-            SourceEvent::Drop {
-                t_ns,
-                iface,
-                dropped,
-                total,
-            } => {
-                sink.write_drop(t_ns, iface, dropped, total)?;
-                if live {
-                    bar.suspend(|| {
-                        eprintln!("warning: kernel dropped {dropped} frames (total {total})")
-                    });
-                }
-            }
-            SourceEvent::BadLine { line, reason } => {
-                sink.count_bad_line()?;
-                if out.bad_lines.len() < 1000 {
-                    out.bad_lines.push((line, reason));
-                }
-            }
-            SourceEvent::Notice {
-                t_ns,
-                iface,
-                message,
-            } => {
-                bar.suspend(|| eprintln!("notice: {message}"));
-                sink.write_notice(t_ns, iface, &message)?;
-            }
-            SourceEvent::Idle => sink.tick()?,
-        }
-        if frames & 0x3FF == 0 || live {
-            let dt = last_draw.elapsed();
-            if dt >= Duration::from_millis(200) {
-                let rate = (frames - frames_at_draw) as f64 / dt.as_secs_f64();
-                frames_at_draw = frames;
-                last_draw = Instant::now();
-                let c = sink.counters();
-                let drops: u64 = c.map_or(0, |c| c.kernel_drops.iter().sum());
-                let errs = c.map_or(0, |c| c.error_frames);
-                let mut msg =
-                    format!("{frames} frames, {rate:.0}/s, drops {drops}, error frames {errs}");
-                if live {
-                    for r in [Role::PPiston, Role::PRod, Role::PAccumulator, Role::PPump] {
-                        if let Some(v) = sink.latest(r) {
-                            msg.push_str(&format!(", {} {v:.3} MPa", r.key()));
-                        }
+    let outcome = pipeline::pump(source, sink, stop, &mut |r| match r {
+        Report::Progress {
+            frames,
+            rate,
+            position,
+            sink,
+        } => {
+            let c = sink.counters();
+            let drops: u64 = c.map_or(0, |c| c.kernel_drops.iter().sum());
+            let errs = c.map_or(0, |c| c.error_frames);
+            let mut msg =
+                format!("{frames} frames, {rate:.0}/s, drops {drops}, error frames {errs}");
+            if live {
+                for r in [Role::PPiston, Role::PRod, Role::PAccumulator, Role::PPump] {
+                    if let Some(v) = sink.latest(r) {
+                        msg.push_str(&format!(", {} {v:.3} MPa", r.key()));
                     }
                 }
-                bar.set_message(msg);
-                bar.set_position(bytes(source));
+            }
+            bar.set_message(msg);
+            bar.set_position(position);
+        }
+        Report::Drop { dropped, total } => {
+            if live {
+                bar.suspend(|| {
+                    eprintln!("warning: kernel dropped {dropped} frames (total {total})")
+                });
             }
         }
-    }
+        Report::Notice(message) => bar.suspend(|| eprintln!("notice: {message}")),
+    })?;
+    Ok(outcome)
 }
 
 fn stop_flag() -> Result<Arc<AtomicBool>> {
@@ -428,7 +485,7 @@ fn record(a: RecordArgs) -> Result<ExitCode> {
         out.display()
     );
     let bar = progress("{spinner} {elapsed_precise} {msg}");
-    let result = pump(&mut source, &mut sink, &stop, &bar, |_| 0, true);
+    let result = drive(&mut source, &mut sink, &stop, &bar, true);
     bar.finish_and_clear();
     let (files, counters) = sink
         .finish()
@@ -454,14 +511,7 @@ fn import(a: ImportArgs) -> Result<ExitCode> {
     };
     let bar = progress("{bar:30} {bytes}/{total_bytes} {msg}");
     bar.set_length(total);
-    let result = pump(
-        &mut source,
-        &mut sink,
-        &stop,
-        &bar,
-        |s| s.bytes_read(),
-        false,
-    );
+    let result = drive(&mut source, &mut sink, &stop, &bar, false);
     bar.finish_and_clear();
     match result {
         Ok(outcome) => {
@@ -499,6 +549,183 @@ fn import(a: ImportArgs) -> Result<ExitCode> {
             }
         }
     }
+}
+
+/// The scenario with `cycles` bench cycles (loads repeat in order when there are more).
+fn with_cycles(mut scenario: Scenario, cycles: Option<usize>) -> Result<Scenario> {
+    let Some(n) = cycles else {
+        return Ok(scenario);
+    };
+    if n == 0 {
+        bail!("--cycles 0: at least one cycle");
+    }
+    if scenario.kind != Kind::BenchSeries {
+        bail!(
+            "--cycles {n}: scenario {} is a single lift, not a bench series",
+            scenario.name
+        );
+    }
+    let loads = scenario.loads_kg.clone();
+    scenario.cycles = n;
+    scenario.loads_kg = (0..n).map(|i| loads[i % loads.len()]).collect();
+    Ok(scenario)
+}
+
+fn sim(a: SimArgs) -> Result<ExitCode> {
+    let files = load_stand(&a.dbc, &a.stand)?;
+    let params = match &a.params {
+        Some(p) => Params::load(p).with_context(|| format!("parameters {}", p.display()))?,
+        None => Params::lv184a10().context("built-in parameters")?,
+    };
+    let scenario = match &a.scenario {
+        Some(p) => Scenario::load(p).with_context(|| format!("scenario {}", p.display()))?,
+        None => Scenario::bench_series().context("built-in scenario")?,
+    };
+    let scenario = with_cycles(scenario, a.cycles)?;
+    let accumulator = matches!(a.accumulator, OnOff::On);
+    let realtime = a.realtime || a.iface.is_some();
+    let start_ns = match a.start {
+        Some(s) if s.is_finite() && s >= 0.0 => (s * 1e6).round() as u64 * 1_000,
+        Some(s) => bail!("--start {s}: expected seconds since the Unix epoch"),
+        None => {
+            let now = std::time::SystemTime::now()
+                .duration_since(std::time::UNIX_EPOCH)
+                .map_or(0, |d| d.as_millis() as u64);
+            now * 1_000_000
+        }
+    };
+    for (flag, v) in [("--noise-mpa", a.noise_mpa), ("--noise-deg", a.noise_deg)] {
+        if !(v.is_finite() && v >= 0.0) {
+            bail!("{flag} {v}: expected a standard deviation >= 0");
+        }
+    }
+    let mut options = VirtualStandOptions {
+        seed: a.seed,
+        start_ns,
+        realtime,
+        iface: a.iface.clone().unwrap_or_else(|| a.iface_name.clone()),
+        dbc: files.dbc.clone(),
+        stand_toml: files.stand_text.clone(),
+        ..VirtualStandOptions::default()
+    };
+    for r in [Role::PPiston, Role::PRod, Role::PAccumulator, Role::PPump] {
+        options.noise.insert(r, a.noise_mpa);
+    }
+    options.noise.insert(Role::Phi, a.noise_deg.to_radians());
+
+    let spinner = progress("{spinner} {msg}");
+    spinner.set_message(format!(
+        "simulating {} ({} cycles, accumulator {})",
+        scenario.name,
+        scenario.cycles,
+        if accumulator { "on" } else { "off" }
+    ));
+    spinner.enable_steady_tick(Duration::from_millis(100));
+    let t0 = Instant::now();
+    let run =
+        hydrobench_model::scenario::run(&params, &scenario, accumulator, SolverChoice::default())
+            .with_context(|| format!("simulating scenario {}", scenario.name))?;
+    spinner.finish_and_clear();
+    let sim_s = t0.elapsed().as_secs_f64();
+    let mut source = VirtualStand::new(&run.trace, &files.decoder, &options)
+        .context("setting up the virtual stand")?;
+    let total = source.total_frames();
+    let stop = stop_flag()?;
+    let bar = progress("{bar:30} {pos}/{len} frames {msg}");
+    bar.set_length(total);
+    let t1 = Instant::now();
+    let frames;
+    if let Some(out) = &a.out {
+        let mut meta = run_meta(&files.stand, "virtual-stand", &a.operator, &a.notes);
+        meta.extend(virtual_stand::run_metadata(
+            &scenario,
+            accumulator,
+            &options,
+        ));
+        if let Some(p) = &a.params {
+            meta.insert("params".into(), p.display().to_string());
+        }
+        apply_meta_pairs(&mut meta, &a.meta)?;
+        let mut sink = FileSink::create(
+            out,
+            files.decoder.clone(),
+            &files.dbc,
+            &files.stand_text,
+            &meta,
+            SinkOptions::default(),
+            Rotation::default(),
+        )
+        .with_context(|| format!("creating {}", out.display()))?;
+        let result = drive(&mut source, &mut sink, &stop, &bar, realtime);
+        bar.finish_and_clear();
+        let (files_written, counters) = sink
+            .finish()
+            .with_context(|| format!("finishing {}", out.display()))?;
+        let outcome = result.with_context(|| format!("recording into {}", out.display()))?;
+        if outcome.stopped {
+            eprintln!("interrupted: the file holds what was sent so far");
+        }
+        report(&files_written, &counters);
+        frames = outcome.frames;
+    } else if let Some(path) = &a.candump {
+        let file =
+            std::fs::File::create(path).with_context(|| format!("creating {}", path.display()))?;
+        let mut w = BufWriter::new(file);
+        let mut buf = Vec::with_capacity(1 << 16);
+        let mut name = String::new();
+        let mut n = 0u64;
+        while !stop.load(Ordering::Relaxed) {
+            match source.next_event()? {
+                None => break,
+                Some(SourceEvent::Interface { name: nm, .. }) => name = nm,
+                Some(SourceEvent::Frame(f)) => {
+                    write_frame(&mut buf, &name, &f, export_format(f.t_ns, &name, 0));
+                    n += 1;
+                    if buf.len() > 1 << 15 {
+                        w.write_all(&buf)
+                            .with_context(|| format!("writing {}", path.display()))?;
+                        buf.clear();
+                        bar.set_position(n);
+                    }
+                }
+                Some(_) => {}
+            }
+        }
+        w.write_all(&buf)
+            .and_then(|()| w.flush())
+            .with_context(|| format!("writing {}", path.display()))?;
+        bar.finish_and_clear();
+        eprintln!("wrote {n} frames to {}", path.display());
+        frames = n;
+    } else if let Some(iface) = &a.iface {
+        let sender = SocketCanSender::open(iface)?;
+        eprintln!("sending onto {iface} in real time (Ctrl-C to stop)");
+        let mut n = 0u64;
+        while !stop.load(Ordering::Relaxed) {
+            match source.next_event()? {
+                None => break,
+                Some(SourceEvent::Frame(f)) => {
+                    sender.send(&f)?;
+                    n += 1;
+                    if n.is_multiple_of(256) {
+                        bar.set_position(n);
+                    }
+                }
+                Some(_) => {}
+            }
+        }
+        bar.finish_and_clear();
+        eprintln!("sent {n} frames onto {iface}");
+        frames = n;
+    } else {
+        bail!("one of --out, --candump, --iface is required");
+    }
+    let dt = t1.elapsed().as_secs_f64();
+    eprintln!(
+        "virtual stand: model {sim_s:.2} s, {frames} frames in {dt:.2} s ({:.0} frames/s)",
+        frames as f64 / dt.max(1e-9)
+    );
+    Ok(ExitCode::SUCCESS)
 }
 
 fn export(a: ExportArgs) -> Result<ExitCode> {

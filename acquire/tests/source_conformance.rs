@@ -5,7 +5,12 @@
 
 mod common;
 
-use hydrobench_acquire::source::{CandumpSource, Source, SourceEvent};
+use hydrobench_acquire::decode::Decoder;
+use hydrobench_acquire::source::{
+    CandumpSource, Source, SourceEvent, VirtualStand, VirtualStandOptions,
+};
+use hydrobench_acquire::stand::StandConfig;
+use hydrobench_model::trace::{self, Trace};
 
 /// What a source yielded, checked.
 #[derive(Debug, Default)]
@@ -115,4 +120,26 @@ fn candump_source_stops_at_a_bad_line_without_skip() {
         err.to_string().starts_with("candump line 2, column 17"),
         "{err}"
     );
+}
+
+#[test]
+fn virtual_stand_conforms() -> Result<(), Box<dyn std::error::Error>> {
+    // 2.5 s of a trace sampled every 2 ms (1251 rows, t = 0 .. 2.5 s).
+    let t: Vec<f64> = (0..1251).map(|i| i as f64 / 500.0).collect();
+    let mut tr = Trace::new(t.clone());
+    for c in trace::ROLE_COLUMNS {
+        tr.set_column(c, t.iter().map(|x| 5.0 + x).collect());
+    }
+    let stand = StandConfig::from_toml_str(hydrobench_acquire::STAND_TOML)?;
+    let decoder = Decoder::new(hydrobench_acquire::STAND_DBC, &stand)?;
+    let mut src = VirtualStand::new(&tr, &decoder, &VirtualStandOptions::default())?;
+    let total = src.total_frames();
+    let seen = conformance(&mut src)?;
+    // Message i is sent at i * 0.1 ms + k * period while <= 2.5 s:
+    // 1 ms: 2501 (0 .. 2.5 s) + 2500 (phase 0.1 ms: 2.4991 s is the last), 10 ms (phases 0.2,
+    // 0.3 ms): 250 + 250, 1000 ms (phases 0.4, 0.5 ms): 3 + 3.
+    assert_eq!(seen.frames as u64, total);
+    assert_eq!(total, 2501 + 2500 + 250 + 250 + 3 + 3);
+    assert_eq!((seen.drops, seen.bad), (0, 0));
+    Ok(())
 }

@@ -159,4 +159,8 @@ impl<R: BufRead> Source for CandumpSource<R> {
             return event.map(Some);
         }
     }
+
+    fn position(&self) -> u64 {
+        self.bytes_read
+    }
 }

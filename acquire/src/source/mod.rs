@@ -4,17 +4,19 @@
 //!
 //! Every source passes the shared conformance test in `acquire/tests/source_conformance.rs`
 //! (ordered timestamps, every input accounted for, end of stream reported and sticky).
-//! A virtual stand (frames generated from the model's bench series) is one more
-//! module implementing [`Source`].
+//! The virtual stand ([`virtual_stand`], frames generated from the model's bench series)
+//! is one more module implementing [`Source`].
 
 use crate::Result;
 use crate::frame::Frame;
 
 mod candump;
 pub mod socketcan;
+pub mod virtual_stand;
 
 pub use self::candump::CandumpSource;
 pub use self::socketcan::{SocketCanOptions, SocketCanSource};
+pub use self::virtual_stand::{VirtualStand, VirtualStandOptions};
 
 /// What a source hands out.
 #[derive(Debug, Clone, PartialEq, Eq)]
@@ -63,4 +65,10 @@ pub enum SourceEvent {
 pub trait Source {
     /// The next event, `Ok(None)` at the end of the stream (and on every call after it).
     fn next_event(&mut self) -> Result<Option<SourceEvent>>;
+
+    /// How far the source got, in its own unit (bytes read for logs, frames sent for the
+    /// virtual stand; 0 when it cannot tell), for progress bars.
+    fn position(&self) -> u64 {
+        0
+    }
 }

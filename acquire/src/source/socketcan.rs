@@ -328,6 +328,89 @@ impl Source for SocketCanSource {
     }
 }
 
+/// Sends frames onto one SocketCAN interface (the virtual stand as a fake bench:
+/// `hydrobench-acquire sim --iface vcan0`). Not a source: the binary connects it.
+pub struct SocketCanSender {
+    socket: CanFdSocket,
+    name: String,
+}
+
+impl SocketCanSender {
+    /// Opens `name` for sending (CAN FD enabled). Errors as [`SocketCanSource::open`].
+    pub fn open(name: &str) -> Result<SocketCanSender> {
+        let cname = CString::new(name).map_err(|_| {
+            Error::SocketCan(format!("interface name {name:?} contains a NUL byte"))
+        })?;
+        // SAFETY: cname is a valid NUL-terminated string.
+        let index = unsafe { libc::if_nametoindex(cname.as_ptr()) };
+        if index == 0 {
+            return Err(Error::SocketCan(format!(
+                "unknown interface {name}: no such network interface (see `ip link`; for a virtual bus: ip link add dev {name} type vcan)"
+            )));
+        }
+        let socket = CanFdSocket::open_iface(index).map_err(|e| no_can(name, &e))?;
+        Ok(SocketCanSender {
+            socket,
+            name: name.to_owned(),
+        })
+    }
+
+    /// Sends a data or FD frame, waiting while the transmit queue is full (ENOBUFS).
+    /// Remote and error frames are refused (a stand does not send them).
+    pub fn send(&self, frame: &Frame) -> Result<()> {
+        use socketcan::{EmbeddedFrame, ExtendedId, Id, StandardId};
+        let id: Id = if frame.extended {
+            ExtendedId::new(frame.id).map(Id::Extended)
+        } else {
+            u16::try_from(frame.id)
+                .ok()
+                .and_then(StandardId::new)
+                .map(Id::Standard)
+        }
+        .ok_or_else(|| {
+            Error::SocketCan(format!("{}: id 0x{:X} out of range", self.name, frame.id))
+        })?;
+        let bad = || {
+            Error::SocketCan(format!(
+                "{}: frame 0x{:X} with {} bytes cannot be built",
+                self.name, frame.id, frame.len
+            ))
+        };
+        let mut tries = 0u32;
+        loop {
+            let r = match frame.kind {
+                FrameKind::Data => {
+                    let f = socketcan::CanDataFrame::new(id, frame.payload()).ok_or_else(bad)?;
+                    self.socket.write_frame(&socketcan::CanFrame::Data(f))
+                }
+                FrameKind::Fd { .. } => {
+                    let f = socketcan::CanFdFrame::new(id, frame.payload()).ok_or_else(bad)?;
+                    self.socket.write_frame(&f)
+                }
+                FrameKind::Remote | FrameKind::Error => {
+                    return Err(Error::SocketCan(format!(
+                        "{}: only data and FD frames are sent, not {:?}",
+                        self.name, frame.kind
+                    )));
+                }
+            };
+            match r {
+                Ok(()) => return Ok(()),
+                Err(e) if e.raw_os_error() == Some(libc::ENOBUFS) && tries < 1000 => {
+                    tries += 1;
+                    std::thread::sleep(std::time::Duration::from_micros(200));
+                }
+                Err(e) => {
+                    return Err(Error::SocketCan(format!(
+                        "{}: sending 0x{:X}: {e}",
+                        self.name, frame.id
+                    )));
+                }
+            }
+        }
+    }
+}
+
 #[cfg(test)]
 mod tests {
     use super::*;

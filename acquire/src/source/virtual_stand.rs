@@ -1,0 +1,600 @@
+//! [`VirtualStand`]: the CAN traffic a real stand would send, generated from a model trace.
+//!
+//! Every message of the stand's DBC is sent at its `GenMsgCycleTime` (stand.dbc: 1 ms for
+//! the pressures, 10 ms for angle and valve, 1000 ms for oil temperature and status), each
+//! message with its own transmit phase (message `i` of the DBC `i * 100 us` after the tick,
+//! about the time one 8-byte frame takes on the stand's 1 Mbit/s bus, so frames of one tick
+//! follow each other as on a real bus). At each frame time the role signals are the
+//! trace's columns interpolated linearly, plus Gaussian sensor noise (per role, in the
+//! column unit), then quantised to the DBC factor by [`crate::encode`]. The other signals
+//! of stand.dbc get what the real modules send: rolling counters, `SensorStatus` with the
+//! four transducer OK bits set, `PhiRate` from the trace's `omega_rad_s` (or the slope of
+//! `phi_rad`), `ValveMode` 1 (manual), the multiplexed `StandStatus` alternating page 0 (no
+//! faults, electronics 35 degC) and page 1 (24 V supply, uptime in s); a signal it does
+//! not know is sent as physical 0 (clamped). A role whose column the trace lacks is sent
+//! as J1939 not-available.
+//!
+//! Noise comes from a seeded SplitMix64 generator and the Box-Muller transform, so a seed
+//! gives the same frames on every machine. With `realtime` the source sleeps until each
+//! frame's time (measured from the first call), as a bench does; else it runs as fast
+//! as the consumer takes frames.
+//!
+//! [`record_run`] runs a trace through this source and the same [`crate::pipeline::pump`]
+//! and [`FileSink`] as `import` and `record` into an MCAP file.
+
+use std::collections::BTreeMap;
+use std::path::{Path, PathBuf};
+use std::sync::atomic::AtomicBool;
+use std::time::{Duration, Instant};
+
+use hydrobench_model::scenario::Scenario;
+use hydrobench_model::trace::{self, Trace};
+
+use super::{Source, SourceEvent};
+use crate::decode::{Decoder, MessageInfo, Mux};
+use crate::encode::{self, Marker};
+use crate::frame::Frame;
+use crate::pipeline::{self, Report};
+use crate::sink::{Counters, FileSink, Rotation, SinkOptions};
+use crate::stand::{Role, StandConfig};
+use crate::{Error, Result};
+
+/// Transmit phase between consecutive DBC messages [ns].
+pub const PHASE_STEP_NS: u64 = 100_000;
+/// Default start of the virtual run: 2027-01-15 08:00:00 UTC [ns since the Unix epoch].
+pub const DEFAULT_START_NS: u64 = 1_800_000_000_000_000_000;
+
+/// How the virtual stand behaves.
+#[derive(Debug, Clone, PartialEq)]
+pub struct VirtualStandOptions {
+    /// Seed of the noise generator.
+    pub seed: u64,
+    /// Standard deviation of the sensor noise per role, in the role's column unit (MPa,
+    /// rad, %, degC); roles not in the map get none.
+    pub noise: BTreeMap<Role, f64>,
+    /// Time of the trace's `t_s = 0` [ns since the Unix epoch]. Keep it a multiple of
+    /// 1000 so that candump logs (microseconds) hold the times exactly.
+    pub start_ns: u64,
+    /// Sleep until each frame's time (a live fake bench) instead of running flat out.
+    pub realtime: bool,
+    /// Interface name announced for the frames.
+    pub iface: String,
+    /// The DBC text (default: the repository's `data/stand.dbc`).
+    pub dbc: String,
+    /// The `stand.toml` text (default: the repository's `data/stand.toml`).
+    pub stand_toml: String,
+}
+
+impl VirtualStandOptions {
+    /// The default noise: 0.02 MPa on every pressure, 0.05 deg on the angle, 0.05 degC on
+    /// the oil temperature, none on the valve command (a set point, not a measurement).
+    pub fn default_noise() -> BTreeMap<Role, f64> {
+        let mut m = BTreeMap::new();
+        for r in [Role::PPiston, Role::PRod, Role::PAccumulator, Role::PPump] {
+            m.insert(r, 0.02);
+        }
+        m.insert(Role::Phi, 0.05_f64.to_radians());
+        m.insert(Role::TOil, 0.05);
+        m
+    }
+}
+
+impl Default for VirtualStandOptions {
+    fn default() -> Self {
+        VirtualStandOptions {
+            seed: 1,
+            noise: VirtualStandOptions::default_noise(),
+            start_ns: DEFAULT_START_NS,
+            realtime: false,
+            iface: "can0".into(),
+            dbc: crate::STAND_DBC.into(),
+            stand_toml: crate::STAND_TOML.into(),
+        }
+    }
+}
+
+/// SplitMix64 (Steele, Lea, Flood 2014) with Box-Muller normal deviates.
+#[derive(Debug, Clone)]
+struct Rng {
+    state: u64,
+    spare: Option<f64>,
+}
+
+impl Rng {
+    fn new(seed: u64) -> Rng {
+        Rng {
+            state: seed,
+            spare: None,
+        }
+    }
+
+    fn next_u64(&mut self) -> u64 {
+        self.state = self.state.wrapping_add(0x9E37_79B9_7F4A_7C15);
+        let mut z = self.state;
+        z = (z ^ (z >> 30)).wrapping_mul(0xBF58_476D_1CE4_E5B9);
+        z = (z ^ (z >> 27)).wrapping_mul(0x94D0_49BB_1331_11EB);
+        z ^ (z >> 31)
+    }
+
+    /// Uniform in (0, 1].
+    fn uniform(&mut self) -> f64 {
+        ((self.next_u64() >> 11) + 1) as f64 / (1u64 << 53) as f64
+    }
+
+    /// Standard normal deviate.
+    fn normal(&mut self) -> f64 {
+        if let Some(z) = self.spare.take() {
+            return z;
+        }
+        let (u1, u2) = (self.uniform(), self.uniform());
+        let r = (-2.0 * u1.ln()).sqrt();
+        let a = std::f64::consts::TAU * u2;
+        self.spare = Some(r * a.sin());
+        r * a.cos()
+    }
+}
+
+/// Where a signal's value comes from.
+#[derive(Debug, Clone, Copy)]
+enum Feed {
+    /// Trace column `col` of the role columns, plus noise of this standard deviation.
+    Role { col: usize, sigma: f64 },
+    /// Not in the trace: J1939 not available.
+    Missing,
+    /// Rolling counter (frame number modulo 2^size).
+    Counter,
+    /// Boom angle rate [deg/s].
+    PhiRate,
+    /// The multiplexer switch: the page of this frame.
+    Page,
+    /// Seconds since the start.
+    Uptime,
+    /// A constant physical value.
+    Constant(f64),
+}
+
+#[derive(Debug, Clone)]
+struct Plan {
+    msg: usize,
+    period_ns: u64,
+    phase_ns: u64,
+    next_k: u64,
+    n_frames: u64,
+    pages: Vec<u64>,
+    feeds: Vec<Feed>,
+}
+
+impl Plan {
+    fn t_rel_ns(&self) -> u64 {
+        self.phase_ns + self.next_k * self.period_ns
+    }
+}
+
+/// Frames of a model run as a stand would send them; see the module documentation.
+#[derive(Debug, Clone)]
+pub struct VirtualStand {
+    messages: Vec<MessageInfo>,
+    plans: Vec<Plan>,
+    t_s: Vec<f64>,
+    /// The trace's role columns used by the plans, and omega (rad/s) when present.
+    columns: Vec<Vec<f64>>,
+    omega: Option<usize>,
+    phi: Option<usize>,
+    cursor: usize,
+    rng: Rng,
+    options: VirtualStandOptions,
+    announced: bool,
+    sent: u64,
+    total: u64,
+    wall_start: Option<Instant>,
+}
+
+impl VirtualStand {
+    /// A stand sending `trace` (the shared schema: `t_s` plus the role columns) with the
+    /// messages of `decoder`'s DBC. Errors: a trace without time, a time column that is not
+    /// increasing, a role column missing on a signal that cannot say "not available".
+    pub fn new(
+        trace: &Trace,
+        decoder: &Decoder,
+        options: &VirtualStandOptions,
+    ) -> Result<VirtualStand> {
+        let t_s = trace.t_s().to_vec();
+        if t_s.is_empty() {
+            return Err(Error::Recording(
+                "virtual stand: the trace has no rows".into(),
+            ));
+        }
+        if let Some(i) = (1..t_s.len())
+            .find(|&i| t_s[i].partial_cmp(&t_s[i - 1]) != Some(std::cmp::Ordering::Greater))
+        {
+            return Err(Error::Recording(format!(
+                "virtual stand: trace time is not increasing at row {i}: {} after {}",
+                t_s[i],
+                t_s[i - 1]
+            )));
+        }
+        if !(t_s[0].is_finite() && t_s[0] >= 0.0) {
+            return Err(Error::Recording(format!(
+                "virtual stand: the trace starts at t_s = {}, expected >= 0",
+                t_s[0]
+            )));
+        }
+        let t_end_ns = (t_s[t_s.len() - 1] * 1e9).round() as u64;
+        let mut columns: Vec<Vec<f64>> = Vec::new();
+        let mut column_of = |name: &str| -> Option<usize> {
+            let c = trace.column(name)?;
+            columns.push(c.to_vec());
+            Some(columns.len() - 1)
+        };
+        let mut by_role: BTreeMap<Role, Option<usize>> = BTreeMap::new();
+        for r in Role::ALL {
+            by_role.insert(r, column_of(r.column()));
+        }
+        let omega = column_of(trace::OMEGA_RAD_S);
+        let phi = by_role.get(&Role::Phi).copied().flatten();
+        let messages = decoder.messages().to_vec();
+        let mut plans = Vec::new();
+        for (mi, m) in messages.iter().enumerate() {
+            let Some(cycle_ms) = m.cycle_ms else {
+                continue; // event-driven messages are not sent periodically
+            };
+            let mut pages: Vec<u64> = m
+                .signals
+                .iter()
+                .filter_map(|s| match s.mux {
+                    Mux::Multiplexed(v) => Some(v),
+                    _ => None,
+                })
+                .collect();
+            pages.sort_unstable();
+            pages.dedup();
+            let mut feeds = Vec::new();
+            for s in &m.signals {
+                let feed = if let Some(role) = s.role {
+                    match by_role.get(&role).copied().flatten() {
+                        Some(col) => Feed::Role {
+                            col,
+                            sigma: options.noise.get(&role).copied().unwrap_or(0.0),
+                        },
+                        None if encode::has_markers(s) => Feed::Missing,
+                        None => {
+                            return Err(Error::Recording(format!(
+                                "virtual stand: the trace has no column {} for {}.{} and the signal cannot send not-available",
+                                role.column(),
+                                m.name,
+                                s.name
+                            )));
+                        }
+                    }
+                } else if s.mux == Mux::Multiplexor {
+                    Feed::Page
+                } else if s.name.contains("Counter") {
+                    Feed::Counter
+                } else {
+                    match s.name.as_str() {
+                        "PhiRate" => Feed::PhiRate,
+                        "Uptime" => Feed::Uptime,
+                        // stand.dbc: bits 0..3 = piston, rod, accumulator, pump transducer OK
+                        "SensorStatus" => Feed::Constant(15.0),
+                        // VAL_ 304 ValveMode 1 "manual" (2 "auto" is also the J1939
+                        // error code of a 2-bit signal, so the decoder would flag it)
+                        "ValveMode" => Feed::Constant(1.0),
+                        "T_Electronics" => Feed::Constant(35.0),
+                        "SupplyVoltage" => Feed::Constant(24.0),
+                        _ => Feed::Constant(0.0),
+                    }
+                };
+                feeds.push(feed);
+            }
+            let period_ns = u64::from(cycle_ms) * 1_000_000;
+            let phase_ns = mi as u64 * PHASE_STEP_NS;
+            let n_frames = if phase_ns > t_end_ns {
+                0
+            } else {
+                (t_end_ns - phase_ns) / period_ns + 1
+            };
+            plans.push(Plan {
+                msg: mi,
+                period_ns,
+                phase_ns,
+                next_k: 0,
+                n_frames,
+                pages,
+                feeds,
+            });
+        }
+        if plans.is_empty() {
+            return Err(Error::Dbc(
+                "virtual stand: no message of the DBC has a GenMsgCycleTime".into(),
+            ));
+        }
+        let total = plans.iter().map(|p| p.n_frames).sum();
+        Ok(VirtualStand {
+            messages,
+            plans,
+            t_s,
+            columns,
+            omega,
+            phi,
+            cursor: 0,
+            rng: Rng::new(options.seed),
+            options: options.clone(),
+            announced: false,
+            sent: 0,
+            total,
+            wall_start: None,
+        })
+    }
+
+    /// Frames this source will send in all.
+    pub fn total_frames(&self) -> u64 {
+        self.total
+    }
+
+    /// Frames sent so far.
+    pub fn frames_sent(&self) -> u64 {
+        self.sent
+    }
+
+    /// Frames each DBC message will send: (message name, count).
+    pub fn frames_per_message(&self) -> Vec<(String, u64)> {
+        self.plans
+            .iter()
+            .map(|p| (self.messages[p.msg].name.clone(), p.n_frames))
+            .collect()
+    }
+
+    /// Linear interpolation of column `col` at `t` [s] (held at the ends).
+    fn at(&mut self, col: usize, t: f64) -> f64 {
+        let ts = &self.t_s;
+        while self.cursor + 1 < ts.len() && ts[self.cursor + 1] <= t {
+            self.cursor += 1;
+        }
+        let i = self.cursor;
+        let v = &self.columns[col];
+        if i + 1 >= ts.len() || t <= ts[i] {
+            return v[i];
+        }
+        let w = (t - ts[i]) / (ts[i + 1] - ts[i]);
+        v[i] + w * (v[i + 1] - v[i])
+    }
+
+    fn phi_rate_deg_s(&mut self, t: f64) -> f64 {
+        if let Some(c) = self.omega {
+            return self.at(c, t).to_degrees();
+        }
+        let Some(c) = self.phi else { return 0.0 };
+        if self.t_s.len() < 2 {
+            return 0.0;
+        }
+        self.at(c, t); // moves the cursor to t
+        let i = self.cursor.min(self.t_s.len() - 2);
+        let v = &self.columns[c];
+        ((v[i + 1] - v[i]) / (self.t_s[i + 1] - self.t_s[i])).to_degrees()
+    }
+
+    fn build(&mut self, p: usize) -> Frame {
+        let (msg, k, t_rel_ns, page) = {
+            let plan = &self.plans[p];
+            let page = (!plan.pages.is_empty())
+                .then(|| plan.pages[(plan.next_k % plan.pages.len() as u64) as usize]);
+            (plan.msg, plan.next_k, plan.t_rel_ns(), page)
+        };
+        let t = t_rel_ns as f64 / 1e9;
+        let len = self.messages[msg].len;
+        let mut data = [0u8; 64];
+        for si in 0..self.messages[msg].signals.len() {
+            let s = &self.messages[msg].signals[si];
+            if let Mux::Multiplexed(v) = s.mux
+                && page != Some(v)
+            {
+                continue;
+            }
+            let feed = self.plans[p].feeds[si];
+            let raw = match feed {
+                Feed::Role { col, sigma } => {
+                    let mut v = self.at(col, t);
+                    if sigma > 0.0 {
+                        v += sigma * self.rng.normal();
+                    }
+                    encode::raw_for(&self.messages[msg].signals[si], v)
+                }
+                Feed::Missing => encode::marker_raw(s, Marker::NotAvailable).unwrap_or(0),
+                Feed::Counter => {
+                    let m = if s.size >= 64 {
+                        u64::MAX
+                    } else {
+                        (1u64 << s.size) - 1
+                    };
+                    k & m
+                }
+                Feed::Page => page.unwrap_or(0),
+                Feed::Uptime => encode::raw_for(s, t.floor()),
+                Feed::Constant(v) => encode::raw_for(s, v),
+                Feed::PhiRate => {
+                    let rate = self.phi_rate_deg_s(t);
+                    encode::raw_for(&self.messages[msg].signals[si], rate)
+                }
+            };
+            let s = &self.messages[msg].signals[si];
+            // a signal beyond the declared length is left out, as the decoder flags it
+            encode::encode_raw(&mut data, len, s, raw);
+        }
+        let m = &self.messages[msg];
+        let t_ns = self.options.start_ns + t_rel_ns;
+        let mut frame = if len > 8 {
+            Frame::fd(t_ns, 0, m.id, &data[..usize::from(len)])
+        } else {
+            Frame::data(t_ns, 0, m.id, &data[..usize::from(len)])
+        };
+        frame.extended = m.extended;
+        frame
+    }
+
+    fn pace(&mut self, t_rel_ns: u64) {
+        if !self.options.realtime {
+            return;
+        }
+        let start = *self.wall_start.get_or_insert_with(Instant::now);
+        let due = start + Duration::from_nanos(t_rel_ns);
+        let now = Instant::now();
+        if due > now {
+            std::thread::sleep(due - now);
+        }
+    }
+}
+
+impl Source for VirtualStand {
+    fn next_event(&mut self) -> Result<Option<SourceEvent>> {
+        if !self.announced {
+            self.announced = true;
+            return Ok(Some(SourceEvent::Interface {
+                iface: 0,
+                name: self.options.iface.clone(),
+            }));
+        }
+        let next = self
+            .plans
+            .iter()
+            .enumerate()
+            .filter(|(_, p)| p.next_k < p.n_frames)
+            .min_by_key(|(i, p)| (p.t_rel_ns(), *i))
+            .map(|(i, _)| i);
+        let Some(p) = next else {
+            return Ok(None);
+        };
+        let t_rel = self.plans[p].t_rel_ns();
+        self.pace(t_rel);
+        let frame = self.build(p);
+        self.plans[p].next_k += 1;
+        self.sent += 1;
+        Ok(Some(SourceEvent::Frame(frame)))
+    }
+
+    fn position(&self) -> u64 {
+        self.sent
+    }
+}
+
+/// The `run` metadata of a virtual-stand run of `scenario`: `source = virtual-stand`,
+/// `accumulator = on|off`, `seed`, `scenario`, `cycles`, `load_kg` (the mean load of the
+/// cycles), `loads_kg` (comma-separated, one per cycle), `t_oil_c`, `start_ns` and the
+/// noise per role (`noise.<role>` in the column unit).
+pub fn run_metadata(
+    scenario: &Scenario,
+    accumulator: bool,
+    options: &VirtualStandOptions,
+) -> BTreeMap<String, String> {
+    let mut m = BTreeMap::new();
+    m.insert("source".into(), "virtual-stand".into());
+    m.insert(
+        "accumulator".into(),
+        if accumulator { "on" } else { "off" }.into(),
+    );
+    m.insert("seed".into(), options.seed.to_string());
+    m.insert("scenario".into(), scenario.name.clone());
+    m.insert("cycles".into(), scenario.cycles.to_string());
+    if !scenario.loads_kg.is_empty() {
+        let mean = scenario.loads_kg.iter().sum::<f64>() / scenario.loads_kg.len() as f64;
+        m.insert("load_kg".into(), mean.to_string());
+        let list: Vec<String> = scenario.loads_kg.iter().map(|l| l.to_string()).collect();
+        m.insert("loads_kg".into(), list.join(","));
+    }
+    m.insert("t_oil_c".into(), scenario.t_oil_c.to_string());
+    m.insert("start_ns".into(), options.start_ns.to_string());
+    for (r, sigma) in &options.noise {
+        m.insert(format!("noise.{}", r.key()), sigma.to_string());
+    }
+    m
+}
+
+/// Records `trace` through the virtual stand into the MCAP file `out`, through the same
+/// [`crate::pipeline::pump`] and [`FileSink`] as `hydrobench-acquire import` and `record`.
+///
+/// `metadata` goes into the `run` record (e.g. from [`run_metadata`] plus `operator`);
+/// `source = virtual-stand`, `seed`, `stand` and `tool` are added when it lacks them.
+/// `progress(frames_sent, total_frames)` is called about every 200 ms. Returns the
+/// sink's counters.
+pub fn record_run(
+    trace: &Trace,
+    options: &VirtualStandOptions,
+    metadata: BTreeMap<String, String>,
+    out: &Path,
+    progress: Option<&mut dyn FnMut(u64, u64)>,
+) -> Result<Counters> {
+    let stand = StandConfig::from_toml_str(&options.stand_toml)?;
+    let decoder = Decoder::new(&options.dbc, &stand)?;
+    let mut source = VirtualStand::new(trace, &decoder, options)?;
+    let total = source.total_frames();
+    let mut meta = metadata;
+    meta.entry("source".into())
+        .or_insert_with(|| "virtual-stand".into());
+    meta.entry("seed".into())
+        .or_insert_with(|| options.seed.to_string());
+    meta.entry("stand".into())
+        .or_insert_with(|| stand.name.clone());
+    meta.entry("tool".into())
+        .or_insert_with(|| concat!("hydrobench-acquire ", env!("CARGO_PKG_VERSION")).to_owned());
+    let mut sink = FileSink::create(
+        out,
+        decoder,
+        &options.dbc,
+        &options.stand_toml,
+        &meta,
+        SinkOptions::default(),
+        Rotation::default(),
+    )
+    .map_err(|e| with_path(e, out))?;
+    let stop = AtomicBool::new(false);
+    let mut progress = progress;
+    let result = pipeline::pump(&mut source, &mut sink, &stop, &mut |r| {
+        if let (Report::Progress { position, .. }, Some(f)) = (r, progress.as_mut()) {
+            f(position, total);
+        }
+    });
+    let finished = sink.finish();
+    result?;
+    let (_files, counters): (Vec<PathBuf>, Counters) = finished.map_err(|e| with_path(e, out))?;
+    if let Some(f) = progress.as_mut() {
+        f(total, total);
+    }
+    Ok(counters)
+}
+
+fn with_path(e: Error, path: &Path) -> Error {
+    match e {
+        Error::Io(io) => Error::Io(std::io::Error::new(
+            io.kind(),
+            format!("{}: {io}", path.display()),
+        )),
+        other => other,
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn splitmix64_matches_the_reference_sequence() {
+        // Reference values of SplitMix64 seeded with 0 (Vigna's splitmix64.c):
+        // 0xE220A8397B1DCDAF, 0x6E789E6AA1B965F4, 0x06C45D188009454F.
+        let mut r = Rng::new(0);
+        assert_eq!(r.next_u64(), 0xE220_A839_7B1D_CDAF);
+        assert_eq!(r.next_u64(), 0x6E78_9E6A_A1B9_65F4);
+        assert_eq!(r.next_u64(), 0x06C4_5D18_8009_454F);
+    }
+
+    #[test]
+    fn normal_deviates_have_unit_variance() {
+        // 200k deviates: the standard error of the mean is 1/sqrt(2e5) = 0.0022 and of the
+        // variance sqrt(2/2e5) = 0.0032; 5 sigma bounds.
+        let mut r = Rng::new(42);
+        let n = 200_000;
+        let xs: Vec<f64> = (0..n).map(|_| r.normal()).collect();
+        let mean = xs.iter().sum::<f64>() / n as f64;
+        let var = xs.iter().map(|x| (x - mean).powi(2)).sum::<f64>() / (n - 1) as f64;
+        assert!(mean.abs() < 0.011, "mean {mean}");
+        assert!((var - 1.0).abs() < 0.016, "variance {var}");
+    }
+}
