@@ -13,6 +13,7 @@ use anyhow::{Context, Result, bail};
 use clap::{ArgGroup, Args, Parser, Subcommand, ValueEnum};
 use hydrobench_acquire::candump::{export_format, write_frame};
 use hydrobench_acquire::decode::Decoder;
+use hydrobench_acquire::encode::Marker;
 use hydrobench_acquire::pipeline::{self, Outcome, Report};
 use hydrobench_acquire::reader::{EventKind, Recording};
 use hydrobench_acquire::sink::{FileSink, Rotation, SinkOptions};
@@ -22,7 +23,7 @@ use hydrobench_acquire::source::{
     VirtualStandOptions,
 };
 use hydrobench_acquire::stand::{Role, StandConfig};
-use hydrobench_acquire::virtual_stand;
+use hydrobench_acquire::virtual_stand::{self, InjectedFault};
 use hydrobench_model::params::Params;
 use hydrobench_model::scenario::{Kind, Scenario, SolverChoice};
 use indicatif::{ProgressBar, ProgressDrawTarget, ProgressStyle};
@@ -165,6 +166,11 @@ struct SimArgs {
     /// Angle noise, standard deviation [deg].
     #[arg(long, default_value_t = 0.05)]
     noise_deg: f64,
+    /// Inject a sensor fault, repeatable: ROLE:FROM..TO[:error|na] (seconds of run time;
+    /// e.g. p_piston:10..12:error). The signal sends the J1939 marker, the transducer's OK
+    /// bit and fault flag follow.
+    #[arg(long = "fault", value_name = "ROLE:FROM..TO[:error|na]")]
+    faults: Vec<String>,
     /// DBC file (default: the repository's data/stand.dbc, built in).
     #[arg(long)]
     dbc: Option<PathBuf>,
@@ -551,6 +557,47 @@ fn import(a: ImportArgs) -> Result<ExitCode> {
     }
 }
 
+fn parse_fault(text: &str) -> Result<InjectedFault> {
+    let bad = |why: &str| {
+        anyhow::anyhow!(
+            "--fault {text:?}: {why} (expected ROLE:FROM..TO[:error|na], e.g. p_piston:10..12:error)"
+        )
+    };
+    let mut parts = text.split(':');
+    let role_key = parts.next().unwrap_or_default();
+    let role = Role::from_key(role_key).ok_or_else(|| {
+        let known: Vec<&str> = Role::ALL.iter().map(|r| r.key()).collect();
+        bad(&format!(
+            "unknown role {role_key:?}, known: {}",
+            known.join(", ")
+        ))
+    })?;
+    let (from, to) = parts
+        .next()
+        .and_then(|r| r.split_once(".."))
+        .ok_or_else(|| bad("no FROM..TO"))?;
+    let num = |x: &str| {
+        x.trim()
+            .parse::<f64>()
+            .map_err(|_| bad(&format!("{x:?} is not a number of seconds")))
+    };
+    let (from_s, to_s) = (num(from)?, num(to)?);
+    let marker = match parts.next() {
+        None | Some("error") => Marker::Error,
+        Some("na") => Marker::NotAvailable,
+        Some(m) => return Err(bad(&format!("marker {m:?}, expected error or na"))),
+    };
+    if parts.next().is_some() {
+        return Err(bad("too many fields"));
+    }
+    Ok(InjectedFault {
+        role,
+        from_s,
+        to_s,
+        marker,
+    })
+}
+
 /// The scenario with `cycles` bench cycles (loads repeat in order when there are more).
 fn with_cycles(mut scenario: Scenario, cycles: Option<usize>) -> Result<Scenario> {
     let Some(n) = cycles else {
@@ -612,6 +659,13 @@ fn sim(a: SimArgs) -> Result<ExitCode> {
         options.noise.insert(r, a.noise_mpa);
     }
     options.noise.insert(Role::Phi, a.noise_deg.to_radians());
+    options.faults = a
+        .faults
+        .iter()
+        .map(|f| parse_fault(f))
+        .collect::<Result<_>>()?;
+    // Open the interface before simulating, so that a missing one fails at once.
+    let sender = a.iface.as_deref().map(SocketCanSender::open).transpose()?;
 
     let spinner = progress("{spinner} {msg}");
     spinner.set_message(format!(
@@ -697,8 +751,7 @@ fn sim(a: SimArgs) -> Result<ExitCode> {
         bar.finish_and_clear();
         eprintln!("wrote {n} frames to {}", path.display());
         frames = n;
-    } else if let Some(iface) = &a.iface {
-        let sender = SocketCanSender::open(iface)?;
+    } else if let (Some(iface), Some(sender)) = (&a.iface, &sender) {
         eprintln!("sending onto {iface} in real time (Ctrl-C to stop)");
         let mut n = 0u64;
         while !stop.load(Ordering::Relaxed) {

@@ -5,10 +5,14 @@ mod common;
 
 use std::collections::BTreeMap;
 
+use hydrobench_acquire::decode::SampleStatus;
+use hydrobench_acquire::encode::Marker;
 use hydrobench_acquire::reader::Recording;
 use hydrobench_acquire::source::{CandumpSource, Source, SourceEvent};
 use hydrobench_acquire::stand::Role;
-use hydrobench_acquire::virtual_stand::{self, DEFAULT_START_NS, VirtualStandOptions};
+use hydrobench_acquire::virtual_stand::{
+    self, DEFAULT_START_NS, InjectedFault, VirtualStandOptions,
+};
 use hydrobench_model::params::Params;
 use hydrobench_model::scenario::{Run, Scenario, SolverChoice, run};
 use hydrobench_model::trace;
@@ -267,5 +271,92 @@ fn sim_candump_parses_and_imports_to_the_same_frames_as_sim_out() -> Res {
     ] {
         assert_eq!(m.get(k).map(String::as_str), Some(v), "run metadata {k}");
     }
+    Ok(())
+}
+
+#[test]
+fn an_injected_fault_sends_the_j1939_marker_and_clears_the_ok_bit() -> Res {
+    let (scenario, run) = bench_series(1)?;
+    let dir = tempfile::tempdir()?;
+    let out = dir.path().join("fault.mcap");
+    let options = VirtualStandOptions {
+        faults: vec![InjectedFault {
+            role: Role::PPiston,
+            from_s: 0.5,
+            to_s: 2.6,
+            marker: Marker::Error,
+        }],
+        ..VirtualStandOptions::default()
+    };
+    let meta = virtual_stand::run_metadata(&scenario, true, &options);
+    assert_eq!(meta["faults"], "p_piston:0.5..2.6:error");
+    let counters = virtual_stand::record_run(&run.trace, &options, meta, &out, None)?;
+    // PressuresBoom at k ms, k = 500 ..= 2599: 2100 frames with P_Piston = error, nothing else
+    assert_eq!(counters.values[1], 2100, "values.error");
+    assert_eq!(counters.values[2] + counters.values[3], 0);
+    let rec = Recording::open(&out)?;
+    let decoder = rec.decoder()?;
+    let mut status_at = BTreeMap::new();
+    let mut fault_flag_at = BTreeMap::new();
+    for f in &rec.frames {
+        let t_us = (f.t_ns - DEFAULT_START_NS) / 1000;
+        decoder.decode(f, &mut |s| match decoder.signal_name(&s) {
+            "P_Piston" => {
+                let faulty = (500_000..2_600_000).contains(&t_us);
+                assert_eq!(
+                    s.status == SampleStatus::Error,
+                    faulty,
+                    "P_Piston at {t_us} us: {:?}",
+                    s.status
+                );
+            }
+            "SensorStatus" => {
+                status_at.insert(t_us, s.value);
+            }
+            "Fault_Piston" => {
+                fault_flag_at.insert(t_us, s.value);
+            }
+            _ => {}
+        });
+    }
+    // OK bits 0..3 = 0b1111; piston's bit 0 cleared while faulty: 0b1110 = 14
+    assert_eq!(status_at[&499_000], 15.0);
+    assert_eq!(status_at[&500_000], 14.0);
+    assert_eq!(status_at[&2_599_000], 14.0);
+    assert_eq!(status_at[&2_600_000], 15.0);
+    // StandStatus (phase 0.5 ms) page 0 at 0, 2, 4 s: the flag is set only at 2.0005 s
+    assert_eq!(fault_flag_at[&500], 0.0);
+    assert_eq!(fault_flag_at[&2_000_500], 1.0);
+    assert_eq!(fault_flag_at[&4_000_500], 0.0);
+    Ok(())
+}
+
+#[test]
+fn sim_rejects_a_missing_interface_and_bad_faults() -> Res {
+    let o = common::bin()
+        .args(["sim", "--iface", "nosuchcan7"])
+        .output()?;
+    let err = String::from_utf8_lossy(&o.stderr);
+    assert_eq!(o.status.code(), Some(2));
+    assert!(err.contains("unknown interface nosuchcan7"), "{err}");
+    let dir = tempfile::tempdir()?;
+    let o = common::bin()
+        .args(["sim", "--fault", "p_tank:1..2"])
+        .arg("--out")
+        .arg(dir.path().join("x.mcap"))
+        .output()?;
+    let err = String::from_utf8_lossy(&o.stderr);
+    assert_eq!(o.status.code(), Some(2));
+    assert!(err.contains("unknown role \"p_tank\""), "{err}");
+    let o = common::bin()
+        .args(["sim", "--fault", "valve:1..2:error"])
+        .arg("--out")
+        .arg(dir.path().join("y.mcap"))
+        .output()?;
+    let err = String::from_utf8_lossy(&o.stderr);
+    assert!(
+        err.contains("no signal of that role can send a J1939 marker"),
+        "{err}"
+    );
     Ok(())
 }

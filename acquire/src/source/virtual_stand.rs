@@ -14,6 +14,11 @@
 //! not know is sent as physical 0 (clamped). A role whose column the trace lacks is sent
 //! as J1939 not-available.
 //!
+//! Faults can be injected ([`InjectedFault`]): for a stretch of time a role's signal sends
+//! the J1939 error or not-available raw instead of its value, the transducer's OK bit in
+//! `SensorStatus` is cleared and the matching `Fault_*` flag of `StandStatus` page 0 set,
+//! as a stand with a broken sensor cable does.
+//!
 //! Noise comes from a seeded SplitMix64 generator and the Box-Muller transform, so a seed
 //! gives the same frames on every machine. With `realtime` the source sleeps until each
 //! frame's time (measured from the first call), as a bench does; else it runs as fast
@@ -21,6 +26,26 @@
 //!
 //! [`record_run`] runs a trace through this source and the same [`crate::pipeline::pump`]
 //! and [`FileSink`] as `import` and `record` into an MCAP file.
+//!
+//! ```
+//! use hydrobench_acquire::{reader::Recording, virtual_stand};
+//! use hydrobench_model::{params::Params, scenario::{run, Scenario, SolverChoice}};
+//!
+//! let mut scenario = Scenario::bench_series()?;
+//! scenario.cycles = 1;
+//! scenario.loads_kg.truncate(1);
+//! let sim = run(&Params::lv184a10()?, &scenario, true, SolverChoice::default())?;
+//! let options = virtual_stand::VirtualStandOptions::default();
+//! let mut meta = virtual_stand::run_metadata(&scenario, true, &options);
+//! meta.insert("operator".into(), "demo".into());
+//! let out = std::env::temp_dir().join(format!("vs-doc-{}.mcap", std::process::id()));
+//! let counters = virtual_stand::record_run(&sim.trace, &options, meta, &out, None)?;
+//! let rec = Recording::open(&out)?;
+//! assert_eq!(rec.frames.len() as u64, counters.frames());
+//! assert_eq!(rec.metadata["run"]["accumulator"], "on");
+//! std::fs::remove_file(&out)?;
+//! # Ok::<(), Box<dyn std::error::Error>>(())
+//! ```
 
 use std::collections::BTreeMap;
 use std::path::{Path, PathBuf};
@@ -63,7 +88,39 @@ pub struct VirtualStandOptions {
     pub dbc: String,
     /// The `stand.toml` text (default: the repository's `data/stand.toml`).
     pub stand_toml: String,
+    /// Sensor faults to inject (none by default).
+    pub faults: Vec<InjectedFault>,
 }
+
+/// A sensor fault: from `from_s` (inclusive) to `to_s` (exclusive) of trace time, the
+/// role's signal sends the J1939 `marker` instead of a measurement.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct InjectedFault {
+    /// The sensor.
+    pub role: Role,
+    /// Start [s of trace time].
+    pub from_s: f64,
+    /// End [s of trace time].
+    pub to_s: f64,
+    /// What the signal sends meanwhile.
+    pub marker: Marker,
+}
+
+impl InjectedFault {
+    fn active(&self, role: Role, t: f64) -> bool {
+        self.role == role && t >= self.from_s && t < self.to_s
+    }
+}
+
+/// The transducer OK bits of stand.dbc's `SensorStatus` (bits 0..3) and the `Fault_*`
+/// flags of `StandStatus`, by role.
+const STATUS_BITS: [(Role, u32, &str); 5] = [
+    (Role::PPiston, 0, "Fault_Piston"),
+    (Role::PRod, 1, "Fault_Rod"),
+    (Role::PAccumulator, 2, "Fault_Accumulator"),
+    (Role::PPump, 3, "Fault_Pump"),
+    (Role::Phi, 4, "Fault_Angle"),
+];
 
 impl VirtualStandOptions {
     /// The default noise: 0.02 MPa on every pressure, 0.05 deg on the angle, 0.05 degC on
@@ -89,6 +146,7 @@ impl Default for VirtualStandOptions {
             iface: "can0".into(),
             dbc: crate::STAND_DBC.into(),
             stand_toml: crate::STAND_TOML.into(),
+            faults: Vec::new(),
         }
     }
 }
@@ -138,7 +196,11 @@ impl Rng {
 #[derive(Debug, Clone, Copy)]
 enum Feed {
     /// Trace column `col` of the role columns, plus noise of this standard deviation.
-    Role { col: usize, sigma: f64 },
+    Role { col: usize, sigma: f64, role: Role },
+    /// `SensorStatus`: the OK bits of the transducers without an active fault.
+    SensorStatus,
+    /// A `Fault_*` flag: 1 while the role has an active fault.
+    FaultFlag(Role),
     /// Not in the trace: J1939 not available.
     Missing,
     /// Rolling counter (frame number modulo 2^size).
@@ -255,6 +317,7 @@ impl VirtualStand {
                         Some(col) => Feed::Role {
                             col,
                             sigma: options.noise.get(&role).copied().unwrap_or(0.0),
+                            role,
                         },
                         None if encode::has_markers(s) => Feed::Missing,
                         None => {
@@ -275,7 +338,12 @@ impl VirtualStand {
                         "PhiRate" => Feed::PhiRate,
                         "Uptime" => Feed::Uptime,
                         // stand.dbc: bits 0..3 = piston, rod, accumulator, pump transducer OK
-                        "SensorStatus" => Feed::Constant(15.0),
+                        "SensorStatus" => Feed::SensorStatus,
+                        name if let Some((r, ..)) =
+                            STATUS_BITS.iter().find(|(_, _, n)| *n == name) =>
+                        {
+                            Feed::FaultFlag(*r)
+                        }
                         // VAL_ 304 ValveMode 1 "manual" (2 "auto" is also the J1939
                         // error code of a 2-bit signal, so the decoder would flag it)
                         "ValveMode" => Feed::Constant(1.0),
@@ -302,6 +370,26 @@ impl VirtualStand {
                 pages,
                 feeds,
             });
+        }
+        for f in &options.faults {
+            let fits = messages
+                .iter()
+                .flat_map(|m| &m.signals)
+                .any(|s| s.role == Some(f.role) && encode::marker_raw(s, f.marker).is_some());
+            let ordered = f.from_s.is_finite() && f.to_s.is_finite() && f.from_s < f.to_s;
+            if !fits || !ordered {
+                return Err(Error::Recording(format!(
+                    "virtual stand: fault on {} from {} s to {} s: {}",
+                    f.role.key(),
+                    f.from_s,
+                    f.to_s,
+                    if fits {
+                        "expected finite times, the end after the start"
+                    } else {
+                        "no signal of that role can send a J1939 marker"
+                    }
+                )));
+            }
         }
         if plans.is_empty() {
             return Err(Error::Dbc(
@@ -392,13 +480,29 @@ impl VirtualStand {
             }
             let feed = self.plans[p].feeds[si];
             let raw = match feed {
-                Feed::Role { col, sigma } => {
-                    let mut v = self.at(col, t);
-                    if sigma > 0.0 {
-                        v += sigma * self.rng.normal();
+                Feed::Role { col, sigma, role } => {
+                    if let Some(f) = self.options.faults.iter().find(|f| f.active(role, t))
+                        && let Some(raw) = encode::marker_raw(s, f.marker)
+                    {
+                        raw
+                    } else {
+                        let mut v = self.at(col, t);
+                        if sigma > 0.0 {
+                            v += sigma * self.rng.normal();
+                        }
+                        encode::raw_for(&self.messages[msg].signals[si], v)
                     }
-                    encode::raw_for(&self.messages[msg].signals[si], v)
                 }
+                Feed::SensorStatus => {
+                    let mut bits = 0x0Fu64;
+                    for (r, bit, _) in &STATUS_BITS[..4] {
+                        if self.options.faults.iter().any(|f| f.active(*r, t)) {
+                            bits &= !(1 << bit);
+                        }
+                    }
+                    bits
+                }
+                Feed::FaultFlag(r) => u64::from(self.options.faults.iter().any(|f| f.active(r, t))),
                 Feed::Missing => encode::marker_raw(s, Marker::NotAvailable).unwrap_or(0),
                 Feed::Counter => {
                     let m = if s.size >= 64 {
@@ -479,7 +583,8 @@ impl Source for VirtualStand {
 /// The `run` metadata of a virtual-stand run of `scenario`: `source = virtual-stand`,
 /// `accumulator = on|off`, `seed`, `scenario`, `cycles`, `load_kg` (the mean load of the
 /// cycles), `loads_kg` (comma-separated, one per cycle), `t_oil_c`, `start_ns` and the
-/// noise per role (`noise.<role>` in the column unit).
+/// noise per role (`noise.<role>` in the column unit); with injected faults `faults`
+/// (`role:from..to:error|na`, comma-separated).
 pub fn run_metadata(
     scenario: &Scenario,
     accumulator: bool,
@@ -504,6 +609,20 @@ pub fn run_metadata(
     m.insert("start_ns".into(), options.start_ns.to_string());
     for (r, sigma) in &options.noise {
         m.insert(format!("noise.{}", r.key()), sigma.to_string());
+    }
+    if !options.faults.is_empty() {
+        let list: Vec<String> = options
+            .faults
+            .iter()
+            .map(|f| {
+                let marker = match f.marker {
+                    Marker::Error => "error",
+                    Marker::NotAvailable => "na",
+                };
+                format!("{}:{}..{}:{marker}", f.role.key(), f.from_s, f.to_s)
+            })
+            .collect();
+        m.insert("faults".into(), list.join(","));
     }
     m
 }
