@@ -706,7 +706,11 @@ fn sim(a: SimArgs) -> Result<ExitCode> {
             &files.dbc,
             &files.stand_text,
             &meta,
-            SinkOptions::default(),
+            // live (real time) runs sync every flush, as `record` does
+            SinkOptions {
+                fsync: realtime,
+                ..SinkOptions::default()
+            },
             Rotation::default(),
         )
         .with_context(|| format!("creating {}", out.display()))?;
