@@ -632,8 +632,9 @@ fn sim(a: SimArgs) -> Result<ExitCode> {
     let accumulator = matches!(a.accumulator, OnOff::On);
     let realtime = a.realtime || a.iface.is_some();
     let start_ns = match a.start {
-        Some(s) if s.is_finite() && s >= 0.0 => (s * 1e6).round() as u64 * 1_000,
-        Some(s) => bail!("--start {s}: expected seconds since the Unix epoch"),
+        // up to 1e10 s (year 2286): the frame times stay far from u64's 1.8e19 ns
+        Some(s) if s.is_finite() && (0.0..1e10).contains(&s) => (s * 1e6).round() as u64 * 1_000,
+        Some(s) => bail!("--start {s}: expected seconds since the Unix epoch, 0 .. 1e10"),
         None => {
             let now = std::time::SystemTime::now()
                 .duration_since(std::time::UNIX_EPOCH)

@@ -360,3 +360,55 @@ fn sim_rejects_a_missing_interface_and_bad_faults() -> Res {
     );
     Ok(())
 }
+
+#[test]
+fn a_role_missing_from_the_trace_is_sent_as_not_available() -> Res {
+    use hydrobench_acquire::decode::Decoder;
+    use hydrobench_acquire::stand::StandConfig;
+    use hydrobench_model::trace::Trace;
+    // 0.1 s of a trace with every role but p_rod
+    let t: Vec<f64> = (0..=50).map(|i| f64::from(i) / 500.0).collect();
+    let mut tr = Trace::new(t.clone());
+    for c in trace::ROLE_COLUMNS
+        .iter()
+        .filter(|c| **c != trace::P_ROD_MPA)
+    {
+        tr.set_column(c, vec![1.0; t.len()]);
+    }
+    let stand = StandConfig::from_toml_str(hydrobench_acquire::STAND_TOML)?;
+    let decoder = Decoder::new(hydrobench_acquire::STAND_DBC, &stand)?;
+    let mut src = hydrobench_acquire::source::VirtualStand::new(
+        &tr,
+        &decoder,
+        &VirtualStandOptions::default(),
+    )?;
+    let mut rod = Vec::new();
+    while let Some(e) = src.next_event()? {
+        if let SourceEvent::Frame(f) = e {
+            decoder.decode(&f, &mut |s| {
+                if s.role == Some(Role::PRod) {
+                    rod.push((s.raw, s.status));
+                }
+            });
+        }
+    }
+    // PressuresBoom at 0, 1, ..., 100 ms: 101 frames, P_Rod = 0xFFFF not available
+    assert_eq!(rod.len(), 101);
+    assert!(
+        rod.iter()
+            .all(|r| *r == (0xFFFF, SampleStatus::NotAvailable))
+    );
+    // the valve command is signed: it cannot say "not available", so a trace without it
+    // is refused, naming the column
+    let mut tr = Trace::new(t.clone());
+    tr.set_column(trace::P_PISTON_MPA, vec![1.0; t.len()]);
+    let err = hydrobench_acquire::source::VirtualStand::new(
+        &tr,
+        &decoder,
+        &VirtualStandOptions::default(),
+    )
+    .err()
+    .ok_or("accepted a trace without valve_pct")?;
+    assert!(err.to_string().contains("no column valve_pct"), "{err}");
+    Ok(())
+}
