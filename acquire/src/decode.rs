@@ -52,7 +52,7 @@ impl SampleStatus {
 /// One decoded signal value.
 #[derive(Debug, Clone, Copy, PartialEq)]
 pub struct Sample {
-    /// Frame timestamp [ns].
+    /// Frame timestamp \[ns\].
     pub t_ns: u64,
     /// Index into [`Decoder::messages`].
     pub message: u16,
@@ -121,7 +121,7 @@ pub struct MessageInfo {
     pub len: u8,
     /// Signals in DBC order.
     pub signals: Vec<SignalInfo>,
-    /// Transmission period from the DBC attribute `GenMsgCycleTime` [ms] (its default
+    /// Transmission period from the DBC attribute `GenMsgCycleTime` \[ms\] (its default
     /// when the message has none); `None` when it is 0 or absent (event-driven).
     pub cycle_ms: Option<u32>,
     mux_signal: Option<usize>,

@@ -31,7 +31,7 @@ pub const CAN_ERR_BUSOFF: u32 = 0x0000_0040;
 /// One CAN frame with its receive timestamp.
 #[derive(Debug, Clone, Copy, PartialEq, Eq)]
 pub struct Frame {
-    /// Receive time [ns] since the Unix epoch (kernel, hardware or log timestamp).
+    /// Receive time \[ns\] since the Unix epoch (kernel, hardware or log timestamp).
     pub t_ns: u64,
     /// Index into the recording's (or source's) list of interface names.
     pub iface: u16,

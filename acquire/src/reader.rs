@@ -42,7 +42,7 @@ pub enum EventKind {
 /// An event of the `/events` channel.
 #[derive(Debug, Clone, Copy, PartialEq, Eq)]
 pub struct Event {
-    /// Time [ns].
+    /// Time \[ns\].
     pub t_ns: u64,
     /// Interface index.
     pub iface: u16,

@@ -105,7 +105,7 @@ pub fn decode_raw(t_ns: u64, iface: u16, bytes: &[u8]) -> Option<Frame> {
 /// How often chunks are closed, how they are compressed.
 #[derive(Debug, Clone, Copy, PartialEq)]
 pub struct SinkOptions {
-    /// Close and flush the open chunk after this much frame time or wall time [ns].
+    /// Close and flush the open chunk after this much frame time or wall time \[ns\].
     pub flush_ns: u64,
     /// zstd level.
     pub zstd_level: u32,
@@ -147,7 +147,7 @@ pub struct Counters {
     pub values: [u64; 4],
     /// Input lines skipped as malformed (`--skip-bad`).
     pub bad_lines: u64,
-    /// First and last frame timestamp [ns].
+    /// First and last frame timestamp \[ns\].
     pub span_ns: Option<(u64, u64)>,
 }
 
@@ -686,7 +686,7 @@ impl Seek for SyncFile {
 pub struct Rotation {
     /// After this many bytes.
     pub size_bytes: Option<u64>,
-    /// After this much frame time [ns].
+    /// After this much frame time \[ns\].
     pub duration_ns: Option<u64>,
 }
 

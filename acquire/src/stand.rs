@@ -108,7 +108,7 @@ pub struct RoleMap {
     pub unit: String,
     /// Multiplier from the DBC unit to the column unit (`pi/180` for deg -> rad).
     pub to_column: f64,
-    /// Valid range [min, max] in the column unit.
+    /// Valid range \[min, max\] in the column unit.
     pub valid: (f64, f64),
 }
 

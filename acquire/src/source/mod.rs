@@ -32,7 +32,7 @@ pub enum SourceEvent {
     Frame(Frame),
     /// The kernel dropped frames (SO_RXQ_OVFL delta, or a candump DROPCOUNT line).
     Drop {
-        /// Time of the report [ns] (the last frame's time for candump logs).
+        /// Time of the report \[ns\] (the last frame's time for candump logs).
         t_ns: u64,
         /// Interface index.
         iface: u16,
@@ -50,7 +50,7 @@ pub enum SourceEvent {
     },
     /// Something worth logging that is not a frame (e.g. an interface went down).
     Notice {
-        /// Time [ns].
+        /// Time \[ns\].
         t_ns: u64,
         /// Interface index.
         iface: u16,

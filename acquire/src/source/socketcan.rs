@@ -37,7 +37,7 @@ const SOF_TIMESTAMPING_RAW_HARDWARE: u32 = 1 << 6;
 pub struct SocketCanOptions {
     /// Receive buffer size (`SO_RCVBUF`) in bytes; the kernel default when `None`.
     pub rcvbuf: Option<usize>,
-    /// Poll timeout after which [`SourceEvent::Idle`] is returned [ms] (default 100).
+    /// Poll timeout after which [`SourceEvent::Idle`] is returned \[ms\] (default 100).
     pub idle_ms: Option<u16>,
 }
 

@@ -64,9 +64,9 @@ use crate::sink::{Counters, FileSink, Rotation, SinkOptions};
 use crate::stand::{Role, StandConfig};
 use crate::{Error, Result};
 
-/// Transmit phase between consecutive DBC messages [ns].
+/// Transmit phase between consecutive DBC messages \[ns\].
 pub const PHASE_STEP_NS: u64 = 100_000;
-/// Default start of the virtual run: 2027-01-15 08:00:00 UTC [ns since the Unix epoch].
+/// Default start of the virtual run: 2027-01-15 08:00:00 UTC \[ns since the Unix epoch\].
 pub const DEFAULT_START_NS: u64 = 1_800_000_000_000_000_000;
 
 /// How the virtual stand behaves.
@@ -77,7 +77,7 @@ pub struct VirtualStandOptions {
     /// Standard deviation of the sensor noise per role, in the role's column unit (MPa,
     /// rad, %, degC); roles not in the map get none.
     pub noise: BTreeMap<Role, f64>,
-    /// Time of the trace's `t_s = 0` [ns since the Unix epoch]. Keep it a multiple of
+    /// Time of the trace's `t_s = 0` \[ns since the Unix epoch\]. Keep it a multiple of
     /// 1000 so that candump logs (microseconds) hold the times exactly.
     pub start_ns: u64,
     /// Sleep until each frame's time (a live fake bench) instead of running flat out.
@@ -98,9 +98,9 @@ pub struct VirtualStandOptions {
 pub struct InjectedFault {
     /// The sensor.
     pub role: Role,
-    /// Start [s of trace time].
+    /// Start \[s of trace time\].
     pub from_s: f64,
-    /// End [s of trace time].
+    /// End \[s of trace time\].
     pub to_s: f64,
     /// What the signal sends meanwhile.
     pub marker: Marker,
@@ -205,7 +205,7 @@ enum Feed {
     Missing,
     /// Rolling counter (frame number modulo 2^size).
     Counter,
-    /// Boom angle rate [deg/s].
+    /// Boom angle rate \[deg/s\].
     PhiRate,
     /// The multiplexer switch: the page of this frame.
     Page,
@@ -432,7 +432,7 @@ impl VirtualStand {
             .collect()
     }
 
-    /// Linear interpolation of column `col` at `t` [s] (held at the ends).
+    /// Linear interpolation of column `col` at `t` \[s\] (held at the ends).
     fn at(&mut self, col: usize, t: f64) -> f64 {
         let ts = &self.t_s;
         while self.cursor + 1 < ts.len() && ts[self.cursor + 1] <= t {
