@@ -17,6 +17,7 @@
 //! ```
 #![warn(missing_docs)]
 
+pub mod cycles;
 pub mod print;
 pub mod stats;
 pub mod table;

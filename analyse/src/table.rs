@@ -122,6 +122,43 @@ fn f64_column(df: &DataFrame, name: &str) -> Result<Float64Chunked> {
     Ok(col.cast(&DataType::Float64)?.f64()?.clone())
 }
 
+/// A numeric column of a table file, as read by [`read_numeric_columns`].
+#[derive(Debug, Clone, PartialEq)]
+pub struct NumericColumn {
+    /// The column's name in the file.
+    pub name: String,
+    /// Its values, blank cells left out.
+    pub values: Vec<f64>,
+    /// How many blank cells were left out.
+    pub missing: usize,
+}
+
+/// Reads the named numeric columns of a CSV or Parquet file (all numeric columns, in file
+/// order, when `names` is empty).
+pub fn read_numeric_columns(path: &Path, names: &[String]) -> Result<Vec<NumericColumn>> {
+    let df = read_table(path)?;
+    let names: Vec<String> = if names.is_empty() {
+        df.columns()
+            .iter()
+            .filter(|c| c.dtype().is_primitive_numeric())
+            .map(|c| c.name().as_str().to_owned())
+            .collect()
+    } else {
+        names.to_vec()
+    };
+    names
+        .into_iter()
+        .map(|name| {
+            let (values, missing) = numeric_values(&df, &name)?;
+            Ok(NumericColumn {
+                name,
+                values,
+                missing,
+            })
+        })
+        .collect()
+}
+
 /// A frame with one `f64` column per trace column, same names and order.
 pub fn frame_from_trace(trace: &Trace) -> Result<DataFrame> {
     let cols = trace
