@@ -317,7 +317,10 @@ impl Recording {
         let bytes = std::fs::read(path).map_err(|e| {
             std::io::Error::new(e.kind(), format!("reading {}: {e}", path.display()))
         })?;
-        read_recording(&bytes)
+        read_recording(&bytes).map_err(|e| match e {
+            Error::Recording(m) => Error::Recording(format!("{}: {m}", path.display())),
+            e => e,
+        })
     }
 
     /// The attachment called `name`.
