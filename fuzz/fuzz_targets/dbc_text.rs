@@ -1,0 +1,54 @@
+//! Arbitrary DBC text through the decoder's constructor (with an empty stand, so the
+//! DBC itself is what is tested, and with the repository's stand.toml), then a frame of
+//! every accepted message decoded from the same bytes. Invariants: no panic, and a
+//! value marked valid is finite (the sink writes valid values as JSON numbers).
+#![no_main]
+
+use std::sync::OnceLock;
+
+use hydrobench_acquire::decode::{Decoder, SampleStatus};
+use hydrobench_acquire::frame::Frame;
+use hydrobench_acquire::stand::StandConfig;
+use libfuzzer_sys::fuzz_target;
+
+fn stands() -> &'static [StandConfig; 2] {
+    static S: OnceLock<[StandConfig; 2]> = OnceLock::new();
+    S.get_or_init(|| {
+        [
+            StandConfig::from_toml_str("[stand]\nname = \"fuzz\"\n").expect("empty stand"),
+            StandConfig::from_toml_str(hydrobench_acquire::STAND_TOML).expect("stand.toml"),
+        ]
+    })
+}
+
+fuzz_target!(|data: &[u8]| {
+    let Ok(text) = std::str::from_utf8(data) else {
+        return;
+    };
+    for stand in stands() {
+        let Ok(d) = Decoder::new(text, stand) else {
+            continue;
+        };
+        let payload: Vec<u8> = data.iter().rev().take(64).copied().collect();
+        for m in d.messages() {
+            for frame in [
+                Frame::data(1, 0, m.id, &payload),
+                Frame::fd(1, 0, m.id, &payload),
+            ] {
+                let mut frame = frame;
+                frame.extended = m.extended;
+                d.decode(&frame, &mut |s| {
+                    if s.status == SampleStatus::Valid {
+                        assert!(
+                            s.value.is_finite(),
+                            "{}.{}: valid but {}",
+                            m.name,
+                            d.signal_name(&s),
+                            s.value
+                        );
+                    }
+                });
+            }
+        }
+    }
+});
