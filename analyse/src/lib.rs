@@ -17,7 +17,9 @@
 //! ```
 #![warn(missing_docs)]
 
+pub mod analysis;
 pub mod cycles;
+pub mod load;
 pub mod print;
 pub mod stats;
 pub mod table;
@@ -73,6 +75,12 @@ pub enum Error {
         /// Number of values given.
         found: usize,
     },
+    /// A model parameter file could not be read.
+    #[error("model: {0}")]
+    Model(#[from] hydrobench_model::Error),
+    /// Reading or decoding a recording failed (the acquire crate's message).
+    #[error("recording: {0}")]
+    Acquire(String),
     /// A statistic that is undefined for this data (constant series, non-finite values...).
     #[error("{statistic} is undefined: {reason}")]
     Undefined {

@@ -1,0 +1,202 @@
+//! MCAP recordings -> trace tables with the columns and units of a simulated trace.
+//!
+//! The raw CAN frames of the recording are decoded with the recording's own attached
+//! `stand.dbc` / `stand.toml` (faster than parsing the decoded JSON channels, and the same
+//! decoder the recorder used). Unfinished files are read by the acquire crate's linear scan;
+//! what was cut is returned in [`LoadedRun::damage`] for the caller to warn about.
+//!
+//! **Time base and alignment.** The rows are the samples of the piston-side pressure
+//! (`p_piston_mpa`, Table 1's quantity; the fastest role present when it is missing).
+//! `t_s` = (t_ns - start_ns) / 1e9 with `start_ns` from the run metadata, else the first
+//! frame's time. Every other role column holds, at each row, its latest *valid* sample at or
+//! before the row's time (zero-order hold, never interpolated across a fault), and is NaN
+//! before its first valid sample or when that sample is older than [`LoadOptions::stale_s`].
+//!
+//! **Flagged samples** (sensor error, not available, out of range) are never used: they are
+//! counted per column in [`LoadedRun::flagged`]; on the base channel the row stays and its
+//! value is NaN.
+
+use std::collections::BTreeMap;
+use std::path::{Path, PathBuf};
+
+use hydrobench_acquire::decode::SampleStatus;
+use hydrobench_acquire::reader::Recording;
+use hydrobench_model::trace::{P_PISTON_MPA, ROLE_COLUMNS, Trace};
+use serde::Serialize;
+
+use crate::{Error, Result};
+
+/// Options of the loader.
+#[derive(Debug, Clone, PartialEq, Serialize)]
+pub struct LoadOptions {
+    /// A held value older than this is not used (NaN instead) [s] (default 0.5).
+    pub stale_s: f64,
+}
+
+impl Default for LoadOptions {
+    fn default() -> Self {
+        LoadOptions { stale_s: 0.5 }
+    }
+}
+
+/// Flagged samples of one column, by kind.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Default, Serialize)]
+pub struct Flagged {
+    /// Sensor error (J1939 error indicator, short frame).
+    pub error: u64,
+    /// Not available (J1939).
+    pub not_available: u64,
+    /// Outside the sensor's valid range.
+    pub out_of_range: u64,
+}
+
+impl Flagged {
+    /// All flagged samples.
+    pub fn total(&self) -> u64 {
+        self.error + self.not_available + self.out_of_range
+    }
+}
+
+/// A recording as a trace table.
+#[derive(Debug, Clone, PartialEq)]
+pub struct LoadedRun {
+    /// The file (empty when loaded from memory).
+    pub path: PathBuf,
+    /// The trace: `t_s` and one column per role present.
+    pub trace: Trace,
+    /// The `run` metadata record (accumulator, load_kg, operator, ...).
+    pub metadata: BTreeMap<String, String>,
+    /// Flagged samples excluded, per column.
+    pub flagged: BTreeMap<String, Flagged>,
+    /// Valid samples used, per column.
+    pub valid: BTreeMap<String, u64>,
+    /// Frames whose id the DBC does not know.
+    pub unknown_frames: u64,
+    /// `None` for an intact file, else what was cut (warn with it).
+    pub damage: Option<String>,
+}
+
+/// Reads an MCAP file into a trace (see the module docs).
+pub fn load_recording(path: &Path, opts: &LoadOptions) -> Result<LoadedRun> {
+    let rec =
+        Recording::open(path).map_err(|e| Error::Acquire(format!("{}: {e}", path.display())))?;
+    let mut run = recording_to_trace(&rec, opts)?;
+    run.path = path.to_owned();
+    Ok(run)
+}
+
+/// The trace of a recording already read (see the module docs).
+pub fn recording_to_trace(rec: &Recording, opts: &LoadOptions) -> Result<LoadedRun> {
+    let decoder = rec.decoder().map_err(|e| Error::Acquire(e.to_string()))?;
+    // Per column: (t_ns, value, valid).
+    let mut samples: BTreeMap<&'static str, Vec<(u64, f64, bool)>> = BTreeMap::new();
+    let mut flagged: BTreeMap<String, Flagged> = BTreeMap::new();
+    let mut unknown = 0u64;
+    for frame in &rec.frames {
+        let known = decoder.decode(frame, &mut |s| {
+            let Some(role) = s.role else { return };
+            let col = role.column();
+            let valid = s.status == SampleStatus::Valid;
+            if !valid {
+                let f = flagged.entry(col.to_owned()).or_default();
+                match s.status {
+                    SampleStatus::Error => f.error += 1,
+                    SampleStatus::NotAvailable => f.not_available += 1,
+                    SampleStatus::OutOfRange => f.out_of_range += 1,
+                    SampleStatus::Valid => {}
+                }
+            }
+            samples
+                .entry(col)
+                .or_default()
+                .push((s.t_ns, s.value, valid));
+        });
+        if known.is_none() {
+            unknown += 1;
+        }
+    }
+    let metadata = rec.metadata.get("run").cloned().unwrap_or_default();
+    let base_col = if samples.contains_key(P_PISTON_MPA) {
+        P_PISTON_MPA
+    } else {
+        samples
+            .iter()
+            .max_by_key(|(_, v)| v.len())
+            .map(|(c, _)| *c)
+            .ok_or_else(|| Error::Undefined {
+                statistic: "trace of a recording",
+                reason: format!(
+                    "no frame carries a stand role ({} frames, {unknown} unknown ids)",
+                    rec.frames.len()
+                ),
+            })?
+    };
+    let base = &samples[base_col];
+    let t0 = metadata
+        .get("start_ns")
+        .and_then(|s| s.parse::<u64>().ok())
+        .or_else(|| rec.frames.first().map(|f| f.t_ns))
+        .unwrap_or(0);
+    let t_s: Vec<f64> = base
+        .iter()
+        .map(|(t, _, _)| (*t as f64 - t0 as f64) / 1e9)
+        .collect();
+    let mut trace = Trace::new(t_s);
+    let stale_ns = (opts.stale_s * 1e9) as u64;
+    let mut valid = BTreeMap::new();
+    for col in ROLE_COLUMNS {
+        let Some(s) = samples.get(col) else { continue };
+        valid.insert(col.to_owned(), s.iter().filter(|x| x.2).count() as u64);
+        let values = if col == base_col {
+            s.iter()
+                .map(|&(_, v, ok)| if ok { v } else { f64::NAN })
+                .collect()
+        } else {
+            let good: Vec<(u64, f64)> = s.iter().filter(|x| x.2).map(|x| (x.0, x.1)).collect();
+            let mut j = 0usize;
+            base.iter()
+                .map(|&(t, _, _)| {
+                    while j + 1 < good.len() && good[j + 1].0 <= t {
+                        j += 1;
+                    }
+                    match good.get(j) {
+                        Some(&(ts, v)) if ts <= t && t - ts <= stale_ns => v,
+                        _ => f64::NAN,
+                    }
+                })
+                .collect()
+        };
+        trace.set_column(col, values);
+    }
+    Ok(LoadedRun {
+        path: PathBuf::new(),
+        trace,
+        metadata,
+        flagged,
+        valid,
+        unknown_frames: unknown,
+        damage: rec.damage.clone(),
+    })
+}
+
+/// The MCAP files named by `paths`: files as given, folders expanded to their `*.mcap`
+/// files (sorted by name, not recursive).
+pub fn expand_paths(paths: &[PathBuf]) -> Result<Vec<PathBuf>> {
+    let mut out = Vec::new();
+    for p in paths {
+        if p.is_dir() {
+            let mut files: Vec<PathBuf> = std::fs::read_dir(p)?
+                .filter_map(|e| e.ok().map(|e| e.path()))
+                .filter(|f| {
+                    f.extension()
+                        .is_some_and(|x| x.eq_ignore_ascii_case("mcap"))
+                })
+                .collect();
+            files.sort();
+            out.extend(files);
+        } else {
+            out.push(p.clone());
+        }
+    }
+    Ok(out)
+}
