@@ -12,7 +12,7 @@ use serde::Serialize;
 
 use crate::Result;
 use crate::cycles::{Cycle, CycleOptions, EnergyParams, cycles};
-use crate::load::{Flagged, LoadOptions, expand_paths, load_recording};
+use crate::load::{Flagged, LoadOptions, LoadedRun, expand_paths, load_recording};
 use crate::stats::{Comparison, Descriptive, compare, descriptive};
 
 /// Options of [`analyse_runs`] and [`analyse_traces`].
@@ -159,6 +159,26 @@ fn analyse_file(path: &Path, opts: &Options, energy: &EnergyParams) -> Result<Ru
         flagged: run.flagged,
         damage: run.damage,
     })
+}
+
+/// Analyses recordings already loaded ([`crate::load::load_recording`]).
+pub fn analyse_loaded(loaded: &[LoadedRun], opts: &Options) -> Result<Analysis> {
+    let energy = EnergyParams::from_params(&opts.params);
+    let runs = loaded
+        .iter()
+        .map(|run| {
+            Ok(RunResult {
+                name: run.path.display().to_string(),
+                series: series_name(&run.metadata, &opts.by),
+                rows: run.trace.len(),
+                cycles: cycles(&run.trace, &opts.cycles, &energy)?,
+                metadata: run.metadata.clone(),
+                flagged: run.flagged.clone(),
+                damage: run.damage.clone(),
+            })
+        })
+        .collect::<Result<Vec<_>>>()?;
+    summarise(runs, opts)
 }
 
 /// Analyses traces already in memory (simulated runs): (name, trace, run metadata).
