@@ -379,10 +379,11 @@ pub fn log_decrement(p: &[f64], min_amplitude: f64) -> Option<f64> {
     for i in 1..p.len() - 1 {
         if p[i] > p[i - 1] && p[i] >= p[i + 1] {
             last_max = Some(p[i]);
-        } else if p[i] < p[i - 1] && p[i] <= p[i + 1] {
-            if let Some(m) = last_max.take() {
-                swings.push(m - p[i]);
-            }
+        } else if p[i] < p[i - 1]
+            && p[i] <= p[i + 1]
+            && let Some(m) = last_max.take()
+        {
+            swings.push(m - p[i]);
         }
     }
     let first = swings
@@ -423,8 +424,9 @@ pub fn cycles(trace: &Trace, opts: &CycleOptions, energy: &EnergyParams) -> Resu
     let p = column(trace, P_PISTON_MPA)?;
     let pa = trace.column(P_ACCUMULATOR_MPA);
     let valve = trace.column(VALVE_PCT);
-    if t.windows(2).any(|w| !(w[1] >= w[0])) {
-        let i = t.windows(2).position(|w| !(w[1] >= w[0])).unwrap_or(0);
+    // Time must not decrease (NaN counts as a decrease).
+    let bad = |w: &[f64]| w[1].partial_cmp(&w[0]).is_none_or(|o| o.is_lt());
+    if let Some(i) = t.windows(2).position(bad) {
         return Err(Error::Undefined {
             statistic: "cycles",
             reason: format!(
