@@ -1,9 +1,12 @@
 //! hydrobench-analyse: trace tables, cycles, the paper's Table 1 and Table 2 statistics.
 //!
-//! The data path of this crate: a trace table (simulated by `hydrobench-model` or decoded
-//! from an MCAP recording) -> [`table`] (polars frames, CSV/Parquet) -> statistics
-//! ([`stats`]: Excel's Descriptive Statistics = Table 1, Excel's Regression + correlation =
-//! Table 2, the with/without-accumulator comparison).
+//! The data path of this crate, one module per arrow: MCAP recording -> [`load`] (raw CAN
+//! frames decoded with the recording's own DBC, channels aligned on one time base) -> a
+//! trace (the shared schema of `hydrobench_model::trace`, so a simulated run enters here
+//! too) -> [`cycles`] (lift / lower / hold, per-cycle peaks, decrement, energies) ->
+//! [`stats`] (Excel's Descriptive Statistics = Table 1, Excel's Regression + correlation =
+//! Table 2, the with/without-accumulator comparison) -> [`analysis`] (a batch of runs in
+//! series) -> [`print`] (the paper's row names) and [`table`] (polars frames, CSV/Parquet).
 //!
 //! ```
 //! use hydrobench_analyse::stats::descriptive;
