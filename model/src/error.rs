@@ -111,6 +111,10 @@ pub enum Error {
         /// Boom angle [rad].
         phi_rad: f64,
     },
+    /// A fit that cannot be set up or run (unknown free parameter, missing column, failed
+    /// simulation at the start point).
+    #[error("fit: {0}")]
+    Fit(String),
     /// Reading a file failed.
     #[error("reading {path}: {source}")]
     Io {

@@ -229,6 +229,46 @@ impl Params {
         &self.entries
     }
 
+    /// Marks `key` as calibrated and replaces its `source` (a fit records where its value
+    /// came from). Errors on an unknown key.
+    pub fn annotate(&mut self, key: &str, source: String) -> Result<()> {
+        let entry = self.entries.get_mut(key).ok_or_else(|| Error::UnknownKey {
+            key: key.to_owned(),
+            known: SPECS.iter().map(|s| s.0).collect::<Vec<_>>().join(", "),
+        })?;
+        entry.calibrated = true;
+        entry.source = source;
+        Ok(())
+    }
+
+    /// The parameters as a parameter file ([`Params::load`] reads it back unchanged), one
+    /// inline table per key in the order of the built-in file, after `header` (each line
+    /// written as a `#` comment).
+    pub fn to_toml_string(&self, header: &str) -> String {
+        let mut out = String::new();
+        for line in header.lines() {
+            out.push_str("# ");
+            out.push_str(line);
+            out.push('\n');
+        }
+        let float = |v: f64| toml::Value::Float(v).to_string();
+        for (key, ..) in SPECS {
+            let Some(e) = self.entries.get(*key) else {
+                continue;
+            };
+            out.push_str(&format!(
+                "{key} = {{ value = {}, unit = {}, min = {}, max = {}, calibrated = {}, source = {} }}\n",
+                float(self.get(key).unwrap_or(e.value)),
+                toml::Value::String(e.unit.clone()),
+                float(e.min),
+                float(e.max),
+                e.calibrated,
+                toml::Value::String(e.source.clone()),
+            ));
+        }
+        out
+    }
+
     /// The keys of the parameters marked `calibrated = true`.
     pub fn calibrated_keys(&self) -> Vec<&str> {
         self.entries
@@ -345,6 +385,23 @@ mod tests {
         assert_eq!(p.entries().len(), SPECS.len());
         assert_eq!(p.get("K"), Some(1.41), "the paper gives K = 1.41");
         assert!(!p.calibrated_keys().is_empty());
+    }
+
+    #[test]
+    fn written_file_reads_back_with_a_changed_value() {
+        let mut p = Params::lv184a10().expect("default");
+        p.set("E_red", 1.234_567_890_123e9).expect("inside bounds");
+        p.annotate("E_red", "fitted \"here\"".into())
+            .expect("known key");
+        let text = p.to_toml_string("fitted parameters\nsecond line");
+        assert!(
+            text.starts_with("# fitted parameters\n# second line\n"),
+            "{text}"
+        );
+        let back = Params::from_toml_str(&text).expect("reads back");
+        assert_eq!(back, p, "every value, bound, flag and source survives");
+        assert_eq!(back.get("E_red"), Some(1.234_567_890_123e9));
+        assert_eq!(back.entries()["E_red"].source, "fitted \"here\"");
     }
 
     #[test]
