@@ -252,7 +252,13 @@ fn parse_frame(line: &[u8], start: usize) -> Result<Frame, LineError> {
             frame.extended = false;
         }
         8 => {
-            if id & CAN_ERR_FLAG != 0 {
+            if id & CAN_ERR_FLAG != 0 && id > 0x3FFF_FFFF {
+                // the EFF/RTR flag bits would be lost on the way back out
+                return Err(err(
+                    start,
+                    format!("error frame id 0x{id:08X} has flag bits above 0x3FFFFFFF"),
+                ));
+            } else if id & CAN_ERR_FLAG != 0 {
                 frame.kind = FrameKind::Error;
                 frame.extended = false;
                 id &= 0x1FFF_FFFF;
