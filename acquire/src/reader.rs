@@ -174,6 +174,16 @@ fn walk<'a>(
         if op == 0x0F {
             return Ok((pos, None, true));
         }
+        if fields_fit(op, body).is_none() {
+            return Ok((
+                pos,
+                Some(format!(
+                    "{} record at byte {at} is corrupt: a length inside it exceeds its {len} bytes",
+                    op_name(op)
+                )),
+                false,
+            ));
+        }
         let record = match mcap::parse_record(op, body) {
             Ok(r) => r,
             Err(e) => {
@@ -253,6 +263,139 @@ fn walk<'a>(
         ))
     };
     Ok((pos, end, false))
+}
+
+/// The mcap crate trusts the length fields inside a record: a string's u32 length is
+/// allocated before it is read (a 4 GiB `malloc` from a 20-byte record, found by
+/// fuzz/mcap_read), and an attachment shorter than its header plus CRC panics. This
+/// checks those fields against the record's real size before the crate parses it.
+fn fields_fit(op: u8, body: &[u8]) -> Option<()> {
+    fn take<'a>(b: &mut &'a [u8], n: u64) -> Option<&'a [u8]> {
+        let (head, rest) = b.split_at_checked(usize::try_from(n).ok()?)?;
+        *b = rest;
+        Some(head)
+    }
+    /// A little-endian integer of `bytes` bytes.
+    fn len(b: &mut &[u8], bytes: u64) -> Option<u64> {
+        Some(
+            take(b, bytes)?
+                .iter()
+                .rev()
+                .fold(0, |v, &x| v << 8 | u64::from(x)),
+        )
+    }
+    fn string(b: &mut &[u8]) -> Option<()> {
+        let n = len(b, 4)?;
+        take(b, n).map(|_| ())
+    }
+    fn map(b: &mut &[u8]) -> Option<()> {
+        let n = len(b, 4)?;
+        let mut m = take(b, n)?;
+        while !m.is_empty() {
+            string(&mut m)?;
+            string(&mut m)?;
+        }
+        Some(())
+    }
+    let b = &mut &body[..];
+    match op {
+        // header: profile, library
+        0x01 => {
+            string(b)?;
+            string(b)?;
+        }
+        // schema: id, name, encoding (the crate checks the data length)
+        0x03 => {
+            take(b, 2)?;
+            string(b)?;
+            string(b)?;
+        }
+        // channel: id, schema id, topic, message encoding, metadata
+        0x04 => {
+            take(b, 4)?;
+            string(b)?;
+            string(b)?;
+            map(b)?;
+        }
+        // chunk: times, uncompressed size and crc, compression (the crate checks the rest)
+        0x06 => {
+            take(b, 28)?;
+            string(b)?;
+        }
+        // chunk index: times, offset, length, message index offsets, index length,
+        // compression
+        0x08 => {
+            take(b, 32)?;
+            let n = len(b, 4)?;
+            take(b, n)?;
+            take(b, 8)?;
+            string(b)?;
+        }
+        // attachment: times, name, media type, data, crc
+        0x09 => {
+            take(b, 16)?;
+            string(b)?;
+            string(b)?;
+            let n = len(b, 8)?;
+            take(b, n)?;
+            take(b, 4)?;
+        }
+        // attachment index: offset, length, times, size, name, media type
+        0x0A => {
+            take(b, 40)?;
+            string(b)?;
+            string(b)?;
+        }
+        // metadata: name, map
+        0x0C => {
+            string(b)?;
+            map(b)?;
+        }
+        // metadata index: offset, length, name
+        0x0D => {
+            take(b, 16)?;
+            string(b)?;
+        }
+        _ => {}
+    }
+    Some(())
+}
+
+/// True when every record of the summary section passes [`fields_fit`], so that
+/// `mcap::Summary::read` cannot be made to allocate by a hostile summary.
+fn summary_fits(bytes: &[u8]) -> bool {
+    let magic = mcap::MAGIC.len();
+    // footer record: opcode, u64 length 20, summary start, summary offset start, crc
+    let Some(footer_at) = bytes.len().checked_sub(magic + 29) else {
+        return false;
+    };
+    let Some(start) = bytes.get(footer_at + 9..footer_at + 17) else {
+        return false;
+    };
+    let start = u64::from_le_bytes(start.try_into().unwrap_or_default());
+    let Ok(mut pos) = usize::try_from(start) else {
+        return false;
+    };
+    if start == 0 {
+        return true; // no summary section: the crate reads nothing
+    }
+    while pos < footer_at {
+        let Some(head) = bytes.get(pos..pos + 9) else {
+            return false;
+        };
+        let n = u64::from_le_bytes(head[1..9].try_into().unwrap_or_default());
+        let Some(body) = usize::try_from(n)
+            .ok()
+            .and_then(|n| bytes.get(pos + 9..(pos + 9).checked_add(n)?))
+        else {
+            return false;
+        };
+        if fields_fit(head[0], body).is_none() {
+            return false;
+        }
+        pos += 9 + body.len();
+    }
+    pos == footer_at
 }
 
 /// Decompresses a zstd chunk that claims `size` bytes. Memory grows with the data
@@ -443,6 +586,7 @@ pub fn read_recording(bytes: &[u8]) -> Result<Recording> {
         Ok(())
     })?;
     if damage.is_none()
+        && summary_fits(bytes)
         && let Ok(Some(summary)) = mcap::Summary::read(bytes)
         && let Some(stats) = summary.stats
         && stats.message_count != rec.message_count
