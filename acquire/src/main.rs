@@ -957,10 +957,11 @@ fn recover(a: RecoverArgs) -> Result<ExitCode> {
         .and_then(|f| f.sync_all())
         .with_context(|| format!("writing {}", a.out.display()))?;
     eprintln!(
-        "recovered {} messages, {} attachments, {} metadata records into {}; damage: {}",
+        "recovered {} messages, {} attachments, {} metadata records of {} into {}; damage: {}",
         report.messages,
         report.attachments,
         report.metadata,
+        a.input.display(),
         a.out.display(),
         report.damage.as_deref().unwrap_or("none")
     );
