@@ -237,3 +237,751 @@ fn disk_full_keeps_the_chunks_already_written() -> TestResult {
     );
     Ok(())
 }
+
+// ---------------------------------------------------------------------------------
+// The bad-input catalogue (docs/bad-input.md): one test per row, each asserting the
+// exit code and that the message names the file and the place (line, column, byte
+// offset, key).
+
+/// Runs `hydrobench-acquire args...` in `dir`; returns (exit code, stderr + stdout).
+fn run_in(
+    dir: &std::path::Path,
+    args: &[&str],
+) -> Result<(i32, String), Box<dyn std::error::Error>> {
+    let o = common::bin().current_dir(dir).args(args).output()?;
+    let text = format!("{}{}", stderr(&o), String::from_utf8_lossy(&o.stdout));
+    assert!(!text.contains("panicked"), "{args:?} panicked: {text}");
+    Ok((o.status.code().ok_or("killed by a signal")?, text))
+}
+
+/// Asserts exit `code` and that every `needle` is in the message.
+fn expect(got: (i32, String), code: i32, needles: &[&str]) {
+    let (c, text) = got;
+    assert_eq!(c, code, "exit code; message: {text}");
+    for n in needles {
+        assert!(text.contains(n), "message lacks {n:?}: {text}");
+    }
+}
+
+/// A temporary folder holding `small.log` (two good frames) and `run.mcap` imported
+/// from it (intact, indexed).
+fn workdir() -> Result<tempfile::TempDir, Box<dyn std::error::Error>> {
+    let dir = tempfile::tempdir()?;
+    std::fs::write(
+        dir.path().join("small.log"),
+        "(1700000000.000000) can0 101#3930F401070F0000\n(1700000000.001000) can0 102#4E207B0C0A000000\n",
+    )?;
+    let (code, text) = run_in(dir.path(), &["import", "small.log", "--out", "run.mcap"])?;
+    assert_eq!(code, 0, "{text}");
+    Ok(dir)
+}
+
+fn import_with_line(line: &str) -> Result<(i32, String), Box<dyn std::error::Error>> {
+    let dir = workdir()?;
+    std::fs::write(
+        dir.path().join("bad.log"),
+        format!("(1700000000.000000) can0 101#3930F401070F0000\n{line}\n"),
+    )?;
+    run_in(dir.path(), &["import", "bad.log", "--out", "out.mcap"])
+}
+
+macro_rules! bad_line {
+    ($name:ident, $line:expr, $place:expr, $what:expr) => {
+        #[test]
+        fn $name() -> TestResult {
+            let got = import_with_line($line)?;
+            expect(
+                got,
+                2,
+                &[
+                    "importing bad.log",
+                    "1 frames before the error are kept in out.mcap",
+                    $place,
+                    $what,
+                ],
+            );
+            Ok(())
+        }
+    };
+}
+
+bad_line!(
+    candump_line_without_parenthesis,
+    "garbage",
+    "candump line 2, column 1",
+    "expected '(' or DROPCOUNT, found 'g'"
+);
+bad_line!(
+    candump_timestamp_with_7_decimals,
+    "(1700000000.0000001) can0 123#00",
+    "candump line 2, column 13",
+    "expected 6 or 9 decimals, found 7"
+);
+bad_line!(
+    candump_id_with_non_hex_digit,
+    "(1700000000.000000) can0 1G1#00",
+    "candump line 2, column 27",
+    "expected uppercase hex id digits then '#', found 'G'"
+);
+bad_line!(
+    candump_id_with_4_digits,
+    "(1700000000.000000) can0 1234#00",
+    "candump line 2, column 26",
+    "expected 3 or 8 hex id digits, found 4"
+);
+bad_line!(
+    candump_11_bit_id_above_7ff,
+    "(1700000000.000000) can0 800#00",
+    "candump line 2, column 26",
+    "11-bit id 0x800 exceeds 0x7FF"
+);
+bad_line!(
+    candump_lowercase_hex_payload,
+    "(1700000000.000000) can0 123#aa",
+    "candump line 2, column 30",
+    "expected end of line, found 'a'"
+);
+bad_line!(
+    candump_odd_number_of_hex_digits,
+    "(1700000000.000000) can0 123#0",
+    "candump line 2, column 31",
+    "expected second hex digit of byte 0, found end of line"
+);
+bad_line!(
+    candump_classic_frame_over_8_bytes,
+    "(1700000000.000000) can0 123#001122334455667788",
+    "candump line 2, column 46",
+    "more than 8 data bytes"
+);
+bad_line!(
+    candump_fd_frame_over_64_bytes,
+    &format!("(1700000000.000000) can0 123##0{}", "AA".repeat(65)),
+    "candump line 2, column 160",
+    "more than 64 data bytes"
+);
+bad_line!(
+    candump_fd_flags_with_unknown_bits,
+    "(1700000000.000000) can0 123##8AA",
+    "candump line 2, column 31",
+    "CAN FD flags 0x8 has unknown bits"
+);
+bad_line!(
+    candump_remote_length_above_8,
+    "(1700000000.000000) can0 123#R9",
+    "candump line 2, column 31",
+    "expected remote length 1..8, found '9'"
+);
+
+#[test]
+fn import_of_a_folder_names_it() -> TestResult {
+    let dir = workdir()?;
+    std::fs::create_dir(dir.path().join("logs"))?;
+    let got = run_in(dir.path(), &["import", "logs", "--out", "out.mcap"])?;
+    expect(
+        got,
+        2,
+        &["importing logs", "candump line 1", "Is a directory"],
+    );
+    Ok(())
+}
+
+#[test]
+fn import_of_an_empty_log_writes_an_empty_recording() -> TestResult {
+    let dir = workdir()?;
+    std::fs::write(dir.path().join("empty.log"), "")?;
+    let got = run_in(dir.path(), &["import", "empty.log", "--out", "out.mcap"])?;
+    expect(got, 0, &["wrote out.mcap: 0 frames"]);
+    let rec = Recording::open(dir.path().join("out.mcap"))?;
+    assert_eq!((rec.damage, rec.frames.len()), (None, 0));
+    Ok(())
+}
+
+/// Runs `info`, `export` and `recover` on `name`, expecting `code` and `needles` each.
+fn readers(dir: &std::path::Path, name: &str, code: i32, needles: &[&str]) -> TestResult {
+    for args in [
+        vec!["info", name],
+        vec!["export", name, "--candump", "out.log"],
+        vec!["recover", name, "--out", "fixed.mcap"],
+    ] {
+        let got = run_in(dir, &args)?;
+        let (c, text) = &got;
+        assert_eq!(*c, code, "{args:?}: {text}");
+        for n in needles {
+            assert!(text.contains(n), "{args:?}: message lacks {n:?}: {text}");
+        }
+    }
+    Ok(())
+}
+
+#[test]
+fn reading_a_missing_recording_names_it() -> TestResult {
+    let dir = workdir()?;
+    readers(
+        dir.path(),
+        "nothere.mcap",
+        2,
+        &["nothere.mcap", "No such file or directory"],
+    )
+}
+
+#[test]
+fn reading_a_folder_as_recording_names_it() -> TestResult {
+    let dir = workdir()?;
+    std::fs::create_dir(dir.path().join("rec.mcap"))?;
+    readers(dir.path(), "rec.mcap", 2, &["rec.mcap", "Is a directory"])
+}
+
+#[test]
+fn an_empty_file_reads_as_a_cut_recording() -> TestResult {
+    let dir = workdir()?;
+    std::fs::write(dir.path().join("empty.mcap"), "")?;
+    readers(
+        dir.path(),
+        "empty.mcap",
+        0,
+        &["file ends at byte 0 inside the MCAP magic"],
+    )
+}
+
+#[test]
+fn a_png_given_as_mcap_is_rejected_with_its_name() -> TestResult {
+    let dir = workdir()?;
+    let png = b"\x89PNG\r\n\x1a\n\0\0\0\rIHDR\0\0\0\x01\0\0\0\x01\x08\x06\0\0\0";
+    std::fs::write(dir.path().join("photo.png"), png)?;
+    readers(
+        dir.path(),
+        "photo.png",
+        2,
+        &[
+            "photo.png",
+            "not an MCAP file: starts with [89, 50, 4E, 47, 0D, 0A, 1A, 0A], expected [89, 4D, 43, 41, 50, 30, 0D, 0A]",
+        ],
+    )
+}
+
+#[test]
+fn a_candump_log_given_as_mcap_is_rejected_with_its_name() -> TestResult {
+    let dir = workdir()?;
+    readers(
+        dir.path(),
+        "small.log",
+        2,
+        &["small.log", "not an MCAP file"],
+    )
+}
+
+#[test]
+fn a_truncated_recording_yields_its_closed_chunks_and_says_where_it_ends() -> TestResult {
+    let dir = workdir()?;
+    let bytes = std::fs::read(dir.path().join("run.mcap"))?;
+    // The summary starts after the data end record; cutting 100 bytes before the end
+    // leaves every chunk and cuts the summary.
+    let cut = bytes.len() - 100;
+    std::fs::write(dir.path().join("cut.mcap"), &bytes[..cut])?;
+    readers(dir.path(), "cut.mcap", 0, &["cut.mcap"])?;
+    let (_, info) = run_in(dir.path(), &["info", "cut.mcap"])?;
+    assert!(info.contains("DAMAGED"), "{info}");
+    assert!(info.contains("2 frames"), "{info}");
+    // cut inside the data section: the message says at which byte the file ends
+    let rec = read_recording(&bytes[..bytes.len() / 2])?;
+    let damage = rec.damage.ok_or("a cut file reads as intact")?;
+    assert!(damage.contains("byte"), "{damage}");
+    Ok(())
+}
+
+#[test]
+fn a_bit_flip_in_a_chunk_is_reported_with_the_chunk_offset() -> TestResult {
+    let dir = workdir()?;
+    let mut bytes = std::fs::read(dir.path().join("run.mcap"))?;
+    let summary = mcap::Summary::read(&bytes)?.ok_or("no summary")?;
+    let ci = summary.chunk_indexes.first().ok_or("no chunk")?;
+    // flip a bit in the middle of the first chunk's compressed records
+    let at = (ci.chunk_start_offset + ci.chunk_length - 20) as usize;
+    bytes[at] ^= 0x10;
+    std::fs::write(dir.path().join("flip.mcap"), &bytes)?;
+    let chunk_at = format!("chunk at byte {}", ci.chunk_start_offset);
+    readers(
+        dir.path(),
+        "flip.mcap",
+        0,
+        &["flip.mcap", &chunk_at, "corrupt"],
+    )
+}
+
+#[test]
+fn a_foreign_mcap_without_can_channels_says_it_has_no_frames() -> TestResult {
+    let dir = workdir()?;
+    let mut w = mcap::WriteOptions::new().create(std::io::BufWriter::new(
+        std::fs::File::create(dir.path().join("camera.mcap"))?,
+    ))?;
+    let ch = w.add_channel(0, "/camera/image", "cdr", &Default::default())?;
+    w.write_to_known_channel(
+        &mcap::records::MessageHeader {
+            channel_id: ch,
+            sequence: 1,
+            log_time: 5,
+            publish_time: 5,
+        },
+        b"not a frame",
+    )?;
+    w.finish()?;
+    drop(w);
+    let got = run_in(dir.path(), &["info", "camera.mcap"])?;
+    expect(
+        got,
+        0,
+        &["camera.mcap: 1 messages, 0 frames", "/camera/image"],
+    );
+    let got = run_in(
+        dir.path(),
+        &["export", "camera.mcap", "--candump", "out.log"],
+    )?;
+    expect(got, 0, &["0 frames"]);
+    Ok(())
+}
+
+fn import_with(
+    file: &str,
+    text: &[u8],
+    flag: &str,
+) -> Result<(i32, String), Box<dyn std::error::Error>> {
+    let dir = workdir()?;
+    std::fs::write(dir.path().join(file), text)?;
+    run_in(
+        dir.path(),
+        &["import", "small.log", "--out", "out.mcap", flag, file],
+    )
+}
+
+fn stand_dbc_with(from: &str, to: &str) -> Vec<u8> {
+    hydrobench_acquire::STAND_DBC
+        .replacen(from, to, 1)
+        .into_bytes()
+}
+
+fn stand_toml_with(from: &str, to: &str) -> Vec<u8> {
+    hydrobench_acquire::STAND_TOML
+        .replacen(from, to, 1)
+        .into_bytes()
+}
+
+#[test]
+fn dbc_syntax_error_names_line_and_column() -> TestResult {
+    let dbc = "VERSION \"\"\n\nBU_: A\nBO_ 257 PressuresBoom: 8 A\n SG_ P_Piston : 0|16@1+ (0.001,0) [0|64] \"MPa\" A\n SG_ Broken 0|16@1+\n";
+    let got = import_with("syntax.dbc", dbc.as_bytes(), "--dbc")?;
+    expect(
+        got,
+        2,
+        &["DBC syntax.dbc", "6:13", "expected multiplexer_indicator"],
+    );
+    Ok(())
+}
+
+#[test]
+fn dbc_message_longer_than_64_bytes_is_named() -> TestResult {
+    let got = import_with(
+        "len.dbc",
+        &stand_dbc_with("PressuresBoom: 8", "PressuresBoom: 80"),
+        "--dbc",
+    )?;
+    expect(
+        got,
+        2,
+        &[
+            "DBC len.dbc",
+            "message PressuresBoom (0x101): length 80 > 64",
+        ],
+    );
+    Ok(())
+}
+
+#[test]
+fn dbc_signal_of_zero_bits_is_named() -> TestResult {
+    let got = import_with(
+        "size.dbc",
+        &stand_dbc_with("P_Piston : 0|16@1+", "P_Piston : 0|0@1+"),
+        "--dbc",
+    )?;
+    expect(
+        got,
+        2,
+        &[
+            "DBC size.dbc",
+            "signal PressuresBoom.P_Piston (id 0x101): size 0 bits, expected 1..=64",
+        ],
+    );
+    Ok(())
+}
+
+#[test]
+fn dbc_id_defined_twice_is_named() -> TestResult {
+    let got = import_with(
+        "dup.dbc",
+        &stand_dbc_with("BO_ 258 PressuresSupply", "BO_ 257 PressuresSupply"),
+        "--dbc",
+    )?;
+    expect(
+        got,
+        2,
+        &[
+            "DBC dup.dbc",
+            "message PressuresSupply: id 0x101 defined twice",
+        ],
+    );
+    Ok(())
+}
+
+#[test]
+fn dbc_without_a_role_signal_names_the_role() -> TestResult {
+    let got = import_with(
+        "nosig.dbc",
+        &stand_dbc_with("P_Piston :", "P_Kolben :"),
+        "--dbc",
+    )?;
+    expect(
+        got,
+        2,
+        &[
+            "DBC nosig.dbc",
+            "[roles.p_piston] signal \"P_Piston\" is not in DBC message PressuresBoom",
+        ],
+    );
+    Ok(())
+}
+
+#[test]
+fn dbc_file_missing_is_named() -> TestResult {
+    let dir = workdir()?;
+    let got = run_in(
+        dir.path(),
+        &[
+            "import",
+            "small.log",
+            "--out",
+            "o.mcap",
+            "--dbc",
+            "none.dbc",
+        ],
+    )?;
+    expect(got, 2, &["reading none.dbc", "No such file or directory"]);
+    Ok(())
+}
+
+#[test]
+fn dbc_that_is_not_text_is_named() -> TestResult {
+    let got = import_with("png.dbc", b"\x89PNG\r\n\x1a\n\0\0", "--dbc")?;
+    expect(
+        got,
+        2,
+        &["reading png.dbc", "stream did not contain valid UTF-8"],
+    );
+    Ok(())
+}
+
+#[test]
+fn stand_unknown_role_names_the_key() -> TestResult {
+    let got = import_with(
+        "role.toml",
+        &stand_toml_with("[roles.p_pump]", "[roles.p_tank]"),
+        "--stand",
+    )?;
+    expect(
+        got,
+        2,
+        &[
+            "stand file role.toml",
+            "unknown role [roles.p_tank]; expected one of phi, p_piston",
+        ],
+    );
+    Ok(())
+}
+
+#[test]
+fn stand_unit_that_cannot_be_converted_names_the_key() -> TestResult {
+    let got = import_with(
+        "unit.toml",
+        &stand_toml_with("unit = \"deg\"", "unit = \"grad\""),
+        "--stand",
+    )?;
+    expect(
+        got,
+        2,
+        &[
+            "stand file unit.toml",
+            "[roles.phi] unit \"grad\" cannot be converted to the column unit rad",
+        ],
+    );
+    Ok(())
+}
+
+#[test]
+fn stand_inverted_range_names_the_key() -> TestResult {
+    let got = import_with(
+        "range.toml",
+        &stand_toml_with("valid = [0.0, 40.0]", "valid = [40.0, 0.0]"),
+        "--stand",
+    )?;
+    expect(
+        got,
+        2,
+        &[
+            "stand file range.toml",
+            "[roles.p_piston] valid = [40, 0]: expected finite min < max",
+        ],
+    );
+    Ok(())
+}
+
+#[test]
+fn stand_toml_syntax_error_names_line_and_column() -> TestResult {
+    let text = "[stand]\nname = \"x\"\n[roles.phi]\nmessage = \"BoomAngle\"\nsignal = \"Phi\"\nunit = \"deg\"\nvalid = [0.0, 1.0\n";
+    let got = import_with("syntax.toml", text.as_bytes(), "--stand")?;
+    expect(
+        got,
+        2,
+        &[
+            "stand file syntax.toml",
+            "TOML parse error at line 7, column 18",
+            "unclosed array",
+        ],
+    );
+    Ok(())
+}
+
+#[test]
+fn stand_signal_missing_from_the_dbc_names_the_key() -> TestResult {
+    let got = import_with(
+        "sig.toml",
+        &stand_toml_with("signal = \"P_Rod\"", "signal = \"P_Stange\""),
+        "--stand",
+    )?;
+    expect(
+        got,
+        2,
+        &["[roles.p_rod] signal \"P_Stange\" is not in DBC message PressuresBoom"],
+    );
+    Ok(())
+}
+
+#[test]
+fn stand_without_its_stand_table_says_so() -> TestResult {
+    let got = import_with("empty.toml", b"", "--stand")?;
+    expect(got, 2, &["stand file empty.toml", "missing field `stand`"]);
+    Ok(())
+}
+
+#[test]
+fn output_in_a_missing_folder_is_named() -> TestResult {
+    let dir = workdir()?;
+    let got = run_in(
+        dir.path(),
+        &["import", "small.log", "--out", "nodir/run.mcap"],
+    )?;
+    expect(
+        got,
+        2,
+        &["creating nodir/run.mcap", "No such file or directory"],
+    );
+    let got = run_in(
+        dir.path(),
+        &["export", "run.mcap", "--candump", "nodir/out.log"],
+    )?;
+    expect(
+        got,
+        2,
+        &["creating nodir/out.log", "No such file or directory"],
+    );
+    let got = run_in(
+        dir.path(),
+        &["recover", "run.mcap", "--out", "nodir/fixed.mcap"],
+    )?;
+    expect(got, 2, &["nodir/fixed.mcap", "No such file or directory"]);
+    Ok(())
+}
+
+#[test]
+fn output_below_a_regular_file_is_named() -> TestResult {
+    let dir = workdir()?;
+    let got = run_in(
+        dir.path(),
+        &["import", "small.log", "--out", "small.log/run.mcap"],
+    )?;
+    expect(got, 2, &["creating small.log/run.mcap", "Not a directory"]);
+    Ok(())
+}
+
+#[test]
+fn flush_interval_of_zero_is_refused() -> TestResult {
+    let dir = workdir()?;
+    let got = run_in(
+        dir.path(),
+        &["import", "small.log", "--out", "o.mcap", "--flush-ms", "0"],
+    )?;
+    expect(got, 2, &["--flush-ms must be at least 1"]);
+    Ok(())
+}
+
+#[test]
+fn meta_without_equals_sign_is_refused() -> TestResult {
+    let dir = workdir()?;
+    let got = run_in(
+        dir.path(),
+        &["import", "small.log", "--out", "o.mcap", "--meta", "load"],
+    )?;
+    expect(got, 2, &["--meta \"load\": expected KEY=VALUE"]);
+    Ok(())
+}
+
+#[test]
+fn rotate_size_that_is_no_number_is_refused() -> TestResult {
+    let dir = workdir()?;
+    let got = run_in(
+        dir.path(),
+        &[
+            "import",
+            "small.log",
+            "--out",
+            "o.mcap",
+            "--rotate-size",
+            "12Q",
+        ],
+    )?;
+    expect(
+        got,
+        2,
+        &["--rotate-size \"12Q\": expected bytes, e.g. 500M"],
+    );
+    Ok(())
+}
+
+// ---------------------------------------------------------------------------------
+// Regression tests for what the fuzz targets (fuzz/) found.
+
+/// Counts the largest single allocation of this test binary, so that a test can see
+/// how much memory a parser asks for on hostile input.
+#[allow(unsafe_code)] // a GlobalAlloc impl is unsafe by definition; it only forwards to System
+mod largest_allocation {
+    use std::alloc::{GlobalAlloc, Layout, System};
+    use std::sync::atomic::{AtomicUsize, Ordering};
+
+    pub static LARGEST: AtomicUsize = AtomicUsize::new(0);
+
+    pub struct Counting;
+
+    unsafe impl GlobalAlloc for Counting {
+        unsafe fn alloc(&self, layout: Layout) -> *mut u8 {
+            LARGEST.fetch_max(layout.size(), Ordering::Relaxed);
+            // SAFETY: forwarded unchanged to the system allocator.
+            unsafe { System.alloc(layout) }
+        }
+        unsafe fn alloc_zeroed(&self, layout: Layout) -> *mut u8 {
+            LARGEST.fetch_max(layout.size(), Ordering::Relaxed);
+            // SAFETY: as above.
+            unsafe { System.alloc_zeroed(layout) }
+        }
+        unsafe fn realloc(&self, ptr: *mut u8, layout: Layout, new_size: usize) -> *mut u8 {
+            LARGEST.fetch_max(new_size, Ordering::Relaxed);
+            // SAFETY: as above.
+            unsafe { System.realloc(ptr, layout, new_size) }
+        }
+        unsafe fn dealloc(&self, ptr: *mut u8, layout: Layout) {
+            // SAFETY: as above.
+            unsafe { System.dealloc(ptr, layout) }
+        }
+    }
+}
+
+#[global_allocator]
+static ALLOCATOR: largest_allocation::Counting = largest_allocation::Counting;
+
+/// No test of this binary allocates 256 MiB at once; a hostile length field would.
+fn assert_no_huge_allocation(what: &str) {
+    let largest = largest_allocation::LARGEST.load(std::sync::atomic::Ordering::Relaxed);
+    assert!(
+        largest < 256 << 20,
+        "{what}: one allocation of {largest} bytes"
+    );
+}
+
+/// A record: opcode, u64 length, body.
+fn record(op: u8, body: &[u8]) -> Vec<u8> {
+    let mut r = vec![op];
+    r.extend_from_slice(&(body.len() as u64).to_le_bytes());
+    r.extend_from_slice(body);
+    r
+}
+
+#[test]
+fn metadata_string_length_of_4_gib_is_corrupt_not_an_allocation() -> TestResult {
+    // fuzz/mcap_read: a metadata record whose name claims 0xFFFFFF11 bytes made the
+    // mcap crate malloc 4 GiB before reading (an abort where memory is short).
+    let mut body = 0xFFFF_FF11u32.to_le_bytes().to_vec();
+    body.extend_from_slice(b"run\0\0\0\0\0\0\0\0");
+    let mut bytes = mcap::MAGIC.to_vec();
+    bytes.extend(record(0x0C, &body));
+    let rec = read_recording(&bytes)?;
+    let damage = rec.damage.ok_or("a corrupt record reads as intact")?;
+    assert!(
+        damage.contains(
+            "metadata record at byte 8 is corrupt: a length inside it exceeds its 15 bytes"
+        ),
+        "{damage}"
+    );
+    assert_no_huge_allocation("metadata string length");
+    Ok(())
+}
+
+#[test]
+fn attachment_without_room_for_its_crc_is_corrupt_not_a_panic() -> TestResult {
+    // The mcap crate slices body[header..len - 4]: an attachment that ends right after
+    // its data length has no CRC, and the slice panicked.
+    let mut body = vec![0u8; 16]; // log and create time
+    body.extend_from_slice(&0u32.to_le_bytes()); // name ""
+    body.extend_from_slice(&0u32.to_le_bytes()); // media type ""
+    body.extend_from_slice(&0u64.to_le_bytes()); // data length 0, then no CRC
+    let mut bytes = mcap::MAGIC.to_vec();
+    bytes.extend(record(0x09, &body));
+    let rec = read_recording(&bytes)?;
+    let damage = rec.damage.ok_or("a corrupt record reads as intact")?;
+    assert!(
+        damage.contains("attachment record at byte 8 is corrupt"),
+        "{damage}"
+    );
+    let (report, _) = hydrobench_acquire::recover::recover(&bytes, Cursor::new(Vec::new()))?;
+    assert_eq!(report.attachments, 0);
+    Ok(())
+}
+
+#[test]
+fn summary_with_a_huge_string_length_is_not_trusted() -> TestResult {
+    // The summary section is parsed by the mcap crate: a schema name there claiming
+    // 4 GiB is checked first and the summary ignored, the data section still read.
+    let dir = workdir()?;
+    let mut bytes = std::fs::read(dir.path().join("run.mcap"))?;
+    let footer = bytes.len() - 8 - 29;
+    let start = u64::from_le_bytes(bytes[footer + 9..footer + 17].try_into()?) as usize;
+    assert_eq!(bytes[start], 0x03, "the summary starts with the schemas");
+    // schema body: id u16, then the name's u32 length
+    bytes[start + 9 + 2..start + 9 + 6].copy_from_slice(&0xFFFF_FFF0u32.to_le_bytes());
+    let rec = read_recording(&bytes)?;
+    assert_eq!(rec.frames.len(), 2);
+    assert_no_huge_allocation("summary schema name length");
+    Ok(())
+}
+
+#[test]
+fn error_frame_id_with_flag_bits_above_29_is_rejected_not_rewritten() {
+    // fuzz/candump_line: "A1ABCDE0#" has CAN_ERR_FLAG (0x20000000) and bit 31 set; it
+    // was read as error class 0x01ABCDE0 and written back as "21ABCDE0#".
+    let e = hydrobench_acquire::candump::parse_line(b"(65053.249713) can A1ABCDE0#")
+        .expect_err("flag bits above the error flag");
+    assert_eq!(e.column, 20, "{e}");
+    assert!(e.reason.contains("0xA1ABCDE0"), "{e}");
+}
+
+bad_line!(
+    candump_error_frame_with_eff_flag,
+    "(1700000000.000000) can0 A0000040#0000000000000000",
+    "candump line 2, column 26",
+    "error frame id 0xA0000040 has flag bits above 0x3FFFFFFF"
+);
