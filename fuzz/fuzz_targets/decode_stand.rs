@@ -61,6 +61,11 @@ fuzz_target!(|data: &[u8]| {
     });
     match frame.kind {
         FrameKind::Remote | FrameKind::Error => assert!(got.is_none() && n == 0),
-        _ => assert!(got.is_some(), "id 0x{:X} of {} not recognised", m.id, m.name),
+        _ => assert!(
+            got.is_some(),
+            "id 0x{:X} of {} not recognised",
+            m.id,
+            m.name
+        ),
     }
 });

@@ -57,12 +57,20 @@ fuzz_target!(|data: &[u8]| {
     if only_cuts {
         let rec = rec.expect("a cut recording is readable");
         assert!(rec.frames.len() <= frames.len());
-        assert_eq!(rec.frames[..], frames[..rec.frames.len()], "frames of a cut file are a prefix");
+        assert_eq!(
+            rec.frames[..],
+            frames[..rec.frames.len()],
+            "frames of a cut file are a prefix"
+        );
         if bytes.len() == orig.len() {
             assert_eq!(rec.damage, None);
             assert_eq!(rec.frames.len(), frames.len());
         } else {
-            assert!(rec.damage.is_some(), "a cut at byte {} is not reported", bytes.len());
+            assert!(
+                rec.damage.is_some(),
+                "a cut at byte {} is not reported",
+                bytes.len()
+            );
         }
     }
 });

@@ -35,8 +35,18 @@ pub fn recording() -> Vec<u8> {
         let t = 1_700_000_000_000_000_000 + k * 1_000_000;
         let raw = (k * 331 % 40_000) as u16;
         let frame = match k % 6 {
-            0 => Frame::data(t, 0, 0x101, &[raw as u8, (raw >> 8) as u8, 0x10, 0x27, 3, 0, 0, 0]),
-            1 => Frame::data(t, 1, 0x102, &[(raw >> 8) as u8, raw as u8, 0x4E, 0x20, 7, 0, 0, 0]),
+            0 => Frame::data(
+                t,
+                0,
+                0x101,
+                &[raw as u8, (raw >> 8) as u8, 0x10, 0x27, 3, 0, 0, 0],
+            ),
+            1 => Frame::data(
+                t,
+                1,
+                0x102,
+                &[(raw >> 8) as u8, raw as u8, 0x4E, 0x20, 7, 0, 0, 0],
+            ),
             2 => Frame::data(t, 0, 0x120, &[0x46, 0x50, 0, 0]),
             3 => Frame::fd(t, 1, 0x333, &[0xAB; 12]),
             4 => {
