@@ -186,3 +186,57 @@ fn table1_of_a_missing_column_names_the_columns_there_are() {
         "{err}"
     );
 }
+
+/// `hydrobench analyse` on a folder of two virtual-stand recordings of the model's bench
+/// series (11 cycles each, without and with the accumulator).
+#[test]
+fn analyse_groups_a_folder_by_accumulator() -> Result<(), Box<dyn std::error::Error>> {
+    use hydrobench_acquire::virtual_stand::{VirtualStandOptions, record_run, run_metadata};
+    use hydrobench_model::params::Params;
+    use hydrobench_model::scenario::{Scenario, SolverChoice, run};
+
+    let params = Params::lv184a10()?;
+    let scenario = Scenario::bench_series()?;
+    let dir = tempfile::tempdir()?;
+    let options = VirtualStandOptions::default();
+    for accumulator in [false, true] {
+        let sim = run(&params, &scenario, accumulator, SolverChoice::default())?;
+        let out = dir.path().join(format!("run-{accumulator}.mcap"));
+        record_run(
+            &sim.trace,
+            &options,
+            run_metadata(&scenario, accumulator, &options),
+            &out,
+            None,
+        )?;
+    }
+    let csv = dir.path().join("cycles.csv");
+    let folder = dir.path().to_str().ok_or("temp path is UTF-8")?;
+    let csv_arg = csv.to_str().ok_or("temp path is UTF-8")?;
+    let (out, err, ok) = hydrobench(&[
+        "analyse",
+        folder,
+        "--by",
+        "accumulator",
+        "--json",
+        "--csv",
+        csv_arg,
+    ]);
+    assert!(ok, "analyse failed: {err}");
+    let v: serde_json::Value = serde_json::from_str(&out)?;
+    let series = v["series"].as_array().ok_or("series is an array")?;
+    assert_eq!(series.len(), 2);
+    for s in series {
+        assert_eq!(s["cycles"], 11, "{s}");
+        assert_eq!(s["table1"]["count"], 11);
+    }
+    assert_eq!(v["comparison"]["without"], "accumulator=off");
+    let ratio = v["comparison"]["peaks"]["ratio_of_means"]
+        .as_f64()
+        .ok_or("ratio is a number")?;
+    assert!(ratio > 1.0, "{ratio}");
+    let table = std::fs::read_to_string(&csv)?;
+    assert_eq!(table.lines().count(), 1 + 22, "header + 22 cycles");
+    assert!(table.starts_with("run,series,cycle,"), "{}", &table[..60]);
+    Ok(())
+}

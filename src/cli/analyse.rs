@@ -1,12 +1,187 @@
-//! Placeholder while the command is being built.
+//! `hydrobench analyse`: recordings -> cycles -> Table 1 per series, the with/without
+//! comparison and the energy figures.
 
+use std::path::PathBuf;
 use std::process::ExitCode;
+
+use anyhow::Context;
+use hydrobench_analyse::analysis::{Analysis, Options, analyse_runs_with_progress, cycle_frame};
+use hydrobench_analyse::print::{Lang, comparison_text, number, table1_text};
+use hydrobench_analyse::table::write_table;
+use hydrobench_model::params::Params;
 
 /// Arguments.
 #[derive(clap::Args)]
-pub struct Args {}
+pub struct Args {
+    /// MCAP recordings, or folders of them.
+    #[arg(required = true)]
+    pub paths: Vec<PathBuf>,
+    /// Run-metadata key that names a series (repeatable), e.g. `--by accumulator`.
+    #[arg(long)]
+    pub by: Vec<String>,
+    /// Print the whole analysis as JSON.
+    #[arg(long)]
+    pub json: bool,
+    /// Write the per-cycle table as CSV.
+    #[arg(long)]
+    pub csv: Option<PathBuf>,
+    /// Write the per-cycle table as Parquet.
+    #[arg(long)]
+    pub parquet: Option<PathBuf>,
+    /// Model parameter file for the energies (default: the built-in LV-184A-10).
+    #[arg(long)]
+    pub params: Option<PathBuf>,
+    /// Language of the printed row names: en or ru.
+    #[arg(long, default_value = "en")]
+    pub lang: Lang,
+}
 
 /// Runs the command.
-pub fn run(_args: Args) -> anyhow::Result<ExitCode> {
-    anyhow::bail!("not built yet")
+pub fn run(args: Args) -> anyhow::Result<ExitCode> {
+    let mut opts = Options::new(args.by.clone())?;
+    if let Some(p) = &args.params {
+        opts.params = Params::load(p).with_context(|| format!("reading {}", p.display()))?;
+    }
+    let bar = indicatif::ProgressBar::new(0);
+    bar.set_style(
+        indicatif::ProgressStyle::with_template("{bar:40} {pos}/{len} recordings")
+            .unwrap_or_else(|_| indicatif::ProgressStyle::default_bar()),
+    );
+    let a = analyse_runs_with_progress(&args.paths, &opts, &mut |done, total| {
+        bar.set_length(total as u64);
+        bar.set_position(done as u64);
+    })?;
+    bar.finish_and_clear();
+    for r in &a.runs {
+        if let Some(d) = &r.damage {
+            eprintln!("warning: {}: unfinished recording, {d}", r.name);
+        }
+        for (col, f) in &r.flagged {
+            eprintln!(
+                "warning: {}: {col}: {} flagged samples excluded (error {}, not available {}, out of range {})",
+                r.name,
+                f.total(),
+                f.error,
+                f.not_available,
+                f.out_of_range
+            );
+        }
+    }
+    for (file, err) in &a.failed {
+        eprintln!("error: {file}: {err}");
+    }
+    let mut frame = cycle_frame(&a)?;
+    for path in [&args.csv, &args.parquet].into_iter().flatten() {
+        write_table(path, &mut frame).with_context(|| format!("writing {}", path.display()))?;
+    }
+    if args.json {
+        println!("{}", serde_json::to_string_pretty(&a)?);
+    } else {
+        print!("{}", text(&a, args.lang));
+    }
+    Ok(if a.failed.is_empty() {
+        ExitCode::SUCCESS
+    } else {
+        ExitCode::from(1)
+    })
+}
+
+fn text(a: &Analysis, lang: Lang) -> String {
+    let ru = lang == Lang::Ru;
+    let n = |v: Option<f64>| number(v, lang);
+    let mut out = String::new();
+    out.push_str(if ru { "Циклы\n" } else { "Cycles\n" });
+    out.push_str(
+        "run  cycle  t_lift_s  peak_mpa  overshoot_mpa  rise_s  lift_s  angle_deg  p_acc_peak_mpa  log_dec  pump_kj  acc_returned_kj  acc_share\n",
+    );
+    for r in &a.runs {
+        for c in &r.cycles {
+            out.push_str(&format!(
+                "{}  {}  {}  {}  {}  {}  {}  {}  {}  {}{}  {}  {}  {}\n",
+                r.name,
+                c.cycle,
+                n(Some(c.t_lift_start_s)),
+                n(Some(c.peak_piston_mpa)),
+                n(Some(c.overshoot_mpa)),
+                n(c.rise_time_s),
+                n(Some(c.lift_duration_s)),
+                n(Some(c.angle_range_rad.to_degrees())),
+                n(c.peak_accumulator_mpa),
+                n(c.log_decrement),
+                if c.seal_wear { " (seal wear)" } else { "" },
+                n(Some(c.pump_energy_kj)),
+                n(c.accumulator_returned_kj),
+                n(c.accumulator_share),
+            ));
+        }
+    }
+    let described: Vec<(String, hydrobench_analyse::stats::Descriptive)> = a
+        .series
+        .iter()
+        .filter_map(|s| s.table1.clone().map(|t| (s.name.clone(), t)))
+        .collect();
+    if !described.is_empty() {
+        out.push_str(if ru {
+            "\nТаблица 1: пиковое давление в поршневой полости [МПа]\n"
+        } else {
+            "\nTable 1: peak piston-side pressure [MPa]\n"
+        });
+        out.push_str(&table1_text(&described, lang));
+    }
+    out.push_str(if ru {
+        "\nЭнергия (среднее за цикл)\n"
+    } else {
+        "\nEnergy (mean per cycle)\n"
+    });
+    for s in &a.series {
+        out.push_str(&format!(
+            "{}: {} {} kJ, {} {} kJ, {} {} kJ, {} {}, {} {}\n",
+            s.name,
+            if ru { "насос" } else { "pump" },
+            n(s.mean_pump_energy_kj),
+            if ru { "запасено" } else { "stored" },
+            n(s.mean_accumulator_stored_kj),
+            if ru {
+                "возвращено"
+            } else {
+                "returned"
+            },
+            n(s.mean_accumulator_returned_kj),
+            if ru {
+                "доля аккумулятора"
+            } else {
+                "accumulator share"
+            },
+            n(s.mean_accumulator_share),
+            if ru {
+                "циклов с износом уплотнений"
+            } else {
+                "seal-wear cycles"
+            },
+            s.seal_wear_cycles,
+        ));
+    }
+    if let Some(c) = &a.comparison {
+        out.push_str(&format!(
+            "\n{}: {} / {}\n",
+            if ru {
+                "Сравнение пиков"
+            } else {
+                "Peaks compared"
+            },
+            c.without,
+            c.with
+        ));
+        out.push_str(&comparison_text(&c.without, &c.with, &c.peaks, lang));
+        out.push_str(&format!(
+            "{}: {} %\n",
+            if ru {
+                "экономия энергии насоса"
+            } else {
+                "pump energy saved"
+            },
+            n(c.pump_energy_saved_pct)
+        ));
+    }
+    out
 }
