@@ -32,6 +32,9 @@
 //! # Ok::<(), hydrobench_analyse::Error>(())
 //! ```
 
+// `!(x >= limit)` is meant: a NaN statistic must fail a threshold.
+#![allow(clippy::neg_cmp_op_on_partial_ord)]
+
 use hydrobench_model::trace::{P_ACCUMULATOR_MPA, P_PISTON_MPA, Trace};
 use serde::Serialize;
 
@@ -96,10 +99,12 @@ pub fn replay_spans(trace: &Trace) -> Result<Vec<CycleSpan>> {
 /// where the simulated value is NaN). Both time columns must be increasing.
 pub fn resample(simulated: &Trace, column: &str, times: &[f64]) -> Result<Vec<f64>> {
     let ts = simulated.t_s();
-    let v = simulated.column(column).ok_or_else(|| Error::MissingColumn {
-        name: column.to_owned(),
-        available: simulated.columns().map(|(n, _)| n.to_owned()).collect(),
-    })?;
+    let v = simulated
+        .column(column)
+        .ok_or_else(|| Error::MissingColumn {
+            name: column.to_owned(),
+            available: simulated.columns().map(|(n, _)| n.to_owned()).collect(),
+        })?;
     let mut out = Vec::with_capacity(times.len());
     let mut k = 0;
     for &t in times {
@@ -241,16 +246,25 @@ fn nrmse(meas: &[f64], model: &[f64]) -> (f64, f64) {
         .sqrt();
     let (lo, hi) = meas
         .iter()
-        .fold((f64::INFINITY, f64::NEG_INFINITY), |(l, h), &v| (l.min(v), h.max(v)));
+        .fold((f64::INFINITY, f64::NEG_INFINITY), |(l, h), &v| {
+            (l.min(v), h.max(v))
+        });
     let range = hi - lo;
-    (rmse, if range > 0.0 { rmse / range } else { f64::INFINITY })
+    (
+        rmse,
+        if range > 0.0 {
+            rmse / range
+        } else {
+            f64::INFINITY
+        },
+    )
 }
 
 fn argmax(v: &[f64]) -> (usize, f64) {
-    v.iter()
-        .copied()
-        .enumerate()
-        .fold((0, f64::NEG_INFINITY), |b, (i, x)| if x > b.1 { (i, x) } else { b })
+    v.iter().copied().enumerate().fold(
+        (0, f64::NEG_INFINITY),
+        |b, (i, x)| if x > b.1 { (i, x) } else { b },
+    )
 }
 
 fn agreement(p: &Pairs, what: &str) -> Result<Agreement> {
@@ -288,12 +302,18 @@ fn agreement(p: &Pairs, what: &str) -> Result<Agreement> {
 /// Compares `simulated` with `recorded` over `spans` (see the module docs). Errors: a
 /// missing `p_piston_mpa` column on either side, a span with fewer than 3 compared samples
 /// or a constant series.
-pub fn compare(recorded: &Trace, simulated: &Trace, spans: &[CycleSpan]) -> Result<ModelComparison> {
+pub fn compare(
+    recorded: &Trace,
+    simulated: &Trace,
+    spans: &[CycleSpan],
+) -> Result<ModelComparison> {
     let t = recorded.t_s();
-    let meas = recorded.column(P_PISTON_MPA).ok_or_else(|| Error::MissingColumn {
-        name: P_PISTON_MPA.to_owned(),
-        available: recorded.columns().map(|(n, _)| n.to_owned()).collect(),
-    })?;
+    let meas = recorded
+        .column(P_PISTON_MPA)
+        .ok_or_else(|| Error::MissingColumn {
+            name: P_PISTON_MPA.to_owned(),
+            available: recorded.columns().map(|(n, _)| n.to_owned()).collect(),
+        })?;
     let model = resample(simulated, P_PISTON_MPA, t)?;
     let acc = match (
         recorded.column(P_ACCUMULATOR_MPA),
@@ -401,8 +421,18 @@ mod tests {
     #[test]
     fn spans_cover_lower_then_lift_and_skip_the_middle_of_the_holds() {
         // 10 ms rows: hold 1 s, lower 2 s, hold 1 s, lift 2 s, hold 2 s, lower 2 s, hold 1 s,
-        // lift 2 s, hold 1 s. Holds of 1 s pad by 0.45 s, the 2 s hold by 0.9 s.
-        let plan = [(1.0, 0.0), (2.0, -100.0), (1.0, 0.0), (2.0, 100.0), (2.0, 0.0), (2.0, -100.0), (1.0, 0.0), (2.0, 100.0), (1.0, 0.0)];
+        // lift 2 s, hold 1 s (14 s). Holds of 1 s pad by 0.45 s, the 2 s hold by 0.9 s.
+        let plan = [
+            (1.0, 0.0),
+            (2.0, -100.0),
+            (1.0, 0.0),
+            (2.0, 100.0),
+            (2.0, 0.0),
+            (2.0, -100.0),
+            (1.0, 0.0),
+            (2.0, 100.0),
+            (1.0, 0.0),
+        ];
         let mut valve = Vec::new();
         for (d, v) in plan {
             valve.extend(std::iter::repeat_n(v, (d * 100.0) as usize));
@@ -413,7 +443,13 @@ mod tests {
         let s = replay_spans(&tr).expect("segments");
         assert_eq!(s.len(), 2, "{s:?}");
         let close = |a: f64, b: f64| (a - b).abs() < 0.03;
-        assert!(close(s[0].t_start_s, 0.55) && close(s[0].t_end_s, 6.9), "{s:?}");
-        assert!(close(s[1].t_start_s, 7.1) && close(s[1].t_end_s, 12.45), "{s:?}");
+        assert!(
+            close(s[0].t_start_s, 0.55) && close(s[0].t_end_s, 6.9),
+            "{s:?}"
+        );
+        assert!(
+            close(s[1].t_start_s, 7.1) && close(s[1].t_end_s, 13.44),
+            "{s:?}"
+        );
     }
 }
