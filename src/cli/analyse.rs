@@ -34,11 +34,41 @@ pub struct Args {
     /// Language of the printed row names: en or ru.
     #[arg(long, default_value = "en")]
     pub lang: Lang,
+    /// Detect phases from the boom rate even when the valve command is recorded.
+    #[arg(long)]
+    pub no_valve: bool,
+    /// Shortest lift or lower phase [s] (default 0.5).
+    #[arg(long)]
+    pub min_phase_s: Option<f64>,
+    /// Boom rate that starts a lift or lowering [rad/s] (default 0.02; ends at 0.4 x this).
+    #[arg(long)]
+    pub rate_on_rad_s: Option<f64>,
+    /// Window after a stop for the stop transient and the log decrement [s] (default 2).
+    #[arg(long)]
+    pub stop_window_s: Option<f64>,
+    /// Log decrement at or below which a cycle is flagged for seal wear (default 0.533).
+    #[arg(long)]
+    pub seal_wear_decrement: Option<f64>,
 }
 
 /// Runs the command.
 pub fn run(args: Args) -> anyhow::Result<ExitCode> {
     let mut opts = Options::new(args.by.clone())?;
+    let c = &mut opts.cycles;
+    c.use_valve = !args.no_valve;
+    if let Some(v) = args.min_phase_s {
+        c.min_phase_s = v;
+    }
+    if let Some(v) = args.rate_on_rad_s {
+        c.rate_on_rad_s = v;
+        c.rate_off_rad_s = 0.4 * v;
+    }
+    if let Some(v) = args.stop_window_s {
+        c.stop_window_s = v;
+    }
+    if let Some(v) = args.seal_wear_decrement {
+        c.seal_wear_decrement = v;
+    }
     if let Some(p) = &args.params {
         opts.params = Params::load(p).with_context(|| format!("reading {}", p.display()))?;
     }
