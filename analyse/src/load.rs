@@ -8,9 +8,10 @@
 //! **Time base and alignment.** The rows are the samples of the piston-side pressure
 //! (`p_piston_mpa`, Table 1's quantity; the fastest role present when it is missing).
 //! `t_s` = (t_ns - start_ns) / 1e9 with `start_ns` from the run metadata, else the first
-//! frame's time. Every other role column holds, at each row, its latest *valid* sample at or
-//! before the row's time (zero-order hold, never interpolated across a fault), and is NaN
-//! before its first valid sample or when that sample is older than [`LoadOptions::stale_s`].
+//! frame's time. Every other role column holds, at each row, its latest sample at or before
+//! the row's time (zero-order hold, no interpolation); the cell is NaN when that sample is
+//! flagged (a fault is never bridged by an older value), before the channel's first sample,
+//! or when the sample is older than [`LoadOptions::stale_s`] (the channel went silent).
 //!
 //! **Flagged samples** (sensor error, not available, out of range) are never used: they are
 //! counted per column in [`LoadedRun::flagged`]; on the base channel the row stays and its
@@ -152,15 +153,14 @@ pub fn recording_to_trace(rec: &Recording, opts: &LoadOptions) -> Result<LoadedR
                 .map(|&(_, v, ok)| if ok { v } else { f64::NAN })
                 .collect()
         } else {
-            let good: Vec<(u64, f64)> = s.iter().filter(|x| x.2).map(|x| (x.0, x.1)).collect();
             let mut j = 0usize;
             base.iter()
                 .map(|&(t, _, _)| {
-                    while j + 1 < good.len() && good[j + 1].0 <= t {
+                    while j + 1 < s.len() && s[j + 1].0 <= t {
                         j += 1;
                     }
-                    match good.get(j) {
-                        Some(&(ts, v)) if ts <= t && t - ts <= stale_ns => v,
+                    match s.get(j) {
+                        Some(&(ts, v, true)) if ts <= t && t - ts <= stale_ns => v,
                         _ => f64::NAN,
                     }
                 })

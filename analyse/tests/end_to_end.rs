@@ -77,3 +77,60 @@ fn bench_series_through_mcap_gives_its_cycles_and_peaks() -> Result<(), Box<dyn 
     assert!(cmp.peaks.ratio_of_means > 1.0, "{:?}", cmp.peaks);
     Ok(())
 }
+
+/// A sensor fault on the accumulator pressure for 1 s: its samples are flagged, counted and
+/// never used (NaN cells, not the last good value); a file cut in half loads with a damage
+/// note and keeps the rows before the cut.
+#[test]
+fn flagged_samples_are_counted_and_a_cut_file_is_reported() -> Result<(), Box<dyn std::error::Error>>
+{
+    use hydrobench_acquire::encode::Marker;
+    use hydrobench_acquire::stand::Role;
+    use hydrobench_acquire::virtual_stand::InjectedFault;
+    use hydrobench_analyse::load::{LoadOptions, load_recording};
+    use hydrobench_model::trace::{P_ACCUMULATOR_MPA, PHI_RAD, Trace, VALVE_PCT};
+
+    let t: Vec<f64> = (0..4000).map(|i| i as f64 * 0.001).collect();
+    let mut trace = Trace::new(t.clone());
+    trace.set_column(PHI_RAD, vec![0.3; t.len()]);
+    trace.set_column(P_PISTON_MPA, t.iter().map(|x| 8.0 + x).collect());
+    trace.set_column(P_ACCUMULATOR_MPA, vec![11.0; t.len()]);
+    trace.set_column(VALVE_PCT, vec![0.0; t.len()]);
+    let options = VirtualStandOptions {
+        noise: BTreeMap::new(),
+        faults: vec![InjectedFault {
+            role: Role::PAccumulator,
+            from_s: 1.0,
+            to_s: 2.0,
+            marker: Marker::Error,
+        }],
+        ..VirtualStandOptions::default()
+    };
+    let dir = tempfile::tempdir()?;
+    let path = dir.path().join("fault.mcap");
+    record_run(&trace, &options, BTreeMap::new(), &path, None)?;
+    let run = load_recording(&path, &LoadOptions::default())?;
+    assert_eq!(run.damage, None);
+    let flagged = run
+        .flagged
+        .get(P_ACCUMULATOR_MPA)
+        .expect("flagged accumulator samples");
+    // 1 s of a 1 ms message: 1000 frames (one either side of the edges at most).
+    assert!((999..=1001).contains(&flagged.error), "{flagged:?}");
+    let tt = run.trace.t_s();
+    let pa = run.trace.column(P_ACCUMULATOR_MPA).expect("column");
+    for (ti, v) in tt.iter().zip(pa) {
+        if (1.002..1.998).contains(ti) {
+            assert!(v.is_nan(), "t = {ti}: flagged sample used as {v}");
+        } else if *ti > 0.01 && !(0.998..2.002).contains(ti) {
+            assert!((v - 11.0).abs() < 1e-3, "t = {ti}: {v}");
+        }
+    }
+    let bytes = std::fs::read(&path)?;
+    let cut = dir.path().join("cut.mcap");
+    std::fs::write(&cut, &bytes[..bytes.len() / 2])?;
+    let part = load_recording(&cut, &LoadOptions::default())?;
+    assert!(part.damage.is_some(), "a cut file must say so");
+    assert!(part.trace.len() < run.trace.len());
+    Ok(())
+}
