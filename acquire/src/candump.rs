@@ -352,7 +352,7 @@ fn parse_frame(line: &[u8], start: usize) -> Result<Frame, LineError> {
         pos += 2;
     }
     frame.len = n as u8;
-    if max_len == 8 && n == 8 && line.get(pos) == Some(&b'_') {
+    if frame.kind == FrameKind::Data && n == 8 && line.get(pos) == Some(&b'_') {
         pos += 1;
         frame.raw_dlc = parse_raw_dlc(line, pos)?;
         pos += 1;
