@@ -985,3 +985,21 @@ bad_line!(
     "candump line 2, column 26",
     "error frame id 0xA0000040 has flag bits above 0x3FFFFFFF"
 );
+
+#[test]
+fn error_frame_with_a_raw_dlc_is_rejected_not_rewritten() {
+    // fuzz/candump_line: "24971123#1122334455667788_9" (CAN_ERR_FLAG set) was accepted
+    // with raw DLC 9, which only classic data frames carry, and written back without it.
+    let e =
+        hydrobench_acquire::candump::parse_line(b"(52.249713) can0. 24971123#1122334455667788_9")
+            .expect_err("raw DLC on an error frame");
+    assert_eq!(e.column, 44, "{e}");
+    assert!(e.reason.contains("expected end of line, found '_'"), "{e}");
+}
+
+bad_line!(
+    candump_error_frame_with_raw_dlc,
+    "(1700000000.000000) can0 20000040#0000000000000000_9",
+    "candump line 2, column 51",
+    "expected end of line, found '_'"
+);
