@@ -15,7 +15,9 @@
 //! and one *load per cycle* (a nuisance parameter, log-transformed): a recording does not
 //! say what the grab holds, and the holding pressure at rest is not enough because the
 //! recuperation cylinder shares the load while the boom creeps (see
-//! [`crate::scenario::Load`]). The Jacobian is by central differences in theta, in
+//! [`crate::scenario::Load`]); the start pressures of each cycle (their measured values
+//! carry the sensor noise into every later sample); and one valve delay
+//! ([`FitReport::valve_delay`]). The Jacobian is by central differences in theta, in
 //! parallel (rayon); a load only moves its own cycle, so its column costs one cycle.
 //!
 //! At the optimum, with J the Jacobian of the weighted residuals in the parameters' own
@@ -170,16 +172,7 @@ impl FitCycle {
             Some(pa) => state(P_ACCUMULATOR_MPA, pa, 0.05)?,
             None => f64::NAN,
         };
-        let mut valve_samples: Vec<(f64, f64)> = Vec::new();
-        for i in i0..i1 {
-            if valve[i].is_finite()
-                && valve_samples
-                    .last()
-                    .is_none_or(|&(tl, ul)| ul != valve[i] || tl < t[i])
-            {
-                valve_samples.push((t[i], (valve[i] / 100.0).clamp(-1.0, 1.0)));
-            }
-        }
+        let valve_samples = valve_corners(&t[i0..i1], &valve[i0..i1]);
         if valve_samples.is_empty() {
             return Err(Error::Fit(format!("{label}: no valve_pct samples")));
         }
@@ -212,6 +205,62 @@ impl FitCycle {
             }
         }
     }
+}
+
+/// The valve command as (t, u in [-1, 1]) samples for [`scenario::simulate_inputs_at`]
+/// from a column that may hold each value over several rows (the recording's loader holds
+/// the 100 Hz valve frames on the 1 kHz pressure rows): the rows where the value changes,
+/// and where a hold ends, one valve sample period (the median spacing of the changes
+/// within ramps) before the change that ends it, which is where the sampled command was
+/// last seen at the held value. Linear interpolation between them restores the ramps
+/// instead of a staircase, without delaying their starts.
+pub fn valve_corners(t: &[f64], valve_pct: &[f64]) -> Vec<(f64, f64)> {
+    let rows: Vec<(f64, f64)> = t
+        .iter()
+        .zip(valve_pct)
+        .filter(|(t, v)| t.is_finite() && v.is_finite())
+        .map(|(&t, &v)| (t, (v / 100.0).clamp(-1.0, 1.0)))
+        .collect();
+    let changes: Vec<usize> = (1..rows.len())
+        .filter(|&i| rows[i].1 != rows[i - 1].1)
+        .collect();
+    let mut gaps: Vec<f64> = changes
+        .windows(2)
+        .map(|w| rows[w[1]].0 - rows[w[0]].0)
+        .filter(|g| *g < 0.1)
+        .collect();
+    gaps.sort_by(f64::total_cmp);
+    // Row spacing when nothing is held (a simulated trace changes every row).
+    let row_dt = if rows.len() > 1 {
+        (rows[rows.len() - 1].0 - rows[0].0) / (rows.len() - 1) as f64
+    } else {
+        0.0
+    };
+    let period = gaps
+        .get(gaps.len() / 2)
+        .copied()
+        .unwrap_or(row_dt)
+        .max(row_dt);
+    let mut out: Vec<(f64, f64)> = Vec::new();
+    let Some(&first) = rows.first() else {
+        return out;
+    };
+    out.push(first);
+    for &i in &changes {
+        let (tc, u) = rows[i];
+        let (tl, ul) = out.last().copied().unwrap_or(first);
+        let hold_end = tc - period;
+        if hold_end > tl + 0.5 * period {
+            out.push((hold_end, ul));
+        }
+        out.push((tc, u));
+    }
+    if let Some(&last) = rows.last()
+        && out.last().is_some_and(|l| l.0 < last.0)
+    {
+        out.push(last);
+    }
+    out
 }
 
 /// How to fit.
@@ -309,6 +358,11 @@ pub struct FitReport {
     pub parameters: Vec<FittedParameter>,
     /// The load of each cycle (nuisance parameters) [kg].
     pub loads: Vec<FittedParameter>,
+    /// Delay of the valve command [s] (a nuisance parameter: the time from a recorded
+    /// command to the spool, plus the recording's sample alignment; the loader holds each
+    /// 100 Hz valve value until the next 1 kHz pressure row, which alone delays it by up
+    /// to 1 ms, enough to bias E_red by ~0.4 % at bench noise levels).
+    pub valve_delay: FittedParameter,
     /// The fitted initial state of each cycle (load and start pressures are nuisance
     /// parameters of the fit: the measured start values carry the sensor noise, which
     /// would otherwise bias every later sample of the cycle).
@@ -397,7 +451,8 @@ struct Core<'a> {
     free: Vec<Free>,
     sigma: [f64; 2],
     solver: SolverChoice,
-    /// Start-pressure offsets after the loads: (cycle, 0 = p / 1 = P_A) [MPa].
+    /// Start-pressure offsets after the loads: (cycle, 0 = p / 1 = P_A) [MPa]; the last
+    /// unknown is the valve delay [s].
     starts: Vec<(usize, usize)>,
 }
 
@@ -431,10 +486,16 @@ impl Core<'_> {
         theta[self.n_free() + c].exp()
     }
 
-    /// The cycle an unknown belongs to (`None` for a free parameter).
+    /// Index of the valve delay in theta (the last unknown).
+    fn delay_index(&self) -> usize {
+        self.n_free() + self.cycles.len() + self.starts.len()
+    }
+
+    /// The cycle an unknown belongs to (`None` for one that moves every cycle: a free
+    /// parameter or the valve delay).
     fn cycle_of(&self, k: usize) -> Option<usize> {
         let (nf, nc) = (self.n_free(), self.cycles.len());
-        if k < nf {
+        if k < nf || k >= self.delay_index() {
             None
         } else if k < nf + nc {
             Some(k - nf)
@@ -467,10 +528,12 @@ impl Core<'_> {
         let cycle = &self.cycles[c];
         let sel = &self.selected[c];
         let initial = self.initial_at(theta, c);
+        let delay = theta[self.delay_index()];
+        let valve: Vec<(f64, f64)> = cycle.valve.iter().map(|&(t, u)| (t + delay, u)).collect();
         let run = scenario::simulate_inputs_at(
             params,
             &initial,
-            &cycle.valve,
+            &valve,
             &sel.times,
             cycle.accumulator,
             self.solver,
@@ -522,19 +585,17 @@ impl Core<'_> {
     fn jacobian_theta(&self, theta: &DVector<f64>) -> Result<DMatrix<f64>> {
         let nf = self.n_free();
         let nc = self.cycles.len();
-        let n_par = nf + nc + self.starts.len();
-        // (column, cycle) pairs: a free parameter moves every cycle, a load or a start
-        // pressure only its own.
+        let n_par = self.delay_index() + 1;
+        // (column, cycle) pairs: a free parameter or the valve delay moves every cycle, a
+        // load or a start pressure only its own.
         let mut tasks: Vec<(usize, usize)> = Vec::new();
-        for j in 0..nf {
-            tasks.extend((0..nc).map(|c| (j, c)));
-        }
-        for k in nf..n_par {
-            if let Some(c) = self.cycle_of(k) {
-                tasks.push((k, c));
+        for k in 0..n_par {
+            match self.cycle_of(k) {
+                Some(c) => tasks.push((k, c)),
+                None => tasks.extend((0..nc).map(|c| (k, c))),
             }
         }
-        // theta units: logistic (free), ln kg (load), MPa (start pressures).
+        // theta units: logistic (free), ln kg (load), MPa (start pressures), s (delay).
         let step = |j: usize| if j < nf { 1e-3 } else { 1e-4 };
         let columns: Vec<(usize, usize, Vec<f64>)> = tasks
             .par_iter()
@@ -576,7 +637,7 @@ impl Problem<'_> {
         let n = self.core.cycles.len();
         let own = n + self.core.starts.len();
         self.simulations
-            .set(self.simulations.get() + 2 * (n * self.core.free.len() + own));
+            .set(self.simulations.get() + 2 * (n * (self.core.free.len() + 1) + own));
         self.core.jacobian_theta(theta)
     }
 }
@@ -749,7 +810,8 @@ pub fn fit(
             starts.push((c, 1));
         }
     }
-    let mut theta = DVector::zeros(free.len() + cycles.len() + starts.len());
+    // + 1: the valve delay, starting at 0.
+    let mut theta = DVector::zeros(free.len() + cycles.len() + starts.len() + 1);
     for (j, f) in free.iter().enumerate() {
         let x = params.get(&f.key).unwrap_or(f.lo);
         theta[j] = f.theta(x);
@@ -781,7 +843,7 @@ pub fn fit(
     if m <= n_par {
         return Err(Error::Fit(format!(
             "{m} residuals for {n_par} unknowns ({} free parameters, {} loads, {} start \
-             pressures): select more data",
+             pressures, the valve delay): select more data",
             free.len(),
             cycles.len(),
             starts.len()
@@ -823,6 +885,7 @@ pub fn fit(
     for e in 0..starts.len() {
         estimates.push(theta[free.len() + cycles.len() + e]);
     }
+    estimates.push(theta[n_par - 1]);
     let flat: Vec<f64> = residuals.iter().flatten().copied().collect();
     let ssr: f64 = flat.iter().map(|r| r * r).sum();
     let dof = (m - n_par) as f64;
@@ -839,6 +902,7 @@ pub fn fit(
             };
             format!("{what}[{}]", cycles[c].label)
         }))
+        .chain(std::iter::once("valve_delay".to_owned()))
         .collect();
     let ident = identifiability(&jac, s2, &names, options.correlation_limit);
     let tq = t_975(dof);
@@ -939,12 +1003,14 @@ pub fn fit(
         Error::Fit("no finite piston-side pressure samples in the selected cycles".into())
     })?;
     let accumulator = channel(1, problem.core.sigma[1]);
+    let valve_delay = entry(n_par - 1, 0.0, "s".into(), f64::NEG_INFINITY, f64::INFINITY);
     let initial_states = (0..cycles.len())
         .map(|c| problem.core.initial_at(&theta, c))
         .collect();
     Ok(FitReport {
         parameters,
         loads,
+        valve_delay,
         initial_states,
         correlation,
         condition_number: ident.condition,
@@ -1063,13 +1129,15 @@ fn identifiability(jac: &DMatrix<f64>, s2: f64, names: &[String], limit: f64) ->
 
 /// The model replayed on recorded cycles for a check: each cycle simulated from its own
 /// state and valve command at all its recorded times, with its load and start pressures
-/// fitted (the only unknowns; the parameters stay as given).
+/// and the valve delay fitted (the only unknowns; the parameters stay as given).
 #[derive(Debug, Clone)]
 pub struct Replay {
     /// Simulated rows of all cycles in order, at the recorded times (shared schema).
     pub trace: Trace,
     /// The fitted load of each cycle [kg].
     pub loads_kg: Vec<f64>,
+    /// The fitted valve delay [s].
+    pub valve_delay_s: f64,
 }
 
 /// Replays `cycles` with `params` (see [`Replay`]): fits the loads and start pressures of
@@ -1085,7 +1153,9 @@ pub fn replay(params: &Params, cycles: &[FitCycle], solver: SolverChoice) -> Res
         .par_iter()
         .zip(&report.initial_states)
         .map(|(c, initial)| {
-            scenario::simulate_inputs_at(params, initial, &c.valve, &c.t_s, c.accumulator, solver)
+            let delay = report.valve_delay.estimate;
+            let valve: Vec<(f64, f64)> = c.valve.iter().map(|&(t, u)| (t + delay, u)).collect();
+            scenario::simulate_inputs_at(params, initial, &valve, &c.t_s, c.accumulator, solver)
                 .map(|r| r.trace)
                 .map_err(|e| Error::Fit(format!("{}: {e}", c.label)))
         })
@@ -1093,6 +1163,7 @@ pub fn replay(params: &Params, cycles: &[FitCycle], solver: SolverChoice) -> Res
     Ok(Replay {
         trace: concat(&runs),
         loads_kg: loads,
+        valve_delay_s: report.valve_delay.estimate,
     })
 }
 
@@ -1149,6 +1220,33 @@ mod tests {
             .collect();
         let s = noise_sigma(&x).expect("values");
         assert!((s - 0.048_422).abs() < 1e-6, "{s}");
+    }
+
+    #[test]
+    fn held_valve_samples_become_a_ramp() {
+        // 1 kHz rows holding 100 Hz values: 0 until 0.1 s, then 10 % steps every 10 ms up
+        // to 50 %, held to 0.2 s. Corners: start, end of the hold one period (10 ms)
+        // before the first change (0.090), each change, and the last row.
+        let t: Vec<f64> = (0..200).map(|i| i as f64 * 0.001).collect();
+        let v: Vec<f64> = (0..200usize)
+            .map(|i| {
+                if i < 100 {
+                    0.0
+                } else {
+                    ((i - 100) / 10 + 1).min(5) as f64 * 10.0
+                }
+            })
+            .collect();
+        let c = valve_corners(&t, &v);
+        let times: Vec<String> = c.iter().map(|(t, _)| format!("{t:.3}")).collect();
+        assert_eq!(
+            times,
+            [
+                "0.000", "0.090", "0.100", "0.110", "0.120", "0.130", "0.140", "0.199"
+            ],
+            "{c:?}"
+        );
+        assert_eq!(c[7].1, 0.5);
     }
 
     #[test]

@@ -1,12 +1,151 @@
-//! Placeholder while the command is being built.
+//! `hydrobench check`: the model against recordings, as a CI gate. Each recorded cycle is
+//! simulated from its own initial state and valve command (`hydrobench_model::fit::replay`)
+//! and compared with the measurement (`hydrobench_analyse::compare`): Table 2, NRMSE,
+//! peak-pressure and peak-time errors per cycle and overall. Exit 0 when every threshold
+//! holds, 1 when one fails (each named), 2 on bad input (a bad file is reported and the
+//! others are still checked).
 
+use std::path::PathBuf;
 use std::process::ExitCode;
+
+use anyhow::Context;
+use hydrobench_analyse::compare::{Agreement, ModelComparison, Thresholds, compare};
+use hydrobench_model::fit::replay;
+use hydrobench_model::scenario::SolverChoice;
+use serde_json::json;
+
+use super::fit::{input_files, load_cycles};
+use super::simulate::load_params;
 
 /// Arguments.
 #[derive(clap::Args)]
-pub struct Args {}
+pub struct Args {
+    /// Recordings (.mcap) or folders of recordings.
+    #[arg(required = true)]
+    pub inputs: Vec<PathBuf>,
+    /// Parameter file (default: the built-in data/params/lv184a10.toml).
+    #[arg(long)]
+    pub params: Option<PathBuf>,
+    /// Smallest R^2 (model vs measured piston-side pressure) of every cycle and overall.
+    #[arg(long, default_value_t = 0.9)]
+    pub min_r2: f64,
+    /// Largest |peak-pressure error| of every cycle [%].
+    #[arg(long, default_value_t = 10.0)]
+    pub max_peak_error_pct: f64,
+    /// Largest NRMSE (RMSE / measured range) of every cycle and overall.
+    #[arg(long, default_value_t = 0.1)]
+    pub max_nrmse: f64,
+    /// Accumulator connected (on) or not (off); default: the recording's `accumulator`
+    /// metadata.
+    #[arg(long, value_parser = ["on", "off"])]
+    pub accumulator: Option<String>,
+    /// Print the result as JSON on stdout.
+    #[arg(long)]
+    pub json: bool,
+}
+
+fn row(name: &str, a: &Agreement) -> String {
+    let t = &a.table2;
+    format!(
+        "{name:<8} {:>8.4} {:>8.4} {:>8.4} {:>8.4} {:>8.4} {:>+9.2} {:>+9.3}",
+        t.multiple_r,
+        t.r_squared,
+        t.pearson,
+        t.spearman,
+        a.nrmse,
+        a.peak_error_pct,
+        a.peak_time_error_s
+    )
+}
+
+fn print_comparison(path: &str, c: &ModelComparison, loads: &[f64]) {
+    println!("{path}");
+    println!(
+        "{:<8} {:>8} {:>8} {:>8} {:>8} {:>8} {:>9} {:>9}",
+        "cycle", "mult. R", "R^2", "Pearson", "Spearman", "NRMSE", "peak [%]", "t_pk [s]"
+    );
+    for cy in &c.cycles {
+        println!("{}", row(&cy.span.cycle.to_string(), &cy.agreement));
+    }
+    println!("{}", row("overall", &c.overall));
+    let l: Vec<String> = loads.iter().map(|m| format!("{m:.1}")).collect();
+    println!("cycle loads [kg]: {}", l.join(", "));
+}
 
 /// Runs the command.
-pub fn run(_args: Args) -> anyhow::Result<ExitCode> {
-    anyhow::bail!("not built yet")
+pub fn run(args: Args) -> anyhow::Result<ExitCode> {
+    let params = load_params(args.params.as_deref())?;
+    let limits = Thresholds {
+        min_r2: args.min_r2,
+        max_peak_error_pct: args.max_peak_error_pct,
+        max_nrmse: args.max_nrmse,
+    };
+    let files = input_files(&args.inputs)?;
+    let mut bad_input = false;
+    let mut failed = 0usize;
+    let mut results = Vec::new();
+    for path in &files {
+        let one = || -> anyhow::Result<(ModelComparison, Vec<f64>)> {
+            let rec = load_cycles(path, args.accumulator.as_deref(), None)?;
+            let rep = replay(&params, &rec.cycles, SolverChoice::default())
+                .with_context(|| format!("{}: simulating its cycles", path.display()))?;
+            let cmp = compare(&rec.trace, &rep.trace, &rec.spans)
+                .with_context(|| format!("{}: comparing", path.display()))?;
+            Ok((cmp, rep.loads_kg))
+        };
+        match one() {
+            Ok((cmp, loads)) => {
+                let failures = cmp.failures(&limits);
+                failed += failures.len();
+                if !args.json {
+                    print_comparison(&path.display().to_string(), &cmp, &loads);
+                    for f in &failures {
+                        println!("FAIL {}: {f}", path.display());
+                    }
+                }
+                results.push(json!({
+                    "path": path.display().to_string(),
+                    "loads_kg": loads,
+                    "comparison": cmp,
+                    "failures": failures,
+                }));
+            }
+            Err(e) => {
+                bad_input = true;
+                eprintln!("error: {e:#}");
+                results.push(json!({
+                    "path": path.display().to_string(),
+                    "error": format!("{e:#}"),
+                }));
+            }
+        }
+    }
+    let passed = failed == 0 && !bad_input;
+    if args.json {
+        let v = json!({
+            "thresholds": limits,
+            "files": results,
+            "failures": failed,
+            "bad_input": bad_input,
+            "passed": passed,
+        });
+        println!("{}", serde_json::to_string_pretty(&v)?);
+    } else if passed {
+        println!(
+            "check passed: {} recordings, every cycle within R^2 >= {}, NRMSE <= {}, |peak error| <= {} %",
+            files.len(),
+            limits.min_r2,
+            limits.max_nrmse,
+            limits.max_peak_error_pct
+        );
+    } else if failed > 0 {
+        println!("check failed: {failed} thresholds not met");
+    }
+    Ok(if bad_input {
+        ExitCode::from(2)
+    } else if failed > 0 {
+        ExitCode::from(1)
+    } else {
+        ExitCode::SUCCESS
+    })
 }

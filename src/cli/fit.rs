@@ -1,12 +1,345 @@
-//! Placeholder while the command is being built.
+//! `hydrobench fit`: fits free model parameters to recorded pressure traces
+//! (Levenberg-Marquardt, `hydrobench_model::fit`) and writes the fitted parameter file.
+//! Also home of what `check` shares with it: loading recordings into replayable cycles.
 
+use std::collections::BTreeSet;
+use std::path::{Path, PathBuf};
 use std::process::ExitCode;
+
+use anyhow::{Context, bail};
+use hydrobench_analyse::compare::{CycleSpan, replay_spans};
+use hydrobench_analyse::cycles::CycleOptions;
+use hydrobench_analyse::load::{LoadOptions, expand_paths, load_recording};
+use hydrobench_model::fit::{FitCycle, FitOptions, FitReport, fit};
+use hydrobench_model::params::Params;
+use hydrobench_model::trace::Trace;
+use indicatif::{ProgressBar, ProgressStyle};
+use serde_json::json;
+
+use super::simulate::load_params;
 
 /// Arguments.
 #[derive(clap::Args)]
-pub struct Args {}
+pub struct Args {
+    /// Recordings (.mcap) or folders of recordings.
+    #[arg(required = true)]
+    pub inputs: Vec<PathBuf>,
+    /// Parameter file to start from (default: the built-in data/params/lv184a10.toml).
+    #[arg(long)]
+    pub params: Option<PathBuf>,
+    /// Free parameters, comma-separated keys of the parameter file (case does not matter):
+    /// e.g. E_red,d_ak,c_visc. The others stay fixed.
+    #[arg(long, required = true, value_delimiter = ',')]
+    pub free: Vec<String>,
+    /// Cycles of each recording to fit, 1-based: "1-3", "2,5,7-9" (default: all).
+    #[arg(long)]
+    pub cycles: Option<String>,
+    /// Accumulator connected (on) or not (off); default: the recording's `accumulator`
+    /// metadata.
+    #[arg(long, value_parser = ["on", "off"])]
+    pub accumulator: Option<String>,
+    /// Where to write the fitted parameter file (readable by simulate, report and check).
+    #[arg(long)]
+    pub out: PathBuf,
+    /// Print the report as JSON on stdout.
+    #[arg(long)]
+    pub json: bool,
+}
+
+/// One recording cut into replayable cycles.
+pub struct Recorded {
+    /// The decoded trace.
+    pub trace: Trace,
+    /// The spans of the cycles kept.
+    pub spans: Vec<CycleSpan>,
+    /// The cycles kept, ready to simulate.
+    pub cycles: Vec<FitCycle>,
+}
+
+/// Parses "1-3,5" into cycle numbers.
+pub fn parse_cycles(text: &str) -> anyhow::Result<BTreeSet<usize>> {
+    let mut out = BTreeSet::new();
+    for part in text.split(',').map(str::trim).filter(|p| !p.is_empty()) {
+        let num = |s: &str| {
+            s.trim()
+                .parse::<usize>()
+                .ok()
+                .filter(|n| *n >= 1)
+                .with_context(|| {
+                    format!("--cycles {text:?}: {s:?} is not a cycle number (1, 2, ...)")
+                })
+        };
+        match part.split_once('-') {
+            Some((a, b)) => {
+                let (a, b) = (num(a)?, num(b)?);
+                if a > b {
+                    bail!("--cycles {text:?}: range {part:?} runs backwards");
+                }
+                out.extend(a..=b);
+            }
+            None => {
+                out.insert(num(part)?);
+            }
+        }
+    }
+    if out.is_empty() {
+        bail!("--cycles {text:?} names no cycle");
+    }
+    Ok(out)
+}
+
+/// Whether the accumulator was connected: `--accumulator`, else the `accumulator` metadata.
+fn accumulator_of(
+    path: &Path,
+    flag: Option<&str>,
+    metadata: &std::collections::BTreeMap<String, String>,
+) -> anyhow::Result<bool> {
+    match flag.or(metadata.get("accumulator").map(String::as_str)) {
+        Some("on") => Ok(true),
+        Some("off") => Ok(false),
+        Some(other) => bail!(
+            "{}: run metadata accumulator = {other:?}, expected on or off (or pass --accumulator)",
+            path.display()
+        ),
+        None => bail!(
+            "{}: the recording does not say whether the accumulator was connected; pass --accumulator on|off",
+            path.display()
+        ),
+    }
+}
+
+/// Loads one recording and cuts it into the cycles selected by `wanted` (all when None).
+pub fn load_cycles(
+    path: &Path,
+    accumulator: Option<&str>,
+    wanted: Option<&BTreeSet<usize>>,
+) -> anyhow::Result<Recorded> {
+    let run = load_recording(path, &LoadOptions::default())
+        .with_context(|| format!("reading {}", path.display()))?;
+    if let Some(damage) = &run.damage {
+        eprintln!("warning: {}: {damage}", path.display());
+    }
+    let acc = accumulator_of(path, accumulator, &run.metadata)?;
+    let all = replay_spans(&run.trace, &CycleOptions::default())
+        .with_context(|| format!("{}: finding the cycles", path.display()))?;
+    if all.is_empty() {
+        bail!("{}: no cycle (lower, then lift) found", path.display());
+    }
+    let spans: Vec<CycleSpan> = match wanted {
+        Some(w) => {
+            if let Some(missing) = w.iter().find(|c| **c > all.len()) {
+                bail!(
+                    "{}: has {} cycles, --cycles asks for cycle {missing}",
+                    path.display(),
+                    all.len()
+                );
+            }
+            all.into_iter().filter(|s| w.contains(&s.cycle)).collect()
+        }
+        None => all,
+    };
+    let name = path.file_name().map_or_else(
+        || path.display().to_string(),
+        |n| n.to_string_lossy().into_owned(),
+    );
+    let cycles = spans
+        .iter()
+        .map(|s| {
+            FitCycle::from_trace(
+                &run.trace,
+                s.t_start_s,
+                s.t_end_s,
+                acc,
+                &format!("{name} cycle {}", s.cycle),
+            )
+            .with_context(|| format!("{}: cycle {}", path.display(), s.cycle))
+        })
+        .collect::<anyhow::Result<Vec<_>>>()?;
+    Ok(Recorded {
+        trace: run.trace,
+        spans,
+        cycles,
+    })
+}
+
+/// The recordings named on the command line (folders expanded).
+pub fn input_files(inputs: &[PathBuf]) -> anyhow::Result<Vec<PathBuf>> {
+    let files = expand_paths(inputs).context("listing the inputs")?;
+    if files.is_empty() {
+        bail!("no .mcap recordings in {inputs:?}");
+    }
+    Ok(files)
+}
+
+/// The parameter file's key for a name given on the command line (exact, else ignoring
+/// case).
+fn resolve_key(params: &Params, name: &str) -> anyhow::Result<String> {
+    let keys: Vec<&String> = params.entries().keys().collect();
+    if keys.iter().any(|k| *k == name) {
+        return Ok(name.to_owned());
+    }
+    let matches: Vec<&&String> = keys
+        .iter()
+        .filter(|k| k.eq_ignore_ascii_case(name))
+        .collect();
+    match matches.as_slice() {
+        [one] => Ok((**one).clone()),
+        _ => bail!(
+            "--free: unknown parameter {name:?}; the parameter file has {}",
+            keys.iter()
+                .map(|k| k.as_str())
+                .collect::<Vec<_>>()
+                .join(", ")
+        ),
+    }
+}
+
+fn fmt_opt(v: Option<f64>) -> String {
+    v.map_or_else(|| "-".to_owned(), |v| format!("{v:.5e}"))
+}
+
+fn print_report(r: &FitReport, out: &Path) {
+    println!(
+        "{:<10} {:>13} {:>13} {:>12} {:>29}",
+        "parameter", "start", "estimate", "std. error", "95 % interval"
+    );
+    for p in &r.parameters {
+        if r.is_unidentifiable(&p.name) {
+            println!(
+                "{:<10} {:>13.5e} {:>13.5e}   cannot be told apart from the data",
+                p.name, p.start, p.estimate
+            );
+        } else {
+            println!(
+                "{:<10} {:>13.5e} {:>13.5e} {:>12} [{}, {}]{}",
+                p.name,
+                p.start,
+                p.estimate,
+                fmt_opt(p.standard_error),
+                fmt_opt(p.lower_95),
+                fmt_opt(p.upper_95),
+                if p.at_bound { " (at its bound)" } else { "" }
+            );
+        }
+    }
+    for u in &r.unidentifiable {
+        println!(
+            "not identifiable: {}: {}",
+            u.parameters.join(", "),
+            u.reason
+        );
+    }
+    if let Some(corr) = &r.correlation
+        && r.parameters.len() > 1
+    {
+        println!("correlation:");
+        for (p, row) in r.parameters.iter().zip(corr) {
+            let cells: Vec<String> = row.iter().map(|c| format!("{c:>7.3}")).collect();
+            println!("  {:<10} {}", p.name, cells.join(" "));
+        }
+    }
+    let loads: Vec<String> = r
+        .loads
+        .iter()
+        .map(|l| format!("{:.1}", l.estimate))
+        .collect();
+    println!("cycle loads [kg]: {}", loads.join(", "));
+    let d = &r.valve_delay;
+    println!(
+        "valve delay: {:.3} ms{}",
+        d.estimate * 1e3,
+        d.standard_error
+            .map_or(String::new(), |se| format!(" (se {:.3} ms)", se * 1e3))
+    );
+    println!(
+        "residual RMS: piston {:.4} MPa (noise {:.4}){}; weighted {:.3} (start {:.3})",
+        r.piston.rms_mpa,
+        r.piston.noise_mpa,
+        r.accumulator.map_or(String::new(), |a| format!(
+            ", accumulator {:.4} MPa (noise {:.4})",
+            a.rms_mpa, a.noise_mpa
+        )),
+        r.residual_rms,
+        r.start_rms
+    );
+    println!(
+        "{} cycles, {} residuals, {} iterations, {} evaluations, {} simulations, {:.2} s; {}",
+        r.cycles,
+        r.residuals,
+        r.iterations,
+        r.evaluations,
+        r.simulations,
+        r.wall_time_s,
+        r.termination
+    );
+    println!("fitted parameters -> {}", out.display());
+}
 
 /// Runs the command.
-pub fn run(_args: Args) -> anyhow::Result<ExitCode> {
-    anyhow::bail!("not built yet")
+pub fn run(args: Args) -> anyhow::Result<ExitCode> {
+    let params = load_params(args.params.as_deref())?;
+    let free: Vec<String> = args
+        .free
+        .iter()
+        .map(|n| resolve_key(&params, n.trim()))
+        .collect::<anyhow::Result<_>>()?;
+    let wanted = args.cycles.as_deref().map(parse_cycles).transpose()?;
+    let mut cycles = Vec::new();
+    let files = input_files(&args.inputs)?;
+    for path in &files {
+        let rec = load_cycles(path, args.accumulator.as_deref(), wanted.as_ref())?;
+        cycles.extend(rec.cycles);
+    }
+    let bar = ProgressBar::new_spinner();
+    bar.set_style(ProgressStyle::with_template(
+        "{spinner} fit {msg} [{elapsed}]",
+    )?);
+    let free_refs: Vec<&str> = free.iter().map(String::as_str).collect();
+    let options = FitOptions::new(&free_refs);
+    let report = fit(&params, &cycles, &options, &mut |p| {
+        bar.set_message(format!(
+            "iteration {}, evaluation {}, weighted RMS {:.3}",
+            p.iterations, p.evaluations, p.rms
+        ));
+        bar.tick();
+    })
+    .context("fitting")?;
+    bar.finish_and_clear();
+    let header = format!(
+        "Fitted by hydrobench fit ({}) to {} cycles of {}\nfree: {}; weighted residual RMS {:.4}, {} iterations, {}",
+        env!("CARGO_PKG_VERSION"),
+        report.cycles,
+        files
+            .iter()
+            .map(|f| f.display().to_string())
+            .collect::<Vec<_>>()
+            .join(", "),
+        free.join(", "),
+        report.residual_rms,
+        report.iterations,
+        report.termination
+    );
+    std::fs::write(&args.out, report.fitted.to_toml_string(&header))
+        .with_context(|| format!("writing {}", args.out.display()))?;
+    if args.json {
+        let v = json!({ "out": args.out.display().to_string(), "fit": report });
+        println!("{}", serde_json::to_string_pretty(&v)?);
+    } else {
+        print_report(&report, &args.out);
+    }
+    Ok(ExitCode::SUCCESS)
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn cycle_lists_parse() {
+        let c = parse_cycles("1-3, 5,7-8").expect("valid");
+        assert_eq!(c.into_iter().collect::<Vec<_>>(), [1, 2, 3, 5, 7, 8]);
+        assert!(parse_cycles("3-1").is_err());
+        assert!(parse_cycles("0").is_err());
+        assert!(parse_cycles("x").is_err());
+    }
 }

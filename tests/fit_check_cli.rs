@@ -1,0 +1,150 @@
+//! End-to-end: the bench series simulated with known parameters, sent through the virtual
+//! stand (0.02 MPa sensor noise, the DBC's 0.001 MPa quantisation, CAN frames at the DBC's
+//! rates) into an MCAP recording by the acquisition path; then `hydrobench fit` recovers
+//! the parameters and `hydrobench check` passes with them and fails (exit 1) with a
+//! perturbed one.
+
+use std::path::{Path, PathBuf};
+use std::process::Command;
+
+use hydrobench_acquire::virtual_stand::{self, VirtualStandOptions};
+use hydrobench_model::params::Params;
+use hydrobench_model::scenario::{self, Scenario, SolverChoice};
+
+fn hydrobench() -> Command {
+    Command::new(env!("CARGO_BIN_EXE_hydrobench"))
+}
+
+/// Records the first `cycles` cycles of the bench series with the default parameters.
+fn record(dir: &Path, cycles: usize) -> PathBuf {
+    let params = Params::lv184a10().expect("default parameters");
+    let mut bench = Scenario::bench_series().expect("bench scenario");
+    bench.cycles = cycles;
+    bench.loads_kg.truncate(cycles);
+    let run = scenario::run(&params, &bench, true, SolverChoice::default()).expect("simulates");
+    let options = VirtualStandOptions {
+        seed: 42,
+        ..VirtualStandOptions::default()
+    };
+    let meta = virtual_stand::run_metadata(&bench, true, &options);
+    let path = dir.join("with.mcap");
+    virtual_stand::record_run(&run.trace, &options, meta, &path, None).expect("records");
+    path
+}
+
+/// The default parameter file with `key` set to `value`.
+fn params_with(dir: &Path, key: &str, value: f64) -> PathBuf {
+    let mut p = Params::lv184a10().expect("default");
+    p.set(key, value).expect("inside bounds");
+    let path = dir.join(format!("{key}.toml"));
+    std::fs::write(&path, p.to_toml_string("test")).expect("writes");
+    path
+}
+
+#[test]
+fn fit_recovers_and_check_gates_on_a_virtual_stand_recording() {
+    let dir = tempfile::tempdir().expect("temp dir");
+    let rec = record(dir.path(), 3);
+
+    // Fit from perturbed values (E_red +30 %, d_ak +25 %, c_visc +50 %).
+    let mut start = Params::lv184a10().expect("default");
+    for (k, v) in [("E_red", 1.3e9), ("d_ak", 0.005), ("c_visc", 3.0e4)] {
+        start.set(k, v).expect("inside bounds");
+    }
+    let start_path = dir.path().join("start.toml");
+    std::fs::write(&start_path, start.to_toml_string("start")).expect("writes");
+    let fitted = dir.path().join("fitted.toml");
+    let o = hydrobench()
+        .arg("fit")
+        .arg(&rec)
+        .arg("--params")
+        .arg(&start_path)
+        .args(["--free", "e_red,d_ak,c_visc", "--json", "--out"])
+        .arg(&fitted)
+        .output()
+        .expect("runs");
+    assert!(o.status.success(), "{}", String::from_utf8_lossy(&o.stderr));
+    let v: serde_json::Value = serde_json::from_slice(&o.stdout).expect("json");
+    let truth = Params::lv184a10().expect("default");
+    let params = v["fit"]["parameters"].as_array().expect("parameters");
+    assert_eq!(params.len(), 3);
+    for p in params {
+        let name = p["name"].as_str().expect("name");
+        let true_value = truth.get(name).expect("known");
+        let lo = p["lower_95"].as_f64().expect("identifiable");
+        let hi = p["upper_95"].as_f64().expect("identifiable");
+        assert!(
+            lo <= true_value && true_value <= hi,
+            "{name}: true {true_value} outside [{lo}, {hi}]: {p}"
+        );
+    }
+    // The written file is a parameter file with the estimates.
+    let back = Params::load(&fitted).expect("fitted file loads");
+    assert_eq!(back.get("d_ak"), params[1]["estimate"].as_f64());
+
+    // check: passes with the parameters that made the recording (and with the fitted ones).
+    for p in [None, Some(&fitted)] {
+        let mut cmd = hydrobench();
+        cmd.arg("check").arg(&rec).arg("--json");
+        if let Some(p) = p {
+            cmd.arg("--params").arg(p);
+        }
+        let o = cmd.output().expect("runs");
+        let v: serde_json::Value = serde_json::from_slice(&o.stdout).expect("json");
+        assert_eq!(o.status.code(), Some(0), "{v:#}");
+        let r2 = v["files"][0]["comparison"]["overall"]["table2"]["r_squared"]
+            .as_f64()
+            .expect("R^2");
+        assert!(r2 >= 0.948, "the paper's Table 2 level: R^2 {r2}");
+    }
+
+    // check: a damper bore of 8 mm instead of 4 mm (four times the throttle area) changes
+    // the lift's pressure enough to fail the default R^2 >= 0.9 (R^2 ~0.81), with exit 1
+    // and the failing threshold named.
+    let bad = params_with(dir.path(), "d_ak", 0.008);
+    let o = hydrobench()
+        .arg("check")
+        .arg(&rec)
+        .arg("--params")
+        .arg(&bad)
+        .output()
+        .expect("runs");
+    let stdout = String::from_utf8_lossy(&o.stdout);
+    assert_eq!(o.status.code(), Some(1), "{stdout}");
+    assert!(
+        stdout.contains("FAIL") && stdout.contains("(min-r2)"),
+        "{stdout}"
+    );
+}
+
+#[test]
+fn check_reports_a_missing_recording_with_exit_2() {
+    let dir = tempfile::tempdir().expect("temp dir");
+    let o = hydrobench()
+        .arg("check")
+        .arg(dir.path().join("missing.mcap"))
+        .output()
+        .expect("runs");
+    assert_eq!(o.status.code(), Some(2));
+    assert!(
+        String::from_utf8_lossy(&o.stderr).contains("missing.mcap"),
+        "{}",
+        String::from_utf8_lossy(&o.stderr)
+    );
+}
+
+#[test]
+fn fit_rejects_an_unknown_free_parameter() {
+    let dir = tempfile::tempdir().expect("temp dir");
+    let rec = record(dir.path(), 1);
+    let o = hydrobench()
+        .arg("fit")
+        .arg(&rec)
+        .args(["--free", "e_red,bogus", "--out"])
+        .arg(dir.path().join("f.toml"))
+        .output()
+        .expect("runs");
+    assert_eq!(o.status.code(), Some(2));
+    let err = String::from_utf8_lossy(&o.stderr);
+    assert!(err.contains("unknown parameter \"bogus\""), "{err}");
+}
