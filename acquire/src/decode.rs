@@ -12,7 +12,7 @@
 //! - [`SampleStatus::OutOfRange`] when a role's value is outside its `stand.toml`
 //!   range, or any other signal's value outside the DBC `[min|max]` (when min < max).
 //! - A signal that does not fit in a short frame is [`SampleStatus::Error`] with a
-//!   NaN value.
+//!   NaN value; so is a value that overflows to infinity (a huge DBC factor).
 
 use std::collections::HashMap;
 
@@ -396,6 +396,10 @@ fn physical(s: &SignalInfo, raw: u64) -> f64 {
 }
 
 fn status(s: &SignalInfo, raw: u64, value: f64) -> SampleStatus {
+    if !value.is_finite() {
+        // a DBC factor such as 1e300 overflows: no measurement (and no valid JSON number)
+        return SampleStatus::Error;
+    }
     if !s.signed {
         match s.size {
             8 | 16 | 24 | 32 => match raw >> (s.size - 8) {
