@@ -1003,3 +1003,22 @@ bad_line!(
     "candump line 2, column 51",
     "expected end of line, found '_'"
 );
+
+#[test]
+fn huge_dbc_factor_is_flagged_not_written_as_infinity() -> TestResult {
+    // fuzz/dbc_text: factor 1e300 on a 56-bit signal; raw 2^56 - 1 = 7.2e16, times
+    // 1e300 overflows f64 (max 1.8e308) to inf, which was marked valid (and the sink
+    // writes valid values as JSON numbers, which inf is not).
+    let dbc = "VERSION \"\"\n\nBU_: A\nBO_ 257 M: 8 A\n SG_ S : 0|56@1+ (1e300,0) [0|0] \"\" A\n";
+    let stand = StandConfig::from_toml_str("[stand]\nname = \"x\"\n")?;
+    let decoder = Decoder::new(dbc, &stand)?;
+    let mut got = Vec::new();
+    decoder.decode(&Frame::data(1, 0, 0x101, &[0xFF; 8]), &mut |s| got.push(s));
+    assert_eq!(got.len(), 1);
+    assert!(got[0].value.is_infinite(), "{:?}", got[0]);
+    assert_eq!(
+        got[0].status,
+        hydrobench_acquire::decode::SampleStatus::Error
+    );
+    Ok(())
+}
