@@ -81,11 +81,28 @@ pub fn check(bytes: &[u8]) -> Option<Recording> {
         assert!(r.frames.windows(2).all(|w| w[0].t_ns <= w[1].t_ns));
     }
     if let Ok((report, out)) = recover(bytes, Cursor::new(Vec::new())) {
+        // Structurally valid and indexed for the official reader; message contents are
+        // copied as they were (a bad raw frame stays bad, and is reported as such).
         let fixed = out.into_inner();
+        let summary = mcap::Summary::read(&fixed)
+            .expect("the recovered file's summary reads")
+            .expect("the recovered file has a summary");
+        let stats = summary.stats.expect("the recovered file has statistics");
+        assert_eq!(stats.message_count, report.messages);
+        let streamed = mcap::MessageStream::new(&fixed)
+            .expect("the recovered file streams")
+            .map(|m| m.map(|_| ()))
+            .collect::<Result<Vec<()>, _>>()
+            .expect("every recovered message reads");
+        assert_eq!(streamed.len() as u64, report.messages);
         let again = read_recording(&fixed).expect("a recovered file is readable");
-        assert_eq!(again.damage, None, "a recovered file is intact");
-        // + the `recovery` metadata record, not a message
         assert_eq!(again.message_count, report.messages);
+        if let Some(d) = &again.damage {
+            assert!(
+                d.starts_with("message "),
+                "the recovered file has structural damage: {d}"
+            );
+        }
     }
     rec
 }
