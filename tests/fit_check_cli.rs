@@ -17,17 +17,27 @@ fn hydrobench() -> Command {
 
 /// Records the first `cycles` cycles of the bench series with the default parameters.
 fn record(dir: &Path, cycles: usize) -> PathBuf {
+    record_config(dir, cycles, true)
+}
+
+/// As [`record`], with or without the accumulator.
+fn record_config(dir: &Path, cycles: usize, accumulator: bool) -> PathBuf {
     let params = Params::lv184a10().expect("default parameters");
     let mut bench = Scenario::bench_series().expect("bench scenario");
     bench.cycles = cycles;
     bench.loads_kg.truncate(cycles);
-    let run = scenario::run(&params, &bench, true, SolverChoice::default()).expect("simulates");
+    let run =
+        scenario::run(&params, &bench, accumulator, SolverChoice::default()).expect("simulates");
     let options = VirtualStandOptions {
         seed: 42,
         ..VirtualStandOptions::default()
     };
-    let meta = virtual_stand::run_metadata(&bench, true, &options);
-    let path = dir.join("with.mcap");
+    let meta = virtual_stand::run_metadata(&bench, accumulator, &options);
+    let path = dir.join(if accumulator {
+        "with.mcap"
+    } else {
+        "without.mcap"
+    });
     virtual_stand::record_run(&run.trace, &options, meta, &path, None).expect("records");
     path
 }
@@ -147,4 +157,30 @@ fn fit_rejects_an_unknown_free_parameter() {
     assert_eq!(o.status.code(), Some(2));
     let err = String::from_utf8_lossy(&o.stderr);
     assert!(err.contains("unknown parameter \"bogus\""), "{err}");
+}
+
+#[test]
+fn check_passes_without_the_accumulator_where_the_boom_swings_between_moves() {
+    // Without the accumulator the stop transient rings through the holds, so each cycle
+    // starts with the boom moving: its start speed and angle are fitted with the load.
+    let dir = tempfile::tempdir().expect("temp dir");
+    let rec = record_config(dir.path(), 3, false);
+    let o = hydrobench()
+        .arg("check")
+        .arg(&rec)
+        .arg("--json")
+        .output()
+        .expect("runs");
+    let v: serde_json::Value = serde_json::from_slice(&o.stdout).expect("json");
+    assert_eq!(o.status.code(), Some(0), "{v:#}");
+    let overall = &v["files"][0]["comparison"]["overall"];
+    // 0.02 MPa noise on a ~15 MPa range: R^2 near 1, RMSE near the noise.
+    assert!(
+        overall["table2"]["r_squared"].as_f64().expect("R^2") > 0.999,
+        "{overall:#}"
+    );
+    assert!(
+        overall["rmse_mpa"].as_f64().expect("rmse") < 0.03,
+        "{overall:#}"
+    );
 }

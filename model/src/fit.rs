@@ -26,7 +26,8 @@
 //! is checked before anything is printed: a parameter that does not move the traces, a
 //! (near-)singular J^T J (condition number of its unit-diagonal scaling above 1e12) or
 //! |correlation| above [`FitOptions::correlation_limit`] marks the parameters involved as
-//! "cannot be told apart from the data", and their standard errors are withheld.
+//! "cannot be told apart from the data", and their standard errors are withheld; the
+//! others' standard errors are then those with the unidentifiable ones held fixed.
 //!
 //! ```no_run
 //! use hydrobench_model::fit::{fit, FitCycle, FitOptions};
@@ -88,6 +89,11 @@ pub struct FitCycle {
 /// falls by leakage while the boom is held) does not bias the start value as a plain mean
 /// would.
 fn start_value(t: &[f64], v: &[f64], range: std::ops::Range<usize>) -> Option<f64> {
+    start_line(t, v, range).map(|(v0, _)| v0)
+}
+
+/// (value at the start, slope) of the least-squares line of [`start_value`].
+fn start_line(t: &[f64], v: &[f64], range: std::ops::Range<usize>) -> Option<(f64, f64)> {
     let t0 = t[range.start];
     let pts: Vec<(f64, f64)> = range
         .filter(|&i| v[i].is_finite())
@@ -104,7 +110,7 @@ fn start_value(t: &[f64], v: &[f64], range: std::ops::Range<usize>) -> Option<f6
     let stt: f64 = pts.iter().map(|p| (p.0 - mt).powi(2)).sum();
     let stv: f64 = pts.iter().map(|p| (p.0 - mt) * (p.1 - mv)).sum();
     let slope = if stt > 0.0 { stv / stt } else { 0.0 };
-    Some(mv - slope * mt)
+    Some((mv - slope * mt, slope))
 }
 
 impl FitCycle {
@@ -167,6 +173,13 @@ impl FitCycle {
             })
         };
         let phi0 = state(PHI_RAD, phi, 0.1)?;
+        // Held by the recuperation cylinder's check valve with the accumulator; else the
+        // slope of phi (a start value, refined by the fit).
+        let omega0 = if accumulator {
+            0.0
+        } else {
+            start_line(t, phi, window(0.1)).map_or(0.0, |(_, s)| s)
+        };
         let p0 = state(P_PISTON_MPA, p, 0.05)?;
         let pa0 = match pa {
             Some(pa) => state(P_ACCUMULATOR_MPA, pa, 0.05)?,
@@ -182,7 +195,7 @@ impl FitCycle {
             initial: InitialState {
                 t_s: t[i0],
                 phi_rad: phi0,
-                omega_rad_s: 0.0,
+                omega_rad_s: omega0,
                 p_pa: p0 * MPA,
                 p_accumulator_pa: pa0 * MPA,
                 load: Load::FromHoldingPressure,
@@ -451,8 +464,8 @@ struct Core<'a> {
     free: Vec<Free>,
     sigma: [f64; 2],
     solver: SolverChoice,
-    /// Start-pressure offsets after the loads: (cycle, 0 = p / 1 = P_A) [MPa]; the last
-    /// unknown is the valve delay [s].
+    /// Start-value offsets after the loads: (cycle, 0 = p [MPa] / 1 = P_A [MPa] / 2 = phi'
+    /// [rad/s] / 3 = phi [rad]); the last unknown is the valve delay [s].
     starts: Vec<(usize, usize)>,
 }
 
@@ -504,7 +517,7 @@ impl Core<'_> {
         }
     }
 
-    /// Initial state of cycle `c` at `theta` (measured start pressures + fitted offsets).
+    /// Initial state of cycle `c` at `theta` (measured start values + fitted offsets).
     fn initial_at(&self, theta: &DVector<f64>, c: usize) -> InitialState {
         let mut init = InitialState {
             load: Load::Mass(self.load_at(theta, c)),
@@ -513,10 +526,12 @@ impl Core<'_> {
         let base = self.n_free() + self.cycles.len();
         for (e, &(cc, ch)) in self.starts.iter().enumerate() {
             if cc == c {
-                let d = theta[base + e] * MPA;
+                let d = theta[base + e];
                 match ch {
-                    0 => init.p_pa += d,
-                    _ => init.p_accumulator_pa += d,
+                    0 => init.p_pa += d * MPA,
+                    1 => init.p_accumulator_pa += d * MPA,
+                    2 => init.omega_rad_s += d,
+                    _ => init.phi_rad += d,
                 }
             }
         }
@@ -595,7 +610,8 @@ impl Core<'_> {
                 None => tasks.extend((0..nc).map(|c| (k, c))),
             }
         }
-        // theta units: logistic (free), ln kg (load), MPa (start pressures), s (delay).
+        // theta units: logistic (free), ln kg (load), MPa, rad/s, rad (start values), s
+        // (delay).
         let step = |j: usize| if j < nf { 1e-3 } else { 1e-4 };
         let columns: Vec<(usize, usize, Vec<f64>)> = tasks
             .par_iter()
@@ -808,6 +824,12 @@ pub fn fit(
         starts.push((c, 0));
         if cycle.accumulator {
             starts.push((c, 1));
+        } else {
+            // Without the accumulator nothing holds the boom between moves: it swings
+            // (the stop transient rings for seconds), so its speed and angle at the start
+            // are unknowns too.
+            starts.push((c, 2));
+            starts.push((c, 3));
         }
     }
     // + 1: the valve delay, starting at 0.
@@ -895,11 +917,7 @@ pub fn fit(
         .map(|f| f.key.clone())
         .chain(cycles.iter().map(|c| format!("load[{}]", c.label)))
         .chain(starts.iter().map(|&(c, ch)| {
-            let what = if ch == 0 {
-                "p_start"
-            } else {
-                "p_accumulator_start"
-            };
+            let what = ["p_start", "p_accumulator_start", "omega_start", "phi_start"][ch];
             format!("{what}[{}]", cycles[c].label)
         }))
         .chain(std::iter::once("valve_delay".to_owned()))
@@ -1078,19 +1096,31 @@ fn identifiability(jac: &DMatrix<f64>, s2: f64, names: &[String], limit: f64) ->
     };
     if !(condition < 1e12) {
         let v = eig.eigenvectors.column(kmin);
-        let involved: Vec<String> = (0..n)
-            .filter(|&k| v[k].abs() > 0.2)
-            .map(|k| names[k].clone())
-            .collect();
+        let involved: Vec<usize> = (0..n).filter(|&k| v[k].abs() > 0.2).collect();
         unidentifiable.push(Unidentifiable {
-            parameters: involved,
+            parameters: involved.iter().map(|&k| names[k].clone()).collect(),
             reason: format!(
                 "J^T J is (near-)singular (condition number {condition:.3e}): one combination \
                  of these parameters does not change the traces"
             ),
         });
+        // The others get their standard errors with these held at their estimates.
+        let keep: Vec<usize> = (0..n).filter(|k| !involved.contains(k)).collect();
+        let mut cov = None;
+        if !keep.is_empty() && keep.len() < n {
+            let sub_names: Vec<String> = keep.iter().map(|&k| names[k].clone()).collect();
+            let sub = identifiability(&jac.select_columns(keep.iter()), s2, &sub_names, limit);
+            unidentifiable.extend(sub.unidentifiable);
+            cov = sub.cov.map(|c| {
+                let pos = |i: usize| keep.iter().position(|&k| k == i);
+                DMatrix::from_fn(n, n, |i, j| match (pos(i), pos(j)) {
+                    (Some(a), Some(b)) => c[(a, b)],
+                    _ => f64::NAN,
+                })
+            });
+        }
         return Identifiability {
-            cov: None,
+            cov,
             condition,
             unidentifiable,
         };
@@ -1284,7 +1314,11 @@ mod tests {
             if j == 0 { x.sin() } else { x.cos() }
         });
         let id = identifiability(&jac, 1.0, &names, 0.98);
-        assert!(id.cov.is_none());
         assert_eq!(id.unidentifiable[0].parameters, ["b", "c"]);
+        // a keeps its variance with b, c held: 1 / sum sin^2(i/10), i < 50 = 1/25.895748
+        // = 0.0386164 (python3: sum(math.sin(i/10)**2 for i in range(50))).
+        let cov = id.cov.expect("a is identifiable");
+        assert!((cov[(0, 0)] - 0.038_616_4).abs() < 1e-7, "{}", cov[(0, 0)]);
+        assert!(cov[(1, 1)].is_nan() && cov[(2, 2)].is_nan());
     }
 }
