@@ -1,12 +1,114 @@
-//! Placeholder while the command is being built.
+//! `hydrobench demo`: the main job from end to end on the built-in virtual stand.
+//!
+//! 1. The model runs the bench series (11 cycles of lower-with-load then lift) without and
+//!    with the accumulator.
+//! 2. The virtual stand turns each simulated run into the CAN frames the stand would send
+//!    (DBC-encoded, sensor noise, quantisation) and records them through the same
+//!    decode -> MCAP path as a live recording (`runs/bench-off.mcap`, `runs/bench-on.mcap`).
+//! 3. The recordings are analysed, compared with the model and reported exactly as
+//!    `hydrobench report runs/` would do it.
 
+use std::collections::BTreeMap;
+use std::path::PathBuf;
 use std::process::ExitCode;
+use std::time::Instant;
+
+use anyhow::Context;
+use hydrobench_acquire::virtual_stand::{self, VirtualStandOptions};
+use hydrobench_model::params::Params;
+use hydrobench_model::scenario::{self, Scenario, SolverChoice};
+use indicatif::{ProgressBar, ProgressDrawTarget, ProgressStyle};
+
+use super::report::{self, ReportOptions};
 
 /// Arguments.
 #[derive(clap::Args)]
-pub struct Args {}
+pub struct Args {
+    /// Output folder: recordings under `runs/`, the report as `index.html` + `summary.json`.
+    #[arg(long, default_value = "demo-out")]
+    pub out: PathBuf,
+    /// Language of the report and the printed tables.
+    #[arg(long, default_value = "en", value_parser = ["en", "ru"])]
+    pub lang: String,
+    /// Seed of the virtual stand's sensor noise.
+    #[arg(long, default_value_t = 1)]
+    pub seed: u64,
+}
 
-/// Runs the command.
-pub fn run(_args: Args) -> anyhow::Result<ExitCode> {
-    anyhow::bail!("not built yet")
+/// Runs the demo.
+pub fn run(args: Args) -> anyhow::Result<ExitCode> {
+    let started = Instant::now();
+    let runs_dir = args.out.join("runs");
+    std::fs::create_dir_all(&runs_dir)
+        .with_context(|| format!("creating output folder {}", runs_dir.display()))?;
+    let params = Params::lv184a10().context("built-in parameters")?;
+    let scenario = Scenario::bench_series().context("built-in bench-series scenario")?;
+
+    let mut recordings = Vec::new();
+    for accumulator in [false, true] {
+        let label = if accumulator { "on" } else { "off" };
+        let path = runs_dir.join(format!("bench-{label}.mcap"));
+        eprintln!(
+            "demo: simulating {} cycles with the accumulator {label}",
+            scenario.cycles
+        );
+        let sim = scenario::run(&params, &scenario, accumulator, SolverChoice::default())
+            .with_context(|| format!("simulating the bench series, accumulator {label}"))?;
+        let options = VirtualStandOptions {
+            seed: args.seed + u64::from(accumulator),
+            ..VirtualStandOptions::default()
+        };
+        let mut meta = virtual_stand::run_metadata(&scenario, accumulator, &options);
+        meta.insert("operator".into(), "hydrobench demo".into());
+        meta.insert(
+            "notes".into(),
+            format!(
+                "virtual stand, bench series, accumulator {label}; simulated with the built-in parameters"
+            ),
+        );
+        record(&sim.trace, &options, meta, &path)?;
+        recordings.push(path);
+    }
+
+    let opts = ReportOptions {
+        lang: args.lang.parse().context("--lang")?,
+        params: None,
+        out: args.out.clone(),
+    };
+    let summary = report::build(&recordings, &opts)?;
+    print!("{}", summary.text);
+    println!(
+        "demo: report {} ({:.1} s)",
+        summary.index.display(),
+        started.elapsed().as_secs_f64()
+    );
+    Ok(ExitCode::SUCCESS)
+}
+
+/// Records one simulated run through the virtual stand, with a progress bar on a TTY.
+fn record(
+    trace: &hydrobench_model::trace::Trace,
+    options: &VirtualStandOptions,
+    meta: BTreeMap<String, String>,
+    path: &std::path::Path,
+) -> anyhow::Result<()> {
+    let bar = ProgressBar::with_draw_target(Some(0), ProgressDrawTarget::stderr());
+    bar.set_style(
+        ProgressStyle::with_template("{msg} [{bar:30}] {percent:>3}% {per_sec}")
+            .unwrap_or_else(|_| ProgressStyle::default_bar()),
+    );
+    bar.set_message(format!("recording {}", path.display()));
+    let mut progress = |sent: u64, total: u64| {
+        bar.set_length(total);
+        bar.set_position(sent);
+    };
+    let counters = virtual_stand::record_run(trace, options, meta, path, Some(&mut progress))
+        .with_context(|| format!("recording {}", path.display()))?;
+    bar.finish_and_clear();
+    eprintln!(
+        "demo: recorded {} ({} frames)",
+        path.display(),
+        counters.frames()
+    );
+    Ok(())
 }

@@ -1,12 +1,550 @@
-//! Placeholder while the command is being built.
+//! `hydrobench report`: recordings -> analysis -> model comparison -> figures, `index.html`
+//! and `summary.json`. `hydrobench demo` ends with the same [`build`].
+//!
+//! This module is the glue between the analyse crate (which knows polars and statistics)
+//! and the reports crate (which only draws plain data): it maps one into the other.
 
+use std::path::{Path, PathBuf};
 use std::process::ExitCode;
+
+use anyhow::Context;
+use hydrobench_analyse::analysis::{self, Analysis, RunResult};
+use hydrobench_analyse::compare;
+use hydrobench_analyse::cycles::{self, Phase};
+use hydrobench_analyse::load::{self, LoadedRun};
+use hydrobench_analyse::print;
+use hydrobench_analyse::stats::Descriptive;
+use hydrobench_model::figures as model_figures;
+use hydrobench_model::params::Params;
+use hydrobench_model::scenario::{self, Scenario, SolverChoice};
+use hydrobench_model::sweep::{self, SweepGrid};
+use hydrobench_model::trace::P_PISTON_MPA;
+use hydrobench_reports::{
+    CycleEnergy, CycleRow, DescriptiveStats, Figure, Flag, InputFile, Lang, PhaseKind, Report,
+    RunMeta, RunPlot, Software, SweepPoint, Table1, Table2, Xy, figures,
+};
 
 /// Arguments.
 #[derive(clap::Args)]
-pub struct Args {}
+pub struct Args {
+    /// MCAP recordings or folders of them.
+    #[arg(required = true)]
+    pub inputs: Vec<PathBuf>,
+    /// Output folder for index.html, summary.json and the PNG figures.
+    #[arg(long)]
+    pub out: PathBuf,
+    /// Model parameter file (default: the built-in data/params/lv184a10.toml).
+    #[arg(long)]
+    pub params: Option<PathBuf>,
+    /// Language of the report.
+    #[arg(long, default_value = "en", value_parser = ["en", "ru"])]
+    pub lang: String,
+}
 
-/// Runs the command.
-pub fn run(_args: Args) -> anyhow::Result<ExitCode> {
-    anyhow::bail!("not built yet")
+/// What [`build`] needs besides the inputs.
+pub struct ReportOptions {
+    /// Language of the report and of the printed tables.
+    pub lang: Lang,
+    /// Model parameter file (None: built-in).
+    pub params: Option<PathBuf>,
+    /// Output folder.
+    pub out: PathBuf,
+}
+
+/// What [`build`] made.
+pub struct Built {
+    /// The report's index.html.
+    pub index: PathBuf,
+    /// The key figures as printed text (Table 1 per series, ratio, share, Table 2).
+    pub text: String,
+    /// Files that could not be used (path, reason); the report covers the others.
+    pub failed: Vec<(String, String)>,
+}
+
+/// Runs the command: exit 0 when every input was used, 2 when some were not.
+pub fn run(args: Args) -> anyhow::Result<ExitCode> {
+    let opts = ReportOptions {
+        lang: args.lang.parse().context("--lang")?,
+        params: args.params,
+        out: args.out,
+    };
+    let built = build(&args.inputs, &opts)?;
+    print!("{}", built.text);
+    println!("report: {}", built.index.display());
+    for (path, why) in &built.failed {
+        eprintln!("error: {path}: {why}");
+    }
+    Ok(if built.failed.is_empty() {
+        ExitCode::SUCCESS
+    } else {
+        ExitCode::from(2)
+    })
+}
+
+/// Loads, analyses and compares the recordings and writes the report into `opts.out`.
+pub fn build(inputs: &[PathBuf], opts: &ReportOptions) -> anyhow::Result<Built> {
+    let lang = opts.lang;
+    let params = super::simulate::load_params(opts.params.as_deref())?;
+    let files = load::expand_paths(inputs).context("listing the inputs")?;
+    let mut loaded = Vec::new();
+    let mut failed = Vec::new();
+    for f in &files {
+        match load::load_recording(f, &load::LoadOptions::default()) {
+            Ok(run) => {
+                if let Some(damage) = &run.damage {
+                    eprintln!("warning: {}: {damage}", f.display());
+                }
+                loaded.push(run);
+            }
+            Err(e) => failed.push((f.display().to_string(), format!("{e:#}"))),
+        }
+    }
+    anyhow::ensure!(
+        !loaded.is_empty(),
+        "no recording could be read: {}",
+        failed
+            .iter()
+            .map(|(p, e)| format!("{p}: {e}"))
+            .collect::<Vec<_>>()
+            .join("; ")
+    );
+    let aopts = analysis::Options {
+        params: params.clone(),
+        ..analysis::Options::new(vec!["accumulator".into()]).context("analysis options")?
+    };
+    let analysis = analysis::analyse_loaded(&loaded, &aopts).context("analysing")?;
+    let comparisons: Vec<compare::RunComparison> = loaded
+        .iter()
+        .map(|run| {
+            // The run metadata says how the stand was configured; the data decides otherwise.
+            match run.metadata.get("accumulator").map(String::as_str) {
+                Some("on") => compare::compare_run_with(&run.trace, &params, &aopts.cycles, true),
+                Some("off") => compare::compare_run_with(&run.trace, &params, &aopts.cycles, false),
+                _ => compare::compare_run(&run.trace, &params, &aopts.cycles),
+            }
+            .with_context(|| format!("model vs experiment for {}", run.path.display()))
+        })
+        .collect::<anyhow::Result<_>>()?;
+
+    let mut report = Report {
+        lang,
+        software: Some(Software::new("hydrobench", env!("CARGO_PKG_VERSION"))),
+        generated: now_utc(),
+        ..Report::default()
+    };
+    for f in &files {
+        report
+            .inputs
+            .push(InputFile::hash(f).with_context(|| format!("hashing {}", f.display()))?);
+    }
+    if let Some(p) = &opts.params {
+        report
+            .inputs
+            .push(InputFile::hash(p).with_context(|| format!("hashing {}", p.display()))?);
+    }
+    fill_runs(&mut report, &analysis, &loaded, lang)?;
+    fill_series(
+        &mut report,
+        &analysis,
+        params.get("p_relief").map(|p| p / 1e6),
+        lang,
+    )?;
+    fill_comparison(&mut report, &loaded, &comparisons, lang)?;
+    fill_model_figures(&mut report, &params, lang)?;
+
+    std::fs::create_dir_all(&opts.out)
+        .with_context(|| format!("creating {}", opts.out.display()))?;
+    for (i, fig) in report.figures.iter().enumerate() {
+        let path = opts.out.join(format!("figure-{}.png", i + 1));
+        std::fs::write(&path, &fig.png).with_context(|| format!("writing {}", path.display()))?;
+    }
+    let index = hydrobench_reports::write_report(&opts.out, &report)?;
+    let summary = hydrobench_reports::summary_json(&report)?;
+    hydrobench_reports::write_summary(&opts.out, &summary)?;
+    failed.extend(analysis.failed.iter().cloned());
+    Ok(Built {
+        index,
+        text: key_figures(&analysis, &report, lang),
+        failed,
+    })
+}
+
+/// Run metadata, per-cycle peaks, energies, flags and one pressure figure per run.
+fn fill_runs(
+    report: &mut Report,
+    analysis: &Analysis,
+    loaded: &[LoadedRun],
+    lang: Lang,
+) -> anyhow::Result<()> {
+    let copts = cycles::CycleOptions::default();
+    for (run, data) in analysis.runs.iter().zip(loaded) {
+        let series = series_label(run);
+        report.runs.push(RunMeta {
+            name: file_name(&run.name),
+            series: series.clone(),
+            cycles: run.cycles.len(),
+            metadata: run
+                .metadata
+                .iter()
+                .map(|(k, v)| (k.clone(), v.clone()))
+                .collect(),
+        });
+        for c in &run.cycles {
+            report.cycles.push(CycleRow {
+                series: series.clone(),
+                run: file_name(&run.name),
+                cycle: c.cycle as u32,
+                peak_mpa: c.peak_piston_mpa,
+            });
+            if series == "with" {
+                report.energy.push(CycleEnergy {
+                    cycle: c.cycle as u32,
+                    lift_j: c.cylinder_energy_kj * 1e3,
+                    stored_j: c.accumulator_stored_kj.unwrap_or(f64::NAN) * 1e3,
+                    returned_j: c.accumulator_returned_kj.unwrap_or(f64::NAN) * 1e3,
+                });
+            }
+            if let (true, Some(d)) = (c.seal_wear, c.log_decrement) {
+                let mut flag = Flag::seal_wear(d, lang);
+                flag.quantity = format!(
+                    "{}: {}, {} {}",
+                    flag.quantity,
+                    file_name(&run.name),
+                    words(lang).cycle,
+                    c.cycle
+                );
+                report.flags.push(flag);
+            }
+        }
+        let segments = cycles::segment(&data.trace, &copts)?;
+        let phases: Vec<hydrobench_reports::Phase> = segments
+            .iter()
+            .map(|s| hydrobench_reports::Phase {
+                t_start_s: s.t_start_s,
+                t_end_s: s.t_end_s,
+                kind: match s.phase {
+                    Phase::Lift => PhaseKind::Lift,
+                    Phase::Lower => PhaseKind::Lower,
+                    Phase::Hold => PhaseKind::Hold,
+                },
+            })
+            .collect();
+        let peaks: Vec<hydrobench_reports::Peak> = run
+            .cycles
+            .iter()
+            .map(|c| hydrobench_reports::Peak {
+                t_s: c.t_peak_s,
+                p_mpa: c.peak_piston_mpa,
+            })
+            .collect();
+        let name = file_name(&run.name);
+        let plot = RunPlot::from_trace(&name, &data.trace, &phases, &peaks)?;
+        report.figures.push(Figure {
+            caption: format!("{} {name}", words(lang).run_caption),
+            png: figures::run_pressures(&plot, lang)?,
+        });
+    }
+    Ok(())
+}
+
+/// Table 1 per series, the ratio, the share, the peak box plots and the energy figure.
+fn fill_series(
+    report: &mut Report,
+    analysis: &Analysis,
+    relief_mpa: Option<f64>,
+    lang: Lang,
+) -> anyhow::Result<()> {
+    let find = |v: &str| {
+        analysis
+            .series
+            .iter()
+            .find(|s| s.name == format!("accumulator={v}"))
+    };
+    if let (Some(off), Some(on)) = (find("off"), find("on")) {
+        if let (Some(a), Some(b)) = (&off.table1, &on.table1) {
+            report.table1 = Some(Table1 {
+                without: stats_row(a),
+                with: stats_row(b),
+            });
+        }
+        report.accumulator_energy_share = on.mean_accumulator_share;
+    }
+    if let Some(c) = &analysis.comparison {
+        report.peak_ratio = Some(c.peaks.ratio_of_means);
+    }
+    let max_peak = report
+        .cycles
+        .iter()
+        .map(|c| c.peak_mpa)
+        .fold(f64::NAN, f64::max);
+    if let (true, Some(relief)) = (max_peak.is_finite(), relief_mpa) {
+        report
+            .flags
+            .push(Flag::relief_valve(max_peak, relief, lang));
+    }
+    let peaks = |s: &str| -> Vec<f64> {
+        report
+            .cycles
+            .iter()
+            .filter(|c| c.series == s)
+            .map(|c| c.peak_mpa)
+            .collect()
+    };
+    let (without, with) = (peaks("without"), peaks("with"));
+    if !without.is_empty() && !with.is_empty() {
+        let png = figures::peak_boxplots(&without, &with, lang)?;
+        report.figures.push(Figure {
+            caption: words(lang).peaks_caption.into(),
+            png,
+        });
+    }
+    if !report.energy.is_empty() {
+        let png = figures::energy_per_cycle(&report.energy, lang)?;
+        report.figures.push(Figure {
+            caption: words(lang).energy_caption.into(),
+            png,
+        });
+    }
+    Ok(())
+}
+
+/// Model vs experiment: Table 2 over all runs, an overlay and a scatter.
+fn fill_comparison(
+    report: &mut Report,
+    loaded: &[LoadedRun],
+    comparisons: &[compare::RunComparison],
+    lang: Lang,
+) -> anyhow::Result<()> {
+    let (mut measured, mut simulated) = (Vec::new(), Vec::new());
+    for c in comparisons {
+        measured.extend_from_slice(&c.measured_mpa);
+        simulated.extend_from_slice(&c.simulated_mpa);
+    }
+    if measured.len() < 3 {
+        return Ok(());
+    }
+    let r = hydrobench_analyse::stats::regression(&measured, &simulated)
+        .context("Table 2 of model vs experiment")?;
+    let (pearson, _) = hydrobench_analyse::stats::pearson(&measured, &simulated)?;
+    let (spearman, _) = hydrobench_analyse::stats::spearman(&measured, &simulated)?;
+    report.table2 = Some(Table2 {
+        multiple_r: r.multiple_r,
+        r_squared: r.r_squared,
+        spearman,
+        pearson,
+        observations: r.observations,
+        f: r.f,
+        significance_f: r.significance_f,
+    });
+    if let (Some(run), Some(c)) = (loaded.last(), comparisons.last()) {
+        let png = figures::model_vs_experiment(
+            Xy::new(&c.t_s, &c.simulated_mpa),
+            Xy::new(&c.t_s, &c.measured_mpa),
+            lang,
+        )?;
+        report.figures.push(Figure {
+            caption: format!(
+                "{} {}",
+                words(lang).overlay_caption,
+                run.path
+                    .file_name()
+                    .map_or_else(String::new, |n| n.to_string_lossy().into_owned())
+            ),
+            png,
+        });
+    }
+    let png = figures::regression_scatter(&measured, &simulated, lang)?;
+    report.figures.push(Figure {
+        caption: words(lang).scatter_caption.into(),
+        png,
+    });
+    Ok(())
+}
+
+/// The paper's model figures (Fig. 3, 4, 5) and the design sweep.
+fn fill_model_figures(report: &mut Report, params: &Params, lang: Lang) -> anyhow::Result<()> {
+    let lift = Scenario::paper_lift().context("built-in paper-lift scenario")?;
+    let with = scenario::run(params, &lift, true, SolverChoice::default())?;
+    let without = scenario::run(params, &lift, false, SolverChoice::default())?;
+    let fig3 = model_figures::figure3(params, 0.0, 1.4, 200);
+    let (phi, sb): (Vec<f64>, Vec<f64>) = fig3.into_iter().unzip();
+    report.figures.push(Figure {
+        caption: words(lang).fig3_caption.into(),
+        png: figures::sin_beta_vs_phi(&phi, &sb, lang)?,
+    });
+    let fig4 = model_figures::figure4(&with.trace);
+    let (t, phi): (Vec<f64>, Vec<f64>) = fig4.into_iter().unzip();
+    report.figures.push(Figure {
+        caption: words(lang).fig4_caption.into(),
+        png: figures::phi_vs_time(&t, &phi, lang)?,
+    });
+    report.figures.push(Figure {
+        caption: words(lang).fig5_caption.into(),
+        png: figures::pressure_with_without(
+            Xy::from_trace(&without.trace, P_PISTON_MPA)?,
+            Xy::from_trace(&with.trace, P_PISTON_MPA)?,
+            None,
+            lang,
+        )?,
+    });
+    let mut bench = Scenario::bench_series().context("built-in bench-series scenario")?;
+    bench.cycles = bench.cycles.min(2);
+    bench.loads_kg.truncate(bench.cycles);
+    // A small grid around the built-in design (NOTES.md: 4-10 L, precharge 5-8 MPa).
+    let grid = SweepGrid {
+        v0_m3: vec![0.004, 0.006, 0.008, 0.010, 0.012],
+        p0_pa: vec![5.0e6, 6.5e6, 8.0e6],
+        d_ak_m: vec![params.get("d_ak").context("parameter d_ak")?],
+    };
+    let result = sweep::sweep(params, &bench, &grid, SolverChoice::default(), &|_, _| {});
+    let points: Vec<SweepPoint> = result
+        .points
+        .iter()
+        .filter(|p| p.error.is_none())
+        .map(|p| SweepPoint {
+            v0_l: p.v0_m3 * 1e3,
+            p0_mpa: p.p0_pa / 1e6,
+            peak_mpa: p.peak_pressure_mpa,
+            recovered_j: p.returned_kj * 1e3,
+        })
+        .collect();
+    if !points.is_empty() {
+        report.figures.push(Figure {
+            caption: words(lang).sweep_caption.into(),
+            png: figures::design_sweep(&points, lang)?,
+        });
+    }
+    Ok(())
+}
+
+fn stats_row(d: &Descriptive) -> DescriptiveStats {
+    DescriptiveStats {
+        mean: d.mean,
+        standard_error: d.standard_error,
+        median: d.median,
+        mode: d.mode,
+        standard_deviation: d.standard_deviation,
+        sample_variance: d.sample_variance,
+        kurtosis: d.kurtosis,
+        skewness: d.skewness,
+        range: d.range,
+        minimum: d.minimum,
+        maximum: d.maximum,
+        sum: d.sum,
+        count: d.count,
+        confidence_level_95: d.confidence_level_95,
+    }
+}
+
+/// "without" / "with" from the run's accumulator metadata, else the series name.
+fn series_label(run: &RunResult) -> String {
+    match run.metadata.get("accumulator").map(String::as_str) {
+        Some("off") => "without".into(),
+        Some("on") => "with".into(),
+        _ => run.series.clone(),
+    }
+}
+
+fn file_name(path: &str) -> String {
+    Path::new(path)
+        .file_name()
+        .map_or_else(|| path.to_owned(), |n| n.to_string_lossy().into_owned())
+}
+
+/// The figures the demo and the report print.
+fn key_figures(analysis: &Analysis, report: &Report, lang: Lang) -> String {
+    let plang = match lang {
+        Lang::En => print::Lang::En,
+        Lang::Ru => print::Lang::Ru,
+    };
+    let series: Vec<(String, Descriptive)> = analysis
+        .series
+        .iter()
+        .filter_map(|s| s.table1.clone().map(|t| (s.name.clone(), t)))
+        .collect();
+    let mut out = print::table1_text(&series, plang);
+    if let Some(r) = report.peak_ratio {
+        out.push_str(&format!("peak ratio without/with accumulator: {r:.3}\n"));
+    }
+    if let Some(s) = report.accumulator_energy_share {
+        out.push_str(&format!(
+            "lift energy from the accumulator: {:.1} %\n",
+            s * 100.0
+        ));
+    }
+    if let Some(t) = &report.table2 {
+        out.push_str(&format!(
+            "model vs experiment: Multiple R {:.4}, R^2 {:.4}, Pearson {:.4}, Spearman {:.4} ({} points)\n",
+            t.multiple_r, t.r_squared, t.pearson, t.spearman, t.observations
+        ));
+    }
+    out
+}
+
+/// Current UTC time as `YYYY-MM-DD HH:MM:SS UTC` (no clock crate needed for one line).
+fn now_utc() -> String {
+    let secs = std::time::SystemTime::now()
+        .duration_since(std::time::UNIX_EPOCH)
+        .map_or(0, |d| d.as_secs());
+    let (days, rem) = (secs / 86_400, secs % 86_400);
+    // Civil from days (Howard Hinnant's algorithm), days since 1970-01-01.
+    let z = days as i64 + 719_468;
+    let era = z.div_euclid(146_097);
+    let doe = z.rem_euclid(146_097);
+    let yoe = (doe - doe / 1460 + doe / 36_524 - doe / 146_096) / 365;
+    let doy = doe - (365 * yoe + yoe / 4 - yoe / 100);
+    let mp = (5 * doy + 2) / 153;
+    let d = doy - (153 * mp + 2) / 5 + 1;
+    let m = if mp < 10 { mp + 3 } else { mp - 9 };
+    let y = yoe + era * 400 + i64::from(m <= 2);
+    format!(
+        "{y:04}-{m:02}-{d:02} {:02}:{:02}:{:02} UTC",
+        rem / 3600,
+        rem / 60 % 60,
+        rem % 60
+    )
+}
+
+struct Words {
+    cycle: &'static str,
+    run_caption: &'static str,
+    peaks_caption: &'static str,
+    energy_caption: &'static str,
+    overlay_caption: &'static str,
+    scatter_caption: &'static str,
+    fig3_caption: &'static str,
+    fig4_caption: &'static str,
+    fig5_caption: &'static str,
+    sweep_caption: &'static str,
+}
+
+fn words(lang: Lang) -> &'static Words {
+    const EN: Words = Words {
+        cycle: "cycle",
+        run_caption: "Pressures of run",
+        peaks_caption: "Per-cycle peak pressure in the piston-side line, without and with the accumulator (Table 1 as a picture)",
+        energy_caption: "Energy per cycle, series with the accumulator",
+        overlay_caption: "Model vs experiment, piston-side pressure of run",
+        scatter_caption: "Model vs experiment, all runs (Table 2 as a picture)",
+        fig3_caption: "sin(beta) over the boom angle phi (paper's Fig. 3)",
+        fig4_caption: "Boom angle phi(t) in the paper's calculated case (Fig. 4)",
+        fig5_caption: "Piston-side pressure p(t) without and with the accumulator (Fig. 5)",
+        sweep_caption: "Design sweep: peak pressure and recovered energy over V0 x P0",
+    };
+    const RU: Words = Words {
+        cycle: "цикл",
+        run_caption: "Давление в опыте",
+        peaks_caption: "Пиковое давление в поршневой полости за цикл без аккумулятора и с аккумулятором (табл. 1 в виде графика)",
+        energy_caption: "Энергия за цикл, серия с аккумулятором",
+        overlay_caption: "Модель и эксперимент, давление в поршневой полости, опыт",
+        scatter_caption: "Модель и эксперимент, все опыты (табл. 2 в виде графика)",
+        fig3_caption: "sin(β) в зависимости от угла стрелы φ (рис. 3 статьи)",
+        fig4_caption: "Угол стрелы φ(t) в расчётном случае статьи (рис. 4)",
+        fig5_caption: "Давление p(t) без аккумулятора и с аккумулятором (рис. 5)",
+        sweep_caption: "Выбор параметров: пиковое давление и возвращённая энергия по V0 × P0",
+    };
+    match lang {
+        Lang::En => &EN,
+        Lang::Ru => &RU,
+    }
 }
