@@ -11,7 +11,7 @@
 //! Per cycle and for all cycles pooled: Table 2 ([`crate::stats::regression`] of the model
 //! on the measurement: Multiple R, R^2, Pearson, Spearman), RMSE, NRMSE = RMSE / (max - min
 //! of the measured p in the stretch), the peak-pressure error (model peak - measured peak) /
-//! measured peak [%] and the peak-time error (model peak time - measured) [s]. Overall, the
+//! measured peak \[%\] and the peak-time error (model peak time - measured) \[s\]. Overall, the
 //! peak errors are those of the cycle with the largest |peak-pressure error| (and largest
 //! |peak-time error|): a gate on them holds for every cycle.
 //!
@@ -51,9 +51,9 @@ use crate::{Error, Result};
 pub struct CycleSpan {
     /// 1-based cycle number.
     pub cycle: usize,
-    /// Start [s] (inclusive).
+    /// Start \[s\] (inclusive).
     pub t_start_s: f64,
-    /// End [s] (exclusive).
+    /// End \[s\] (exclusive).
     pub t_end_s: f64,
 }
 
@@ -141,20 +141,20 @@ pub struct Agreement {
     pub samples: usize,
     /// Table 2: regression of the model's p on the measured p, with Pearson and Spearman.
     pub table2: Regression,
-    /// Root mean square of model - measured p [MPa].
+    /// Root mean square of model - measured p \[MPa\].
     pub rmse_mpa: f64,
     /// RMSE / (max - min of the measured p).
     pub nrmse: f64,
     /// NRMSE of the accumulator pressure (`None` without both columns).
     pub accumulator_nrmse: Option<f64>,
-    /// Highest measured p [MPa].
+    /// Highest measured p \[MPa\].
     pub peak_measured_mpa: f64,
-    /// Highest model p [MPa].
+    /// Highest model p \[MPa\].
     pub peak_model_mpa: f64,
-    /// (model peak - measured peak) / measured peak [%]; overall: the cycle with the
+    /// (model peak - measured peak) / measured peak \[%\]; overall: the cycle with the
     /// largest magnitude.
     pub peak_error_pct: f64,
-    /// Time of the model peak - time of the measured peak [s]; overall: the cycle with the
+    /// Time of the model peak - time of the measured peak \[s\]; overall: the cycle with the
     /// largest magnitude.
     pub peak_time_error_s: f64,
 }
@@ -182,7 +182,7 @@ pub struct ModelComparison {
 pub struct Thresholds {
     /// Smallest R^2 of every cycle and overall (default 0.9).
     pub min_r2: f64,
-    /// Largest |peak-pressure error| of every cycle [%] (default 10).
+    /// Largest |peak-pressure error| of every cycle \[%\] (default 10).
     pub max_peak_error_pct: f64,
     /// Largest NRMSE of every cycle and overall (default 0.1).
     pub max_nrmse: f64,
@@ -481,25 +481,26 @@ pub fn accumulator_connected(trace: &Trace) -> Option<bool> {
 pub struct RunComparison {
     /// True when the recording (and so the replay) had the accumulator connected.
     pub accumulator: bool,
-    /// The fitted load of each cycle [kg] (the replay's only unknowns besides the start
-    /// pressures).
+    /// The fitted load of each cycle \[kg\] (the replay fits it with the cycle's start
+    /// values and the valve delay; the parameters stay as given).
     pub loads_kg: Vec<f64>,
     /// The statistics per cycle and overall.
     pub comparison: ModelComparison,
-    /// Times of the compared samples [s] (inside the cycles, both sides finite).
+    /// Times of the compared samples \[s\] (inside the cycles, both sides finite).
     #[serde(skip)]
     pub t_s: Vec<f64>,
-    /// Measured piston-side pressure at `t_s` [MPa].
+    /// Measured piston-side pressure at `t_s` \[MPa\].
     #[serde(skip)]
     pub measured_mpa: Vec<f64>,
-    /// Simulated piston-side pressure at `t_s` [MPa].
+    /// Simulated piston-side pressure at `t_s` \[MPa\].
     #[serde(skip)]
     pub simulated_mpa: Vec<f64>,
 }
 
 /// The whole model-vs-experiment path for one recorded trace: cycles by
 /// [`replay_spans`], each replayed from its own state and valve command by
-/// `hydrobench_model::fit::replay` with `params` (loads and start pressures fitted), then
+/// `hydrobench_model::fit::replay` with `params` (loads, start values and the valve delay
+/// fitted), then
 /// [`compare`]. The accumulator configuration comes from [`accumulator_connected`] (an
 /// error when the trace has no accumulator column); use [`compare_run_with`] to give it.
 pub fn compare_run(

@@ -74,13 +74,13 @@ pub struct FitCycle {
     /// Measured state at the first sample (load: from the holding pressure, refined by the
     /// fit).
     pub initial: InitialState,
-    /// Recorded valve command (t [s], u in [-1, 1]).
+    /// Recorded valve command (t \[s\], u in [-1, 1]).
     pub valve: Vec<(f64, f64)>,
-    /// Sample times [s], increasing, the first at `initial.t_s`.
+    /// Sample times \[s\], increasing, the first at `initial.t_s`.
     pub t_s: Vec<f64>,
-    /// Measured piston-side pressure at `t_s` [MPa] (NaN where not measured).
+    /// Measured piston-side pressure at `t_s` \[MPa\] (NaN where not measured).
     pub p_piston_mpa: Vec<f64>,
-    /// Measured accumulator pressure at `t_s` [MPa] (with the accumulator).
+    /// Measured accumulator pressure at `t_s` \[MPa\] (with the accumulator).
     pub p_accumulator_mpa: Option<Vec<f64>>,
 }
 
@@ -284,7 +284,7 @@ pub struct FitOptions {
     /// Integrator of the simulations (tighter than the default: finite differences of the
     /// residuals must see the parameters, not the solver's step choices).
     pub solver: SolverChoice,
-    /// Highest rate of the residuals [Hz].
+    /// Highest rate of the residuals \[Hz\].
     pub max_rate_hz: f64,
     /// |correlation| above which two parameters are reported as not identifiable.
     pub correlation_limit: f64,
@@ -343,11 +343,11 @@ pub struct Unidentifiable {
 /// Residual statistics of one pressure channel.
 #[derive(Debug, Clone, Copy, PartialEq, Serialize)]
 pub struct ChannelFit {
-    /// Estimated sensor noise (the weight) [MPa].
+    /// Estimated sensor noise (the weight) \[MPa\].
     pub noise_mpa: f64,
-    /// RMS of simulated - measured at the start [MPa].
+    /// RMS of simulated - measured at the start \[MPa\].
     pub start_rms_mpa: f64,
-    /// RMS of simulated - measured at the optimum [MPa].
+    /// RMS of simulated - measured at the optimum \[MPa\].
     pub rms_mpa: f64,
     /// Number of residuals.
     pub residuals: usize,
@@ -369,9 +369,9 @@ pub struct FitProgress {
 pub struct FitReport {
     /// The free parameters, in the order asked for.
     pub parameters: Vec<FittedParameter>,
-    /// The load of each cycle (nuisance parameters) [kg].
+    /// The load of each cycle (nuisance parameters) \[kg\].
     pub loads: Vec<FittedParameter>,
-    /// Delay of the valve command [s] (a nuisance parameter: the time from a recorded
+    /// Delay of the valve command \[s\] (a nuisance parameter: the time from a recorded
     /// command to the spool, plus the recording's sample alignment; the loader holds each
     /// 100 Hz valve value until the next 1 kHz pressure row, which alone delays it by up
     /// to 1 ms, enough to bias E_red by ~0.4 % at bench noise levels).
@@ -405,7 +405,7 @@ pub struct FitReport {
     pub evaluations: usize,
     /// Cycle simulations run.
     pub simulations: usize,
-    /// Wall time [s].
+    /// Wall time \[s\].
     pub wall_time_s: f64,
     /// Why LM stopped (MINPACK's termination reason).
     pub termination: String,
@@ -464,8 +464,8 @@ struct Core<'a> {
     free: Vec<Free>,
     sigma: [f64; 2],
     solver: SolverChoice,
-    /// Start-value offsets after the loads: (cycle, 0 = p [MPa] / 1 = P_A [MPa] / 2 = phi'
-    /// [rad/s] / 3 = phi [rad]); the last unknown is the valve delay [s].
+    /// Start-value offsets after the loads: (cycle, 0 = p \[MPa\] / 1 = P_A \[MPa\] / 2 = phi'
+    /// \[rad/s\] / 3 = phi \[rad\]); the last unknown is the valve delay \[s\].
     starts: Vec<(usize, usize)>,
 }
 
@@ -1164,9 +1164,9 @@ fn identifiability(jac: &DMatrix<f64>, s2: f64, names: &[String], limit: f64) ->
 pub struct Replay {
     /// Simulated rows of all cycles in order, at the recorded times (shared schema).
     pub trace: Trace,
-    /// The fitted load of each cycle [kg].
+    /// The fitted load of each cycle \[kg\].
     pub loads_kg: Vec<f64>,
-    /// The fitted valve delay [s].
+    /// The fitted valve delay \[s\].
     pub valve_delay_s: f64,
 }
 

@@ -4,7 +4,9 @@
 //! the virtual stand. Data path: [`params::Params`] (TOML, validated) + [`scenario::Scenario`]
 //! -> [`system::Dynamics`] (equations) -> [`solver`] (adaptive Rosenbrock or the paper's
 //! scheme) -> [`trace::Trace`] (the shared schema) + [`scenario::RunSummary`];
-//! [`sweep`] runs many designs in parallel.
+//! [`sweep`] runs many designs in parallel; [`scenario::simulate_inputs`] replays a recorded
+//! stretch from its own initial state and valve command, and [`fit`] fits free parameters
+//! to recorded cycles (Levenberg-Marquardt, standard errors, identifiability).
 //!
 //! ```
 //! use hydrobench_model::{params::Params, scenario::{run, Scenario, SolverChoice}};

@@ -234,7 +234,16 @@ fn print_report(r: &FitReport, out: &Path) {
     {
         println!("correlation:");
         for (p, row) in r.parameters.iter().zip(corr) {
-            let cells: Vec<String> = row.iter().map(|c| format!("{c:>7.3}")).collect();
+            let cells: Vec<String> = row
+                .iter()
+                .map(|c| {
+                    if c.is_nan() {
+                        format!("{:>7}", "-")
+                    } else {
+                        format!("{c:>7.3}")
+                    }
+                })
+                .collect();
             println!("  {:<10} {}", p.name, cells.join(" "));
         }
     }
