@@ -7,7 +7,7 @@ use std::path::{Path, PathBuf};
 use std::process::ExitCode;
 
 use anyhow::{Context, bail};
-use hydrobench_analyse::compare::{CycleSpan, replay_spans};
+use hydrobench_analyse::compare::{CycleSpan, accumulator_connected, replay_spans};
 use hydrobench_analyse::cycles::CycleOptions;
 use hydrobench_analyse::load::{LoadOptions, expand_paths, load_recording};
 use hydrobench_model::fit::{FitCycle, FitOptions, FitReport, fit};
@@ -88,11 +88,13 @@ pub fn parse_cycles(text: &str) -> anyhow::Result<BTreeSet<usize>> {
     Ok(out)
 }
 
-/// Whether the accumulator was connected: `--accumulator`, else the `accumulator` metadata.
+/// Whether the accumulator was connected: `--accumulator`, else the `accumulator`
+/// metadata, else from the data (`compare::accumulator_connected`, with a warning).
 fn accumulator_of(
     path: &Path,
     flag: Option<&str>,
     metadata: &std::collections::BTreeMap<String, String>,
+    trace: &Trace,
 ) -> anyhow::Result<bool> {
     match flag.or(metadata.get("accumulator").map(String::as_str)) {
         Some("on") => Ok(true),
@@ -101,10 +103,20 @@ fn accumulator_of(
             "{}: run metadata accumulator = {other:?}, expected on or off (or pass --accumulator)",
             path.display()
         ),
-        None => bail!(
-            "{}: the recording does not say whether the accumulator was connected; pass --accumulator on|off",
-            path.display()
-        ),
+        None => match accumulator_connected(trace) {
+            Some(on) => {
+                eprintln!(
+                    "warning: {}: no accumulator metadata; the accumulator pressure says it was {}",
+                    path.display(),
+                    if on { "connected" } else { "not connected" }
+                );
+                Ok(on)
+            }
+            None => bail!(
+                "{}: the recording does not say whether the accumulator was connected; pass --accumulator on|off",
+                path.display()
+            ),
+        },
     }
 }
 
@@ -119,7 +131,7 @@ pub fn load_cycles(
     if let Some(damage) = &run.damage {
         eprintln!("warning: {}: {damage}", path.display());
     }
-    let acc = accumulator_of(path, accumulator, &run.metadata)?;
+    let acc = accumulator_of(path, accumulator, &run.metadata, &run.trace)?;
     let all = replay_spans(&run.trace, &CycleOptions::default())
         .with_context(|| format!("{}: finding the cycles", path.display()))?;
     if all.is_empty() {
