@@ -327,8 +327,6 @@ fn sigterm_and_sigint_lose_no_frame() -> TestResult {
 /// On the bench the bus can be quiet (the stand idles between lifts) while the operator
 /// stops the recorder: SIGTERM must end the run even when no line arrives.
 #[test]
-#[ignore = "bug: import - blocks in read(2) on a quiet stdin and checks the stop flag \
-            only after the next line, so SIGTERM/SIGINT hang (reported to lead)"]
 fn sigterm_stops_an_import_whose_stdin_is_idle() -> TestResult {
     let dir = tempfile::tempdir()?;
     let lines = source_log(300);
@@ -352,8 +350,6 @@ fn sigterm_stops_an_import_whose_stdin_is_idle() -> TestResult {
 /// After a burst the bus goes quiet (the stand idles between lifts): the frames of the
 /// burst are older than the flush interval a second later and must be on disk then.
 #[test]
-#[ignore = "bug: import from a pipe closes chunks only when a frame arrives, so a quiet \
-            stdin keeps the last chunk in memory (reported to lead)"]
 fn sigkill_after_a_quiet_pipe_keeps_frames_older_than_the_flush_interval() -> TestResult {
     let dir = tempfile::tempdir()?;
     let lines = source_log(300);

@@ -1,19 +1,30 @@
 //! [`CandumpSource`]: frames from a `candump -l` log file or standard input.
 
+use std::collections::VecDeque;
 use std::fs::File;
 use std::io::{self, BufRead, BufReader};
+use std::sync::mpsc::{Receiver, RecvTimeoutError, SyncSender, sync_channel};
+use std::time::Duration;
 
 use super::{Source, SourceEvent};
 use crate::candump::{Line, parse_line};
 use crate::{Error, Result};
+
+/// How long a piped input may stay quiet before the source reports [`SourceEvent::Idle`].
+const IDLE_AFTER: Duration = Duration::from_millis(100);
 
 /// Reads a candump log line by line (one reused buffer, no per-line allocation).
 ///
 /// Frames come in file order; interface indices are assigned in order of first
 /// appearance. A malformed line is an error naming its line number, or with
 /// `skip_bad` a [`SourceEvent::BadLine`]. Empty lines are ignored.
+///
+/// Standard input is read by a thread, so that a quiet pipe (a bench idling between
+/// lifts) yields [`SourceEvent::Idle`] every 100 ms: the sink then closes its chunk on
+/// time and a stop request is seen, instead of both waiting for the next line.
 pub struct CandumpSource<R> {
     reader: R,
+    piped: Option<Piped>,
     buf: Vec<u8>,
     line_no: u64,
     skip_bad: bool,
@@ -27,14 +38,78 @@ pub struct CandumpSource<R> {
 impl CandumpSource<Box<dyn BufRead>> {
     /// Opens `path`, or standard input for `-`.
     pub fn open(path: &str, skip_bad: bool) -> Result<Self> {
-        let reader: Box<dyn BufRead> = if path == "-" {
-            Box::new(BufReader::with_capacity(1 << 16, io::stdin()))
-        } else {
-            let f = File::open(path)
-                .map_err(|e| io::Error::new(e.kind(), format!("opening {path}: {e}")))?;
-            Box::new(BufReader::with_capacity(1 << 16, f))
-        };
-        Ok(CandumpSource::new(reader, skip_bad))
+        if path == "-" {
+            let mut source =
+                CandumpSource::new(Box::new(io::empty()) as Box<dyn BufRead>, skip_bad);
+            source.piped = Some(Piped::spawn(BufReader::with_capacity(1 << 16, io::stdin())));
+            return Ok(source);
+        }
+        let f = File::open(path)
+            .map_err(|e| io::Error::new(e.kind(), format!("opening {path}: {e}")))?;
+        Ok(CandumpSource::new(
+            Box::new(BufReader::with_capacity(1 << 16, f)),
+            skip_bad,
+        ))
+    }
+}
+
+/// Lines of a blocking reader, read on their own thread and handed over in batches.
+struct Piped {
+    rx: Receiver<io::Result<Vec<Vec<u8>>>>,
+    batch: VecDeque<Vec<u8>>,
+}
+
+impl Piped {
+    fn spawn<R: io::Read + Send + 'static>(reader: BufReader<R>) -> Piped {
+        let (tx, rx) = sync_channel(16);
+        std::thread::spawn(move || read_batches(reader, &tx));
+        Piped {
+            rx,
+            batch: VecDeque::new(),
+        }
+    }
+
+    /// The next line (with its newline), `Ok(None)` at the end, `Err(None)` when
+    /// nothing arrived for [`IDLE_AFTER`].
+    fn next_line(&mut self) -> std::result::Result<Option<Vec<u8>>, Option<io::Error>> {
+        loop {
+            if let Some(line) = self.batch.pop_front() {
+                return Ok(Some(line));
+            }
+            match self.rx.recv_timeout(IDLE_AFTER) {
+                Ok(Ok(lines)) => self.batch.extend(lines),
+                Ok(Err(e)) => return Err(Some(e)),
+                Err(RecvTimeoutError::Timeout) => return Err(None),
+                Err(RecvTimeoutError::Disconnected) => return Ok(None),
+            }
+        }
+    }
+}
+
+/// Sends batches of lines: up to 512, and whatever is buffered before a read that could
+/// block, so that no line waits on this side of the channel while the pipe is quiet.
+fn read_batches<R: io::Read>(mut reader: BufReader<R>, tx: &SyncSender<io::Result<Vec<Vec<u8>>>>) {
+    let mut lines = Vec::new();
+    loop {
+        if !lines.is_empty() && (lines.len() >= 512 || reader.buffer().is_empty()) {
+            if tx.send(Ok(std::mem::take(&mut lines))).is_err() {
+                return;
+            }
+        }
+        let mut line = Vec::with_capacity(80);
+        match reader.read_until(b'\n', &mut line) {
+            Ok(0) => break,
+            Ok(_) => lines.push(line),
+            Err(e) if e.kind() == io::ErrorKind::Interrupted => continue,
+            Err(e) => {
+                let _ = tx.send(Ok(std::mem::take(&mut lines)));
+                let _ = tx.send(Err(e));
+                return;
+            }
+        }
+    }
+    if !lines.is_empty() {
+        let _ = tx.send(Ok(lines));
     }
 }
 
@@ -43,6 +118,7 @@ impl<R: BufRead> CandumpSource<R> {
     pub fn new(reader: R, skip_bad: bool) -> Self {
         CandumpSource {
             reader,
+            piped: None,
             buf: Vec::with_capacity(256),
             line_no: 0,
             skip_bad,
@@ -135,7 +211,19 @@ impl<R: BufRead> Source for CandumpSource<R> {
                 return Ok(None);
             }
             self.buf.clear();
-            let n = self.reader.read_until(b'\n', &mut self.buf).map_err(|e| {
+            let read = match &mut self.piped {
+                None => self.reader.read_until(b'\n', &mut self.buf),
+                Some(piped) => match piped.next_line() {
+                    Ok(Some(line)) => {
+                        self.buf = line;
+                        Ok(self.buf.len())
+                    }
+                    Ok(None) => Ok(0),
+                    Err(None) => return Ok(Some(SourceEvent::Idle)),
+                    Err(Some(e)) => Err(e),
+                },
+            };
+            let n = read.map_err(|e| {
                 io::Error::new(
                     e.kind(),
                     format!("reading candump line {}: {e}", self.line_no + 1),
