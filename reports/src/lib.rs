@@ -161,19 +161,6 @@ impl FromStr for Lang {
     }
 }
 
-#[cfg(test)]
-mod tests {
-    use super::*;
-
-    #[test]
-    fn lang_parses_codes_and_rejects_others_with_the_value() {
-        assert_eq!("ru".parse::<Lang>().ok(), Some(Lang::Ru));
-        assert_eq!(" EN ".parse::<Lang>().ok(), Some(Lang::En));
-        let err = "de".parse::<Lang>().expect_err("must fail");
-        assert!(err.to_string().contains("\"de\""), "{err}");
-    }
-}
-
 impl fmt::Display for Lang {
     fn fmt(&self, f: &mut fmt::Formatter<'_>) -> fmt::Result {
         f.write_str(self.code())
@@ -187,4 +174,17 @@ pub fn write_file(path: &std::path::Path, bytes: &[u8]) -> Result<()> {
         path: path.display().to_string(),
         source,
     })
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn lang_parses_codes_and_rejects_others_with_the_value() {
+        assert_eq!("ru".parse::<Lang>().ok(), Some(Lang::Ru));
+        assert_eq!(" EN ".parse::<Lang>().ok(), Some(Lang::En));
+        let err = "de".parse::<Lang>().expect_err("must fail");
+        assert!(err.to_string().contains("\"de\""), "{err}");
+    }
 }

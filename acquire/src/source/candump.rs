@@ -91,10 +91,11 @@ impl Piped {
 fn read_batches<R: io::Read>(mut reader: BufReader<R>, tx: &SyncSender<io::Result<Vec<Vec<u8>>>>) {
     let mut lines = Vec::new();
     loop {
-        if !lines.is_empty() && (lines.len() >= 512 || reader.buffer().is_empty()) {
-            if tx.send(Ok(std::mem::take(&mut lines))).is_err() {
-                return;
-            }
+        if !lines.is_empty()
+            && (lines.len() >= 512 || reader.buffer().is_empty())
+            && tx.send(Ok(std::mem::take(&mut lines))).is_err()
+        {
+            return;
         }
         let mut line = Vec::with_capacity(80);
         match reader.read_until(b'\n', &mut line) {
