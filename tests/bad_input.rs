@@ -308,7 +308,7 @@ fn simulate_into_a_missing_folder_names_the_file() -> TestResult {
             "nodir/o.csv",
         ],
     )?;
-    expect(got, 2, &["creating nodir/o", "No such file or directory"]);
+    expect(got, 2, &["writing nodir/o", "No such file or directory"]);
     Ok(())
 }
 
@@ -331,6 +331,6 @@ fn simulate_below_a_regular_file_names_the_file() -> TestResult {
             "plain/o.csv",
         ],
     )?;
-    expect(got, 2, &["creating plain/o", "Not a directory"]);
+    expect(got, 2, &["writing plain/o", "Not a directory"]);
     Ok(())
 }
