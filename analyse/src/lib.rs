@@ -35,7 +35,7 @@ pub enum Error {
     #[error("table: {0}")]
     Polars(#[from] polars::error::PolarsError),
     /// Reading or writing a file failed.
-    #[error("i/o: {0}")]
+    #[error(transparent)]
     Io(#[from] std::io::Error),
     /// A table path whose extension is neither `.csv` nor `.parquet`.
     #[error("unsupported table file extension {found:?}: expected \"csv\" or \"parquet\"")]

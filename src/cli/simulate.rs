@@ -3,7 +3,7 @@
 use std::path::{Path, PathBuf};
 use std::process::ExitCode;
 
-use anyhow::{Context, bail};
+use anyhow::Context;
 use hydrobench_model::params::Params;
 use hydrobench_model::scenario::{self, Run, Scenario, SolverChoice};
 use serde_json::json;
@@ -46,39 +46,10 @@ pub fn load_params(path: Option<&Path>) -> anyhow::Result<Params> {
     }
 }
 
-/// Writes named columns to .csv (here) or .parquet (analyse crate).
+/// Writes named columns to .csv or .parquet (by extension) through the analyse crate's
+/// table writer, the one path every table output of hydrobench takes.
 pub fn write_columns(path: &Path, columns: &[(&str, &[f64])]) -> anyhow::Result<()> {
-    match path.extension().and_then(|e| e.to_str()) {
-        Some("csv") => write_csv(path, columns),
-        Some("parquet") => hydrobench_analyse::table::write_columns(path, columns)
-            .with_context(|| format!("writing {}", path.display())),
-        other => bail!(
-            "output {}: extension {other:?}, expected csv or parquet",
-            path.display()
-        ),
-    }
-}
-
-fn write_csv(path: &Path, columns: &[(&str, &[f64])]) -> anyhow::Result<()> {
-    use std::io::Write;
-    let file =
-        std::fs::File::create(path).with_context(|| format!("creating {}", path.display()))?;
-    let mut w = std::io::BufWriter::new(file);
-    let names: Vec<&str> = columns.iter().map(|(n, _)| *n).collect();
-    writeln!(w, "{}", names.join(","))?;
-    let rows = columns.first().map_or(0, |(_, c)| c.len());
-    let mut line = String::new();
-    for r in 0..rows {
-        line.clear();
-        for (k, (_, c)) in columns.iter().enumerate() {
-            if k > 0 {
-                line.push(',');
-            }
-            line.push_str(&c.get(r).map_or(String::new(), |v| v.to_string()));
-        }
-        writeln!(w, "{line}")?;
-    }
-    w.flush()
+    hydrobench_analyse::table::write_columns(path, columns)
         .with_context(|| format!("writing {}", path.display()))
 }
 
