@@ -464,18 +464,20 @@ fn key_figures(analysis: &Analysis, report: &Report, lang: Lang) -> String {
         .collect();
     let mut out = print::table1_text(&series, plang);
     if let Some(r) = report.peak_ratio {
-        out.push_str(&format!("peak ratio without/with accumulator: {r:.3}\n"));
+        out.push_str(&format!("{}: {r:.3}\n", words(lang).ratio_line));
     }
     if let Some(s) = report.accumulator_energy_share {
-        out.push_str(&format!(
-            "lift energy from the accumulator: {:.1} %\n",
-            s * 100.0
-        ));
+        out.push_str(&format!("{}: {:.1} %\n", words(lang).share_line, s * 100.0));
     }
     if let Some(t) = &report.table2 {
         out.push_str(&format!(
-            "model vs experiment: Multiple R {:.4}, R^2 {:.4}, Pearson {:.4}, Spearman {:.4} ({} points)\n",
-            t.multiple_r, t.r_squared, t.pearson, t.spearman, t.observations
+            "{}: Multiple R {:.4}, R^2 {:.4}, Pearson {:.4}, Spearman {:.4} ({} points)\n",
+            words(lang).model_line,
+            t.multiple_r,
+            t.r_squared,
+            t.pearson,
+            t.spearman,
+            t.observations
         ));
     }
     out
@@ -507,6 +509,9 @@ fn now_utc() -> String {
 
 struct Words {
     cycle: &'static str,
+    ratio_line: &'static str,
+    share_line: &'static str,
+    model_line: &'static str,
     run_caption: &'static str,
     peaks_caption: &'static str,
     energy_caption: &'static str,
@@ -521,6 +526,9 @@ struct Words {
 fn words(lang: Lang) -> &'static Words {
     const EN: Words = Words {
         cycle: "cycle",
+        ratio_line: "peak ratio without/with accumulator",
+        share_line: "lift energy from the accumulator",
+        model_line: "model vs experiment",
         run_caption: "Pressures of run",
         peaks_caption: "Per-cycle peak pressure in the piston-side line, without and with the accumulator (Table 1 as a picture)",
         energy_caption: "Energy per cycle, series with the accumulator",
@@ -533,6 +541,9 @@ fn words(lang: Lang) -> &'static Words {
     };
     const RU: Words = Words {
         cycle: "цикл",
+        ratio_line: "отношение пиковых давлений без / с аккумулятором",
+        share_line: "доля энергии подъёма от аккумулятора",
+        model_line: "модель и эксперимент",
         run_caption: "Давление в опыте",
         peaks_caption: "Пиковое давление в поршневой полости за цикл без аккумулятора и с аккумулятором (табл. 1 в виде графика)",
         energy_caption: "Энергия за цикл, серия с аккумулятором",
