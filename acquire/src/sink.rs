@@ -556,19 +556,10 @@ impl<W: Write + Seek> McapSink<W> {
             })?
             .clone();
         self.counters.kernel_drops[usize::from(iface)] += u64::from(dropped);
-        let text = format!(
-            r#"{{"kind":"drop","iface":"{name}","iface_index":{iface},"dropped":{dropped},"total":{total}}}"#
-        );
-        let sequence = self.next_seq();
-        let header = MessageHeader {
-            channel_id: self.events_channel,
-            sequence,
-            log_time: t_ns,
-            publish_time: t_ns,
-        };
-        self.writer
-            .write_to_known_channel(&header, text.as_bytes())?;
-        Ok(())
+        self.write_event(
+            t_ns,
+            &serde_json::json!({"kind": "drop", "iface": name, "iface_index": iface, "dropped": dropped, "total": total}),
+        )
     }
 
     /// Records a notice (e.g. an interface went down) on `/events`.
@@ -578,16 +569,22 @@ impl<W: Write + Seek> McapSink<W> {
             .get(usize::from(iface))
             .cloned()
             .unwrap_or_default();
-        let text = serde_json::json!({"kind": "notice", "iface": name, "iface_index": iface, "message": message}).to_string();
-        let sequence = self.next_seq();
+        self.write_event(
+            t_ns,
+            &serde_json::json!({"kind": "notice", "iface": name, "iface_index": iface, "message": message}),
+        )
+    }
+
+    /// One JSON message on `/events` (serde_json escapes interface names and messages).
+    fn write_event(&mut self, t_ns: u64, event: &serde_json::Value) -> Result<()> {
         let header = MessageHeader {
             channel_id: self.events_channel,
-            sequence,
+            sequence: self.next_seq(),
             log_time: t_ns,
             publish_time: t_ns,
         };
         self.writer
-            .write_to_known_channel(&header, text.as_bytes())?;
+            .write_to_known_channel(&header, event.to_string().as_bytes())?;
         Ok(())
     }
 
