@@ -12,6 +12,9 @@ Each workload is a module bench/workloads/<name>.py with:
                                                  differences found, [] when they computed the same
     def notes(ctx: Context, medians: dict[str, float]) -> list[str]   (optional)
                                                  extra lines for the report (frames/s, buses, ...)
+    TARGET_RATIO: float                          (optional) the issue's target for every peer's
+                                                 median / hydrobench's median (import 50, analyse
+                                                 20, model 100); the harness says met or not met
 
 The harness runs every contender ctx.runs times, each as its own process, and measures its wall
 time and peak resident memory (os.wait4). A contender whose work is too short for a process
