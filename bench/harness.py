@@ -238,6 +238,8 @@ def main() -> int:
     args = parser.parse_args()
     if args.runs < 1:
         parser.error("--runs must be at least 1")
+    if args.write and (args.only or args.quick):
+        parser.error("--write records a full measurement: not with --only or --quick")
     repo = Path(__file__).resolve().parent.parent
     target = args.target or Path(os.environ.get("CARGO_TARGET_DIR", repo / "target")) / "release"
     if not (target / "hydrobench").exists():
@@ -256,11 +258,8 @@ def main() -> int:
     results = repo / "bench" / "work" / "results.md"
     results.write_text("\n".join(block) + "\n")
     if args.write:
-        if args.quick:
-            print("bench: --quick results are not measurements; not writing", args.write)
-        else:
-            write_markdown(args.write, block)
-            print(f"bench: wrote {args.write}")
+        write_markdown(args.write, block)
+        print(f"bench: wrote {args.write}")
     return 1 if any(o.problems for o in outcomes) else 0
 
 
