@@ -26,13 +26,13 @@ use std::sync::Arc;
 use std::sync::atomic::{AtomicU64, Ordering};
 use std::time::{Duration, Instant};
 
-use mcap::records::{MessageHeader, Metadata};
-use mcap::{Attachment, WriteOptions, Writer};
-
-use crate::decode::{Decoder, Mux, Sample, SampleStatus};
+use crate::decode::{Decoder, Mux, Sample, SampleStatus, SignalInfo};
 use crate::frame::{Frame, FrameKind};
 use crate::stand::Role;
 use crate::{Error, Result};
+
+mod mcap_writer;
+use mcap_writer::McapWriter;
 
 /// Schema name of the raw frame channels.
 pub const RAW_SCHEMA_NAME: &str = "hydrobench.CanFrame";
@@ -228,6 +228,49 @@ impl Counters {
     }
 }
 
+/// Appends the decoded message of one frame: `{"Sig":value,...}` with `null` for a
+/// signal that is not a measurement, then `"invalid":{"Sig":"why"}` when there is one.
+fn decoded_json(
+    b: &mut Vec<u8>,
+    samples: &[Sample],
+    signals: &[SignalInfo],
+    floats: &mut ryu::Buffer,
+) {
+    b.push(b'{');
+    for (k, s) in samples.iter().enumerate() {
+        if k > 0 {
+            b.push(b',');
+        }
+        b.push(b'"');
+        b.extend_from_slice(signals[usize::from(s.signal)].name.as_bytes());
+        if s.status == SampleStatus::Valid {
+            // ryu: shortest round-trip text, ~5x faster than `{}` for f64; valid JSON
+            // because only finite values are Valid.
+            b.extend_from_slice(b"\":");
+            b.extend_from_slice(floats.format_finite(s.value).as_bytes());
+        } else {
+            b.extend_from_slice(b"\":null");
+        }
+    }
+    if samples.iter().any(|s| s.status != SampleStatus::Valid) {
+        b.extend_from_slice(b",\"invalid\":{");
+        let mut first = true;
+        for s in samples.iter().filter(|s| s.status != SampleStatus::Valid) {
+            if !first {
+                b.push(b',');
+            }
+            first = false;
+            b.push(b'"');
+            b.extend_from_slice(signals[usize::from(s.signal)].name.as_bytes());
+            b.extend_from_slice(b"\":\"");
+            b.extend_from_slice(s.status.as_str().as_bytes());
+            b.push(b'"');
+        }
+        b.push(b'}');
+    }
+    b.push(b'}');
+}
+
 fn status_index(s: SampleStatus) -> usize {
     match s {
         SampleStatus::Valid => 0,
@@ -282,7 +325,7 @@ impl<W: Seek> Seek for Counting<W> {
 
 /// Writes one MCAP recording. Create with [`McapSink::new`], feed frames, [`McapSink::finish`].
 pub struct McapSink<W: Write + Seek> {
-    writer: Writer<W>,
+    writer: McapWriter<W>,
     decoder: Decoder,
     opts: SinkOptions,
     interfaces: Vec<String>,
@@ -291,11 +334,12 @@ pub struct McapSink<W: Write + Seek> {
     decoded_channels: Vec<u16>,
     events_channel: u16,
     seq: u32,
-    buf: Vec<u8>,
     samples: Vec<Sample>,
     floats: ryu::Buffer,
     last_flush_t: Option<u64>,
     last_flush_wall: Instant,
+    /// Frames since the wall clock was last read (it is read every 32 frames).
+    since_clock: u32,
     counters: Counters,
     latest: [Option<f64>; 7],
 }
@@ -313,29 +357,21 @@ impl<W: Write + Seek> McapSink<W> {
         run: &BTreeMap<String, String>,
         opts: SinkOptions,
     ) -> Result<Self> {
-        let mut writer = WriteOptions::new()
-            .compression(Some(mcap::Compression::Zstd))
-            .compression_level(opts.zstd_level)
-            .compression_threads(0)
+        let level = i32::try_from(opts.zstd_level)
+            .map_err(|_| Error::Recording(format!("zstd level {}", opts.zstd_level)))?;
+        let mut writer = McapWriter::new(
+            w,
+            concat!("hydrobench-acquire ", env!("CARGO_PKG_VERSION")),
+            level,
             // chunks are closed by time (flush_ns); size only bounds memory
-            .chunk_size(Some(4 << 20))
-            .library(concat!("hydrobench-acquire ", env!("CARGO_PKG_VERSION")))
-            .create(w)?;
-        writer.write_metadata(&Metadata {
-            name: "run".into(),
-            metadata: run.clone(),
-        })?;
+            4 << 20,
+        )?;
+        writer.write_metadata("run", run)?;
         for (name, media_type, text) in [
             ("stand.dbc", "text/x-dbc", dbc_text),
             ("stand.toml", "application/toml", stand_toml),
         ] {
-            writer.attach(&Attachment {
-                log_time: 0,
-                create_time: 0,
-                name: name.into(),
-                media_type: media_type.into(),
-                data: text.as_bytes().into(),
-            })?;
+            writer.attach(0, 0, name, media_type, text.as_bytes())?;
         }
         let raw_schema = writer.add_schema(RAW_SCHEMA_NAME, RAW_ENCODING, RAW_LAYOUT.as_bytes())?;
         let mut decoded_channels = Vec::new();
@@ -390,11 +426,11 @@ impl<W: Write + Seek> McapSink<W> {
             decoded_channels,
             events_channel,
             seq: 0,
-            buf: Vec::with_capacity(512),
             samples: Vec::with_capacity(64),
             floats: ryu::Buffer::new(),
             last_flush_t: None,
             last_flush_wall: Instant::now(),
+            since_clock: 0,
             counters: Counters::default(),
             latest: [None; 7],
         })
@@ -442,16 +478,9 @@ impl<W: Write + Seek> McapSink<W> {
             )));
         };
         self.maybe_flush(frame.t_ns)?;
-        self.buf.clear();
-        encode_raw(frame, &mut self.buf);
         let sequence = self.next_seq();
-        let header = MessageHeader {
-            channel_id,
-            sequence,
-            log_time: frame.t_ns,
-            publish_time: frame.t_ns,
-        };
-        self.writer.write_to_known_channel(&header, &self.buf)?;
+        self.writer
+            .write_message_with(channel_id, sequence, frame.t_ns, |b| encode_raw(frame, b))?;
         let c = &mut self.counters;
         c.frames_per_iface[iface] += 1;
         let key = if frame.kind == FrameKind::Error {
@@ -483,65 +512,24 @@ impl<W: Write + Seek> McapSink<W> {
             c.unknown_ids.insert(key);
             return Ok(());
         };
-        self.buf.clear();
-        self.buf.push(b'{');
-        let signals = &self.decoder.messages()[usize::from(msg)].signals;
-        for (k, s) in self.samples.iter().enumerate() {
+        for s in &self.samples {
             c.values[status_index(s.status)] += 1;
-            if k > 0 {
-                self.buf.push(b',');
-            }
-            let name = &signals[usize::from(s.signal)].name;
-            if s.status == SampleStatus::Valid {
-                // ryu: shortest round-trip text, ~5x faster than `{}` for f64; valid JSON
-                // because only finite values are Valid.
-                self.buf.push(b'"');
-                self.buf.extend_from_slice(name.as_bytes());
-                self.buf.extend_from_slice(b"\":");
-                self.buf
-                    .extend_from_slice(self.floats.format_finite(s.value).as_bytes());
-                if let Some(r) = s.role
-                    && let Some(i) = Role::ALL.iter().position(|x| *x == r)
-                {
-                    self.latest[i] = Some(s.value);
-                }
-            } else {
-                self.buf.push(b'"');
-                self.buf.extend_from_slice(name.as_bytes());
-                self.buf.extend_from_slice(b"\":null");
-            }
-        }
-        if self.samples.iter().any(|s| s.status != SampleStatus::Valid) {
-            self.buf.extend_from_slice(b",\"invalid\":{");
-            let mut first = true;
-            for s in self
-                .samples
-                .iter()
-                .filter(|s| s.status != SampleStatus::Valid)
+            if s.status == SampleStatus::Valid
+                && let Some(r) = s.role
+                && let Some(i) = Role::ALL.iter().position(|x| *x == r)
             {
-                if !first {
-                    self.buf.push(b',');
-                }
-                first = false;
-                let _ = write!(
-                    self.buf,
-                    "\"{}\":\"{}\"",
-                    signals[usize::from(s.signal)].name,
-                    s.status.as_str()
-                );
+                self.latest[i] = Some(s.value);
             }
-            self.buf.push(b'}');
         }
-        self.buf.push(b'}');
         let sequence = self.next_seq();
-        let header = MessageHeader {
-            channel_id: self.decoded_channels[usize::from(msg)],
+        let signals = &self.decoder.messages()[usize::from(msg)].signals;
+        let (samples, floats) = (&self.samples, &mut self.floats);
+        self.writer.write_message_with(
+            self.decoded_channels[usize::from(msg)],
             sequence,
-            log_time: frame.t_ns,
-            publish_time: frame.t_ns,
-        };
-        self.writer.write_to_known_channel(&header, &self.buf)?;
-        Ok(())
+            frame.t_ns,
+            |b| decoded_json(b, samples, signals, floats),
+        )
     }
 
     /// Records a kernel drop report for interface `iface`.
@@ -577,15 +565,13 @@ impl<W: Write + Seek> McapSink<W> {
 
     /// One JSON message on `/events` (serde_json escapes interface names and messages).
     fn write_event(&mut self, t_ns: u64, event: &serde_json::Value) -> Result<()> {
-        let header = MessageHeader {
-            channel_id: self.events_channel,
-            sequence: self.next_seq(),
-            log_time: t_ns,
-            publish_time: t_ns,
-        };
-        self.writer
-            .write_to_known_channel(&header, event.to_string().as_bytes())?;
-        Ok(())
+        let sequence = self.next_seq();
+        self.writer.write_message(
+            self.events_channel,
+            sequence,
+            t_ns,
+            event.to_string().as_bytes(),
+        )
     }
 
     /// Counts an input line that was skipped as malformed.
@@ -616,13 +602,18 @@ impl<W: Write + Seek> McapSink<W> {
                 self.flush()?;
                 self.last_flush_t = Some(t_ns);
             }
-            Some(_)
-                if self.last_flush_wall.elapsed() >= Duration::from_nanos(self.opts.flush_ns) =>
-            {
-                self.flush()?;
-                self.last_flush_t = Some(t_ns);
+            Some(_) => {
+                // the clock costs more than the frame-time test; 32 frames are a few ms
+                // even on a quiet bus
+                self.since_clock += 1;
+                if self.since_clock >= 32 {
+                    self.since_clock = 0;
+                    if self.last_flush_wall.elapsed() >= Duration::from_nanos(self.opts.flush_ns) {
+                        self.flush()?;
+                        self.last_flush_t = Some(t_ns);
+                    }
+                }
             }
-            Some(_) => {}
         }
         Ok(())
     }
@@ -643,12 +634,9 @@ impl<W: Write + Seek> McapSink<W> {
     /// Writes the `acquisition` record and the summary, and returns the writer.
     pub fn finish(mut self) -> Result<W> {
         let meta = self.counters.to_metadata(&self.interfaces);
-        self.writer.write_metadata(&Metadata {
-            name: "acquisition".into(),
-            metadata: meta,
-        })?;
+        self.writer.write_metadata("acquisition", &meta)?;
         self.writer.finish()?;
-        Ok(self.writer.into_inner())
+        self.writer.into_inner()
     }
 }
 
