@@ -22,6 +22,14 @@ pub fn sin_beta(l: f64, b1: f64, gamma: f64, phi: f64) -> f64 {
     b1 * (gamma + phi).sin() / cylinder_length(l, b1, gamma, phi)
 }
 
+/// Cylinder length s(phi) [m] and sin(beta)(phi) together (eq. 3), one cosine rule and one
+/// sine for both: the same values as [`cylinder_length`] and [`sin_beta`].
+pub fn cylinder_length_and_sin_beta(l: f64, b1: f64, gamma: f64, phi: f64) -> (f64, f64) {
+    let (sin, cos) = (gamma + phi).sin_cos();
+    let s = (l * l + b1 * b1 - 2.0 * l * b1 * cos).sqrt();
+    (s, b1 * sin / s)
+}
+
 /// Moment arm of the cylinder force about O1: r(phi) = l sin(beta) [m] (eq. 1, 3).
 /// It equals ds/dphi, so the cylinder's volume flow is A r(phi) phi'.
 pub fn moment_arm(l: f64, b1: f64, gamma: f64, phi: f64) -> f64 {
@@ -80,14 +88,18 @@ pub fn accumulator_compliance(p_a: f64, p0: f64, v0: f64, k: f64, e_liq: f64) ->
 /// U = integral of P C(P) dP from P0 to P_A with C the compliance of eq. (1). Closed form:
 /// gas (P_A V_gas - P0 V0) / (K - 1) plus oil V0/E_liq [(P_A^2 - P0^2)/2 -
 /// P0^(1/K) (P_A^(2-1/K) - P0^(2-1/K)) / (2 - 1/K)]. Zero for P_A <= P0.
+///
+/// With x = (P0/P_A)^(1/K): V_gas = V0 x, P0^(1/K) P_A^(2-1/K) = P_A^2 x and
+/// P0^(1/K) P0^(2-1/K) = P0^2, so one power serves every term (the trace evaluates this at
+/// every output sample).
 pub fn accumulator_energy(p_a: f64, p0: f64, v0: f64, k: f64, e_liq: f64) -> f64 {
     if p_a <= p0 {
         return 0.0;
     }
-    let gas = (p_a * gas_volume(p_a, p0, v0, k) - p0 * v0) / (k - 1.0);
+    let x = (p0 / p_a).powf(1.0 / k);
+    let gas = (p_a * v0 * x - p0 * v0) / (k - 1.0);
     let e = 2.0 - 1.0 / k;
-    let oil = v0 / e_liq
-        * ((p_a * p_a - p0 * p0) / 2.0 - p0.powf(1.0 / k) * (p_a.powf(e) - p0.powf(e)) / e);
+    let oil = v0 / e_liq * ((p_a * p_a - p0 * p0) / 2.0 - (p_a * p_a * x - p0 * p0) / e);
     gas + oil
 }
 

@@ -397,7 +397,9 @@ struct Recorder {
     /// Output times instead of the uniform grid `k dt` (input-driven runs).
     times: Option<Vec<f64>>,
     next: usize,
-    rows: Vec<[f64; trace::MODEL_COLUMNS.len()]>,
+    /// One vector per column of [`trace::MODEL_COLUMNS`] (filled column-wise, so the trace
+    /// takes them without a transposition).
+    columns: Vec<Vec<f64>>,
     t_oil_c: f64,
     cycle: f64,
     peak: (f64, f64),
@@ -436,8 +438,7 @@ impl Recorder {
             if y[P] > self.peak.0 {
                 self.peak = (y[P], t);
             }
-            let sin_beta = crate::physics::sin_beta(p.l, p.b1, p.gamma, y[PHI]);
-            self.rows.push([
+            let row = [
                 t,
                 y[PHI],
                 y[P] / MPA,
@@ -452,7 +453,7 @@ impl Recorder {
                 f.q_cyl / LPM,
                 f.q_recup / LPM,
                 f.q_relief / LPM,
-                sin_beta,
+                f.sin_beta,
                 self.cycle,
                 z[E_PUMP] / 1e3,
                 z[E_ACC] / 1e3,
@@ -461,18 +462,26 @@ impl Recorder {
                 z[E_RECUP] / 1e3,
                 stored[0] / 1e3,
                 stored[3] / 1e3,
-            ]);
+            ];
+            for (column, value) in self.columns.iter_mut().zip(row) {
+                column.push(value);
+            }
             self.next += 1;
         }
     }
 
+    /// Empty columns for about `rows` samples.
+    fn empty_columns(rows: usize) -> Vec<Vec<f64>> {
+        (0..trace::MODEL_COLUMNS.len())
+            .map(|_| Vec::with_capacity(rows))
+            .collect()
+    }
+
     fn into_trace(self) -> Trace {
-        let n = self.rows.len();
-        let mut trace = Trace::new(self.rows.iter().map(|r| r[0]).collect());
-        for (c, name) in trace::MODEL_COLUMNS.iter().enumerate().skip(1) {
-            let mut col = Vec::with_capacity(n);
-            col.extend(self.rows.iter().map(|r| r[c]));
-            trace.set_column(name, col);
+        let mut columns = self.columns.into_iter();
+        let mut trace = Trace::new(columns.next().unwrap_or_default());
+        for (name, column) in trace::MODEL_COLUMNS.iter().skip(1).zip(columns) {
+            trace.set_column(name, column);
         }
         trace
     }
@@ -632,6 +641,11 @@ impl crate::solver::Ode<N, NE> for Model<'_> {
     fn rhs(&self, t: f64, y: &[f64; N], dy: &mut [f64; N], dz: &mut [f64; NE]) {
         self.0.rhs(t, y, dy, dz);
     }
+
+    fn autonomous(&self) -> bool {
+        // The valve command is the only input that depends on time.
+        self.0.valve.t1 <= self.0.valve.t0
+    }
 }
 
 /// Simulates `scenario` with or without the accumulator.
@@ -685,7 +699,7 @@ pub fn run(
             dt: scenario.output_dt_s,
             times: None,
             next: 0,
-            rows: Vec::new(),
+            columns: Recorder::empty_columns(0),
             t_oil_c: scenario.t_oil_c,
             cycle: 1.0,
             peak: (f64::NEG_INFINITY, 0.0),
@@ -1027,7 +1041,7 @@ pub fn simulate_inputs_at(
             dt: 0.0,
             times: Some(times.to_vec()),
             next: 0,
-            rows: Vec::with_capacity(times.len()),
+            columns: Recorder::empty_columns(times.len()),
             t_oil_c: f64::NAN,
             cycle: 1.0,
             peak: (f64::NEG_INFINITY, 0.0),

@@ -22,6 +22,13 @@ use crate::error::{Error, Result};
 pub trait Ode<const N: usize, const Q: usize> {
     /// Evaluates `f` into `dy` and `g` into `dz`.
     fn rhs(&self, t: f64, y: &[f64; N], dy: &mut [f64; N], dz: &mut [f64; Q]);
+
+    /// True when `f` and `g` do not depend on `t` (an autonomous system, or a segment with
+    /// constant inputs): the Rosenbrock step then takes the time derivatives as zero instead
+    /// of differencing them, one right-hand side less per step with the same result.
+    fn autonomous(&self) -> bool {
+        false
+    }
 }
 
 /// Counters of one integration.
@@ -268,6 +275,10 @@ fn linearise<S: Ode<N, Q>, const N: usize, const Q: usize>(
             lin.jz[i][j] = (dz[i] - g[i]) / delta;
         }
     }
+    if sys.autonomous() {
+        // f(t + dt, y) = f(t, y) exactly: the differences below would be zero.
+        return lin;
+    }
     let dt = sqrt_eps * t.abs().max(1.0);
     sys.rhs(t + dt, y, &mut dy, &mut dz);
     *evals += 1;
@@ -306,6 +317,8 @@ impl<const N: usize> Rosenbrock<N> {
         stats.rhs_evals += 1;
         let mut h = h0.min(self.h_max).max(1e-12);
         let mut tries = 0usize;
+        // The linearisation at (t, y): kept when a step is rejected (same point, new h).
+        let mut lin_at_t: Option<Linearisation<N, Q>> = None;
         let result = loop {
             if t >= t_end {
                 break Ok(Outcome {
@@ -331,8 +344,13 @@ impl<const N: usize> Rosenbrock<N> {
                     reason: format!("step size underflow (h = {h_step:e} s)"),
                 });
             }
-            let lin = linearise(sys, t, &y, &f, &g, &self.scale, &mut stats.rhs_evals);
-            stats.jacobians += 1;
+            let lin = match lin_at_t.take() {
+                Some(lin) => lin,
+                None => {
+                    stats.jacobians += 1;
+                    linearise(sys, t, &y, &f, &g, &self.scale, &mut stats.rhs_evals)
+                }
+            };
             let mut w = [[0.0; N]; N];
             for i in 0..N {
                 for j in 0..N {
@@ -413,10 +431,12 @@ impl<const N: usize> Rosenbrock<N> {
                 }
                 Some((_, _, err)) => {
                     stats.rejected += 1;
+                    lin_at_t = Some(lin);
                     h = h_step * (0.9 * err.powf(-1.0 / 3.0)).clamp(0.1, 0.5);
                 }
                 None => {
                     stats.rejected += 1;
+                    lin_at_t = Some(lin);
                     h = h_step * 0.25;
                 }
             }

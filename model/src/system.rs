@@ -7,8 +7,8 @@
 
 use crate::params::Params;
 use crate::physics::{
-    accumulator_compliance, accumulator_energy, cylinder_length, gravity_moment, k_ak, line_energy,
-    moment_arm, piston_area, potential_energy, pump_flow, signed_sqrt,
+    accumulator_compliance, accumulator_energy, cylinder_length_and_sin_beta, gravity_moment, k_ak,
+    line_energy, moment_arm, piston_area, potential_energy, pump_flow, signed_sqrt,
 };
 
 /// Number of state variables.
@@ -107,6 +107,8 @@ pub struct Flows {
     pub p_rod: f64,
     /// Moment arm r(phi) [m].
     pub arm: f64,
+    /// sin(beta)(phi) (eq. 3).
+    pub sin_beta: f64,
     /// Boom cylinder length [m].
     pub s: f64,
 }
@@ -196,7 +198,9 @@ impl Dynamics {
         let p = &self.params;
         let (phi, omega, pl, pa) = (y[PHI], y[OMEGA], y[P], y[PA]);
         let u = self.valve.at(t);
-        let arm = moment_arm(p.l, p.b1, p.gamma, phi);
+        // eq. (3): s and sin(beta) from one cosine rule; r = l sin(beta).
+        let (s, sin_beta) = cylinder_length_and_sin_beta(p.l, p.b1, p.gamma, phi);
+        let arm = p.l * sin_beta;
         let lift = u.max(0.0);
         let lower = (-u).max(0.0);
         let q_pump = self.q_nominal * lift;
@@ -223,7 +227,11 @@ impl Dynamics {
         };
         let q_recup = recup_open * self.area_p * arm * (-omega).max(0.0);
         let q_relief = p.k_relief * soft_ramp(pl - p.p_relief, p.relief_band);
-        let q_valve = p.k_valve * lower * signed_sqrt(pl - p.p_return, p.p_cr);
+        let q_valve = if lower > 0.0 {
+            p.k_valve * lower * signed_sqrt(pl - p.p_return, p.p_cr)
+        } else {
+            0.0
+        };
         let q_leak = p.a_y * pl;
         let p_pump = p.p_standby + (pl.max(p.p_standby) - p.p_standby) * lift;
         Flows {
@@ -239,7 +247,8 @@ impl Dynamics {
             p_pump,
             p_rod: p.p_return,
             arm,
-            s: cylinder_length(p.l, p.b1, p.gamma, phi),
+            sin_beta,
+            s,
         }
     }
 
