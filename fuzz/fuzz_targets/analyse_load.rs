@@ -5,6 +5,8 @@
 //! non-decreasing times. Off by default (polars): `FUZZ_ANALYSE=1 fuzz/run analyse_load`.
 #![no_main]
 
+mod alloc_limit;
+
 use hydrobench_acquire::reader::read_recording;
 use hydrobench_analyse::load::{LoadOptions, recording_to_trace};
 use libfuzzer_sys::fuzz_target;

@@ -3,6 +3,8 @@
 //! parses to the same value.
 #![no_main]
 
+mod alloc_limit;
+
 use hydrobench_acquire::candump::{parse_line, write_line};
 use libfuzzer_sys::fuzz_target;
 

@@ -4,6 +4,8 @@
 //! value marked valid is finite (the sink writes valid values as JSON numbers).
 #![no_main]
 
+mod alloc_limit;
+
 use std::sync::OnceLock;
 
 use hydrobench_acquire::decode::{Decoder, SampleStatus};
@@ -26,8 +28,11 @@ fuzz_target!(|data: &[u8]| {
         return;
     };
     for stand in stands() {
+        // With the empty stand (no roles) only the DBC can fail; the roles are checked
+        // after the whole DBC, so a DBC rejected there is rejected with the repository's
+        // stand.toml as well: stop instead of parsing the same text again.
         let Ok(d) = Decoder::new(text, stand) else {
-            continue;
+            break;
         };
         let payload: Vec<u8> = data.iter().rev().take(64).copied().collect();
         for m in d.messages() {

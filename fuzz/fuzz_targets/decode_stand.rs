@@ -5,6 +5,8 @@
 //! known id is always recognised; remote and error frames decode nothing.
 #![no_main]
 
+mod alloc_limit;
+
 use std::sync::OnceLock;
 
 use hydrobench_acquire::decode::{Decoder, SampleStatus};

@@ -7,6 +7,7 @@
 //! skipped, and an uncut file reads intact.
 #![no_main]
 
+mod alloc_limit;
 mod common;
 
 use std::sync::OnceLock;

@@ -2,6 +2,7 @@
 //! and cut). Invariants in `common::check`.
 #![no_main]
 
+mod alloc_limit;
 mod common;
 
 use libfuzzer_sys::fuzz_target;

@@ -2,6 +2,8 @@
 //! accepted file has every value finite and inside its [min, max].
 #![no_main]
 
+mod alloc_limit;
+
 use hydrobench_model::params::Params;
 use libfuzzer_sys::fuzz_target;
 

@@ -2,6 +2,8 @@
 //! repository's DBC. Invariants: no panic; accepted ranges are finite with min < max.
 #![no_main]
 
+mod alloc_limit;
+
 use hydrobench_acquire::decode::Decoder;
 use hydrobench_acquire::stand::StandConfig;
 use libfuzzer_sys::fuzz_target;

@@ -1,6 +1,8 @@
 //! A small valid recording built in code, shared by the MCAP targets.
 #![allow(dead_code)] // each target uses a part
 
+use std::cell::RefCell;
+use std::collections::HashSet;
 use std::io::Cursor;
 
 use hydrobench_acquire::decode::Decoder;
@@ -10,9 +12,11 @@ use hydrobench_acquire::recover::recover;
 use hydrobench_acquire::sink::{McapSink, SinkOptions};
 use hydrobench_acquire::stand::StandConfig;
 
-/// 120 frames on two interfaces, 1 ms apart (pressures, angle, an FD, a remote and an
+/// 48 frames on two interfaces, 1 ms apart (pressures, angle, an FD, a remote and an
 /// error frame, an unknown id), a drop report, chunks closed every 10 ms of frame
-/// time: about a dozen chunks, then the summary.
+/// time: five chunks, then the summary. (It had 120 frames and a dozen chunks: every
+/// record kind and the chunk-to-chunk path are the same with five, at 40 % of the
+/// bytes to scan, write and read back per execution.)
 pub fn recording() -> Vec<u8> {
     let stand = StandConfig::from_toml_str(hydrobench_acquire::STAND_TOML).expect("stand.toml");
     let decoder = Decoder::new(hydrobench_acquire::STAND_DBC, &stand).expect("stand.dbc");
@@ -31,7 +35,7 @@ pub fn recording() -> Vec<u8> {
     .expect("sink");
     sink.add_interface("can0").expect("can0");
     sink.add_interface("can1").expect("can1");
-    for k in 0..120u64 {
+    for k in 0..48u64 {
         let t = 1_700_000_000_000_000_000 + k * 1_000_000;
         let raw = (k * 331 % 40_000) as u16;
         let frame = match k % 6 {
@@ -63,11 +67,29 @@ pub fn recording() -> Vec<u8> {
             }
         };
         sink.write_frame(&frame).expect("frame");
-        if k == 60 {
+        if k == 24 {
             sink.write_drop(t, 0, 3, 3).expect("drop");
         }
     }
     sink.finish().expect("finish").into_inner()
+}
+
+/// Whether `rec`'s stand files are new to this process. `Recording::decoder` is a pure
+/// function of the two attachments, and parsing the DBC was 38 % of an mcap_mutate
+/// execution (perf, docs/fuzzing.md) although most inputs carry the same files: it runs
+/// once per distinct pair (the dbc_text and stand_toml targets fuzz the parsers
+/// themselves). The set is emptied when it reaches 256 pairs.
+fn first_time(rec: &Recording) -> bool {
+    thread_local! {
+        static SEEN: RefCell<HashSet<[Option<Vec<u8>>; 2]>> = RefCell::new(HashSet::new());
+    }
+    let key = ["stand.dbc", "stand.toml"].map(|n| rec.attachment(n).map(|a| a.data.clone()));
+    SEEN.with_borrow_mut(|seen| {
+        if seen.len() >= 256 {
+            seen.clear();
+        }
+        seen.insert(key)
+    })
 }
 
 /// The invariants every MCAP input must keep: reading never panics; when it reads,
@@ -77,7 +99,9 @@ pub fn recording() -> Vec<u8> {
 pub fn check(bytes: &[u8]) -> Option<Recording> {
     let rec = read_recording(bytes).ok();
     if let Some(r) = &rec {
-        let _ = r.decoder();
+        if first_time(r) {
+            let _ = r.decoder();
+        }
         assert!(r.frames.windows(2).all(|w| w[0].t_ns <= w[1].t_ns));
     }
     if let Ok((report, out)) = recover(bytes, Cursor::new(Vec::new())) {
