@@ -470,6 +470,17 @@ impl Recorder {
         }
     }
 
+    /// Room for the samples of the next `duration` seconds on the uniform grid (growing
+    /// 23 columns sample by sample costs a reallocation cascade per column).
+    fn reserve(&mut self, duration: f64) {
+        if self.times.is_none() && self.dt > 0.0 && duration.is_finite() {
+            let rows = (duration / self.dt).ceil() as usize + 1;
+            for column in &mut self.columns {
+                column.reserve(rows);
+            }
+        }
+    }
+
     /// Empty columns for about `rows` samples.
     fn empty_columns(rows: usize) -> Vec<Vec<f64>> {
         (0..trace::MODEL_COLUMNS.len())
@@ -513,6 +524,9 @@ impl Runner {
     ) -> Result<bool> {
         self.dynamics.valve = valve;
         let t_end = self.t + duration;
+        if event.is_none() {
+            self.rec.reserve(duration);
+        }
         let dynamics = &self.dynamics;
         let rec = &mut self.rec;
         let mut sink = |s: &Step<N, NE>| rec.take(dynamics, s);

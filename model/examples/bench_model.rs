@@ -1,0 +1,200 @@
+//! One contender of the benchmark's model workload (bench/workloads/model_solve.py): solves
+//! a case `--repeats` times in-process and writes the median time of one solve and the
+//! answers (peak pressure, final state, the trace's phi and p) as JSON.
+//!
+//! ```text
+//! cargo run -p hydrobench-model --release --example bench_model -- \
+//!     --case paper-lift --solver rosenbrock --rtol 1e-6 --repeats 50 --out lift.json
+//! ```
+//!
+//! Cases: `paper-lift` (the paper's calculated case, data/scenarios/paper-lift.toml, with the
+//! accumulator) and `bench-cycle` (the first cycle of data/scenarios/bench-series.toml:
+//! lower with the 560 kg load, lift, with the accumulator). Solvers: `rosenbrock --rtol R`
+//! (adaptive) or `paper --step H` (the paper's scheme at step H [s]). The timed work is
+//! [`run`]: integration plus the trace on the scenario's 2 ms output grid, as
+//! `hydrobench simulate` does it.
+
+use std::error::Error;
+use std::fmt::Write as _;
+use std::process::ExitCode;
+use std::time::Instant;
+
+use hydrobench_model::params::Params;
+use hydrobench_model::scenario::{Run, Scenario, SolverChoice, run};
+use hydrobench_model::trace::{OMEGA_RAD_S, P_ACCUMULATOR_MPA, P_PISTON_MPA, PHI_RAD};
+
+const USAGE: &str = "usage: bench_model --case paper-lift|bench-cycle \
+                     --solver rosenbrock|paper [--rtol R] [--step H] [--repeats N] --out FILE";
+
+struct Args {
+    case: String,
+    solver: SolverChoice,
+    repeats: usize,
+    out: std::path::PathBuf,
+}
+
+fn parse_args() -> Result<Args, String> {
+    let mut case = None;
+    let mut solver = None;
+    let mut rtol = 1e-6;
+    let mut step = None;
+    let mut repeats = 1usize;
+    let mut out = None;
+    let mut it = std::env::args().skip(1);
+    while let Some(flag) = it.next() {
+        let mut value = || it.next().ok_or(format!("{flag} needs a value\n{USAGE}"));
+        let number = |v: String| -> Result<f64, String> {
+            v.parse::<f64>()
+                .map_err(|e| format!("{flag}: '{v}' is not a number ({e})"))
+        };
+        match flag.as_str() {
+            "--case" => case = Some(value()?),
+            "--solver" => solver = Some(value()?),
+            "--rtol" => rtol = number(value()?)?,
+            "--step" => step = Some(number(value()?)?),
+            "--repeats" => {
+                let v = value()?;
+                repeats = v
+                    .parse()
+                    .map_err(|e| format!("--repeats: '{v}' is not a count ({e})"))?;
+            }
+            "--out" => out = Some(std::path::PathBuf::from(value()?)),
+            other => return Err(format!("unknown argument '{other}'\n{USAGE}")),
+        }
+    }
+    let solver = match solver.as_deref() {
+        Some("rosenbrock") => SolverChoice::Adaptive { rtol },
+        Some("paper") => SolverChoice::Paper {
+            h: step.ok_or("--solver paper needs --step")?,
+        },
+        Some(other) => return Err(format!("unknown solver '{other}'\n{USAGE}")),
+        None => return Err(format!("--solver is required\n{USAGE}")),
+    };
+    Ok(Args {
+        case: case.ok_or(format!("--case is required\n{USAGE}"))?,
+        solver,
+        repeats: repeats.max(1),
+        out: out.ok_or(format!("--out is required\n{USAGE}"))?,
+    })
+}
+
+/// The scenario of a case name.
+fn scenario(case: &str) -> Result<Scenario, Box<dyn Error>> {
+    match case {
+        "paper-lift" => Ok(Scenario::paper_lift()?),
+        "bench-cycle" => {
+            let mut s = Scenario::bench_series()?;
+            s.cycles = 1;
+            s.loads_kg.truncate(1);
+            Ok(s)
+        }
+        other => Err(format!("unknown case '{other}' (paper-lift, bench-cycle)").into()),
+    }
+}
+
+fn json_numbers(values: &[f64]) -> String {
+    let mut s = String::with_capacity(values.len() * 20);
+    s.push('[');
+    for (i, v) in values.iter().enumerate() {
+        if i > 0 {
+            s.push(',');
+        }
+        if v.is_finite() {
+            let _ = write!(s, "{v:e}");
+        } else {
+            s.push_str("null");
+        }
+    }
+    s.push(']');
+    s
+}
+
+fn column<'a>(r: &'a Run, name: &str) -> Result<&'a [f64], Box<dyn Error>> {
+    r.trace
+        .column(name)
+        .ok_or_else(|| format!("trace has no column {name}").into())
+}
+
+fn main() -> ExitCode {
+    match bench() {
+        Ok(()) => ExitCode::SUCCESS,
+        Err(e) => {
+            eprintln!("bench_model: {e}");
+            ExitCode::FAILURE
+        }
+    }
+}
+
+fn bench() -> Result<(), Box<dyn Error>> {
+    let args = parse_args()?;
+    let params = Params::lv184a10()?;
+    let scenario = scenario(&args.case)?;
+    let mut times = Vec::with_capacity(args.repeats);
+    let mut last = None;
+    for _ in 0..args.repeats {
+        let started = Instant::now();
+        let r = run(&params, &scenario, true, args.solver)?;
+        times.push(started.elapsed().as_secs_f64());
+        last = Some(r);
+    }
+    let r = last.ok_or("no run")?;
+    times.sort_by(f64::total_cmp);
+    let median = times[times.len() / 2];
+    let t = r.trace.t_s();
+    let phi = column(&r, PHI_RAD)?;
+    let p = column(&r, P_PISTON_MPA)?;
+    let pa = column(&r, P_ACCUMULATOR_MPA)?;
+    let omega = column(&r, OMEGA_RAD_S)?;
+    let n = t.len();
+    if n == 0 {
+        return Err("empty trace".into());
+    }
+    let (i_peak, peak) = p
+        .iter()
+        .copied()
+        .enumerate()
+        .fold((0, f64::NEG_INFINITY), |a, b| if b.1 > a.1 { b } else { a });
+    let (solver, setting) = match args.solver {
+        SolverChoice::Adaptive { rtol } => ("rosenbrock", format!("\"rtol\": {rtol:e}")),
+        SolverChoice::Paper { h } => ("paper", format!("\"step_s\": {h:e}")),
+    };
+    let s = &r.summary.stats;
+    let json = format!(
+        "{{\"case\": \"{case}\", \"solver\": \"{solver}\", {setting}, \"seconds\": {median:e}, \
+         \"repeats\": {repeats}, \"seconds_min\": {min:e}, \
+         \"peak_pressure_mpa\": {peak:e}, \"peak_time_s\": {tpeak:e}, \
+         \"peak_pressure_steps_mpa\": {peak_steps:e}, \
+         \"final\": {{\"t_s\": {tf:e}, \"phi_rad\": {phif:e}, \"omega_rad_s\": {omf:e}, \
+         \"p_mpa\": {pf:e}, \"pa_mpa\": {paf:e}}}, \
+         \"steps\": {steps}, \"rejected\": {rejected}, \"rhs_evals\": {evals}, \
+         \"jacobians\": {jac}, \"jacobian\": \"finite differences\", \
+         \"grid\": {{\"t_s\": {gt}, \"phi_rad\": {gphi}, \"p_mpa\": {gp}, \"pa_mpa\": {gpa}}}}}\n",
+        case = args.case,
+        repeats = args.repeats,
+        min = times[0],
+        tpeak = t[i_peak],
+        peak_steps = r.summary.peak_pressure_mpa,
+        tf = t[n - 1],
+        phif = phi[n - 1],
+        omf = omega[n - 1],
+        pf = p[n - 1],
+        paf = pa[n - 1],
+        steps = s.steps,
+        rejected = s.rejected,
+        evals = s.rhs_evals,
+        jac = s.jacobians,
+        gt = json_numbers(t),
+        gphi = json_numbers(phi),
+        gp = json_numbers(p),
+        gpa = json_numbers(pa),
+    );
+    std::fs::write(&args.out, json).map_err(|e| format!("writing {}: {e}", args.out.display()))?;
+    eprintln!(
+        "{} {solver}: median {:.3} ms over {} solves, peak {peak:.6} MPa, {} steps",
+        args.case,
+        median * 1e3,
+        args.repeats,
+        s.steps
+    );
+    Ok(())
+}
