@@ -1,4 +1,6 @@
-//! A 10 s lift (paper-lift, with accumulator) with the adaptive solver at rtol 1e-6.
+//! The two cases of benchmark workload 3 (bench/workloads/model_solve.py) with the adaptive
+//! solver at rtol 1e-6, with accumulator: a 10 s lift (paper-lift) and one 11.4 s bench cycle
+//! (the first cycle of bench-series: lower with 560 kg, lift).
 
 use criterion::{Criterion, criterion_group, criterion_main};
 use hydrobench_model::params::Params;
@@ -20,5 +22,23 @@ fn lift(c: &mut Criterion) {
     });
 }
 
-criterion_group!(benches, lift);
+fn bench_cycle(c: &mut Criterion) {
+    let params = Params::lv184a10().expect("default parameters");
+    let mut scenario = Scenario::bench_series().expect("bench-series");
+    scenario.cycles = 1;
+    scenario.loads_kg.truncate(1);
+    c.bench_function("bench_cycle_11s_adaptive_rtol1e-6", |b| {
+        b.iter(|| {
+            run(
+                &params,
+                &scenario,
+                true,
+                SolverChoice::Adaptive { rtol: 1e-6 },
+            )
+            .expect("runs")
+        })
+    });
+}
+
+criterion_group!(benches, lift, bench_cycle);
 criterion_main!(benches);
