@@ -130,14 +130,222 @@ fn op_name(op: u8) -> &'static str {
     }
 }
 
+/// Decompresses and checks chunks, reusing its zstd context from one chunk to the next (a
+/// fresh context per chunk cost 3 % of reading a one-hour recording).
+struct Unpacker {
+    zstd: zstd::zstd_safe::DCtx<'static>,
+}
+
+impl Unpacker {
+    fn new() -> Result<Unpacker> {
+        Ok(Unpacker {
+            zstd: zstd::zstd_safe::DCtx::try_create().ok_or_else(|| {
+                Error::Recording("cannot create a zstd decompression context".into())
+            })?,
+        })
+    }
+
+    /// The records of a chunk into `out` (cleared first): decompressed, CRC-checked.
+    fn unpack(
+        &mut self,
+        header: &mcap::records::ChunkHeader,
+        data: &[u8],
+        out: &mut Vec<u8>,
+    ) -> std::result::Result<(), String> {
+        match header.compression.as_str() {
+            "" => {
+                out.clear();
+                out.extend_from_slice(data);
+            }
+            "zstd" => unzstd(data, header.uncompressed_size, &mut self.zstd, out)?,
+            other => return Err(format!("compression \"{other}\" is not supported")),
+        }
+        if header.uncompressed_crc != 0 && crc32fast::hash(out) != header.uncompressed_crc {
+            return Err("CRC mismatch".to_owned());
+        }
+        Ok(())
+    }
+}
+
+/// A chunk unpacked ahead: its record's offset in the file, its records, why it could not
+/// be unpacked.
+type Unpacked = (usize, Vec<u8>, std::result::Result<(), String>);
+
+/// Files from this size on have their chunks unpacked on a second thread, ahead of the walk
+/// (decompression was a third of reading a one-hour recording); smaller ones are not worth
+/// a thread.
+const UNPACK_AHEAD_FROM_BYTES: usize = 8 << 20;
+
+/// Chunks to unpack ahead of the walk at most (about 150 kB each for the recorder's files).
+const UNPACK_AHEAD_CHUNKS: usize = 16;
+
+/// How the walk gets the records of a top-level chunk: unpacked here, or by the thread of
+/// [`unpack_ahead`] (falling back to here for a chunk that thread did not unpack).
+struct Chunks {
+    unpacker: Unpacker,
+    /// The buffer of the chunk unpacked here, reused.
+    data: Vec<u8>,
+    ahead: Option<Ahead>,
+}
+
+/// The receiving end of [`unpack_ahead`].
+struct Ahead {
+    unpacked: std::sync::mpsc::Receiver<Unpacked>,
+    /// Buffers walked, handed back for reuse.
+    spare: std::sync::mpsc::Sender<Vec<u8>>,
+    /// A chunk received for a later offset than the walk asked for.
+    pending: Option<Unpacked>,
+}
+
+impl Chunks {
+    /// Unpacks the chunk whose record starts at byte `at` and calls `walk` on its records.
+    fn with_chunk<T>(
+        &mut self,
+        at: usize,
+        header: &mcap::records::ChunkHeader,
+        data: &[u8],
+        walk: impl FnOnce(&[u8]) -> T,
+    ) -> std::result::Result<T, String> {
+        if let Some(ahead) = &mut self.ahead
+            && let Some((_, buf, unpacked)) = ahead.take(at)
+        {
+            let walked = unpacked.map(|()| walk(&buf));
+            // The thread may have finished: then the buffer is simply freed.
+            let _ = ahead.spare.send(buf);
+            return walked;
+        }
+        // Taken out for the walk over it, put back for the next chunk.
+        let mut buf = std::mem::take(&mut self.data);
+        let walked = self
+            .unpacker
+            .unpack(header, data, &mut buf)
+            .map(|()| walk(&buf));
+        self.data = buf;
+        walked
+    }
+}
+
+impl Ahead {
+    /// The chunk at byte `at`, if the thread unpacked it.
+    fn take(&mut self, at: usize) -> Option<Unpacked> {
+        loop {
+            let next = match self.pending.take() {
+                Some(p) => p,
+                None => self.unpacked.recv().ok()?,
+            };
+            match next.0.cmp(&at) {
+                std::cmp::Ordering::Equal => return Some(next),
+                std::cmp::Ordering::Greater => {
+                    self.pending = Some(next);
+                    return None;
+                }
+                std::cmp::Ordering::Less => {
+                    let _ = self.spare.send(next.1);
+                }
+            }
+        }
+    }
+}
+
+/// Runs on its own thread: unpacks the top-level chunks of `buf` (the file after the magic,
+/// starting at byte `base`) in file order and sends them, at most [`UNPACK_AHEAD_CHUNKS`]
+/// ahead of the walk. It stops at the first record it cannot frame or parse (the walk
+/// reports it), at the data end record, or when the walk has hung up.
+fn unpack_ahead(
+    buf: &[u8],
+    base: usize,
+    out: std::sync::mpsc::SyncSender<Unpacked>,
+    spare: std::sync::mpsc::Receiver<Vec<u8>>,
+) {
+    let Ok(mut unpacker) = Unpacker::new() else {
+        return;
+    };
+    let mut pos = 0usize;
+    while let Some(head) = buf.get(pos..pos + 9) {
+        let op = head[0];
+        let len = u64::from_le_bytes([
+            head[1], head[2], head[3], head[4], head[5], head[6], head[7], head[8],
+        ]);
+        let Some(body) = usize::try_from(len)
+            .ok()
+            .and_then(|len| buf.get(pos + 9..(pos + 9).checked_add(len)?))
+        else {
+            return;
+        };
+        let at = base + pos;
+        pos += 9 + body.len();
+        match op {
+            0x0F => return,
+            0x06 => {
+                if fields_fit(op, body).is_none() {
+                    return;
+                }
+                let Ok(Record::Chunk { header, data }) = mcap::parse_record(op, body) else {
+                    return;
+                };
+                let mut records = spare.try_recv().unwrap_or_default();
+                let unpacked = unpacker.unpack(&header, &data, &mut records);
+                if out.send((at, records, unpacked)).is_err() {
+                    return;
+                }
+            }
+            _ => {}
+        }
+    }
+}
+
+/// Size of a message record's header: channel id u16, sequence u32, log and publish time u64.
+const MESSAGE_HEADER_LEN: usize = 22;
+
+/// A message record's header and data, parsed here rather than by `mcap::parse_record`: half
+/// the records of a recording are messages, and the crate's generic parser was 10 % of
+/// reading one. Same rule as the crate: the body holds at least the header.
+fn parse_message(body: &[u8]) -> Option<(mcap::records::MessageHeader, &[u8])> {
+    let (head, data) = body.split_at_checked(MESSAGE_HEADER_LEN)?;
+    let u64_at = |i: usize| {
+        u64::from_le_bytes([
+            head[i],
+            head[i + 1],
+            head[i + 2],
+            head[i + 3],
+            head[i + 4],
+            head[i + 5],
+            head[i + 6],
+            head[i + 7],
+        ])
+    };
+    let header = mcap::records::MessageHeader {
+        channel_id: u16::from_le_bytes([head[0], head[1]]),
+        sequence: u32::from_le_bytes([head[2], head[3], head[4], head[5]]),
+        log_time: u64_at(6),
+        publish_time: u64_at(14),
+    };
+    Some((header, data))
+}
+
+/// True when a message index record parses (channel id u16, then a u32 byte length and
+/// 16-byte entries read while fewer than that many bytes were consumed, as the mcap crate
+/// reads it). The scan does not use message indexes, so it checks them without building
+/// their entries (one per message: a vector of 16 M entries for a one-hour recording).
+fn message_index_fits(body: &[u8]) -> bool {
+    let Some(n) = body.get(2..6) else {
+        return false;
+    };
+    let byte_len = u64::from(u32::from_le_bytes([n[0], n[1], n[2], n[3]]));
+    byte_len.div_ceil(16) * 16 <= (body.len() - 6) as u64
+}
+
 /// Walks the records in `buf` (no magic), calling `f`; returns the damage found.
+/// `unpack` unpacks the chunks (`None` inside a chunk, where no chunk may be).
 fn walk<'a>(
     buf: &'a [u8],
     base: usize,
-    in_chunk: bool,
+    unpack: Option<&mut Chunks>,
     f: &mut dyn FnMut(Item<'_>) -> Result<()>,
     chunks: &mut u64,
 ) -> Result<(usize, Option<String>, bool)> {
+    let in_chunk = unpack.is_none();
+    let mut unpack = unpack;
     let mut pos = 0usize;
     while pos < buf.len() {
         let at = base + pos;
@@ -174,6 +382,31 @@ fn walk<'a>(
         if op == 0x0F {
             return Ok((pos, None, true));
         }
+        if op == 0x05 {
+            let Some((header, data)) = parse_message(body) else {
+                return Ok((
+                    pos,
+                    Some(format!(
+                        "message record at byte {at} is corrupt: {len} bytes, shorter than the {MESSAGE_HEADER_LEN}-byte message header"
+                    )),
+                    false,
+                ));
+            };
+            f(Item::Message { header, data })?;
+            continue;
+        }
+        if op == 0x07 {
+            if !message_index_fits(body) {
+                return Ok((
+                    pos,
+                    Some(format!(
+                        "message index record at byte {at} is corrupt: its entries exceed its {len} bytes"
+                    )),
+                    false,
+                ));
+            }
+            continue;
+        }
         if fields_fit(op, body).is_none() {
             return Ok((
                 pos,
@@ -207,10 +440,6 @@ fn walk<'a>(
                 })?;
             }
             Record::Channel(c) => f(Item::Channel(&c))?,
-            Record::Message { header, data } => f(Item::Message {
-                header,
-                data: &data,
-            })?,
             Record::Attachment { header, data, .. } => f(Item::Attachment {
                 log_time: header.log_time,
                 create_time: header.create_time,
@@ -220,23 +449,14 @@ fn walk<'a>(
             })?,
             Record::Metadata(m) => f(Item::Metadata(&m))?,
             Record::Chunk { header, data } if !in_chunk => {
-                let inner = match header.compression.as_str() {
-                    "" => Ok(data.into_owned()),
-                    "zstd" => unzstd(&data, header.uncompressed_size),
-                    other => Err(format!("compression \"{other}\" is not supported")),
+                let Some(unpack) = unpack.as_deref_mut() else {
+                    continue;
                 };
-                let inner = match inner {
-                    Ok(b)
-                        if header.uncompressed_crc != 0
-                            && crc32fast::hash(&b) != header.uncompressed_crc =>
-                    {
-                        Err("CRC mismatch".to_owned())
-                    }
-                    other => other,
-                };
-                match inner {
-                    Ok(b) => {
-                        let (_, damage, _) = walk(&b, 0, true, f, chunks)?;
+                let walked =
+                    unpack.with_chunk(at, &header, &data, |inner| walk(inner, 0, None, f, chunks));
+                match walked {
+                    Ok(walked) => {
+                        let (_, damage, _) = walked?;
                         if let Some(d) = damage {
                             return Ok((pos, Some(format!("chunk at byte {at}: {d}")), false));
                         }
@@ -398,13 +618,21 @@ fn summary_fits(bytes: &[u8]) -> bool {
     pos == footer_at
 }
 
-/// Decompresses a zstd chunk that claims `size` bytes. Memory grows with the data
-/// actually decompressed, so a corrupt size field cannot demand a huge allocation.
-fn unzstd(data: &[u8], size: u64) -> std::result::Result<Vec<u8>, String> {
+/// Decompresses a zstd chunk that claims `size` bytes into `out` (cleared first) with the
+/// context `zstd`. Memory grows with the data actually decompressed, so a corrupt size
+/// field cannot demand a huge allocation.
+fn unzstd(
+    data: &[u8],
+    size: u64,
+    zstd: &mut zstd::zstd_safe::DCtx<'static>,
+    out: &mut Vec<u8>,
+) -> std::result::Result<(), String> {
     use std::io::Read;
-    let mut out = Vec::with_capacity(usize::try_from(size.min(16 << 20)).unwrap_or(0));
-    zstd::stream::read::Decoder::new(data)
-        .and_then(|d| d.take(size).read_to_end(&mut out))
+    out.clear();
+    out.reserve(usize::try_from(size.min(16 << 20)).unwrap_or(0));
+    zstd::stream::read::Decoder::with_context(data, zstd)
+        .take(size)
+        .read_to_end(out)
         .map_err(|e| e.to_string())?;
     if out.len() as u64 != size {
         return Err(format!(
@@ -412,12 +640,21 @@ fn unzstd(data: &[u8], size: u64) -> std::result::Result<Vec<u8>, String> {
             out.len()
         ));
     }
-    Ok(out)
+    Ok(())
 }
 
 /// Scans an MCAP file's data section; returns the damage (None when intact).
 pub(crate) fn scan(
     bytes: &[u8],
+    f: &mut dyn FnMut(Item<'_>) -> Result<()>,
+) -> Result<Option<String>> {
+    scan_with(bytes, bytes.len() >= UNPACK_AHEAD_FROM_BYTES, f)
+}
+
+/// [`scan`], with the chunks unpacked on a second thread when `ahead` is true.
+fn scan_with(
+    bytes: &[u8],
+    ahead: bool,
     f: &mut dyn FnMut(Item<'_>) -> Result<()>,
 ) -> Result<Option<String>> {
     let magic = mcap::MAGIC;
@@ -440,8 +677,29 @@ pub(crate) fn scan(
             magic
         )));
     }
+    let data = &bytes[magic.len()..];
     let mut chunks = 0;
-    let (_, damage, data_end) = walk(&bytes[magic.len()..], magic.len(), false, f, &mut chunks)?;
+    let mut unpack = Chunks {
+        unpacker: Unpacker::new()?,
+        data: Vec::new(),
+        ahead: None,
+    };
+    let (_, damage, data_end) = std::thread::scope(|threads| {
+        if ahead {
+            let (out, unpacked) = std::sync::mpsc::sync_channel(UNPACK_AHEAD_CHUNKS);
+            let (spare, spares) = std::sync::mpsc::channel();
+            threads.spawn(move || unpack_ahead(data, magic.len(), out, spares));
+            unpack.ahead = Some(Ahead {
+                unpacked,
+                spare,
+                pending: None,
+            });
+        }
+        let walked = walk(data, magic.len(), Some(&mut unpack), f, &mut chunks);
+        // Hang up, so that the thread stops even when the walk stopped early.
+        unpack.ahead = None;
+        walked
+    })?;
     if damage.is_some() {
         return Ok(damage);
     }
@@ -457,13 +715,19 @@ impl Recording {
     /// Reads a recording from a file (see [`read_recording`]).
     pub fn open(path: impl AsRef<Path>) -> Result<Recording> {
         let path = path.as_ref();
-        let bytes = std::fs::read(path).map_err(|e| {
-            std::io::Error::new(e.kind(), format!("reading {}: {e}", path.display()))
-        })?;
-        read_recording(&bytes).map_err(|e| match e {
-            Error::Recording(m) => Error::Recording(format!("{}: {m}", path.display())),
-            e => e,
-        })
+        let bytes = read_file(path)?;
+        read_recording(&bytes).map_err(|e| with_path(e, path))
+    }
+
+    /// Reads a recording from a file, handing its frames to `on_frame` instead of keeping
+    /// them (see [`read_recording_with`]).
+    pub fn open_with(
+        path: impl AsRef<Path>,
+        on_frame: &mut dyn FnMut(&Recording, &Frame),
+    ) -> Result<Recording> {
+        let path = path.as_ref();
+        let bytes = read_file(path)?;
+        read_recording_with(&bytes, on_frame).map_err(|e| with_path(e, path))
     }
 
     /// The attachment called `name`.
@@ -485,8 +749,45 @@ impl Recording {
     }
 }
 
+fn read_file(path: &Path) -> Result<Vec<u8>> {
+    Ok(std::fs::read(path)
+        .map_err(|e| std::io::Error::new(e.kind(), format!("reading {}: {e}", path.display())))?)
+}
+
+fn with_path(e: Error, path: &Path) -> Error {
+    match e {
+        Error::Recording(m) => Error::Recording(format!("{}: {m}", path.display())),
+        e => e,
+    }
+}
+
 /// Reads a recording written by this crate from memory.
 pub fn read_recording(bytes: &[u8]) -> Result<Recording> {
+    let mut frames = Vec::new();
+    let mut rec = read_recording_with(bytes, &mut |_, frame| frames.push(*frame))?;
+    frames.sort_by_key(|f| f.t_ns);
+    rec.frames = frames;
+    Ok(rec)
+}
+
+/// Reads a recording like [`read_recording`], but hands every raw frame to `on_frame`, in
+/// file order, instead of keeping it: the returned [`Recording::frames`] is empty. With each
+/// frame comes the recording as read so far (the attachments and metadata before that
+/// frame; the recorder writes them first). One pass over a long recording without holding
+/// its frames (88 bytes each, 700 MB for an hour of the stand) in memory.
+pub fn read_recording_with(
+    bytes: &[u8],
+    on_frame: &mut dyn FnMut(&Recording, &Frame),
+) -> Result<Recording> {
+    read(bytes, bytes.len() >= UNPACK_AHEAD_FROM_BYTES, on_frame)
+}
+
+/// [`read_recording_with`], the chunks unpacked on a second thread when `ahead` is true.
+fn read(
+    bytes: &[u8],
+    ahead: bool,
+    on_frame: &mut dyn FnMut(&Recording, &Frame),
+) -> Result<Recording> {
     struct Chan {
         topic: String,
         encoding: String,
@@ -498,7 +799,7 @@ pub fn read_recording(bytes: &[u8]) -> Result<Recording> {
     let mut schemas: BTreeMap<u16, String> = BTreeMap::new();
     let mut chans: BTreeMap<u16, Chan> = BTreeMap::new();
     let mut bad = None;
-    let mut damage = scan(bytes, &mut |item| {
+    let mut damage = scan_with(bytes, ahead, &mut |item| {
         match item {
             Item::Schema { id, name, .. } => {
                 schemas.insert(id, name.to_owned());
@@ -551,7 +852,7 @@ pub fn read_recording(bytes: &[u8]) -> Result<Recording> {
                 ch.messages += 1;
                 if let Some(iface) = ch.iface {
                     match decode_raw(header.log_time, iface, data) {
-                        Some(frame) => rec.frames.push(frame),
+                        Some(frame) => on_frame(&rec, &frame),
                         None => {
                             bad.get_or_insert_with(|| {
                                 format!(
@@ -600,7 +901,6 @@ pub fn read_recording(bytes: &[u8]) -> Result<Recording> {
         (Some(d), Some(b)) => Some(format!("{d}; {b}")),
         (d, b) => d.or(b),
     };
-    rec.frames.sort_by_key(|f| f.t_ns);
     rec.events.sort_by_key(|e| e.t_ns);
     rec.channels = chans
         .into_iter()
@@ -628,5 +928,116 @@ fn parse_event(t_ns: u64, data: &[u8]) -> Option<Event> {
             },
         }),
         _ => None,
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use std::io::Cursor;
+
+    use super::*;
+    use crate::sink::{McapSink, SinkOptions};
+
+    /// 2000 PressuresBoom frames 1 ms apart, chunks closed every 20 ms of frame time
+    /// (100 chunks).
+    fn recording() -> Result<Vec<u8>> {
+        let stand = StandConfig::from_toml_str(crate::STAND_TOML)?;
+        let decoder = Decoder::new(crate::STAND_DBC, &stand)?;
+        let opts = SinkOptions {
+            flush_ns: 20_000_000,
+            ..SinkOptions::default()
+        };
+        let mut sink = McapSink::new(
+            Cursor::new(Vec::new()),
+            decoder,
+            crate::STAND_DBC,
+            crate::STAND_TOML,
+            &Default::default(),
+            opts,
+        )?;
+        sink.add_interface("can0")?;
+        for k in 0..2000u64 {
+            let raw = (k * 37 % 40_000) as u16;
+            sink.write_frame(&Frame::data(
+                1_000_000_000 + k * 1_000_000,
+                0,
+                0x101,
+                &[raw as u8, (raw >> 8) as u8, 0, 0, 0, 0, 0, 0],
+            ))?;
+        }
+        Ok(sink.finish()?.into_inner())
+    }
+
+    fn read_both(bytes: &[u8]) -> (Result<Recording>, Result<Recording>) {
+        let with = |ahead| {
+            let mut frames = Vec::new();
+            read(bytes, ahead, &mut |_, f| frames.push(*f)).map(|mut r| {
+                r.frames = frames;
+                r
+            })
+        };
+        (with(true), with(false))
+    }
+
+    /// The chunks unpacked on the second thread read exactly as those unpacked in line:
+    /// intact, cut anywhere, with a flipped byte.
+    #[test]
+    fn chunks_unpacked_ahead_read_as_unpacked_in_line() -> Result<()> {
+        let bytes = recording()?;
+        let (ahead, in_line) = read_both(&bytes);
+        let ahead = ahead?;
+        assert_eq!(ahead.frames.len(), 2000);
+        assert_eq!(ahead.damage, None);
+        assert_eq!(Some(&ahead), in_line.as_ref().ok());
+        for cut in (0..bytes.len()).step_by(331) {
+            let (a, b) = read_both(&bytes[..cut]);
+            assert_eq!(format!("{a:?}"), format!("{b:?}"), "cut at byte {cut}");
+        }
+        for at in (0..bytes.len()).step_by(509) {
+            let mut bad = bytes.clone();
+            bad[at] ^= 0x5A;
+            let (a, b) = read_both(&bad);
+            assert_eq!(format!("{a:?}"), format!("{b:?}"), "byte {at} flipped");
+        }
+        Ok(())
+    }
+
+    /// Hand-made message records: the header is 22 bytes, the rest is the data; a shorter
+    /// body is corrupt (as the mcap crate reads it).
+    #[test]
+    fn message_header_is_parsed_by_hand_as_the_mcap_crate_does() {
+        let mut body = vec![7, 0, 1, 0, 0, 0];
+        body.extend_from_slice(&5u64.to_le_bytes());
+        body.extend_from_slice(&6u64.to_le_bytes());
+        body.extend_from_slice(b"xyz");
+        let (h, data) = parse_message(&body).expect("22-byte header");
+        let Ok(Record::Message { header, data: d }) = mcap::parse_record(0x05, &body) else {
+            panic!("the mcap crate reads it");
+        };
+        assert_eq!((h, data), (header, &d[..]));
+        assert_eq!(
+            (h.channel_id, h.sequence, h.log_time, h.publish_time),
+            (7, 1, 5, 6)
+        );
+        assert!(parse_message(&body[..21]).is_none());
+        assert!(mcap::parse_record(0x05, &body[..21]).is_err());
+    }
+
+    /// Message index bodies that the mcap crate accepts are those `message_index_fits`
+    /// accepts: byte lengths 0..=40 over bodies of 6..=46 bytes.
+    #[test]
+    fn message_index_check_agrees_with_the_mcap_crate() {
+        for byte_len in 0u32..=40 {
+            for body_len in 6usize..=46 {
+                let mut body = vec![0u8; body_len];
+                body[2..6].copy_from_slice(&byte_len.to_le_bytes());
+                assert_eq!(
+                    message_index_fits(&body),
+                    mcap::parse_record(0x07, &body).is_ok(),
+                    "byte length {byte_len}, body {body_len} bytes"
+                );
+            }
+        }
+        assert!(!message_index_fits(&[0, 0, 1]));
     }
 }
