@@ -20,8 +20,10 @@
 use std::collections::BTreeMap;
 use std::path::{Path, PathBuf};
 
-use hydrobench_acquire::decode::SampleStatus;
+use hydrobench_acquire::decode::{Decoder, SampleStatus};
+use hydrobench_acquire::frame::Frame;
 use hydrobench_acquire::reader::Recording;
+use hydrobench_acquire::stand::Role;
 use hydrobench_model::trace::{P_PISTON_MPA, ROLE_COLUMNS, Trace};
 use serde::Serialize;
 
@@ -78,10 +80,45 @@ pub struct LoadedRun {
 }
 
 /// Reads an MCAP file into a trace (see the module docs).
+///
+/// The frames are decoded while the file is read, not kept: memory holds the file and the
+/// samples of the role columns, not 88 bytes per frame.
 pub fn load_recording(path: &Path, opts: &LoadOptions) -> Result<LoadedRun> {
-    let rec =
-        Recording::open(path).map_err(|e| Error::Acquire(format!("{}: {e}", path.display())))?;
-    let mut run = recording_to_trace(&rec, opts)?;
+    let mut columns = Columns::default();
+    let mut decoder: Option<std::result::Result<Decoder, String>> = None;
+    // Frames read before both stand files were (none in the recorder's files, which attach
+    // them first): decoded once the decoder exists.
+    let mut early: Vec<Frame> = Vec::new();
+    let rec = Recording::open_with(path, &mut |rec, frame| {
+        if decoder.is_none()
+            && ["stand.dbc", "stand.toml"]
+                .iter()
+                .all(|n| rec.attachment(n).is_some())
+        {
+            decoder = Some(rec.decoder().map_err(|e| e.to_string()));
+        }
+        match &decoder {
+            Some(Ok(d)) => {
+                for f in early.drain(..) {
+                    columns.push(d, &f);
+                }
+                columns.push(d, frame);
+            }
+            // The error is returned once the file is read.
+            Some(Err(_)) => {}
+            None => early.push(*frame),
+        }
+    })
+    .map_err(|e| Error::Acquire(format!("{}: {e}", path.display())))?;
+    let decoder = match decoder {
+        Some(d) => d,
+        None => rec.decoder().map_err(|e| e.to_string()),
+    }
+    .map_err(Error::Acquire)?;
+    for f in &early {
+        columns.push(&decoder, f);
+    }
+    let mut run = columns.into_run(&rec, opts)?;
     run.path = path.to_owned();
     Ok(run)
 }
@@ -89,94 +126,154 @@ pub fn load_recording(path: &Path, opts: &LoadOptions) -> Result<LoadedRun> {
 /// The trace of a recording already read (see the module docs).
 pub fn recording_to_trace(rec: &Recording, opts: &LoadOptions) -> Result<LoadedRun> {
     let decoder = rec.decoder().map_err(|e| Error::Acquire(e.to_string()))?;
-    // Per column: (t_ns, value, valid).
-    let mut samples: BTreeMap<&'static str, Vec<(u64, f64, bool)>> = BTreeMap::new();
-    let mut flagged: BTreeMap<String, Flagged> = BTreeMap::new();
-    let mut unknown = 0u64;
+    let mut columns = Columns::default();
     for frame in &rec.frames {
+        columns.push(&decoder, frame);
+    }
+    columns.into_run(rec, opts)
+}
+
+/// The samples of each role column ([`ROLE_COLUMNS`] order) as the frames are decoded.
+#[derive(Default)]
+struct Columns {
+    /// Per column: (t_ns, value), NaN for a flagged sample; in frame order.
+    samples: [Vec<(u64, f64)>; ROLE_COLUMNS.len()],
+    /// Valid samples per column.
+    valid: [u64; ROLE_COLUMNS.len()],
+    /// Flagged samples per column.
+    flagged: [Flagged; ROLE_COLUMNS.len()],
+    /// Frames seen, and those whose id the DBC does not know.
+    frames: u64,
+    unknown: u64,
+    /// The earliest frame time.
+    first_ns: Option<u64>,
+}
+
+/// The index of a role's column in [`ROLE_COLUMNS`] (checked by `every_role_has_its_slot`).
+fn slot(role: Role) -> usize {
+    match role {
+        Role::Phi => 0,
+        Role::PPiston => 1,
+        Role::PRod => 2,
+        Role::PAccumulator => 3,
+        Role::PPump => 4,
+        Role::Valve => 5,
+        Role::TOil => 6,
+    }
+}
+
+impl Columns {
+    fn push(&mut self, decoder: &Decoder, frame: &Frame) {
+        self.frames += 1;
+        self.first_ns = Some(self.first_ns.map_or(frame.t_ns, |t| t.min(frame.t_ns)));
         let known = decoder.decode(frame, &mut |s| {
             let Some(role) = s.role else { return };
-            let col = role.column();
-            let valid = s.status == SampleStatus::Valid;
-            if !valid {
-                let f = flagged.entry(col.to_owned()).or_default();
-                match s.status {
-                    SampleStatus::Error => f.error += 1,
-                    SampleStatus::NotAvailable => f.not_available += 1,
-                    SampleStatus::OutOfRange => f.out_of_range += 1,
-                    SampleStatus::Valid => {}
+            let col = slot(role);
+            let value = match s.status {
+                SampleStatus::Valid => {
+                    self.valid[col] += 1;
+                    s.value
                 }
-            }
-            samples
-                .entry(col)
-                .or_default()
-                .push((s.t_ns, s.value, valid));
+                SampleStatus::Error => {
+                    self.flagged[col].error += 1;
+                    f64::NAN
+                }
+                SampleStatus::NotAvailable => {
+                    self.flagged[col].not_available += 1;
+                    f64::NAN
+                }
+                SampleStatus::OutOfRange => {
+                    self.flagged[col].out_of_range += 1;
+                    f64::NAN
+                }
+            };
+            self.samples[col].push((s.t_ns, value));
         });
         if known.is_none() {
-            unknown += 1;
+            self.unknown += 1;
         }
     }
-    let metadata = rec.metadata.get("run").cloned().unwrap_or_default();
-    let base_col = if samples.contains_key(P_PISTON_MPA) {
-        P_PISTON_MPA
-    } else {
-        samples
-            .iter()
-            .max_by_key(|(_, v)| v.len())
-            .map(|(c, _)| *c)
-            .ok_or_else(|| Error::Undefined {
-                statistic: "trace of a recording",
-                reason: format!(
-                    "no frame carries a stand role ({} frames, {unknown} unknown ids)",
-                    rec.frames.len()
-                ),
-            })?
-    };
-    let base = &samples[base_col];
-    let t0 = metadata
-        .get("start_ns")
-        .and_then(|s| s.parse::<u64>().ok())
-        .or_else(|| rec.frames.first().map(|f| f.t_ns))
-        .unwrap_or(0);
-    let t_s: Vec<f64> = base
-        .iter()
-        .map(|(t, _, _)| (*t as f64 - t0 as f64) / 1e9)
-        .collect();
-    let mut trace = Trace::new(t_s);
-    let stale_ns = (opts.stale_s * 1e9) as u64;
-    let mut valid = BTreeMap::new();
-    for col in ROLE_COLUMNS {
-        let Some(s) = samples.get(col) else { continue };
-        valid.insert(col.to_owned(), s.iter().filter(|x| x.2).count() as u64);
-        let values = if col == base_col {
-            s.iter()
-                .map(|&(_, v, ok)| if ok { v } else { f64::NAN })
-                .collect()
+
+    fn into_run(self, rec: &Recording, opts: &LoadOptions) -> Result<LoadedRun> {
+        let unknown = self.unknown;
+        let mut samples: BTreeMap<&'static str, Vec<(u64, f64)>> = BTreeMap::new();
+        let mut flagged = BTreeMap::new();
+        let mut valid = BTreeMap::new();
+        for (k, mut s) in self.samples.into_iter().enumerate() {
+            if s.is_empty() {
+                continue;
+            }
+            let col = ROLE_COLUMNS[k];
+            // Log-time order, ties in file order (a stable sort of each column is the same
+            // as sorting the frames first).
+            if !s.is_sorted_by_key(|x| x.0) {
+                s.sort_by_key(|x| x.0);
+            }
+            samples.insert(col, s);
+            valid.insert(col.to_owned(), self.valid[k]);
+            if self.flagged[k].total() > 0 {
+                flagged.insert(col.to_owned(), self.flagged[k]);
+            }
+        }
+        let metadata = rec.metadata.get("run").cloned().unwrap_or_default();
+        let base_col = if samples.contains_key(P_PISTON_MPA) {
+            P_PISTON_MPA
         } else {
-            let mut j = 0usize;
-            base.iter()
-                .map(|&(t, _, _)| {
-                    while j + 1 < s.len() && s[j + 1].0 <= t {
-                        j += 1;
-                    }
-                    match s.get(j) {
-                        Some(&(ts, v, true)) if ts <= t && t - ts <= stale_ns => v,
-                        _ => f64::NAN,
-                    }
-                })
-                .collect()
+            samples
+                .iter()
+                .max_by_key(|(_, v)| v.len())
+                .map(|(c, _)| *c)
+                .ok_or_else(|| Error::Undefined {
+                    statistic: "trace of a recording",
+                    reason: format!(
+                        "no frame carries a stand role ({} frames, {unknown} unknown ids)",
+                        self.frames
+                    ),
+                })?
         };
-        trace.set_column(col, values);
+        let base = &samples[base_col];
+        let t0 = metadata
+            .get("start_ns")
+            .and_then(|s| s.parse::<u64>().ok())
+            .or(self.first_ns)
+            .unwrap_or(0);
+        let t_s: Vec<f64> = base
+            .iter()
+            .map(|(t, _)| (*t as f64 - t0 as f64) / 1e9)
+            .collect();
+        let mut trace = Trace::new(t_s);
+        let stale_ns = (opts.stale_s * 1e9) as u64;
+        for col in ROLE_COLUMNS {
+            let Some(s) = samples.get(col) else { continue };
+            let values = if col == base_col {
+                s.iter().map(|&(_, v)| v).collect()
+            } else {
+                let mut j = 0usize;
+                base.iter()
+                    .map(|&(t, _)| {
+                        while j + 1 < s.len() && s[j + 1].0 <= t {
+                            j += 1;
+                        }
+                        match s.get(j) {
+                            // A flagged sample is NaN: never bridged by an older value.
+                            Some(&(ts, v)) if ts <= t && t - ts <= stale_ns => v,
+                            _ => f64::NAN,
+                        }
+                    })
+                    .collect()
+            };
+            trace.set_column(col, values);
+        }
+        Ok(LoadedRun {
+            path: PathBuf::new(),
+            trace,
+            metadata,
+            flagged,
+            valid,
+            unknown_frames: unknown,
+            damage: rec.damage.clone(),
+        })
     }
-    Ok(LoadedRun {
-        path: PathBuf::new(),
-        trace,
-        metadata,
-        flagged,
-        valid,
-        unknown_frames: unknown,
-        damage: rec.damage.clone(),
-    })
 }
 
 /// The MCAP files named by `paths`: files as given, folders expanded to their `*.mcap`
@@ -199,4 +296,16 @@ pub fn expand_paths(paths: &[PathBuf]) -> Result<Vec<PathBuf>> {
         }
     }
     Ok(out)
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn every_role_has_its_slot() {
+        for role in Role::ALL {
+            assert_eq!(ROLE_COLUMNS[slot(role)], role.column(), "{role:?}");
+        }
+    }
 }
