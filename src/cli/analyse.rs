@@ -22,6 +22,9 @@ pub struct Args {
     /// Print the whole analysis as JSON.
     #[arg(long)]
     pub json: bool,
+    /// Write the whole analysis as JSON to this file (the text report still prints).
+    #[arg(long, value_name = "FILE")]
+    pub json_out: Option<PathBuf>,
     /// Write the per-cycle table as CSV.
     #[arg(long)]
     pub csv: Option<PathBuf>,
@@ -103,6 +106,10 @@ pub fn run(args: Args) -> anyhow::Result<ExitCode> {
     let mut frame = cycle_frame(&a)?;
     for path in [&args.csv, &args.parquet].into_iter().flatten() {
         write_table(path, &mut frame).with_context(|| format!("writing {}", path.display()))?;
+    }
+    if let Some(path) = &args.json_out {
+        let text = serde_json::to_string_pretty(&a)?;
+        std::fs::write(path, text).with_context(|| format!("writing {}", path.display()))?;
     }
     if args.json {
         println!("{}", serde_json::to_string_pretty(&a)?);
