@@ -320,9 +320,13 @@ impl<const N: usize> Rosenbrock<N> {
         // The linearisation at (t, y): kept when a step is rejected (same point, new h).
         let mut lin_at_t: Option<Linearisation<N, Q>> = None;
         let result = loop {
-            if t >= t_end {
+            // Steps at h_max add up with rounding: six steps of 0.05 s end at 0.3, 6 * 0.05 is
+            // 0.30000000000000004. A remainder below the step-size floor is no interval left
+            // (the state would move by |f| * 5.6e-17); stepping over it would fail as an
+            // underflow.
+            if t >= t_end || t_end - t < 1e-14 * t.abs().max(1.0) {
                 break Ok(Outcome {
-                    t,
+                    t: t.max(t_end),
                     y,
                     z,
                     event: false,
@@ -911,6 +915,41 @@ mod tests {
         let order = (e1 / e2).log2();
         println!("Rosenbrock observed order {order:.3} (errors {e1:e}, {e2:e})");
         assert!((order - 4.0).abs() < 0.3, "order {order}");
+    }
+
+    #[test]
+    fn steps_that_end_a_rounding_error_short_of_the_interval_finish_it() {
+        // No error control (huge tolerance): every step is h_max = 0.05. Six of them end at
+        // 0.3, the interval at 6 * 0.05 = 0.30000000000000004; the 5.6e-17 s left used to be
+        // reported as a step size underflow.
+        let sys = Test { lambda: -1.0 };
+        let s = Rosenbrock {
+            rtol: 1e9,
+            atol: [1e9; 2],
+            h_max: 0.05,
+            max_steps: 100,
+            scale: [1.0; 2],
+        };
+        let t_end = 6.0 * 0.05;
+        assert!(t_end > 0.3, "the rounding this test needs");
+        let mut st = SolverStats::default();
+        let out = s
+            .integrate(
+                &sys,
+                0.0,
+                [1.0, 1.0],
+                [0.0],
+                t_end,
+                0.05,
+                None,
+                &mut st,
+                &mut |_| {},
+            )
+            .expect("finishes the interval");
+        assert_eq!(out.t, t_end);
+        assert_eq!(st.steps, 6);
+        // 4th order at h = 0.05: e^-0.3 to about 1e-7.
+        assert!((out.y[0] - (-0.3f64).exp()).abs() < 1e-6, "{}", out.y[0]);
     }
 
     #[test]
