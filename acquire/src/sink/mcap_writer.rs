@@ -85,17 +85,6 @@ fn end_record(b: &mut [u8], at: usize) {
     b[at..at + 8].copy_from_slice(&len.to_le_bytes());
 }
 
-struct ChunkIndex {
-    start: u64,
-    end: u64,
-    offset: u64,
-    length: u64,
-    message_index_offsets: Vec<(u16, u64)>,
-    message_index_length: u64,
-    compressed_size: u64,
-    uncompressed_size: u64,
-}
-
 struct AttachmentIndex {
     offset: u64,
     length: u64,
@@ -135,7 +124,10 @@ pub(crate) struct McapWriter<W: Write> {
     /// Messages per channel id.
     counts: Vec<u64>,
     bounds: Option<(u64, u64)>,
-    chunk_indexes: Vec<ChunkIndex>,
+    /// The summary's ChunkIndex records, serialized as each chunk closes (~160 bytes per
+    /// chunk: the only state that grows with the recording, as the format requires).
+    chunk_indexes: Vec<u8>,
+    chunk_count: u32,
     attachment_indexes: Vec<AttachmentIndex>,
     metadata_indexes: Vec<(u64, u64, String)>,
 }
@@ -162,6 +154,7 @@ impl<W: Write> McapWriter<W> {
             counts: Vec::new(),
             bounds: None,
             chunk_indexes: Vec::new(),
+            chunk_count: 0,
             attachment_indexes: Vec::new(),
             metadata_indexes: Vec::new(),
         };
@@ -343,14 +336,22 @@ impl<W: Write> McapWriter<W> {
         self.compressed = compressed;
         result?;
         let length = self.pos - offset;
-        let mut offsets = Vec::new();
+        let s = &mut self.chunk_indexes;
+        let at = begin_record(s, op::CHUNK_INDEX);
+        put_u64(s, start);
+        put_u64(s, end);
+        put_u64(s, offset);
+        put_u64(s, length);
+        let used = self.chunk_entries.iter().filter(|e| !e.is_empty()).count();
+        put_len32(s, used * 10)?;
         b.clear();
         let index_start = self.pos;
         for (k, entries) in self.chunk_entries.iter().enumerate() {
             if entries.is_empty() {
                 continue;
             }
-            offsets.push(((k + 1) as u16, index_start + b.len() as u64));
+            put_u16(s, (k + 1) as u16);
+            put_u64(s, index_start + b.len() as u64);
             let at = begin_record(&mut b, op::MESSAGE_INDEX);
             put_u16(&mut b, (k + 1) as u16);
             put_len32(&mut b, entries.len() * 16)?;
@@ -360,20 +361,16 @@ impl<W: Write> McapWriter<W> {
             }
             end_record(&mut b, at);
         }
+        let s = &mut self.chunk_indexes;
+        put_u64(s, b.len() as u64);
+        put_str(s, "zstd")?;
+        put_u64(s, self.compressed.len() as u64);
+        put_u64(s, chunk.len() as u64);
+        end_record(s, at);
+        self.chunk_count += 1;
         let result = self.emit(&b);
         self.scratch = b;
-        result?;
-        self.chunk_indexes.push(ChunkIndex {
-            start,
-            end,
-            offset,
-            length,
-            message_index_offsets: offsets,
-            message_index_length: self.pos - index_start,
-            compressed_size: self.compressed.len() as u64,
-            uncompressed_size: chunk.len() as u64,
-        });
-        Ok(())
+        result
     }
 
     /// Closes the open chunk, then writes a Metadata record.
@@ -455,25 +452,21 @@ impl<W: Write> McapWriter<W> {
         end_record(&mut b, at);
         self.emit(&b)?;
 
+        // Summary groups in the crate's order; the chunk indexes are written from their
+        // buffer, not copied. The footer's CRC covers the summary and the footer up to it.
         let summary_start = self.pos;
-        let mut s = Vec::new();
+        let mut crc = crc32fast::Hasher::new();
         let mut groups: Vec<(u8, u64, u64)> = Vec::new();
-        let mut group = |s: &mut Vec<u8>, opcode: u8, from: usize| {
+        let mut s = Vec::new();
+        for (opcode, records) in [(op::SCHEMA, &self.schemas), (op::CHANNEL, &self.channels)] {
+            let from = s.len();
+            for r in records {
+                s.extend_from_slice(r);
+            }
             if s.len() > from {
                 groups.push((opcode, summary_start + from as u64, (s.len() - from) as u64));
             }
-        };
-        let from = s.len();
-        for r in &self.schemas {
-            s.extend_from_slice(r);
         }
-        group(&mut s, op::SCHEMA, from);
-        let from = s.len();
-        for r in &self.channels {
-            s.extend_from_slice(r);
-        }
-        group(&mut s, op::CHANNEL, from);
-
         let from = s.len();
         let at = begin_record(&mut s, op::STATISTICS);
         put_u64(&mut s, self.counts.iter().sum());
@@ -481,7 +474,7 @@ impl<W: Write> McapWriter<W> {
         put_u32(&mut s, self.channels.len() as u32);
         put_u32(&mut s, self.attachment_indexes.len() as u32);
         put_u32(&mut s, self.metadata_indexes.len() as u32);
-        put_u32(&mut s, self.chunk_indexes.len() as u32);
+        put_u32(&mut s, self.chunk_count);
         let (first, last) = self.bounds.unwrap_or((0, 0));
         put_u64(&mut s, first);
         put_u64(&mut s, last);
@@ -492,28 +485,24 @@ impl<W: Write> McapWriter<W> {
             put_u64(&mut s, *n);
         }
         end_record(&mut s, at);
-        group(&mut s, op::STATISTICS, from);
-
-        let from = s.len();
-        for c in &self.chunk_indexes {
-            let at = begin_record(&mut s, op::CHUNK_INDEX);
-            put_u64(&mut s, c.start);
-            put_u64(&mut s, c.end);
-            put_u64(&mut s, c.offset);
-            put_u64(&mut s, c.length);
-            put_len32(&mut s, c.message_index_offsets.len() * 10)?;
-            for &(ch, o) in &c.message_index_offsets {
-                put_u16(&mut s, ch);
-                put_u64(&mut s, o);
-            }
-            put_u64(&mut s, c.message_index_length);
-            put_str(&mut s, "zstd")?;
-            put_u64(&mut s, c.compressed_size);
-            put_u64(&mut s, c.uncompressed_size);
-            end_record(&mut s, at);
+        groups.push((
+            op::STATISTICS,
+            summary_start + from as u64,
+            (s.len() - from) as u64,
+        ));
+        crc.update(&s);
+        self.emit(&s)?;
+        if !self.chunk_indexes.is_empty() {
+            let indexes = std::mem::take(&mut self.chunk_indexes);
+            groups.push((op::CHUNK_INDEX, self.pos, indexes.len() as u64));
+            crc.update(&indexes);
+            let result = self.emit(&indexes);
+            self.chunk_indexes = indexes;
+            result?;
         }
-        group(&mut s, op::CHUNK_INDEX, from);
 
+        let tail_start = self.pos;
+        s.clear();
         let from = s.len();
         for a in &self.attachment_indexes {
             let at = begin_record(&mut s, op::ATTACHMENT_INDEX);
@@ -526,8 +515,13 @@ impl<W: Write> McapWriter<W> {
             put_str(&mut s, &a.media_type)?;
             end_record(&mut s, at);
         }
-        group(&mut s, op::ATTACHMENT_INDEX, from);
-
+        if s.len() > from {
+            groups.push((
+                op::ATTACHMENT_INDEX,
+                tail_start + from as u64,
+                (s.len() - from) as u64,
+            ));
+        }
         let from = s.len();
         for (offset, length, name) in &self.metadata_indexes {
             let at = begin_record(&mut s, op::METADATA_INDEX);
@@ -536,9 +530,14 @@ impl<W: Write> McapWriter<W> {
             put_str(&mut s, name)?;
             end_record(&mut s, at);
         }
-        group(&mut s, op::METADATA_INDEX, from);
-
-        let summary_offset_start = summary_start + s.len() as u64;
+        if s.len() > from {
+            groups.push((
+                op::METADATA_INDEX,
+                tail_start + from as u64,
+                (s.len() - from) as u64,
+            ));
+        }
+        let summary_offset_start = tail_start + s.len() as u64;
         for (opcode, start, length) in groups {
             let at = begin_record(&mut s, op::SUMMARY_OFFSET);
             s.push(opcode);
@@ -546,13 +545,12 @@ impl<W: Write> McapWriter<W> {
             put_u64(&mut s, length);
             end_record(&mut s, at);
         }
-        // the footer's CRC covers the summary section and the footer up to the CRC
         s.push(op::FOOTER);
         put_u64(&mut s, 8 + 8 + 4);
         put_u64(&mut s, summary_start);
         put_u64(&mut s, summary_offset_start);
-        let crc = crc32fast::hash(&s);
-        put_u32(&mut s, crc);
+        crc.update(&s);
+        put_u32(&mut s, crc.finalize());
         s.extend_from_slice(MAGIC);
         self.emit(&s)?;
         self.finished = true;
