@@ -126,6 +126,8 @@ def contenders(ctx: Context) -> list[Contender]:
                 repeats = 20 if ctx.quick else 300
             elif solver == "paper":
                 repeats = 1
+            elif solver == "LSODA":
+                repeats = 1 if ctx.quick else 15  # ~30 ms each: a steadier median
             else:
                 repeats = 1 if ctx.quick else 5
             path = ctx.work / f"{case}_{key}.json"
