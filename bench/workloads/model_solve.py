@@ -114,7 +114,9 @@ def prepare(ctx: Context) -> None:
             _argv(ctx, case, "rosenbrock", REF_RTOL_RUST, 1, rust),
             _argv(ctx, case, "DOP853", REF_RTOL_SCIPY, 1, scipy),
         ):
-            subprocess.run(argv, check=True, capture_output=True)
+            done = subprocess.run(argv, capture_output=True, text=True)
+            if done.returncode != 0:
+                raise RuntimeError(f"reference {' '.join(argv)} failed: {done.stderr[-2000:]}")
 
 
 def contenders(ctx: Context) -> list[Contender]:
