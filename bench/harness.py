@@ -136,10 +136,10 @@ def run_workload(name: str, args: argparse.Namespace, repo: Path, target: Path) 
     medians = {m.contender.name: m.median for m in measured}
     notes = module.notes(ctx, medians) if hasattr(module, "notes") and not problems else []
     target_ratio = getattr(module, "TARGET_RATIO", None)
-    reference = next((m for m in measured if m.contender.hydrobench), None)
-    if target_ratio and reference and not problems:
+    if target_ratio and not problems:
         for m in measured:
-            if m is not reference:
+            reference = reference_of(m, measured)
+            if reference and m is not reference:
                 r = m.median / reference.median
                 verdict = "met" if r >= target_ratio else "NOT met"
                 notes.append(
@@ -147,6 +147,14 @@ def run_workload(name: str, args: argparse.Namespace, repo: Path, target: Path) 
                     f"(target {target_ratio:g}x: {verdict})"
                 )
     return Outcome(name, module.TITLE, measured, problems, notes)
+
+
+def reference_of(m: Measured, measured: list[Measured]) -> Measured | None:
+    """The hydrobench contender of m's group: the denominator of m's ratio."""
+    return next(
+        (r for r in measured if r.contender.hydrobench and r.contender.group == m.contender.group),
+        None,
+    )
 
 
 def ratio(m: Measured, reference: Measured | None) -> str:
@@ -157,12 +165,12 @@ def ratio(m: Measured, reference: Measured | None) -> str:
 
 def table(outcomes: list[Outcome], runs: int) -> list[str]:
     lines = [
-        f"| workload | contender | median [s] | min-max [s] | peak RSS [MiB] | peer/hydrobench |",
+        f"| workload | contender | median [s] | min-max [s] | peak RSS [MiB] | time / hydrobench |",
         "|---|---|---:|---:|---:|---:|",
     ]
     for o in outcomes:
-        reference = next((m for m in o.measured if m.contender.hydrobench), None)
         for m in o.measured:
+            reference = reference_of(m, o.measured)
             lines.append(
                 f"| {o.name} | {m.contender.name} | {fmt(m.median)} | "
                 f"{fmt(min(m.seconds))}-{fmt(max(m.seconds))} | "

@@ -51,6 +51,7 @@ class Contender:
     name: str  # "hydrobench", "python-can+cantools+mcap", "scipy Radau", ...
     argv: list[str]
     out: Path  # what it writes (MCAP, JSON); removed before each run
-    hydrobench: bool = False  # the reference of the peer/hydrobench ratio
+    hydrobench: bool = False  # the reference of the peer/hydrobench ratio in its group
+    group: str = ""  # contenders compared with each other (one case of a workload)
     timing: str = "wall"  # "wall" or "reported" (see above)
     env: dict[str, str] | None = None

@@ -137,7 +137,8 @@ def contenders(ctx: Context) -> list[Contender]:
                 name=_name(case, key),
                 argv=_argv(ctx, case, solver, setting, repeats, path),
                 out=path,
-                hydrobench=(case == "paper-lift" and key == "rb"),
+                hydrobench=(key == "rb"),
+                group=case,
                 timing="reported",
             ))
     return out
