@@ -139,6 +139,9 @@ impl MessageInfo {
 pub struct Decoder {
     messages: Vec<MessageInfo>,
     by_key: HashMap<u32, u16>,
+    /// `by_key` for the 2048 standard ids, `u16::MAX` where the DBC has none (a table
+    /// lookup instead of a hash for every frame).
+    by_std_id: Vec<u16>,
     stand: StandConfig,
 }
 
@@ -304,9 +307,16 @@ impl Decoder {
             sig.unit = map.role.column_unit().to_owned();
             sig.valid = Some(map.valid);
         }
+        let mut by_std_id = vec![u16::MAX; 0x800];
+        for (&k, &index) in &by_key {
+            if let Some(slot) = by_std_id.get_mut(k as usize) {
+                *slot = index;
+            }
+        }
         Ok(Decoder {
             messages,
             by_key,
+            by_std_id,
             stand: stand.clone(),
         })
     }
@@ -323,6 +333,9 @@ impl Decoder {
 
     /// Index of the message with this id, if the DBC knows it.
     pub fn message_index(&self, id: u32, extended: bool) -> Option<u16> {
+        if !extended && let Some(&index) = self.by_std_id.get(id as usize) {
+            return (index != u16::MAX).then_some(index);
+        }
         self.by_key.get(&key(id, extended)).copied()
     }
 

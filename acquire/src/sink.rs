@@ -18,7 +18,7 @@
 //! last. Attachments `stand.dbc` and `stand.toml`. Chunks are zstd-compressed and
 //! closed and flushed at least every `flush_ns` of frame time or wall time.
 
-use std::collections::{BTreeMap, BTreeSet, HashMap};
+use std::collections::{BTreeMap, BTreeSet};
 use std::fs::File;
 use std::io::{self, BufWriter, Seek, SeekFrom, Write};
 use std::path::{Path, PathBuf};
@@ -132,7 +132,7 @@ pub struct Counters {
     /// Frames per interface index.
     pub frames_per_iface: Vec<u64>,
     /// Frames per (interface, id | extended << 31; error frames: class bits | 1 << 30).
-    pub frames_per_id: HashMap<(u16, u32), u64>,
+    pub frames_per_id: BTreeMap<(u16, u32), u64>,
     /// Kernel drops per interface index (sum of DROPCOUNT / SO_RXQ_OVFL deltas).
     pub kernel_drops: Vec<u64>,
     /// Error frames.
@@ -255,8 +255,9 @@ impl NumberText {
     /// Appends `value`, decoded from `raw` by signal `slot`.
     fn push(&mut self, b: &mut Vec<u8>, slot: usize, raw: u64, value: f64) {
         // below 1e15 ryu writes an integral value as its digits and ".0"; -0.0 goes to ryu
-        if value == value.trunc()
-            && value.abs() < 1e15
+        // (the cast, not f64::trunc, which is a libm call on baseline x86-64)
+        if value.abs() < 1e15
+            && (value as i64) as f64 == value
             && (value != 0.0 || value.is_sign_positive())
         {
             let mut digits = [0u8; 20];

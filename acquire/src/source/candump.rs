@@ -26,13 +26,19 @@ pub struct CandumpSource<R> {
     reader: R,
     piped: Option<Piped>,
     buf: Vec<u8>,
+    state: State,
+    bytes_read: u64,
+    done: bool,
+}
+
+/// What the line parser keeps between lines (apart from the reader, so that a line can
+/// be parsed where it lies in the reader's buffer).
+struct State {
     line_no: u64,
     skip_bad: bool,
     interfaces: Vec<String>,
     pending: Option<SourceEvent>,
     last_t_ns: u64,
-    bytes_read: u64,
-    done: bool,
 }
 
 impl CandumpSource<Box<dyn BufRead>> {
@@ -121,11 +127,13 @@ impl<R: BufRead> CandumpSource<R> {
             reader,
             piped: None,
             buf: Vec::with_capacity(256),
-            line_no: 0,
-            skip_bad,
-            interfaces: Vec::new(),
-            pending: None,
-            last_t_ns: 0,
+            state: State {
+                line_no: 0,
+                skip_bad,
+                interfaces: Vec::new(),
+                pending: None,
+                last_t_ns: 0,
+            },
             bytes_read: 0,
             done: false,
         }
@@ -138,9 +146,11 @@ impl<R: BufRead> CandumpSource<R> {
 
     /// Interfaces seen so far, by index.
     pub fn interfaces(&self) -> &[String] {
-        &self.interfaces
+        &self.state.interfaces
     }
+}
 
+impl State {
     /// Index of `name`, and whether it is new.
     fn iface(&mut self, name: &str) -> Result<(u16, bool)> {
         if let Some(i) = self.interfaces.iter().position(|n| n == name) {
@@ -155,7 +165,7 @@ impl<R: BufRead> CandumpSource<R> {
     }
 }
 
-impl<R: BufRead> CandumpSource<R> {
+impl State {
     fn event(&mut self, line: &[u8]) -> Result<SourceEvent> {
         let (name, what) = match parse_line(line) {
             Ok(Line::Frame { iface, frame, .. }) => (iface, Ok(frame)),
@@ -204,12 +214,41 @@ impl<R: BufRead> CandumpSource<R> {
 
 impl<R: BufRead> Source for CandumpSource<R> {
     fn next_event(&mut self) -> Result<Option<SourceEvent>> {
-        if let Some(e) = self.pending.take() {
+        if let Some(e) = self.state.pending.take() {
             return Ok(Some(e));
         }
         loop {
             if self.done {
                 return Ok(None);
+            }
+            if self.piped.is_none() {
+                // A whole line in the reader's buffer is parsed where it lies; a line cut
+                // by the buffer's end (and the last line without newline) is copied below.
+                let avail = match self.reader.fill_buf() {
+                    Ok(avail) => avail,
+                    Err(e) if e.kind() == io::ErrorKind::Interrupted => continue,
+                    Err(e) => {
+                        return Err(io::Error::new(
+                            e.kind(),
+                            format!("reading candump line {}: {e}", self.state.line_no + 1),
+                        )
+                        .into());
+                    }
+                };
+                if avail.is_empty() {
+                    self.done = true;
+                    return Ok(None);
+                }
+                if let Some(n) = avail.iter().position(|&c| c == b'\n') {
+                    self.state.line_no += 1;
+                    let event = (n > 0).then(|| self.state.event(&avail[..n]));
+                    self.reader.consume(n + 1);
+                    self.bytes_read += n as u64 + 1;
+                    match event {
+                        None => continue,
+                        Some(event) => return event.map(Some),
+                    }
+                }
             }
             self.buf.clear();
             let read = match &mut self.piped {
@@ -227,7 +266,7 @@ impl<R: BufRead> Source for CandumpSource<R> {
             let n = read.map_err(|e| {
                 io::Error::new(
                     e.kind(),
-                    format!("reading candump line {}: {e}", self.line_no + 1),
+                    format!("reading candump line {}: {e}", self.state.line_no + 1),
                 )
             })?;
             if n == 0 {
@@ -235,21 +274,67 @@ impl<R: BufRead> Source for CandumpSource<R> {
                 return Ok(None);
             }
             self.bytes_read += n as u64;
-            self.line_no += 1;
+            self.state.line_no += 1;
             if self.buf.last() == Some(&b'\n') {
                 self.buf.pop();
             }
             if self.buf.is_empty() {
                 continue;
             }
-            let line = std::mem::take(&mut self.buf);
-            let event = self.event(&line);
-            self.buf = line;
-            return event.map(Some);
+            return self.state.event(&self.buf).map(Some);
         }
     }
 
     fn position(&self) -> u64 {
         self.bytes_read
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    fn events<R: BufRead>(mut source: CandumpSource<R>) -> Vec<(SourceEvent, u64)> {
+        let mut out = Vec::new();
+        while let Some(e) = source.next_event().expect("event") {
+            out.push((e, source.position()));
+        }
+        out
+    }
+
+    #[test]
+    fn lines_cut_by_the_read_buffer_are_parsed_whole() {
+        // lines in the buffer are parsed in place, a line across its end is copied: with
+        // a 7-byte buffer every line is cut, with 64 KiB none is; both must agree (and
+        // the empty line, the DROPCOUNT line and the last line without newline count)
+        let log = "(1700000000.000100) can0 101#8929170100\n\n\
+                   (1700000000.000200) can1 18FEEE00#00001E2700000000\n\
+                   DROPCOUNT: dropped 2 CAN frames on 'can0' socket (total drops 2)\n\
+                   (1700000000.000300) can0 123#R";
+        let small = events(CandumpSource::new(
+            BufReader::with_capacity(7, log.as_bytes()),
+            false,
+        ));
+        let large = events(CandumpSource::new(
+            BufReader::with_capacity(1 << 16, log.as_bytes()),
+            false,
+        ));
+        assert_eq!(small, large);
+        // can0, frame, can1, frame, drop, frame
+        assert_eq!(small.len(), 6, "{small:?}");
+        assert_eq!(small.last().map(|e| e.1), Some(log.len() as u64));
+        let bad = "(1700000000.000100) can0 101#89\n(1700000000.000200) can0 1X1#00\n";
+        let mut source =
+            CandumpSource::new(BufReader::with_capacity(1 << 16, bad.as_bytes()), false);
+        let mut seen = 0;
+        let err = loop {
+            match source.next_event() {
+                Ok(Some(_)) => seen += 1,
+                Ok(None) => panic!("the bad line was accepted"),
+                Err(e) => break e.to_string(),
+            }
+        };
+        assert_eq!(seen, 2);
+        assert!(err.starts_with("candump line 2, column "), "{err}");
     }
 }
