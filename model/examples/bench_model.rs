@@ -4,15 +4,19 @@
 //!
 //! ```text
 //! cargo run -p hydrobench-model --release --example bench_model -- \
-//!     --case paper-lift --solver rosenbrock --rtol 1e-6 --repeats 50 --out lift.json
+//!     --case paper-lift --solver rosenbrock --rtol 1e-6 --output states --repeats 50 \
+//!     --out lift.json
 //! ```
 //!
 //! Cases: `paper-lift` (the paper's calculated case, data/scenarios/paper-lift.toml, with the
 //! accumulator) and `bench-cycle` (the first cycle of data/scenarios/bench-series.toml:
 //! lower with the 560 kg load, lift, with the accumulator). Solvers: `rosenbrock --rtol R`
 //! (adaptive) or `paper --step H` (the paper's scheme at step H [s]). The timed work is
-//! [`run`]: integration plus the trace on the scenario's 2 ms output grid, as
-//! `hydrobench simulate` does it.
+//! [`run_with_output`]: integration plus the trace on the scenario's 2 ms output grid,
+//! either every column as `hydrobench simulate` writes it (`--output full`, the default:
+//! states, flows, valve command, cumulative and stored energies at every sample) or the
+//! four states only (`--output states`: what scipy's `solve_ivp(t_eval=...)` returns, so
+//! the comparison with bench/peers/model_scipy.py is the same work).
 
 use std::error::Error;
 use std::fmt::Write as _;
@@ -20,15 +24,17 @@ use std::process::ExitCode;
 use std::time::Instant;
 
 use hydrobench_model::params::Params;
-use hydrobench_model::scenario::{Run, Scenario, SolverChoice, run};
+use hydrobench_model::scenario::{Output, Run, Scenario, SolverChoice, run_with_output};
 use hydrobench_model::trace::{OMEGA_RAD_S, P_ACCUMULATOR_MPA, P_PISTON_MPA, PHI_RAD};
 
 const USAGE: &str = "usage: bench_model --case paper-lift|bench-cycle \
-                     --solver rosenbrock|paper [--rtol R] [--step H] [--repeats N] --out FILE";
+                     --solver rosenbrock|paper [--rtol R] [--step H] [--output full|states] \
+                     [--repeats N] --out FILE";
 
 struct Args {
     case: String,
     solver: SolverChoice,
+    output: Output,
     repeats: usize,
     out: std::path::PathBuf,
 }
@@ -39,6 +45,7 @@ fn parse_args() -> Result<Args, String> {
     let mut rtol = 1e-6;
     let mut step = None;
     let mut repeats = 1usize;
+    let mut output = Output::Full;
     let mut out = None;
     let mut it = std::env::args().skip(1);
     while let Some(flag) = it.next() {
@@ -58,6 +65,13 @@ fn parse_args() -> Result<Args, String> {
                     .parse()
                     .map_err(|e| format!("--repeats: '{v}' is not a count ({e})"))?;
             }
+            "--output" => {
+                output = match value()?.as_str() {
+                    "full" => Output::Full,
+                    "states" => Output::States,
+                    other => return Err(format!("--output: '{other}' is not full or states")),
+                }
+            }
             "--out" => out = Some(std::path::PathBuf::from(value()?)),
             other => return Err(format!("unknown argument '{other}'\n{USAGE}")),
         }
@@ -73,6 +87,7 @@ fn parse_args() -> Result<Args, String> {
     Ok(Args {
         case: case.ok_or(format!("--case is required\n{USAGE}"))?,
         solver,
+        output,
         repeats: repeats.max(1),
         out: out.ok_or(format!("--out is required\n{USAGE}"))?,
     })
@@ -133,7 +148,7 @@ fn bench() -> Result<(), Box<dyn Error>> {
     let mut last = None;
     for _ in 0..args.repeats {
         let started = Instant::now();
-        let r = run(&params, &scenario, true, args.solver)?;
+        let r = run_with_output(&params, &scenario, true, args.solver, args.output)?;
         times.push(started.elapsed().as_secs_f64());
         last = Some(r);
     }
@@ -159,18 +174,24 @@ fn bench() -> Result<(), Box<dyn Error>> {
         SolverChoice::Paper { h } => ("paper", format!("\"step_s\": {h:e}")),
     };
     let s = &r.summary.stats;
+    let output = match args.output {
+        Output::Full => "full",
+        Output::States => "states",
+    };
     let json = format!(
-        "{{\"case\": \"{case}\", \"solver\": \"{solver}\", {setting}, \"seconds\": {median:e}, \
+        "{{\"case\": \"{case}\", \"solver\": \"{solver}\", {setting}, \"output\": \"{output}\", \
+         \"columns\": {columns}, \"seconds\": {median:e}, \
          \"repeats\": {repeats}, \"seconds_min\": {min:e}, \
          \"peak_pressure_mpa\": {peak:e}, \"peak_time_s\": {tpeak:e}, \
          \"peak_pressure_steps_mpa\": {peak_steps:e}, \
          \"final\": {{\"t_s\": {tf:e}, \"phi_rad\": {phif:e}, \"omega_rad_s\": {omf:e}, \
          \"p_mpa\": {pf:e}, \"pa_mpa\": {paf:e}}}, \
          \"steps\": {steps}, \"rejected\": {rejected}, \"rhs_evals\": {evals}, \
-         \"jacobians\": {jac}, \"jacobian\": \"finite differences\", \
+         \"jacobians\": {jac}, \"jacobian\": \"closed form\", \
          \"grid\": {{\"t_s\": {gt}, \"phi_rad\": {gphi}, \"p_mpa\": {gp}, \"pa_mpa\": {gpa}}}}}\n",
         case = args.case,
         repeats = args.repeats,
+        columns = r.trace.columns().count(),
         min = times[0],
         tpeak = t[i_peak],
         peak_steps = r.summary.peak_pressure_mpa,
@@ -190,7 +211,8 @@ fn bench() -> Result<(), Box<dyn Error>> {
     );
     std::fs::write(&args.out, json).map_err(|e| format!("writing {}: {e}", args.out.display()))?;
     eprintln!(
-        "{} {solver}: median {:.3} ms over {} solves, peak {peak:.6} MPa, {} steps",
+        "{} {solver} ({output} trace): median {:.3} ms over {} solves, peak {peak:.6} MPa, \
+         {} steps",
         args.case,
         median * 1e3,
         args.repeats,

@@ -58,7 +58,7 @@ use serde::Serialize;
 
 use crate::error::{Error, Result};
 use crate::params::Params;
-use crate::scenario::{self, InitialState, Load, SolverChoice};
+use crate::scenario::{self, InitialState, Load, Output, SolverChoice};
 use crate::trace::{P_ACCUMULATOR_MPA, P_PISTON_MPA, PHI_RAD, Trace, VALVE_PCT};
 
 /// Pa per MPa.
@@ -545,13 +545,15 @@ impl Core<'_> {
         let initial = self.initial_at(theta, c);
         let delay = theta[self.delay_index()];
         let valve: Vec<(f64, f64)> = cycle.valve.iter().map(|&(t, u)| (t + delay, u)).collect();
-        let run = scenario::simulate_inputs_at(
+        // The residuals need the two pressures only: no flows or energies per sample.
+        let run = scenario::simulate_inputs_at_with_output(
             params,
             &initial,
             &valve,
             &sel.times,
             cycle.accumulator,
             self.solver,
+            Output::States,
         )
         .map_err(|e| Error::Fit(format!("{}: {e}", cycle.label)))?;
         let sim = [
@@ -1162,7 +1164,8 @@ fn identifiability(jac: &DMatrix<f64>, s2: f64, names: &[String], limit: f64) ->
 /// and the valve delay fitted (the only unknowns; the parameters stay as given).
 #[derive(Debug, Clone)]
 pub struct Replay {
-    /// Simulated rows of all cycles in order, at the recorded times (shared schema).
+    /// Simulated rows of all cycles in order, at the recorded times (shared schema, the
+    /// states' columns [`crate::trace::STATE_COLUMNS`]: the comparison needs the pressures).
     pub trace: Trace,
     /// The fitted load of each cycle \[kg\].
     pub loads_kg: Vec<f64>,
@@ -1185,9 +1188,17 @@ pub fn replay(params: &Params, cycles: &[FitCycle], solver: SolverChoice) -> Res
         .map(|(c, initial)| {
             let delay = report.valve_delay.estimate;
             let valve: Vec<(f64, f64)> = c.valve.iter().map(|&(t, u)| (t + delay, u)).collect();
-            scenario::simulate_inputs_at(params, initial, &valve, &c.t_s, c.accumulator, solver)
-                .map(|r| r.trace)
-                .map_err(|e| Error::Fit(format!("{}: {e}", c.label)))
+            scenario::simulate_inputs_at_with_output(
+                params,
+                initial,
+                &valve,
+                &c.t_s,
+                c.accumulator,
+                solver,
+                Output::States,
+            )
+            .map(|r| r.trace)
+            .map_err(|e| Error::Fit(format!("{}: {e}", c.label)))
         })
         .collect::<Result<_>>()?;
     Ok(Replay {

@@ -17,7 +17,7 @@ use serde::{Deserialize, Serialize};
 use crate::error::{Error, Result};
 use crate::params::Params;
 use crate::solver::{
-    DivergenceLimits, Event, Outcome, Rosenbrock, SolverStats, Step, paper_scheme,
+    DivergenceLimits, Event, Jacobian, Outcome, Rosenbrock, SolverStats, Step, paper_scheme,
 };
 use crate::system::{
     Dynamics, E_ACC, E_CYL, E_FRICTION, E_LEAK, E_PUMP, E_RECUP, E_RELIEF, E_THROTTLE, E_VALVE, N,
@@ -224,6 +224,21 @@ impl Default for SolverChoice {
     }
 }
 
+/// Which columns a run records on its output grid. The integration, the summary (peaks,
+/// energies, lift times) and the recorded states are the same either way.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Default)]
+pub enum Output {
+    /// Every column of [`trace::MODEL_COLUMNS`]: the states plus the flows, the valve
+    /// command, the cumulative energies and the stored energies at every sample (what
+    /// `simulate` writes and the figures plot).
+    #[default]
+    Full,
+    /// The states only, [`trace::STATE_COLUMNS`]: for callers that compare pressures (the
+    /// fit's residuals, the model-vs-experiment replay) or keep only the summary (sweeps).
+    /// About half the cost of [`Output::Full`] on a 2 ms grid.
+    States,
+}
+
 /// Energies of one stretch of a run [kJ] (the `E_*` integrals of [`crate::system`] plus the
 /// change of the stored energies).
 #[derive(Debug, Clone, Copy, PartialEq, Default, Serialize)]
@@ -397,8 +412,10 @@ struct Recorder {
     /// Output times instead of the uniform grid `k dt` (input-driven runs).
     times: Option<Vec<f64>>,
     next: usize,
-    /// One vector per column of [`trace::MODEL_COLUMNS`] (filled column-wise, so the trace
-    /// takes them without a transposition).
+    /// Which columns are recorded.
+    output: Output,
+    /// One vector per column of [`trace::MODEL_COLUMNS`] or [`trace::STATE_COLUMNS`] (filled
+    /// column-wise, so the trace takes them without a transposition).
     columns: Vec<Vec<f64>>,
     t_oil_c: f64,
     cycle: f64,
@@ -429,6 +446,18 @@ impl Recorder {
                 break;
             }
             if t + 1e-12 < step.t0 {
+                self.next += 1;
+                continue;
+            }
+            if self.output == Output::States {
+                let y = step.states_at(t);
+                if y[P] > self.peak.0 {
+                    self.peak = (y[P], t);
+                }
+                let row = [t, y[PHI], y[P] / MPA, y[PA] / MPA, y[OMEGA]];
+                for (column, value) in self.columns.iter_mut().zip(row) {
+                    column.push(value);
+                }
                 self.next += 1;
                 continue;
             }
@@ -481,17 +510,37 @@ impl Recorder {
         }
     }
 
-    /// Empty columns for about `rows` samples.
-    fn empty_columns(rows: usize) -> Vec<Vec<f64>> {
-        (0..trace::MODEL_COLUMNS.len())
-            .map(|_| Vec::with_capacity(rows))
-            .collect()
+    /// The names of the recorded columns, time first.
+    fn names(output: Output) -> &'static [&'static str] {
+        match output {
+            Output::Full => &trace::MODEL_COLUMNS,
+            Output::States => &trace::STATE_COLUMNS,
+        }
+    }
+
+    /// A recorder of `output` with empty columns for about `rows` samples.
+    fn new(dt: f64, times: Option<Vec<f64>>, output: Output, t_oil_c: f64) -> Recorder {
+        let rows = times.as_ref().map_or(0, Vec::len);
+        Recorder {
+            dt,
+            times,
+            next: 0,
+            output,
+            columns: (0..Recorder::names(output).len())
+                .map(|_| Vec::with_capacity(rows))
+                .collect(),
+            t_oil_c,
+            cycle: 1.0,
+            peak: (f64::NEG_INFINITY, 0.0),
+            stroke_violation: None,
+        }
     }
 
     fn into_trace(self) -> Trace {
+        let names = Recorder::names(self.output);
         let mut columns = self.columns.into_iter();
         let mut trace = Trace::new(columns.next().unwrap_or_default());
-        for (name, column) in trace::MODEL_COLUMNS.iter().skip(1).zip(columns) {
+        for (name, column) in names.iter().skip(1).zip(columns) {
             trace.set_column(name, column);
         }
         trace
@@ -660,14 +709,30 @@ impl crate::solver::Ode<N, NE> for Model<'_> {
         // The valve command is the only input that depends on time.
         self.0.valve.t1 <= self.0.valve.t0
     }
+
+    fn jacobian(&self, t: f64, y: &[f64; N]) -> Option<Jacobian<N, NE>> {
+        Some(self.0.jacobian(t, y))
+    }
 }
 
-/// Simulates `scenario` with or without the accumulator.
+/// Simulates `scenario` with or without the accumulator, recording every column
+/// ([`Output::Full`]).
 pub fn run(
     params: &Params,
     scenario: &Scenario,
     accumulator: bool,
     solver: SolverChoice,
+) -> Result<Run> {
+    run_with_output(params, scenario, accumulator, solver, Output::Full)
+}
+
+/// [`run`] recording the columns `output` selects; the summary is the same.
+pub fn run_with_output(
+    params: &Params,
+    scenario: &Scenario,
+    accumulator: bool,
+    solver: SolverChoice,
+    output: Output,
 ) -> Result<Run> {
     if let SolverChoice::Paper { h } = solver
         && !(h.is_finite() && h > 0.0)
@@ -709,16 +774,7 @@ pub fn run(
         z: [0.0; NE],
         h: 1e-4,
         stats: SolverStats::default(),
-        rec: Recorder {
-            dt: scenario.output_dt_s,
-            times: None,
-            next: 0,
-            columns: Recorder::empty_columns(0),
-            t_oil_c: scenario.t_oil_c,
-            cycle: 1.0,
-            peak: (f64::NEG_INFINITY, 0.0),
-            stroke_violation: None,
-        },
+        rec: Recorder::new(scenario.output_dt_s, None, output, scenario.t_oil_c),
     };
     let lift_u = scenario.valve_lift_pct / 100.0;
     let lower_u = -scenario.valve_lower_pct / 100.0;
@@ -952,7 +1008,8 @@ pub fn simulate_inputs(
 
 /// As [`simulate_inputs`], with the trace sampled exactly at `times` (increasing, the first
 /// at or after `initial.t_s`; the run ends at the last), from the solver's dense output:
-/// the model evaluated at a recording's own sample times, nothing resampled.
+/// the model evaluated at a recording's own sample times, nothing resampled. Records every
+/// column ([`Output::Full`]).
 pub fn simulate_inputs_at(
     params: &Params,
     initial: &InitialState,
@@ -960,6 +1017,27 @@ pub fn simulate_inputs_at(
     times: &[f64],
     accumulator: bool,
     solver: SolverChoice,
+) -> Result<Run> {
+    simulate_inputs_at_with_output(
+        params,
+        initial,
+        valve,
+        times,
+        accumulator,
+        solver,
+        Output::Full,
+    )
+}
+
+/// [`simulate_inputs_at`] recording the columns `output` selects.
+pub fn simulate_inputs_at_with_output(
+    params: &Params,
+    initial: &InitialState,
+    valve: &[(f64, f64)],
+    times: &[f64],
+    accumulator: bool,
+    solver: SolverChoice,
+    output: Output,
 ) -> Result<Run> {
     let scenario_err = |field: &str, reason: String| Error::Scenario {
         field: field.to_owned(),
@@ -1051,16 +1129,7 @@ pub fn simulate_inputs_at(
         z: [0.0; NE],
         h: 1e-4,
         stats: SolverStats::default(),
-        rec: Recorder {
-            dt: 0.0,
-            times: Some(times.to_vec()),
-            next: 0,
-            columns: Recorder::empty_columns(times.len()),
-            t_oil_c: f64::NAN,
-            cycle: 1.0,
-            peak: (f64::NEG_INFINITY, 0.0),
-            stroke_violation: None,
-        },
+        rec: Recorder::new(0.0, Some(times.to_vec()), output, f64::NAN),
     };
     // 0.01 % of the command: the DBC resolution of the recorded valve signal.
     let corners = valve_breakpoints(valve, 1e-4);

@@ -2,7 +2,8 @@
 //!
 //! - [`Rosenbrock`]: an adaptive, linearly implicit (stiff) 4th-order Rosenbrock method with
 //!   an embedded 3rd-order error estimate (Kaps-Rentrop form with Shampine's 1982
-//!   coefficients, as in Numerical Recipes' `stiff`), finite-difference Jacobian, a dense
+//!   coefficients, as in Numerical Recipes' `stiff`), the system's closed-form Jacobian
+//!   ([`Ode::jacobian`]) or finite differences, a dense
 //!   partial-pivoting LU, cubic Hermite dense output and event location. The accurate
 //!   reference and the default.
 //! - [`paper_scheme`]: the paper's forward differences on a uniform grid (eq. 6) iterated as
@@ -28,6 +29,14 @@ pub trait Ode<const N: usize, const Q: usize> {
     /// of differencing them, one right-hand side less per step with the same result.
     fn autonomous(&self) -> bool {
         false
+    }
+
+    /// The Jacobians and time derivatives of `f` and `g` at (`t`, `y`) in closed form, when
+    /// the system has them; `None` (the default): the solver differences `rhs` instead
+    /// (N + 1 evaluations). Time derivatives are taken from the right, as the forward
+    /// differences are.
+    fn jacobian(&self, _t: f64, _y: &[f64; N]) -> Option<Jacobian<N, Q>> {
+        None
     }
 }
 
@@ -93,16 +102,22 @@ fn hermite(s: f64, h: f64, a: f64, b: f64, fa: f64, fb: f64) -> f64 {
 }
 
 impl<const N: usize, const Q: usize> Step<N, Q> {
-    /// The solution at `t` in `[t0, t1]`.
-    pub fn at(&self, t: f64) -> ([f64; N], [f64; Q]) {
+    /// The step's length h and where `t` lies in it, s = (t - t0) / h in [0, 1].
+    fn position(&self, t: f64) -> (f64, f64) {
         let h = self.t1 - self.t0;
         let s = if h > 0.0 {
             ((t - self.t0) / h).clamp(0.0, 1.0)
         } else {
             1.0
         };
+        (h, s)
+    }
+
+    /// The states at `t` in `[t0, t1]` (the first half of [`Step::at`], without the
+    /// quadratures).
+    pub fn states_at(&self, t: f64) -> [f64; N] {
+        let (h, s) = self.position(t);
         let mut y = [0.0; N];
-        let mut z = [0.0; Q];
         for i in 0..N {
             y[i] = if self.linear {
                 self.y0[i] + s * (self.y1[i] - self.y0[i])
@@ -110,6 +125,14 @@ impl<const N: usize, const Q: usize> Step<N, Q> {
                 hermite(s, h, self.y0[i], self.y1[i], self.f0[i], self.f1[i])
             };
         }
+        y
+    }
+
+    /// The solution at `t` in `[t0, t1]`.
+    pub fn at(&self, t: f64) -> ([f64; N], [f64; Q]) {
+        let (h, s) = self.position(t);
+        let y = self.states_at(t);
+        let mut z = [0.0; Q];
         for i in 0..Q {
             z[i] = if self.linear {
                 self.z0[i] + s * (self.z1[i] - self.z0[i])
@@ -180,15 +203,18 @@ const C4X: f64 = 29.0 / 250.0;
 const A2X: f64 = 1.0;
 const A3X: f64 = 3.0 / 5.0;
 
-/// LU factors with row permutation of an N x N matrix.
+/// LU factors with row permutation of an N x N matrix, and the reciprocals of U's diagonal
+/// (a solve multiplies by them: divisions are what a 4 x 4 back substitution waits on).
 struct Lu<const N: usize> {
     a: [[f64; N]; N],
     perm: [usize; N],
+    inv_diag: [f64; N],
 }
 
 impl<const N: usize> Lu<N> {
     fn factor(mut a: [[f64; N]; N]) -> Option<Lu<N>> {
         let mut perm = [0usize; N];
+        let mut inv_diag = [0.0; N];
         for (i, p) in perm.iter_mut().enumerate() {
             *p = i;
         }
@@ -204,15 +230,16 @@ impl<const N: usize> Lu<N> {
             }
             a.swap(col, piv);
             perm.swap(col, piv);
+            inv_diag[col] = 1.0 / a[col][col];
             for row in col + 1..N {
-                let factor = a[row][col] / a[col][col];
+                let factor = a[row][col] * inv_diag[col];
                 a[row][col] = factor;
                 for c in col + 1..N {
                     a[row][c] -= factor * a[col][c];
                 }
             }
         }
-        Some(Lu { a, perm })
+        Some(Lu { a, perm, inv_diag })
     }
 
     fn solve(&self, b: &[f64; N]) -> [f64; N] {
@@ -229,18 +256,23 @@ impl<const N: usize> Lu<N> {
             for j in i + 1..N {
                 s -= self.a[i][j] * x[j];
             }
-            x[i] = s / self.a[i][i];
+            x[i] = s * self.inv_diag[i];
         }
         x
     }
 }
 
-/// Finite-difference Jacobians dy'/dy, dz'/dy and time derivatives at (t, y).
-struct Linearisation<const N: usize, const Q: usize> {
-    jy: [[f64; N]; N],
-    jz: [[f64; N]; Q],
-    ft: [f64; N],
-    gt: [f64; Q],
+/// The linearisation of an [`Ode`] at (t, y): Jacobians and time derivatives.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct Jacobian<const N: usize, const Q: usize> {
+    /// df_i/dy_j.
+    pub jy: [[f64; N]; N],
+    /// dg_i/dy_j.
+    pub jz: [[f64; N]; Q],
+    /// df_i/dt.
+    pub ft: [f64; N],
+    /// dg_i/dt.
+    pub gt: [f64; Q],
 }
 
 fn linearise<S: Ode<N, Q>, const N: usize, const Q: usize>(
@@ -251,8 +283,8 @@ fn linearise<S: Ode<N, Q>, const N: usize, const Q: usize>(
     g: &[f64; Q],
     scale: &[f64; N],
     evals: &mut usize,
-) -> Linearisation<N, Q> {
-    let mut lin = Linearisation {
+) -> Jacobian<N, Q> {
+    let mut lin = Jacobian {
         jy: [[0.0; N]; N],
         jz: [[0.0; N]; Q],
         ft: [0.0; N],
@@ -318,7 +350,7 @@ impl<const N: usize> Rosenbrock<N> {
         let mut h = h0.min(self.h_max).max(1e-12);
         let mut tries = 0usize;
         // The linearisation at (t, y): kept when a step is rejected (same point, new h).
-        let mut lin_at_t: Option<Linearisation<N, Q>> = None;
+        let mut lin_at_t: Option<Jacobian<N, Q>> = None;
         let result = loop {
             // Steps at h_max add up with rounding: six steps of 0.05 s end at 0.3, 6 * 0.05 is
             // 0.30000000000000004. A remainder below the step-size floor is no interval left
@@ -352,7 +384,9 @@ impl<const N: usize> Rosenbrock<N> {
                 Some(lin) => lin,
                 None => {
                     stats.jacobians += 1;
-                    linearise(sys, t, &y, &f, &g, &self.scale, &mut stats.rhs_evals)
+                    sys.jacobian(t, &y).unwrap_or_else(|| {
+                        linearise(sys, t, &y, &f, &g, &self.scale, &mut stats.rhs_evals)
+                    })
                 }
             };
             let mut w = [[0.0; N]; N];
@@ -456,7 +490,7 @@ impl<const N: usize> Rosenbrock<N> {
         &self,
         sys: &S,
         lu: &Lu<N>,
-        lin: &Linearisation<N, Q>,
+        lin: &Jacobian<N, Q>,
         t: f64,
         h: f64,
         y: &[f64; N],

@@ -11,7 +11,7 @@ use rayon::prelude::*;
 
 use crate::error::Result;
 use crate::params::Params;
-use crate::scenario::{Scenario, SolverChoice, run};
+use crate::scenario::{Output, Scenario, SolverChoice, run_with_output};
 
 /// The grid: every combination of the three lists (SI: m^3, Pa, m).
 #[derive(Debug, Clone, PartialEq)]
@@ -111,7 +111,8 @@ fn point(
         p.set("V0", v0)?;
         p.set("P0", p0)?;
         p.set("d_ak", d)?;
-        let r = run(&p, scenario, true, solver)?.summary;
+        // Only the summary is kept: no per-sample flows and energies.
+        let r = run_with_output(&p, scenario, true, solver, Output::States)?.summary;
         Ok(SweepPoint {
             v0_m3: v0,
             p0_pa: p0,
@@ -191,7 +192,7 @@ mod tests {
         let ok = &res.points[2];
         assert_eq!((ok.v0_m3, ok.p0_pa), (0.010, 8e6));
         // The default design point reproduces the default run's peak.
-        let direct = run(&params, &lift, true, SolverChoice::default())?
+        let direct = crate::scenario::run(&params, &lift, true, SolverChoice::default())?
             .summary
             .peak_pressure_mpa;
         assert!((ok.peak_pressure_mpa - direct).abs() < 1e-9);

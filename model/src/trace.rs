@@ -161,3 +161,7 @@ pub const MODEL_COLUMNS: [&str; 23] = [
     E_POTENTIAL_KJ,
     E_ACC_STORED_KJ,
 ];
+
+/// The columns of a states-only simulated trace ([`crate::scenario::Output::States`]): time
+/// and the four states of the model (phi, phi', p, P_A), in the units of [`MODEL_COLUMNS`].
+pub const STATE_COLUMNS: [&str; 5] = [T_S, PHI_RAD, P_PISTON_MPA, P_ACCUMULATOR_MPA, OMEGA_RAD_S];
