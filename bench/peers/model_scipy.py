@@ -11,9 +11,11 @@ carries nine energy quadratures, which this peer leaves out (less work for the p
     python model_scipy.py --case paper-lift --method Radau --rtol 1e-6 --repeats 5 --out x.json
 
 Absolute tolerances are hydrobench's: rtol times the state scales (1 rad, 0.1 rad/s, 10 MPa,
-10 MPa). The Jacobian is left to solve_ivp's finite differences, as hydrobench's solver
-also uses finite differences. Timed: the solve_ivp calls of one run (time.perf_counter), not
-the imports or the file reading.
+10 MPa). The Jacobian is the closed form hydrobench's solver uses (system.rs
+Dynamics::jacobian, transcribed in Model.jac_function), passed as solve_ivp's `jac`
+(Radau, BDF, LSODA use it); `--jacobian differences` leaves it to solve_ivp's finite
+differences instead. Timed: the solve_ivp calls of one run (time.perf_counter), not the
+imports or the file reading.
 """
 
 from __future__ import annotations
@@ -160,18 +162,99 @@ class Model:
 
         return f
 
+    def jac_function(self):
+        """df/dy of rhs_function in closed form (system.rs Dynamics::jacobian, states only)."""
+        p = self.p
+        l, b1, gamma, alpha = p["l"], p["b1"], p["gamma"], p["alpha"]
+        ll_bb, two_lb, lb1 = l * l + b1 * b1, 2.0 * l * b1, l * b1
+        area, area_p, j_total, m_g = self.area, self.area_p, self.j_total, self.m_g
+        k_thr, comp = self.k_throttle, self.line_compliance
+        p0, p_cr, p_cr2, v0, kk, e_liq = p["P0"], p["p_cr"], p["p_cr"] ** 2, p["V0"], p["K"], p["E_liq"]
+        inv_k = 1.0 / kk
+        om_chk2 = p["omega_check"] ** 2
+        k_relief, p_relief, band = p["k_relief"], p["p_relief"], p["relief_band"]
+        k_valve, p_return, a_y, c_visc = p["k_valve"], p["p_return"], p["a_y"], p["c_visc"]
+        v = self.valve
+        sqrt, cos, sin = math.sqrt, math.cos, math.sin
+        array = np.array
+
+        def ssqrt_and_slope(x):
+            # ssqrt(x) = x (x^2 + c^2)^(-1/4), d/dx = (x^2 + 2 c^2) / (2 (x^2 + c^2)^(5/4))
+            r = x * x + p_cr2
+            q = sqrt(sqrt(r))
+            return x / q, (x * x + 2.0 * p_cr2) / (2.0 * r * q)
+
+        def jac(t, y):
+            phi, omega, pl, pa = y
+            u = v.at(t)
+            gp = gamma + phi
+            sg, cg = sin(gp), cos(gp)
+            s = sqrt(ll_bb - two_lb * cg)
+            arm = lb1 * sg / s
+            d_arm = (lb1 * cg - arm * arm) / s  # ds/dphi = arm
+            lift = u if u > 0.0 else 0.0
+            lower = -u if u < 0.0 else 0.0
+            q_acc = dqa_dp = dqa_dpa = 0.0
+            if lift > 0.0:
+                x = pa - pl
+                ss, dss = ssqrt_and_slope(x)
+                e, de = 1.0, 0.0
+                if x > 0.0:
+                    xe = (pa - p0) / p_cr
+                    if 0.0 < xe < 1.0:
+                        e, de = xe * xe * (3.0 - 2.0 * xe), 6.0 * xe * (1.0 - xe) / p_cr
+                    else:
+                        e = min(max(xe, 0.0), 1.0)
+                q_acc = k_thr * lift * ss * e
+                dqa_dp = -k_thr * lift * dss * e
+                dqa_dpa = k_thr * lift * (dss * e + ss * de)
+            if omega < 0.0:
+                w = -omega
+                den = w * w + om_chk2
+                opening = w * w / den
+                d_open = -2.0 * w * om_chk2 / (den * den)  # d opening / d omega
+                q_recup = opening * area_p * arm * w
+                dqr_dphi = opening * area_p * d_arm * w
+                dqr_dom = area_p * arm * (d_open * w - opening)
+            else:
+                opening = d_open = q_recup = dqr_dphi = dqr_dom = 0.0
+            x = pl - p_relief
+            dqrel = 0.0 if x <= 0.0 else (k_relief * x / band if x < band else k_relief)
+            dqv = 0.0
+            if lower > 0.0:
+                dqv = k_valve * lower * ssqrt_and_slope(pl - p_return)[1]
+            xg = 1.0 if pa <= p0 else (p0 / pa) ** inv_k
+            dxg = 0.0 if pa <= p0 else -xg / (kk * pa)
+            c_acc = v0 * ((1.0 - xg) / e_liq + xg / (kk * pa))
+            dc_acc = v0 * (-dxg / e_liq + dxg / (kk * pa) - xg / (kk * pa * pa))
+            net = q_recup - q_acc
+            return array([
+                [0.0, 1.0, 0.0, 0.0],
+                [(area * d_arm * pl + m_g * sin(phi - alpha) + pa * area_p * d_arm * opening) / j_total,
+                 (pa * area_p * arm * d_open - c_visc) / j_total,
+                 area * arm / j_total,
+                 area_p * arm * opening / j_total],
+                [-area * d_arm * omega / comp, -area * arm / comp,
+                 (dqa_dp - a_y - dqrel - dqv) / comp, dqa_dpa / comp],
+                [dqr_dphi / c_acc, dqr_dom / c_acc, -dqa_dp / c_acc,
+                 -dqa_dpa / c_acc - net * dc_acc / (c_acc * c_acc)],
+            ])
+
+        return jac
+
 
 class Runner:
     """scenario.rs Runner: segments with a valve command, terminal angle events."""
 
-    def __init__(self, model: Model, y0, dt: float, method: str, rtol: float):
-        self.model, self.method, self.rtol = model, method, rtol
+    def __init__(self, model: Model, y0, dt: float, method: str, rtol: float, jacobian: bool):
+        self.model, self.method, self.rtol, self.jacobian = model, method, rtol, jacobian
         self.atol = [rtol * s for s in SCALE]
         self.t, self.y = 0.0, list(y0)
         self.dt, self.next = dt, 0
         self.rows: list[tuple[float, float, float, float, float]] = []
         self.solve_seconds = 0.0
         self.nfev = 0
+        self.njev = 0
 
     def segment(self, valve: Valve, duration: float, target: float | None, lifting: bool) -> bool:
         self.model.valve = valve
@@ -197,15 +280,18 @@ class Runner:
         # The segment's end is evaluated too (the start of the next segment).
         t_eval = grid if grid and grid[-1] >= t1 else grid + [t1]
         fun = self.model.rhs_function()
+        # The explicit methods (RK45, DOP853) take no Jacobian.
+        jac = {"jac": self.model.jac_function()} if self.jacobian else {}
         started = time.perf_counter()
         sol = solve_ivp(
             fun, (t0, t1), self.y, method=self.method, rtol=self.rtol, atol=self.atol,
-            t_eval=t_eval, events=events,
+            t_eval=t_eval, events=events, **jac,
         )
         self.solve_seconds += time.perf_counter() - started
         if sol.status < 0:
             raise RuntimeError(f"solve_ivp {self.method} failed in [{t0}, {t1}] s: {sol.message}")
-        self.nfev += sol.nfev
+        self.nfev += int(sol.nfev)
+        self.njev += int(sol.njev)
         n = min(len(sol.t), len(grid))
         self.rows.extend(zip(sol.t[:n], *sol.y[:, :n]))
         self.next += n
@@ -236,14 +322,15 @@ class Runner:
             self.segment(constant(0.0), duration, None, False)
 
 
-def run(params: dict[str, float], scen: dict, method: str, rtol: float) -> Runner:
+def run(params: dict[str, float], scen: dict, method: str, rtol: float,
+        jacobian: bool) -> Runner:
     """scenario.rs run() for one cycle with the accumulator (lift or bench cycle)."""
     model = Model(params)
     if scen["loads_kg"]:
         model.set_load_mass(scen["loads_kg"][0])
     phi0 = scen["phi_start_rad"]
     y0 = [phi0, 0.0, model.holding_pressure(phi0), scen["p_accumulator_start_mpa"] * MPA]
-    r = Runner(model, y0, scen["output_dt_s"], method, rtol)
+    r = Runner(model, y0, scen["output_dt_s"], method, rtol, jacobian)
     ramp, max_s, dwell = scen["ramp_s"], scen["max_move_s"], scen["dwell_s"]
     r.dwell(dwell)
     if scen["kind"] == "bench-series":
@@ -262,6 +349,8 @@ def main() -> int:
     ap.add_argument("--case", required=True, choices=["paper-lift", "bench-cycle"])
     ap.add_argument("--method", required=True, help="solve_ivp method: Radau, LSODA, DOP853, BDF, ...")
     ap.add_argument("--rtol", type=float, default=1e-6)
+    ap.add_argument("--jacobian", choices=["closed-form", "differences"], default="closed-form",
+                    help="closed-form: Model.jac_function as solve_ivp's jac (implicit methods)")
     ap.add_argument("--repeats", type=int, default=1)
     ap.add_argument("--params", type=Path, default=REPO / "data/params/lv184a10.toml")
     ap.add_argument("--out", type=Path, required=True)
@@ -270,8 +359,9 @@ def main() -> int:
     scen = scenario(a.case)
     times = []
     r = None
+    jacobian = a.jacobian == "closed-form" and a.method in ("Radau", "BDF", "LSODA")
     for _ in range(max(a.repeats, 1)):
-        r = run(params, scen, a.method, a.rtol)
+        r = run(params, scen, a.method, a.rtol, jacobian)
         times.append(r.solve_seconds)
     times.sort()
     rows = np.array(r.rows)
@@ -291,7 +381,8 @@ def main() -> int:
             "p_mpa": p[-1] / MPA, "pa_mpa": pa[-1] / MPA,
         },
         "rhs_evals": r.nfev,
-        "jacobian": "finite differences (solve_ivp default)",
+        "jacobian_evals": r.njev,
+        "jacobian": "closed form (jac=)" if jacobian else "solve_ivp's finite differences",
         "grid": {
             "t_s": t.tolist(), "phi_rad": phi.tolist(),
             "p_mpa": (p / MPA).tolist(), "pa_mpa": (pa / MPA).tolist(),
@@ -300,7 +391,8 @@ def main() -> int:
     a.out.write_text(json.dumps(out) + "\n")
     print(
         f"{a.case} scipy {a.method} rtol {a.rtol:g}: median {out['seconds'] * 1e3:.1f} ms over "
-        f"{len(times)} solves, peak {out['peak_pressure_mpa']:.6f} MPa, {r.nfev} rhs evals",
+        f"{len(times)} solves, peak {out['peak_pressure_mpa']:.6f} MPa, {r.nfev} rhs evals, "
+        f"{r.njev} jacobians ({out['jacobian']})",
         file=sys.stderr,
     )
     return 0
