@@ -1,0 +1,101 @@
+//! Throughput of `hydrobench-acquire import` on the stand's traffic (one bench cycle of the
+//! virtual stand written as a candump -l log, 25,203 frames), by stage: parsing the log,
+//! parsing + DBC decoding, and the whole import (parse, decode, JSON, zstd chunks, MCAP)
+//! into memory. `cargo bench -p hydrobench-acquire --bench import`.
+
+use std::collections::BTreeMap;
+use std::io::{BufReader, Cursor};
+
+use criterion::{Criterion, Throughput, criterion_group, criterion_main};
+use hydrobench_acquire::candump::{export_format, write_frame};
+use hydrobench_acquire::decode::Decoder;
+use hydrobench_acquire::sink::{McapSink, SinkOptions};
+use hydrobench_acquire::source::{
+    CandumpSource, Source, SourceEvent, VirtualStand, VirtualStandOptions,
+};
+use hydrobench_acquire::stand::StandConfig;
+use hydrobench_model::params::Params;
+use hydrobench_model::scenario::{Scenario, SolverChoice, run};
+
+fn bench(c: &mut Criterion) {
+    let mut scenario = Scenario::bench_series().expect("bench-series");
+    scenario.cycles = 1;
+    scenario.loads_kg.truncate(1);
+    let sim = run(
+        &Params::lv184a10().expect("parameters"),
+        &scenario,
+        true,
+        SolverChoice::default(),
+    )
+    .expect("runs");
+    let options = VirtualStandOptions {
+        start_ns: 1_700_000_000_000_000_000,
+        ..VirtualStandOptions::default()
+    };
+    let stand = StandConfig::from_toml_str(hydrobench_acquire::STAND_TOML).expect("stand");
+    let decoder = Decoder::new(hydrobench_acquire::STAND_DBC, &stand).expect("dbc");
+    let mut src = VirtualStand::new(&sim.trace, &decoder, &options).expect("stand");
+    let mut log = Vec::new();
+    let mut frames = 0u64;
+    while let Some(e) = src.next_event().expect("event") {
+        if let SourceEvent::Frame(f) = e {
+            write_frame(&mut log, "can0", &f, export_format(f.t_ns, "can0", 0));
+            frames += 1;
+        }
+    }
+    let source = || CandumpSource::new(BufReader::with_capacity(1 << 16, &log[..]), false);
+
+    let mut g = c.benchmark_group("import_one_cycle");
+    g.throughput(Throughput::Elements(frames));
+    g.sample_size(20);
+    g.bench_function("parse", |b| {
+        b.iter(|| {
+            let mut s = source();
+            let mut n = 0u64;
+            while let Some(e) = s.next_event().expect("event") {
+                n += u64::from(matches!(e, SourceEvent::Frame(_)));
+            }
+            n
+        })
+    });
+    g.bench_function("parse_decode", |b| {
+        b.iter(|| {
+            let mut s = source();
+            let mut n = 0u64;
+            while let Some(e) = s.next_event().expect("event") {
+                if let SourceEvent::Frame(f) = e {
+                    decoder.decode(&f, &mut |x| n += u64::from(x.raw > 0));
+                }
+            }
+            n
+        })
+    });
+    g.bench_function("import_to_mcap", |b| {
+        b.iter(|| {
+            let mut s = source();
+            let mut sink = McapSink::new(
+                Cursor::new(Vec::with_capacity(4 << 20)),
+                decoder.clone(),
+                hydrobench_acquire::STAND_DBC,
+                hydrobench_acquire::STAND_TOML,
+                &BTreeMap::new(),
+                SinkOptions::default(),
+            )
+            .expect("sink");
+            while let Some(e) = s.next_event().expect("event") {
+                match e {
+                    SourceEvent::Interface { name, .. } => {
+                        sink.add_interface(&name).expect("interface");
+                    }
+                    SourceEvent::Frame(f) => sink.write_frame(&f).expect("frame"),
+                    _ => {}
+                }
+            }
+            sink.finish().expect("finish").into_inner().len()
+        })
+    });
+    g.finish();
+}
+
+criterion_group!(benches, bench);
+criterion_main!(benches);
