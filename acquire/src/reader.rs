@@ -793,11 +793,17 @@ fn read(
         encoding: String,
         schema: u16,
         iface: Option<u16>,
+        /// The `/events` channel.
+        events: bool,
         messages: u64,
     }
     let mut rec = Recording::default();
     let mut schemas: BTreeMap<u16, String> = BTreeMap::new();
-    let mut chans: BTreeMap<u16, Chan> = BTreeMap::new();
+    // Channels in file order, and where each id is in that list (`NONE` for no channel): a
+    // lookup per message, 16 M of them for a one-hour recording.
+    const NONE: u32 = u32::MAX;
+    let mut chans: Vec<(u16, Chan)> = Vec::new();
+    let mut slot_of: Vec<u32> = Vec::new();
     let mut bad = None;
     let mut damage = scan_with(bytes, ahead, &mut |item| {
         match item {
@@ -830,17 +836,29 @@ fn read(
                 } else {
                     None
                 };
-                chans.entry(c.id).or_insert(Chan {
-                    topic: c.topic.clone(),
-                    encoding: c.message_encoding.clone(),
-                    schema: c.schema_id,
-                    iface,
-                    messages: 0,
-                });
+                let id = usize::from(c.id);
+                if slot_of.len() <= id {
+                    slot_of.resize(id + 1, NONE);
+                }
+                if slot_of[id] == NONE {
+                    slot_of[id] = chans.len() as u32;
+                    chans.push((
+                        c.id,
+                        Chan {
+                            topic: c.topic.clone(),
+                            encoding: c.message_encoding.clone(),
+                            schema: c.schema_id,
+                            iface,
+                            events: c.topic == EVENTS_TOPIC,
+                            messages: 0,
+                        },
+                    ));
+                }
             }
             Item::Message { header, data } => {
                 rec.message_count += 1;
-                let Some(ch) = chans.get_mut(&header.channel_id) else {
+                let slot = slot_of.get(usize::from(header.channel_id)).copied();
+                let Some((_, ch)) = slot.and_then(|i| chans.get_mut(i as usize)) else {
                     bad.get_or_insert_with(|| {
                         format!(
                             "message on unknown channel {} at {} ns",
@@ -864,7 +882,7 @@ fn read(
                             });
                         }
                     }
-                } else if ch.topic == EVENTS_TOPIC
+                } else if ch.events
                     && let Some(e) = parse_event(header.log_time, data)
                 {
                     rec.events.push(e);
@@ -902,6 +920,7 @@ fn read(
         (d, b) => d.or(b),
     };
     rec.events.sort_by_key(|e| e.t_ns);
+    chans.sort_by_key(|(id, _)| *id);
     rec.channels = chans
         .into_iter()
         .map(|(id, c)| ChannelSummary {
