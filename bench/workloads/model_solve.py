@@ -6,13 +6,15 @@ Cases (both with the accumulator): `paper-lift` (data/scenarios/paper-lift.toml,
 11.4 s). The answers are the line pressure p, the angle phi and the accumulator pressure on
 the scenario's 2 ms output grid, the peak of p on that grid and the final state.
 
-Same work on both sides: every contender records the four states on the grid (hydrobench's
-`--output states`, scipy's `t_eval`), and both implicit solvers get the model's closed-form
-Jacobian (hydrobench's Dynamics::jacobian; scipy's `jac=`, the same formulas transcribed in
-bench/peers/model_scipy.py). hydrobench also integrates its nine energy quadratures (the
-run's summary), which scipy does not. "hydrobench Rosenbrock ... full trace" is the same
-solve recording all 23 columns of `hydrobench simulate` (flows, valve, energies at every
-sample): its own line, with the same answers (check() requires them bit for bit).
+Same work on both sides: every contender integrates the four states and records them on
+the grid (hydrobench's `--output states-without-energies`, scipy's `t_eval`), and both
+implicit solvers get the model's closed-form Jacobian (hydrobench's Dynamics::jacobian;
+scipy's `jac=`, the same formulas transcribed in bench/peers/model_scipy.py). Two more
+hydrobench lines show the same solve doing more: "+ energies" also integrates the nine
+energy quadratures of the run's summary (`--output states`, what sweeps use), "full trace"
+records all 23 columns of `hydrobench simulate` (flows, valve, cumulative and stored
+energies at every sample). check() requires their grids to equal the states-only one bit
+for bit.
 
 Reference: hydrobench's Rosenbrock at rtol 1e-10 and scipy DOP853 at rtol 1e-11 (prepare);
 check() requires them to agree to 1e-6 relative (they agree to ~1e-10: the Python
@@ -65,8 +67,12 @@ MATCHED = {
 }
 
 # (key, label, solver, setting, equal-accuracy peer?); setting None: from MATCHED.
+# hydrobench's --output per key (the others: states-without-energies, scipy's work).
+OUTPUT = {"rb_energies": "states", "rb_full": "full"}
 SOLVES = [
     ("rb", "hydrobench Rosenbrock rtol 1e-6 (states)", "rosenbrock", HB_RTOL, False),
+    ("rb_energies", "hydrobench Rosenbrock rtol 1e-6, + energies", "rosenbrock", HB_RTOL,
+     False),
     ("rb_full", "hydrobench Rosenbrock rtol 1e-6, full trace", "rosenbrock", HB_RTOL, False),
     ("paper", f"hydrobench paper scheme h={PAPER_STEP:g}", "paper", PAPER_STEP, False),
     ("radau", "scipy Radau rtol 1e-6", "Radau", 1e-6, False),
@@ -80,6 +86,7 @@ SOLVES = [
 # pressure [MPa]. The final state is judged with the same p/phi/pa limits.
 CLAIMS = {
     "rb": {"p": 1e-4, "phi": 1e-7, "pa": 2e-6, "peak": 1e-5},
+    "rb_energies": {"p": 1e-4, "phi": 1e-7, "pa": 2e-6, "peak": 1e-5},
     "rb_full": {"p": 1e-4, "phi": 1e-7, "pa": 2e-6, "peak": 1e-5},
     "paper": {"p": 5e-4, "phi": 2e-6, "pa": 2e-5, "peak": 3e-5},
     "radau": {"p": 3e-5, "phi": 3e-7, "pa": 5e-6, "peak": 2e-5},
@@ -102,7 +109,7 @@ def _name(case: str, key: str) -> str:
 
 
 def _argv(ctx: Context, case: str, solver: str, setting: float, repeats: int, out: Path,
-          output: str = "states"):
+          output: str = "states-without-energies"):
     if solver in ("rosenbrock", "paper"):
         flag = "--rtol" if solver == "rosenbrock" else "--step"
         return [str(ctx.bin("bench_model")), "--case", case, "--solver", solver,
@@ -148,7 +155,7 @@ def contenders(ctx: Context) -> list[Contender]:
             out.append(Contender(
                 name=_name(case, key),
                 argv=_argv(ctx, case, solver, setting, repeats, path,
-                           "full" if key == "rb_full" else "states"),
+                           OUTPUT.get(key, "states-without-energies")),
                 out=path,
                 hydrobench=(key == "rb"),
                 group=case,
@@ -227,13 +234,13 @@ def check(ctx: Context, outs: dict[str, Path]) -> list[str]:
                              ("final_t", 1e-6)):
                 if not e[k] <= limit:
                     problems.append(f"{name}: {k} error {e[k]:.2e} exceeds its claim {limit:.0e}")
-        # The full trace is the same solve: the same states on the grid, bit for bit.
-        full, states = _name(case, "rb_full"), _name(case, "rb")
-        if full in table and states in table:
-            a, b = _load(outs[full])["grid"], _load(outs[states])["grid"]
-            if a != b:
-                problems.append(f"{full}: its grid differs from {states}'s (the trace's "
-                                "columns must not change the solve)")
+        # More output is the same solve: the same states on the grid, bit for bit.
+        states = _name(case, "rb")
+        for more in (_name(case, "rb_energies"), _name(case, "rb_full")):
+            if more in table and states in table:
+                if _load(outs[more])["grid"] != _load(outs[states])["grid"]:
+                    problems.append(f"{more}: its grid differs from {states}'s (what is "
+                                    "recorded must not change the solve)")
         hb = table.get(_name(case, "rb"))
         for key, _, _, _, equal in SOLVES:
             name = _name(case, key)

@@ -14,9 +14,11 @@
 //! (adaptive) or `paper --step H` (the paper's scheme at step H [s]). The timed work is
 //! [`run_with_output`]: integration plus the trace on the scenario's 2 ms output grid,
 //! either every column as `hydrobench simulate` writes it (`--output full`, the default:
-//! states, flows, valve command, cumulative and stored energies at every sample) or the
-//! four states only (`--output states`: what scipy's `solve_ivp(t_eval=...)` returns, so
-//! the comparison with bench/peers/model_scipy.py is the same work).
+//! states, flows, valve command, cumulative and stored energies at every sample), the four
+//! states only (`--output states`, the energy integrals still carried for the summary) or
+//! the four states and nothing else (`--output states-without-energies`: what scipy's
+//! `solve_ivp(t_eval=...)` computes, so the comparison with bench/peers/model_scipy.py is
+//! the same work).
 
 use std::error::Error;
 use std::fmt::Write as _;
@@ -28,7 +30,7 @@ use hydrobench_model::scenario::{Output, Run, Scenario, SolverChoice, run_with_o
 use hydrobench_model::trace::{OMEGA_RAD_S, P_ACCUMULATOR_MPA, P_PISTON_MPA, PHI_RAD};
 
 const USAGE: &str = "usage: bench_model --case paper-lift|bench-cycle \
-                     --solver rosenbrock|paper [--rtol R] [--step H] [--output full|states] \
+                     --solver rosenbrock|paper [--rtol R] [--step H] [--output full|states|states-without-energies] \
                      [--repeats N] --out FILE";
 
 struct Args {
@@ -69,7 +71,12 @@ fn parse_args() -> Result<Args, String> {
                 output = match value()?.as_str() {
                     "full" => Output::Full,
                     "states" => Output::States,
-                    other => return Err(format!("--output: '{other}' is not full or states")),
+                    "states-without-energies" => Output::StatesWithoutEnergies,
+                    other => {
+                        return Err(format!(
+                            "--output: '{other}' is not full, states or states-without-energies"
+                        ));
+                    }
                 }
             }
             "--out" => out = Some(std::path::PathBuf::from(value()?)),
@@ -177,6 +184,7 @@ fn bench() -> Result<(), Box<dyn Error>> {
     let output = match args.output {
         Output::Full => "full",
         Output::States => "states",
+        Output::StatesWithoutEnergies => "states-without-energies",
     };
     let json = format!(
         "{{\"case\": \"{case}\", \"solver\": \"{solver}\", {setting}, \"output\": \"{output}\", \

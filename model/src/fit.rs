@@ -545,7 +545,7 @@ impl Core<'_> {
         let initial = self.initial_at(theta, c);
         let delay = theta[self.delay_index()];
         let valve: Vec<(f64, f64)> = cycle.valve.iter().map(|&(t, u)| (t + delay, u)).collect();
-        // The residuals need the two pressures only: no flows or energies per sample.
+        // The residuals need the two pressures only: no flows, no energy integrals.
         let run = scenario::simulate_inputs_at_with_output(
             params,
             &initial,
@@ -553,7 +553,7 @@ impl Core<'_> {
             &sel.times,
             cycle.accumulator,
             self.solver,
-            Output::States,
+            Output::StatesWithoutEnergies,
         )
         .map_err(|e| Error::Fit(format!("{}: {e}", cycle.label)))?;
         let sim = [
@@ -1195,7 +1195,7 @@ pub fn replay(params: &Params, cycles: &[FitCycle], solver: SolverChoice) -> Res
                 &c.t_s,
                 c.accumulator,
                 solver,
-                Output::States,
+                Output::StatesWithoutEnergies,
             )
             .map(|r| r.trace)
             .map_err(|e| Error::Fit(format!("{}: {e}", c.label)))

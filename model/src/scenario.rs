@@ -17,7 +17,7 @@ use serde::{Deserialize, Serialize};
 use crate::error::{Error, Result};
 use crate::params::Params;
 use crate::solver::{
-    DivergenceLimits, Event, Jacobian, Outcome, Rosenbrock, SolverStats, Step, paper_scheme,
+    DivergenceLimits, Event, Jacobian, Ode, Outcome, Rosenbrock, SolverStats, Step, paper_scheme,
 };
 use crate::system::{
     Dynamics, E_ACC, E_CYL, E_FRICTION, E_LEAK, E_PUMP, E_RECUP, E_RELIEF, E_THROTTLE, E_VALVE, N,
@@ -233,10 +233,15 @@ pub enum Output {
     /// `simulate` writes and the figures plot).
     #[default]
     Full,
-    /// The states only, [`trace::STATE_COLUMNS`]: for callers that compare pressures (the
-    /// fit's residuals, the model-vs-experiment replay) or keep only the summary (sweeps).
-    /// About half the cost of [`Output::Full`] on a 2 ms grid.
+    /// The states only, [`trace::STATE_COLUMNS`]: for callers that keep only the summary
+    /// (sweeps). About half the cost of [`Output::Full`] on a 2 ms grid.
     States,
+    /// The states only, and not even the energy integrals: the solver carries the four
+    /// states alone (the same steps and states as the other two), and the summary's
+    /// energies, energy share and balance residual are NaN (its peaks, lift times and
+    /// counters are kept). For callers that compare pressures: the fit's residuals, the
+    /// model-vs-experiment replay.
+    StatesWithoutEnergies,
 }
 
 /// Energies of one stretch of a run [kJ] (the `E_*` integrals of [`crate::system`] plus the
@@ -420,47 +425,82 @@ struct Recorder {
     t_oil_c: f64,
     cycle: f64,
     peak: (f64, f64),
+    /// The boom angles of the cylinder's end stops ([`stroke_angles`]).
+    stroke_phi: (f64, f64),
     stroke_violation: Option<(f64, f64, f64)>,
 }
 
+/// The boom angles [rad] at which the cylinder reaches `s_min` and `s_max`: eq. (3) solved
+/// for phi, cos(gamma + phi) = (l^2 + b1^2 - s^2) / (2 l b1). The length grows with phi
+/// (ds/dphi = r > 0 while gamma + phi lies in (0, pi)), so the stroke holds exactly for phi
+/// between the two: one comparison per step instead of a cosine and a square root.
+fn stroke_angles(p: &Params) -> (f64, f64) {
+    let angle = |s: f64| {
+        ((p.l * p.l + p.b1 * p.b1 - s * s) / (2.0 * p.l * p.b1))
+            .clamp(-1.0, 1.0)
+            .acos()
+            - p.gamma
+    };
+    (angle(p.s_min), angle(p.s_max))
+}
+
 impl Recorder {
-    fn take(&mut self, dynamics: &Dynamics, step: &Step<N, NE>) {
+    /// Records the samples of `step` (any quadratures: only its states are used).
+    fn take_states<const Q: usize>(&mut self, dynamics: &Dynamics, step: &Step<N, Q>) {
+        self.check_step(dynamics, step);
+        while let Some(t) = self.next_time(step) {
+            let y = step.states_at(t);
+            if y[P] > self.peak.0 {
+                self.peak = (y[P], t);
+            }
+            let row = [t, y[PHI], y[P] / MPA, y[PA] / MPA, y[OMEGA]];
+            for (column, value) in self.columns.iter_mut().zip(row) {
+                column.push(value);
+            }
+            self.next += 1;
+        }
+    }
+
+    /// The peak and the stroke limits at the end of `step`.
+    fn check_step<const Q: usize>(&mut self, dynamics: &Dynamics, step: &Step<N, Q>) {
         let p = &dynamics.params;
         let (t, y) = (step.t1, step.y1);
         if y[P] > self.peak.0 {
             self.peak = (y[P], t);
         }
-        let s = crate::physics::cylinder_length(p.l, p.b1, p.gamma, y[PHI]);
-        if (s < p.s_min || s > p.s_max) && self.stroke_violation.is_none() {
+        let (phi_min, phi_max) = self.stroke_phi;
+        if (y[PHI] < phi_min || y[PHI] > phi_max) && self.stroke_violation.is_none() {
+            let s = crate::physics::cylinder_length(p.l, p.b1, p.gamma, y[PHI]);
             self.stroke_violation = Some((t, s, y[PHI]));
         }
+    }
+
+    /// The next output time inside `step`, skipping those before it.
+    fn next_time<const Q: usize>(&mut self, step: &Step<N, Q>) -> Option<f64> {
         loop {
             let t = match &self.times {
-                Some(times) => match times.get(self.next) {
-                    Some(&t) => t,
-                    None => break,
-                },
+                Some(times) => *times.get(self.next)?,
                 None => self.next as f64 * self.dt,
             };
             if t > step.t1 + 1e-12 {
-                break;
+                return None;
             }
             if t + 1e-12 < step.t0 {
                 self.next += 1;
                 continue;
             }
-            if self.output == Output::States {
-                let y = step.states_at(t);
-                if y[P] > self.peak.0 {
-                    self.peak = (y[P], t);
-                }
-                let row = [t, y[PHI], y[P] / MPA, y[PA] / MPA, y[OMEGA]];
-                for (column, value) in self.columns.iter_mut().zip(row) {
-                    column.push(value);
-                }
-                self.next += 1;
-                continue;
-            }
+            return Some(t);
+        }
+    }
+
+    /// Records the samples of `step` in the columns `output` selects.
+    fn take(&mut self, dynamics: &Dynamics, step: &Step<N, NE>) {
+        if self.output != Output::Full {
+            self.take_states(dynamics, step);
+            return;
+        }
+        self.check_step(dynamics, step);
+        while let Some(t) = self.next_time(step) {
             let (y, z) = step.at(t);
             let f = dynamics.flows(t, &y);
             let stored = dynamics.stored_energy(&y);
@@ -514,12 +554,18 @@ impl Recorder {
     fn names(output: Output) -> &'static [&'static str] {
         match output {
             Output::Full => &trace::MODEL_COLUMNS,
-            Output::States => &trace::STATE_COLUMNS,
+            Output::States | Output::StatesWithoutEnergies => &trace::STATE_COLUMNS,
         }
     }
 
     /// A recorder of `output` with empty columns for about `rows` samples.
-    fn new(dt: f64, times: Option<Vec<f64>>, output: Output, t_oil_c: f64) -> Recorder {
+    fn new(
+        params: &Params,
+        dt: f64,
+        times: Option<Vec<f64>>,
+        output: Output,
+        t_oil_c: f64,
+    ) -> Recorder {
         let rows = times.as_ref().map_or(0, Vec::len);
         Recorder {
             dt,
@@ -532,6 +578,7 @@ impl Recorder {
             t_oil_c,
             cycle: 1.0,
             peak: (f64::NEG_INFINITY, 0.0),
+            stroke_phi: stroke_angles(params),
             stroke_violation: None,
         }
     }
@@ -578,52 +625,35 @@ impl Runner {
         }
         let dynamics = &self.dynamics;
         let rec = &mut self.rec;
-        let mut sink = |s: &Step<N, NE>| rec.take(dynamics, s);
-        let out: Outcome<N, NE> = match self.solver {
-            SolverChoice::Adaptive { rtol } => {
-                let rb = Rosenbrock {
-                    rtol,
-                    atol: SCALE.map(|s| s * rtol),
-                    h_max: 0.05,
-                    max_steps: 2_000_000,
-                    scale: SCALE,
-                };
-                rb.integrate(
-                    &Model(dynamics),
-                    self.t,
-                    self.y,
-                    self.z,
-                    t_end,
-                    self.h,
-                    event,
-                    &mut self.stats,
-                    &mut sink,
-                )?
-            }
-            SolverChoice::Paper { h } => {
-                let n = ((duration / h).round() as usize).max(1);
-                let p = &dynamics.params;
-                let limits = DivergenceLimits {
-                    max_abs: [
-                        std::f64::consts::PI,
-                        20.0,
-                        10.0 * p.p_relief,
-                        10.0 * p.p_relief,
-                    ],
-                };
-                paper_scheme(
-                    &Model(dynamics),
-                    self.t,
-                    self.y,
-                    self.z,
-                    h,
-                    n,
-                    event,
-                    &limits,
-                    &mut self.stats,
-                    &mut sink,
-                )?
-            }
+        let (t, y, h) = (self.t, self.y, self.h);
+        let (out_t, out_y, out_z, hit, h_next) = if rec.output == Output::StatesWithoutEnergies {
+            let mut sink = |s: &Step<N, 0>| rec.take_states(dynamics, s);
+            let o = integrate(
+                self.solver,
+                &StatesModel(dynamics),
+                &dynamics.params,
+                (t, y, []),
+                t_end,
+                h,
+                event,
+                &mut self.stats,
+                &mut sink,
+            )?;
+            (o.t, o.y, [f64::NAN; NE], o.event, o.h_next)
+        } else {
+            let mut sink = |s: &Step<N, NE>| rec.take(dynamics, s);
+            let o = integrate(
+                self.solver,
+                &Model(dynamics),
+                &dynamics.params,
+                (t, y, self.z),
+                t_end,
+                h,
+                event,
+                &mut self.stats,
+                &mut sink,
+            )?;
+            (o.t, o.y, o.z, o.event, o.h_next)
         };
         if let Some((t_s, s_m, phi_rad)) = self.rec.stroke_violation {
             let p = &self.dynamics.params;
@@ -635,11 +665,11 @@ impl Runner {
                 phi_rad,
             });
         }
-        self.t = out.t;
-        self.y = out.y;
-        self.z = out.z;
-        self.h = out.h_next;
-        Ok(out.event)
+        self.t = out_t;
+        self.y = out_y;
+        self.z = out_z;
+        self.h = h_next;
+        Ok(hit)
     }
 
     /// Opens the valve to `u`, holds until `phi` reaches `target` (from below when lifting,
@@ -697,10 +727,77 @@ impl Runner {
     }
 }
 
+/// Integrates `sys` (the model with `params`) from `start` = (t, y, z) to `t_end` or the
+/// event with `solver`, passing every step to `sink`; `h` is the first step to try.
+#[allow(clippy::too_many_arguments)]
+fn integrate<S: Ode<N, Q>, const Q: usize>(
+    solver: SolverChoice,
+    sys: &S,
+    params: &Params,
+    start: (f64, [f64; N], [f64; Q]),
+    t_end: f64,
+    h: f64,
+    event: Option<Event<'_, N>>,
+    stats: &mut SolverStats,
+    sink: &mut dyn FnMut(&Step<N, Q>),
+) -> Result<Outcome<N, Q>> {
+    let (t, y, z) = start;
+    match solver {
+        SolverChoice::Adaptive { rtol } => {
+            let rb = Rosenbrock {
+                rtol,
+                atol: SCALE.map(|s| s * rtol),
+                h_max: 0.05,
+                max_steps: 2_000_000,
+                scale: SCALE,
+            };
+            rb.integrate(sys, t, y, z, t_end, h, event, stats, sink)
+        }
+        SolverChoice::Paper { h } => {
+            let n = (((t_end - t) / h).round() as usize).max(1);
+            let p = params;
+            let limits = DivergenceLimits {
+                max_abs: [
+                    std::f64::consts::PI,
+                    20.0,
+                    10.0 * p.p_relief,
+                    10.0 * p.p_relief,
+                ],
+            };
+            paper_scheme(sys, t, y, z, h, n, event, &limits, stats, sink)
+        }
+    }
+}
+
 /// Adapter: [`Dynamics`] as an [`crate::solver::Ode`].
 struct Model<'a>(&'a Dynamics);
 
-impl crate::solver::Ode<N, NE> for Model<'_> {
+/// Adapter: [`Dynamics`] as an [`crate::solver::Ode`] of the states alone, without the
+/// energy integrals ([`Output::StatesWithoutEnergies`]).
+struct StatesModel<'a>(&'a Dynamics);
+
+impl Ode<N, 0> for StatesModel<'_> {
+    fn rhs(&self, t: f64, y: &[f64; N], dy: &mut [f64; N], _dz: &mut [f64; 0]) {
+        let mut energies = [0.0; NE];
+        self.0.rhs(t, y, dy, &mut energies);
+    }
+
+    fn autonomous(&self) -> bool {
+        self.0.valve.t1 <= self.0.valve.t0
+    }
+
+    fn jacobian(&self, t: f64, y: &[f64; N]) -> Option<Jacobian<N, 0>> {
+        let j = self.0.jacobian(t, y);
+        Some(Jacobian {
+            jy: j.jy,
+            jz: [],
+            ft: j.ft,
+            gt: [],
+        })
+    }
+}
+
+impl Ode<N, NE> for Model<'_> {
     fn rhs(&self, t: f64, y: &[f64; N], dy: &mut [f64; N], dz: &mut [f64; NE]) {
         self.0.rhs(t, y, dy, dz);
     }
@@ -774,7 +871,7 @@ pub fn run_with_output(
         z: [0.0; NE],
         h: 1e-4,
         stats: SolverStats::default(),
-        rec: Recorder::new(scenario.output_dt_s, None, output, scenario.t_oil_c),
+        rec: Recorder::new(params, scenario.output_dt_s, None, output, scenario.t_oil_c),
     };
     let lift_u = scenario.valve_lift_pct / 100.0;
     let lower_u = -scenario.valve_lower_pct / 100.0;
@@ -860,10 +957,13 @@ pub fn run_with_output(
     for (c, _) in &cycles {
         energies.add(&c.cycle_energies);
         lift_energies.add(&c.lift);
-        max_residual = max_residual.max(c.cycle_energies.balance_residual().abs());
+        // NaN (no energy integrals) must stay NaN: f64::max would drop it.
+        let r = c.cycle_energies.balance_residual().abs();
+        max_residual = if r.is_nan() { r } else { max_residual.max(r) };
         lift_time_sum += c.lift_time_s;
     }
-    let share = if lift_energies.cylinder_kj > 0.0 {
+    // NaN / NaN without the energy integrals.
+    let share = if lift_energies.cylinder_kj > 0.0 || lift_energies.cylinder_kj.is_nan() {
         lift_energies.accumulator_kj / lift_energies.cylinder_kj
     } else {
         0.0
@@ -1129,7 +1229,7 @@ pub fn simulate_inputs_at_with_output(
         z: [0.0; NE],
         h: 1e-4,
         stats: SolverStats::default(),
-        rec: Recorder::new(0.0, Some(times.to_vec()), output, f64::NAN),
+        rec: Recorder::new(params, 0.0, Some(times.to_vec()), output, f64::NAN),
     };
     // 0.01 % of the command: the DBC resolution of the recorded valve signal.
     let corners = valve_breakpoints(valve, 1e-4);
@@ -1164,7 +1264,7 @@ pub fn simulate_inputs_at_with_output(
         accumulator,
         peak_pressure_mpa: peak / MPA,
         peak_time_s: peak_time,
-        accumulator_energy_share: if energies.cylinder_kj > 0.0 {
+        accumulator_energy_share: if energies.cylinder_kj > 0.0 || energies.cylinder_kj.is_nan() {
             energies.accumulator_kj / energies.cylinder_kj
         } else {
             0.0
@@ -1180,4 +1280,54 @@ pub fn simulate_inputs_at_with_output(
         trace: runner.rec.into_trace(),
         summary,
     })
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn stroke_angles_are_where_the_cylinder_reaches_its_end_stops() {
+        let p = Params::lv184a10().expect("shipped parameters");
+        let (lo, hi) = stroke_angles(&p);
+        let s = |phi| crate::physics::cylinder_length(p.l, p.b1, p.gamma, phi);
+        assert!(lo < hi, "{lo} {hi}");
+        assert!((s(lo) - p.s_min).abs() < 1e-9, "{} vs {}", s(lo), p.s_min);
+        assert!((s(hi) - p.s_max).abs() < 1e-9, "{} vs {}", s(hi), p.s_max);
+        // Inside the stroke between them, outside beyond them.
+        assert!(s(lo + 1e-3) > p.s_min && s(hi - 1e-3) < p.s_max);
+        assert!(s(lo - 1e-3) < p.s_min && s(hi + 1e-3) > p.s_max);
+    }
+
+    #[test]
+    fn states_outputs_record_the_full_runs_states_bit_for_bit() {
+        let params = Params::lv184a10().expect("shipped parameters");
+        let mut bench = Scenario::bench_series().expect("shipped scenario");
+        bench.cycles = 2;
+        bench.loads_kg.truncate(2);
+        let solve = |output| {
+            run_with_output(&params, &bench, true, SolverChoice::default(), output)
+                .expect("simulates")
+        };
+        let full = solve(Output::Full);
+        let states = solve(Output::States);
+        let bare = solve(Output::StatesWithoutEnergies);
+        assert_eq!(full.trace.columns().count(), trace::MODEL_COLUMNS.len());
+        for r in [&states, &bare] {
+            let names: Vec<&str> = r.trace.columns().map(|(n, _)| n).collect();
+            assert_eq!(names, trace::STATE_COLUMNS);
+            for name in trace::STATE_COLUMNS {
+                assert_eq!(r.trace.column(name), full.trace.column(name), "{name}");
+            }
+            assert_eq!(r.summary.peak_pressure_mpa, full.summary.peak_pressure_mpa);
+            assert_eq!(r.summary.mean_lift_time_s, full.summary.mean_lift_time_s);
+            assert_eq!(r.summary.stats.steps, full.summary.stats.steps);
+        }
+        // States keeps the energy integrals; without them the energies say so (NaN).
+        assert_eq!(states.summary.energies, full.summary.energies);
+        assert!(full.summary.energies.pump_kj > 0.0);
+        assert!(bare.summary.energies.pump_kj.is_nan());
+        assert!(bare.summary.accumulator_energy_share.is_nan());
+        assert!(bare.summary.max_balance_residual.is_nan());
+    }
 }

@@ -260,6 +260,33 @@ impl<const N: usize> Lu<N> {
         }
         x
     }
+
+    /// The inverse matrix, column by column (N independent solves): a Rosenbrock step
+    /// solves with one matrix four times in sequence, and a product with the inverse has no
+    /// chain of dependent operations as the substitutions have.
+    fn inverse(&self) -> [[f64; N]; N] {
+        let mut inv = [[0.0; N]; N];
+        for j in 0..N {
+            let mut e = [0.0; N];
+            e[j] = 1.0;
+            let col = self.solve(&e);
+            for i in 0..N {
+                inv[i][j] = col[i];
+            }
+        }
+        inv
+    }
+}
+
+/// The product of a matrix and a vector.
+fn mat_vec<const N: usize>(a: &[[f64; N]; N], x: &[f64; N]) -> [f64; N] {
+    let mut y = [0.0; N];
+    for i in 0..N {
+        for j in 0..N {
+            y[i] += a[i][j] * x[j];
+        }
+    }
+    y
 }
 
 /// The linearisation of an [`Ode`] at (t, y): Jacobians and time derivatives.
@@ -396,13 +423,13 @@ impl<const N: usize> Rosenbrock<N> {
                 }
                 w[i][i] += 1.0 / (GAM * h_step);
             }
-            let Some(lu) = Lu::factor(w) else {
+            let Some(w_inv) = Lu::factor(w).map(|lu| lu.inverse()) else {
                 break Err(Error::SolverFailed {
                     t_s: t,
                     reason: format!("singular iteration matrix at h = {h_step:e} s"),
                 });
             };
-            match self.attempt(sys, &lu, &lin, t, h_step, &y, &z, &f, &g, stats) {
+            match self.attempt(sys, &w_inv, &lin, t, h_step, &y, &z, &f, &g, stats) {
                 Some((y1, z1, err)) if err <= 1.0 => {
                     let t1 = t + h_step;
                     let mut f1 = [0.0; N];
@@ -489,7 +516,7 @@ impl<const N: usize> Rosenbrock<N> {
     fn attempt<S: Ode<N, Q>, const Q: usize>(
         &self,
         sys: &S,
-        lu: &Lu<N>,
+        w_inv: &[[f64; N]; N],
         lin: &Jacobian<N, Q>,
         t: f64,
         h: f64,
@@ -502,7 +529,7 @@ impl<const N: usize> Rosenbrock<N> {
         // Stage i solves W k_i = r_i with W = I/(gam h) - J for the states; for the
         // quadratures (whose Jacobian column block is zero) k_z = gam h (r_z + Jz k_y).
         let stage = |ry: [f64; N], rz: [f64; Q]| -> ([f64; N], [f64; Q]) {
-            let ky = lu.solve(&ry);
+            let ky = mat_vec(w_inv, &ry);
             let mut kz = [0.0; Q];
             for i in 0..Q {
                 let mut s = rz[i];
@@ -513,6 +540,7 @@ impl<const N: usize> Rosenbrock<N> {
             }
             (ky, kz)
         };
+        let inv_h = 1.0 / h;
         let mut dy = [0.0; N];
         let mut dz = [0.0; Q];
         let mut ry = [0.0; N];
@@ -532,10 +560,10 @@ impl<const N: usize> Rosenbrock<N> {
         sys.rhs(t + A2X * h, &yt, &mut dy, &mut dz);
         stats.rhs_evals += 1;
         for i in 0..N {
-            ry[i] = dy[i] + h * C2X * lin.ft[i] + C21 * g1y[i] / h;
+            ry[i] = dy[i] + h * C2X * lin.ft[i] + C21 * g1y[i] * inv_h;
         }
         for i in 0..Q {
-            rz[i] = dz[i] + h * C2X * lin.gt[i] + C21 * g1z[i] / h;
+            rz[i] = dz[i] + h * C2X * lin.gt[i] + C21 * g1z[i] * inv_h;
         }
         let (g2y, g2z) = stage(ry, rz);
 
@@ -545,18 +573,20 @@ impl<const N: usize> Rosenbrock<N> {
         sys.rhs(t + A3X * h, &yt, &mut dy, &mut dz);
         stats.rhs_evals += 1;
         for i in 0..N {
-            ry[i] = dy[i] + h * C3X * lin.ft[i] + (C31 * g1y[i] + C32 * g2y[i]) / h;
+            ry[i] = dy[i] + h * C3X * lin.ft[i] + (C31 * g1y[i] + C32 * g2y[i]) * inv_h;
         }
         for i in 0..Q {
-            rz[i] = dz[i] + h * C3X * lin.gt[i] + (C31 * g1z[i] + C32 * g2z[i]) / h;
+            rz[i] = dz[i] + h * C3X * lin.gt[i] + (C31 * g1z[i] + C32 * g2z[i]) * inv_h;
         }
         let (g3y, g3z) = stage(ry, rz);
 
         for i in 0..N {
-            ry[i] = dy[i] + h * C4X * lin.ft[i] + (C41 * g1y[i] + C42 * g2y[i] + C43 * g3y[i]) / h;
+            ry[i] =
+                dy[i] + h * C4X * lin.ft[i] + (C41 * g1y[i] + C42 * g2y[i] + C43 * g3y[i]) * inv_h;
         }
         for i in 0..Q {
-            rz[i] = dz[i] + h * C4X * lin.gt[i] + (C41 * g1z[i] + C42 * g2z[i] + C43 * g3z[i]) / h;
+            rz[i] =
+                dz[i] + h * C4X * lin.gt[i] + (C41 * g1z[i] + C42 * g2z[i] + C43 * g3z[i]) * inv_h;
         }
         let (g4y, g4z) = stage(ry, rz);
 
