@@ -257,11 +257,45 @@ fn unpack_ahead(
     out: std::sync::mpsc::SyncSender<Unpacked>,
     spare: std::sync::mpsc::Receiver<Vec<u8>>,
 ) {
-    let Ok(mut unpacker) = Unpacker::new() else {
+    if let Ok(mut unpacker) = Unpacker::new() {
+        unpack_piece(buf, base, &mut unpacker, &out, &spare);
+    }
+}
+
+/// [`unpack_ahead`] for a file read piece by piece (see [`Pieces`]).
+fn unpack_ahead_file(
+    path: &Path,
+    piece: usize,
+    out: std::sync::mpsc::SyncSender<Unpacked>,
+    spare: std::sync::mpsc::Receiver<Vec<u8>>,
+) {
+    let (Ok(file), Ok(mut unpacker)) = (std::fs::File::open(path), Unpacker::new()) else {
         return;
     };
+    let Ok(mut pieces) = Pieces::new(file, piece) else {
+        return;
+    };
+    while let Some(pos) = unpack_piece(&pieces.buf, pieces.base, &mut unpacker, &out, &spare) {
+        if pieces.eof || pieces.advance(pos).is_err() {
+            return;
+        }
+    }
+}
+
+/// Unpacks the chunks of `buf` (see [`unpack_ahead`]); `Some(position)` of the first record
+/// that does not fit in `buf` (the rest of the file may hold it), `None` when it stopped.
+fn unpack_piece(
+    buf: &[u8],
+    base: usize,
+    unpacker: &mut Unpacker,
+    out: &std::sync::mpsc::SyncSender<Unpacked>,
+    spare: &std::sync::mpsc::Receiver<Vec<u8>>,
+) -> Option<usize> {
     let mut pos = 0usize;
-    while let Some(head) = buf.get(pos..pos + 9) {
+    loop {
+        let Some(head) = buf.get(pos..pos + 9) else {
+            return Some(pos);
+        };
         let op = head[0];
         let len = u64::from_le_bytes([
             head[1], head[2], head[3], head[4], head[5], head[6], head[7], head[8],
@@ -270,27 +304,84 @@ fn unpack_ahead(
             .ok()
             .and_then(|len| buf.get(pos + 9..(pos + 9).checked_add(len)?))
         else {
-            return;
+            return Some(pos);
         };
         let at = base + pos;
         pos += 9 + body.len();
         match op {
-            0x0F => return,
+            0x0F => return None,
             0x06 => {
-                if fields_fit(op, body).is_none() {
-                    return;
-                }
+                fields_fit(op, body)?;
                 let Ok(Record::Chunk { header, data }) = mcap::parse_record(op, body) else {
-                    return;
+                    return None;
                 };
                 let mut records = spare.try_recv().unwrap_or_default();
                 let unpacked = unpacker.unpack(&header, &data, &mut records);
                 if out.send((at, records, unpacked)).is_err() {
-                    return;
+                    return None;
                 }
             }
             _ => {}
         }
+    }
+}
+
+/// Pieces of a file read for a file-order walk: [`Pieces::buf`] holds the file's bytes
+/// from [`Pieces::base`] on. Reading an hour's 470 MB recording whole cost page faults and
+/// memory (a tenth of its analysis, and 470 MB of peak RSS); a piece is reused.
+struct Pieces {
+    file: std::fs::File,
+    /// The bytes read and not yet walked.
+    buf: Vec<u8>,
+    /// The file offset of `buf[0]`.
+    base: usize,
+    /// Bytes to hold at least (more when one record is longer).
+    piece: usize,
+    /// True when `buf` reaches the end of the file.
+    eof: bool,
+}
+
+impl Pieces {
+    /// The file from after its magic, first piece read.
+    fn new(file: std::fs::File, piece: usize) -> std::io::Result<Pieces> {
+        use std::io::{Seek, SeekFrom};
+        let mut file = file;
+        file.seek(SeekFrom::Start(mcap::MAGIC.len() as u64))?;
+        let mut pieces = Pieces {
+            file,
+            buf: Vec::with_capacity(piece),
+            base: mcap::MAGIC.len(),
+            piece,
+            eof: false,
+        };
+        pieces.fill(piece)?;
+        Ok(pieces)
+    }
+
+    /// Reads on until `buf` holds `want` bytes or the file ends.
+    fn fill(&mut self, want: usize) -> std::io::Result<()> {
+        use std::io::Read;
+        let missing = want.saturating_sub(self.buf.len());
+        let got = (&mut self.file)
+            .take(missing as u64)
+            .read_to_end(&mut self.buf)?;
+        self.eof = got < missing;
+        Ok(())
+    }
+
+    /// Drops the walked bytes before `pos` and reads on: a piece, and at least the whole
+    /// record that starts at `pos` (as far as the file goes).
+    fn advance(&mut self, pos: usize) -> std::io::Result<()> {
+        self.buf.drain(..pos);
+        self.base += pos;
+        let record = match self.buf.get(..9) {
+            Some(head) => {
+                let len = u64::from_le_bytes(head[1..9].try_into().unwrap_or_default());
+                usize::try_from(len).map_or(usize::MAX, |l| l.saturating_add(9))
+            }
+            None => 9,
+        };
+        self.fill(record.max(self.piece))
     }
 }
 
@@ -335,14 +426,18 @@ fn message_index_fits(body: &[u8]) -> bool {
     byte_len.div_ceil(16) * 16 <= (body.len() - 6) as u64
 }
 
-/// Walks the records in `buf` (no magic), calling `f`; returns the damage found.
-/// `unpack` unpacks the chunks (`None` inside a chunk, where no chunk may be).
+/// Walks the records in `buf` (no magic; its first byte is byte `base` of the file), calling
+/// `f`; returns where it stopped, the damage found and whether it met the data end record.
+/// `unpack` unpacks the chunks (`None` inside a chunk, where no chunk may be). With `more`,
+/// the file goes on after `buf`: a record cut at its end is not damage, the walk stops at
+/// that record's start for the caller to read on.
 fn walk<'a>(
     buf: &'a [u8],
     base: usize,
     unpack: Option<&mut Chunks>,
     f: &mut dyn FnMut(Item<'_>) -> Result<()>,
     chunks: &mut u64,
+    more: bool,
 ) -> Result<(usize, Option<String>, bool)> {
     let in_chunk = unpack.is_none();
     let mut unpack = unpack;
@@ -350,6 +445,9 @@ fn walk<'a>(
     while pos < buf.len() {
         let at = base + pos;
         let Some(head) = buf.get(pos..pos + 9) else {
+            if more {
+                return Ok((pos, None, false));
+            }
             return Ok((
                 pos,
                 Some(format!(
@@ -366,6 +464,9 @@ fn walk<'a>(
         let body_start = pos + 9;
         let available = (buf.len() - body_start) as u64;
         if len > available {
+            if more {
+                return Ok((pos, None, false));
+            }
             let what = if in_chunk { "inside a chunk" } else { "" };
             return Ok((
                 pos,
@@ -452,8 +553,9 @@ fn walk<'a>(
                 let Some(unpack) = unpack.as_deref_mut() else {
                     continue;
                 };
-                let walked =
-                    unpack.with_chunk(at, &header, &data, |inner| walk(inner, 0, None, f, chunks));
+                let walked = unpack.with_chunk(at, &header, &data, |inner| {
+                    walk(inner, 0, None, f, chunks, false)
+                });
                 match walked {
                     Ok(walked) => {
                         let (_, damage, _) = walked?;
@@ -474,7 +576,7 @@ fn walk<'a>(
             _ => {}
         }
     }
-    let end = if in_chunk {
+    let end = if in_chunk || more {
         None
     } else {
         Some(format!(
@@ -695,7 +797,7 @@ fn scan_with(
                 pending: None,
             });
         }
-        let walked = walk(data, magic.len(), Some(&mut unpack), f, &mut chunks);
+        let walked = walk(data, magic.len(), Some(&mut unpack), f, &mut chunks, false);
         // Hang up, so that the thread stops even when the walk stopped early.
         unpack.ahead = None;
         walked
@@ -711,6 +813,135 @@ fn scan_with(
     Ok(None)
 }
 
+/// [`scan_with`] of a file read in pieces of `piece` bytes, never whole.
+fn scan_file(
+    path: &Path,
+    piece: usize,
+    ahead: bool,
+    f: &mut dyn FnMut(Item<'_>) -> Result<()>,
+) -> Result<Option<String>> {
+    use std::io::{Read, Seek, SeekFrom};
+    let magic = mcap::MAGIC;
+    let mut file = std::fs::File::open(path).map_err(|e| reading(path, e))?;
+    let mut head = Vec::new();
+    (&mut file)
+        .take(magic.len() as u64)
+        .read_to_end(&mut head)
+        .map_err(|e| reading(path, e))?;
+    if head.len() < magic.len() || head != magic {
+        // Not an MCAP file, or shorter than its magic: the same answer as for the bytes.
+        return scan_with(&head, false, f);
+    }
+    let mut pieces = Pieces::new(file, piece).map_err(|e| reading(path, e))?;
+    let mut chunks = 0;
+    let mut unpack = Chunks {
+        unpacker: Unpacker::new()?,
+        data: Vec::new(),
+        ahead: None,
+    };
+    let (damage, data_end) = std::thread::scope(|threads| -> Result<(Option<String>, bool)> {
+        if ahead {
+            let (out, unpacked) = std::sync::mpsc::sync_channel(UNPACK_AHEAD_CHUNKS);
+            let (spare, spares) = std::sync::mpsc::channel();
+            threads.spawn(move || unpack_ahead_file(path, piece, out, spares));
+            unpack.ahead = Some(Ahead {
+                unpacked,
+                spare,
+                pending: None,
+            });
+        }
+        let walked = loop {
+            let more = !pieces.eof;
+            let (pos, damage, data_end) = walk(
+                &pieces.buf,
+                pieces.base,
+                Some(&mut unpack),
+                f,
+                &mut chunks,
+                more,
+            )?;
+            if damage.is_some() || data_end || !more {
+                break (damage, data_end);
+            }
+            pieces.advance(pos).map_err(|e| reading(path, e))?;
+        };
+        // Hang up, so that the thread stops even when the walk stopped early.
+        unpack.ahead = None;
+        Ok(walked)
+    })?;
+    if damage.is_some() {
+        return Ok(damage);
+    }
+    if data_end {
+        let mut file = pieces.file;
+        let len = file.seek(SeekFrom::End(0)).map_err(|e| reading(path, e))?;
+        let mut tail = Vec::new();
+        file.seek(SeekFrom::Start(len.saturating_sub(magic.len() as u64)))
+            .and_then(|_| file.read_to_end(&mut tail))
+            .map_err(|e| reading(path, e))?;
+        if len < 2 * magic.len() as u64 || tail != magic {
+            return Ok(Some(
+                "the summary section after the data end record is cut (no closing magic)".into(),
+            ));
+        }
+    }
+    Ok(None)
+}
+
+/// The message count of the summary's statistics record of `bytes` (a whole file, or one
+/// whose bytes before the summary section are zeros), when the summary reads.
+fn summary_message_count(bytes: &[u8]) -> Option<u64> {
+    if !summary_fits(bytes) {
+        return None;
+    }
+    mcap::Summary::read(bytes)
+        .ok()??
+        .stats
+        .map(|s| s.message_count)
+}
+
+/// [`summary_message_count`] of a file, reading only its summary section and footer: the
+/// data section stays zeros (a zeroed allocation is not touched, so it costs no memory).
+fn summary_message_count_of_file(path: &Path) -> Result<Option<u64>> {
+    use std::io::{Read, Seek, SeekFrom};
+    let mut file = std::fs::File::open(path).map_err(|e| reading(path, e))?;
+    let len = file.metadata().map_err(|e| reading(path, e))?.len();
+    let Ok(len) = usize::try_from(len) else {
+        return Ok(None);
+    };
+    let Some(footer_at) = len.checked_sub(mcap::MAGIC.len() + 29) else {
+        return Ok(None);
+    };
+    let mut bytes = vec![0u8; len];
+    let mut fill = |from: usize, bytes: &mut [u8]| -> std::io::Result<()> {
+        file.seek(SeekFrom::Start(from as u64))?;
+        file.read_exact(&mut bytes[from..])
+    };
+    fill(footer_at, &mut bytes).map_err(|e| reading(path, e))?;
+    let start = u64::from_le_bytes(
+        bytes[footer_at + 9..footer_at + 17]
+            .try_into()
+            .unwrap_or_default(),
+    );
+    if let Ok(start) = usize::try_from(start)
+        && start > 0
+        && start < footer_at
+    {
+        fill(start, &mut bytes).map_err(|e| reading(path, e))?;
+    }
+    Ok(summary_message_count(&bytes))
+}
+
+fn reading(path: &Path, e: std::io::Error) -> Error {
+    Error::Io(std::io::Error::new(
+        e.kind(),
+        format!("reading {}: {e}", path.display()),
+    ))
+}
+
+/// Pieces of this size hold the file being read by [`Recording::open_with`].
+const PIECE_BYTES: usize = 8 << 20;
+
 impl Recording {
     /// Reads a recording from a file (see [`read_recording`]).
     pub fn open(path: impl AsRef<Path>) -> Result<Recording> {
@@ -720,14 +951,15 @@ impl Recording {
     }
 
     /// Reads a recording from a file, handing its frames to `on_frame` instead of keeping
-    /// them (see [`read_recording_with`]).
+    /// them (see [`read_recording_with`]). The file is read in pieces, never whole.
     pub fn open_with(
         path: impl AsRef<Path>,
         on_frame: &mut dyn FnMut(&Recording, &Frame),
     ) -> Result<Recording> {
         let path = path.as_ref();
-        let bytes = read_file(path)?;
-        read_recording_with(&bytes, on_frame).map_err(|e| with_path(e, path))
+        let ahead = std::fs::metadata(path).map_err(|e| reading(path, e))?.len()
+            >= UNPACK_AHEAD_FROM_BYTES as u64;
+        read_file_in_pieces(path, PIECE_BYTES, ahead, on_frame).map_err(|e| with_path(e, path))
     }
 
     /// The attachment called `name`.
@@ -788,6 +1020,35 @@ fn read(
     ahead: bool,
     on_frame: &mut dyn FnMut(&Recording, &Frame),
 ) -> Result<Recording> {
+    collect(
+        &mut |f| scan_with(bytes, ahead, f),
+        &mut || Ok(summary_message_count(bytes)),
+        on_frame,
+    )
+}
+
+/// [`read`] of a file in pieces of `piece` bytes.
+fn read_file_in_pieces(
+    path: &Path,
+    piece: usize,
+    ahead: bool,
+    on_frame: &mut dyn FnMut(&Recording, &Frame),
+) -> Result<Recording> {
+    collect(
+        &mut |f| scan_file(path, piece, ahead, f),
+        &mut || summary_message_count_of_file(path),
+        on_frame,
+    )
+}
+
+/// The recording that `scan` walks; `summary_count` is the message count of the summary
+/// (asked only of a file whose data section is intact).
+#[allow(clippy::type_complexity)]
+fn collect(
+    scan: &mut dyn FnMut(&mut dyn FnMut(Item<'_>) -> Result<()>) -> Result<Option<String>>,
+    summary_count: &mut dyn FnMut() -> Result<Option<u64>>,
+    on_frame: &mut dyn FnMut(&Recording, &Frame),
+) -> Result<Recording> {
     struct Chan {
         topic: String,
         encoding: String,
@@ -805,7 +1066,7 @@ fn read(
     let mut chans: Vec<(u16, Chan)> = Vec::new();
     let mut slot_of: Vec<u32> = Vec::new();
     let mut bad = None;
-    let mut damage = scan_with(bytes, ahead, &mut |item| {
+    let mut damage = scan(&mut |item| {
         match item {
             Item::Schema { id, name, .. } => {
                 schemas.insert(id, name.to_owned());
@@ -905,14 +1166,12 @@ fn read(
         Ok(())
     })?;
     if damage.is_none()
-        && summary_fits(bytes)
-        && let Ok(Some(summary)) = mcap::Summary::read(bytes)
-        && let Some(stats) = summary.stats
-        && stats.message_count != rec.message_count
+        && let Some(count) = summary_count()?
+        && count != rec.message_count
     {
         damage = Some(format!(
-            "the summary counts {} messages, the data section has {}",
-            stats.message_count, rec.message_count
+            "the summary counts {count} messages, the data section has {}",
+            rec.message_count
         ));
     }
     rec.damage = match (damage, bad) {
@@ -1017,6 +1276,43 @@ mod tests {
             bad[at] ^= 0x5A;
             let (a, b) = read_both(&bad);
             assert_eq!(format!("{a:?}"), format!("{b:?}"), "byte {at} flipped");
+        }
+        Ok(())
+    }
+
+    /// A file read in pieces (of 1000 bytes here, so that records straddle them) reads as
+    /// its bytes do: intact, cut anywhere, with a flipped byte, unpacked ahead or in line.
+    #[test]
+    fn file_read_in_pieces_reads_as_its_bytes() -> Result<()> {
+        let bytes = recording()?;
+        let dir = tempfile::tempdir()?;
+        let path = dir.path().join("r.mcap");
+        let check = |bytes: &[u8], what: &str| -> Result<()> {
+            std::fs::write(&path, bytes)?;
+            let (whole, _) = read_both(bytes);
+            for ahead in [true, false] {
+                let mut frames = Vec::new();
+                let pieces = read_file_in_pieces(&path, 1000, ahead, &mut |_, f| frames.push(*f))
+                    .map(|mut r| {
+                        r.frames = frames;
+                        r
+                    });
+                assert_eq!(
+                    format!("{whole:?}"),
+                    format!("{pieces:?}"),
+                    "{what}, ahead {ahead}"
+                );
+            }
+            Ok(())
+        };
+        check(&bytes, "intact")?;
+        for cut in (0..bytes.len()).step_by(977) {
+            check(&bytes[..cut], &format!("cut at byte {cut}"))?;
+        }
+        for at in (0..bytes.len()).step_by(1361) {
+            let mut bad = bytes.clone();
+            bad[at] ^= 0x5A;
+            check(&bad, &format!("byte {at} flipped"))?;
         }
         Ok(())
     }
