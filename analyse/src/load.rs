@@ -231,7 +231,7 @@ impl Columns {
                     ),
                 })?
         };
-        let base = &samples[base_col];
+        let base = samples.remove(base_col).unwrap_or_default();
         let t0 = metadata
             .get("start_ns")
             .and_then(|s| s.parse::<u64>().ok())
@@ -244,10 +244,13 @@ impl Columns {
         let mut trace = Trace::new(t_s);
         let stale_ns = (opts.stale_s * 1e9) as u64;
         for col in ROLE_COLUMNS {
-            let Some(s) = samples.get(col) else { continue };
+            // Each column's samples are freed once it is aligned (peak memory).
             let values = if col == base_col {
-                s.iter().map(|&(_, v)| v).collect()
+                base.iter().map(|&(_, v)| v).collect()
             } else {
+                let Some(s) = samples.remove(col) else {
+                    continue;
+                };
                 let mut j = 0usize;
                 base.iter()
                     .map(|&(t, _)| {
