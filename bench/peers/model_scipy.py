@@ -14,8 +14,13 @@ Absolute tolerances are hydrobench's: rtol times the state scales (1 rad, 0.1 ra
 10 MPa). The Jacobian is the closed form hydrobench's solver uses (system.rs
 Dynamics::jacobian, transcribed in Model.jac_function), passed as solve_ivp's `jac`
 (Radau, BDF, LSODA use it); `--jacobian differences` leaves it to solve_ivp's finite
-differences instead. Timed: the solve_ivp calls of one run (time.perf_counter), not the
-imports or the file reading.
+differences instead. Timed: the solve_ivp calls of one run, not the imports or the file
+reading, as CPU time of the thread (time.thread_time; "seconds"), and as wall time
+("seconds_wall"). CPU time because a 30-200 ms solve on this shared 2-core machine is
+preempted in most repetitions (at load 6 its wall time was twice its CPU time, 53 vs 28 ms
+for LSODA on the lift), while hydrobench's 0.3 ms solves mostly run between preemptions
+(their median wall time is their CPU time): wall against wall would credit hydrobench
+with the machine's load.
 """
 
 from __future__ import annotations
@@ -253,6 +258,7 @@ class Runner:
         self.dt, self.next = dt, 0
         self.rows: list[tuple[float, float, float, float, float]] = []
         self.solve_seconds = 0.0
+        self.wall_seconds = 0.0
         self.nfev = 0
         self.njev = 0
 
@@ -282,12 +288,13 @@ class Runner:
         fun = self.model.rhs_function()
         # The explicit methods (RK45, DOP853) take no Jacobian.
         jac = {"jac": self.model.jac_function()} if self.jacobian else {}
-        started = time.perf_counter()
+        started, started_wall = time.thread_time(), time.perf_counter()
         sol = solve_ivp(
             fun, (t0, t1), self.y, method=self.method, rtol=self.rtol, atol=self.atol,
             t_eval=t_eval, events=events, **jac,
         )
-        self.solve_seconds += time.perf_counter() - started
+        self.solve_seconds += time.thread_time() - started
+        self.wall_seconds += time.perf_counter() - started_wall
         if sol.status < 0:
             raise RuntimeError(f"solve_ivp {self.method} failed in [{t0}, {t1}] s: {sol.message}")
         self.nfev += int(sol.nfev)
@@ -357,13 +364,15 @@ def main() -> int:
     a = ap.parse_args()
     params = load_params(a.params)
     scen = scenario(a.case)
-    times = []
+    times, walls = [], []
     r = None
     jacobian = a.jacobian == "closed-form" and a.method in ("Radau", "BDF", "LSODA")
     for _ in range(max(a.repeats, 1)):
         r = run(params, scen, a.method, a.rtol, jacobian)
         times.append(r.solve_seconds)
+        walls.append(r.wall_seconds)
     times.sort()
+    walls.sort()
     rows = np.array(r.rows)
     t, phi, omega, p, pa = rows.T
     i_peak = int(np.argmax(p))
@@ -374,6 +383,8 @@ def main() -> int:
         "seconds": times[len(times) // 2],
         "repeats": len(times),
         "seconds_min": times[0],
+        "seconds_wall": walls[len(walls) // 2],
+        "timing": "thread CPU time (time.thread_time)",
         "peak_pressure_mpa": p[i_peak] / MPA,
         "peak_time_s": t[i_peak],
         "final": {
@@ -390,7 +401,8 @@ def main() -> int:
     }
     a.out.write_text(json.dumps(out) + "\n")
     print(
-        f"{a.case} scipy {a.method} rtol {a.rtol:g}: median {out['seconds'] * 1e3:.1f} ms over "
+        f"{a.case} scipy {a.method} rtol {a.rtol:g}: median {out['seconds'] * 1e3:.1f} ms CPU "
+        f"({out['seconds_wall'] * 1e3:.1f} ms wall) over "
         f"{len(times)} solves, peak {out['peak_pressure_mpa']:.6f} MPa, {r.nfev} rhs evals, "
         f"{r.njev} jacobians ({out['jacobian']})",
         file=sys.stderr,

@@ -787,13 +787,33 @@ impl Ode<N, 0> for StatesModel<'_> {
     }
 
     fn jacobian(&self, t: f64, y: &[f64; N]) -> Option<Jacobian<N, 0>> {
-        let j = self.0.jacobian(t, y);
-        Some(Jacobian {
-            jy: j.jy,
-            jz: [],
-            ft: j.ft,
-            gt: [],
-        })
+        Some(states_only(self.0.jacobian(t, y)))
+    }
+
+    fn rhs_and_jacobian(
+        &self,
+        t: f64,
+        y: &[f64; N],
+        dy: &mut [f64; N],
+        _dz: &mut [f64; 0],
+    ) -> Option<Jacobian<N, 0>> {
+        let mut energies = [0.0; NE];
+        Some(states_only(self.0.rhs_and_jacobian(
+            t,
+            y,
+            dy,
+            &mut energies,
+        )))
+    }
+}
+
+/// The states' block of a linearisation.
+fn states_only(j: Jacobian<N, NE>) -> Jacobian<N, 0> {
+    Jacobian {
+        jy: j.jy,
+        jz: [],
+        ft: j.ft,
+        gt: [],
     }
 }
 
@@ -809,6 +829,16 @@ impl Ode<N, NE> for Model<'_> {
 
     fn jacobian(&self, t: f64, y: &[f64; N]) -> Option<Jacobian<N, NE>> {
         Some(self.0.jacobian(t, y))
+    }
+
+    fn rhs_and_jacobian(
+        &self,
+        t: f64,
+        y: &[f64; N],
+        dy: &mut [f64; N],
+        dz: &mut [f64; NE],
+    ) -> Option<Jacobian<N, NE>> {
+        Some(self.0.rhs_and_jacobian(t, y, dy, dz))
     }
 }
 

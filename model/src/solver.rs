@@ -38,6 +38,19 @@ pub trait Ode<const N: usize, const Q: usize> {
     fn jacobian(&self, _t: f64, _y: &[f64; N]) -> Option<Jacobian<N, Q>> {
         None
     }
+
+    /// [`Ode::rhs`] and [`Ode::jacobian`] at one point (a system that shares work between
+    /// them overrides this).
+    fn rhs_and_jacobian(
+        &self,
+        t: f64,
+        y: &[f64; N],
+        dy: &mut [f64; N],
+        dz: &mut [f64; Q],
+    ) -> Option<Jacobian<N, Q>> {
+        self.rhs(t, y, dy, dz);
+        self.jacobian(t, y)
+    }
 }
 
 /// Counters of one integration.
@@ -372,12 +385,14 @@ impl<const N: usize> Rosenbrock<N> {
         let mut z = z0;
         let mut f = [0.0; N];
         let mut g = [0.0; Q];
-        sys.rhs(t, &y, &mut f, &mut g);
+        // The linearisation at (t, y), when known: a closed form taken with the derivative
+        // (here and at the end of every step), or the one of a rejected step (same point,
+        // new h). Otherwise each attempt differences the right-hand side.
+        let mut lin_at_t = sys.rhs_and_jacobian(t, &y, &mut f, &mut g);
         stats.rhs_evals += 1;
+        stats.jacobians += usize::from(lin_at_t.is_some());
         let mut h = h0.min(self.h_max).max(1e-12);
         let mut tries = 0usize;
-        // The linearisation at (t, y): kept when a step is rejected (same point, new h).
-        let mut lin_at_t: Option<Jacobian<N, Q>> = None;
         let result = loop {
             // Steps at h_max add up with rounding: six steps of 0.05 s end at 0.3, 6 * 0.05 is
             // 0.30000000000000004. A remainder below the step-size floor is no interval left
@@ -411,9 +426,7 @@ impl<const N: usize> Rosenbrock<N> {
                 Some(lin) => lin,
                 None => {
                     stats.jacobians += 1;
-                    sys.jacobian(t, &y).unwrap_or_else(|| {
-                        linearise(sys, t, &y, &f, &g, &self.scale, &mut stats.rhs_evals)
-                    })
+                    linearise(sys, t, &y, &f, &g, &self.scale, &mut stats.rhs_evals)
                 }
             };
             let mut w = [[0.0; N]; N];
@@ -434,8 +447,9 @@ impl<const N: usize> Rosenbrock<N> {
                     let t1 = t + h_step;
                     let mut f1 = [0.0; N];
                     let mut g1 = [0.0; Q];
-                    sys.rhs(t1, &y1, &mut f1, &mut g1);
+                    let lin1 = sys.rhs_and_jacobian(t1, &y1, &mut f1, &mut g1);
                     stats.rhs_evals += 1;
+                    stats.jacobians += usize::from(lin1.is_some());
                     let step = Step {
                         t0: t,
                         t1,
@@ -492,6 +506,7 @@ impl<const N: usize> Rosenbrock<N> {
                     z = z1;
                     f = f1;
                     g = g1;
+                    lin_at_t = lin1;
                     h = if last { h.max(h_next) } else { h_next };
                 }
                 Some((_, _, err)) => {

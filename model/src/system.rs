@@ -298,6 +298,22 @@ impl Dynamics {
     /// command only ([`Valve::rate`], from the right). Checked against central differences
     /// at random states in the tests.
     pub fn jacobian(&self, t: f64, y: &[f64; N]) -> Jacobian<N, NE> {
+        let (mut dy, mut dz) = ([0.0; N], [0.0; NE]);
+        self.rhs_and_jacobian(t, y, &mut dy, &mut dz)
+    }
+
+    /// [`Dynamics::rhs`] and [`Dynamics::jacobian`] at one point, sharing the geometry, the
+    /// flows and the accumulator's compliance (one sine-cosine and one power instead of
+    /// two). The solver takes both at the end of every step: the derivative for the step's
+    /// dense output, the Jacobian for the next step. The values are those of `rhs` (the
+    /// same operations; the tests check them).
+    pub fn rhs_and_jacobian(
+        &self,
+        t: f64,
+        y: &[f64; N],
+        dy: &mut [f64; N],
+        dz: &mut [f64; NE],
+    ) -> Jacobian<N, NE> {
         let p = &self.params;
         let (phi, omega, pl, pa) = (y[PHI], y[OMEGA], y[P], y[PA]);
         let u = self.valve.at(t);
@@ -376,6 +392,24 @@ impl Dynamics {
         let dt_recup_dpa = self.area_p * arm * open;
         let (c_acc, dc_acc) = accumulator_compliance_and_slope(pa, p.p0, p.v0, p.k, p.e_liq);
         let q_net_acc = q_recup - q_acc;
+        let (sin_ga, cos_ga) = (phi - p.alpha).sin_cos();
+
+        // The right-hand side, as in `rhs`.
+        let t_recup = pa * self.area_p * arm * open;
+        let torque = self.area * arm * pl - self.m_g * cos_ga + t_recup - p.c_visc * omega;
+        dy[PHI] = omega;
+        dy[OMEGA] = torque / self.j_total;
+        dy[P] = (q_pump + q_acc - q_cyl - q_leak - q_relief - q_valve) / self.line_compliance;
+        dy[PA] = q_net_acc / c_acc;
+        dz[E_PUMP] = pl * q_pump;
+        dz[E_ACC] = pl * q_acc;
+        dz[E_CYL] = pl * q_cyl;
+        dz[E_THROTTLE] = (pa - pl) * q_acc;
+        dz[E_LEAK] = pl * q_leak;
+        dz[E_RELIEF] = pl * q_relief;
+        dz[E_VALVE] = pl * q_valve;
+        dz[E_RECUP] = pa * q_recup;
+        dz[E_FRICTION] = p.c_visc * omega * omega;
 
         let mut jac = Jacobian {
             jy: [[0.0; N]; N],
@@ -387,8 +421,7 @@ impl Dynamics {
         jac.jy[PHI][OMEGA] = 1.0;
         // eq. (1), line 1: J omega' = A r p - M_g cos(phi - alpha) + T - c omega.
         let j = self.j_total;
-        jac.jy[OMEGA][PHI] =
-            (self.area * d_arm * pl + self.m_g * (phi - p.alpha).sin() + dt_recup_dphi) / j;
+        jac.jy[OMEGA][PHI] = (self.area * d_arm * pl + self.m_g * sin_ga + dt_recup_dphi) / j;
         jac.jy[OMEGA][OMEGA] = (dt_recup_domega - p.c_visc) / j;
         jac.jy[OMEGA][P] = self.area * arm / j;
         jac.jy[OMEGA][PA] = dt_recup_dpa / j;
@@ -542,6 +575,45 @@ mod tests {
             .map(|((a, f), s)| ((a - f) * s).abs())
             .fold(0.0, f64::max);
         if size == 0.0 { worst } else { worst / size }
+    }
+
+    #[test]
+    fn rhs_and_jacobian_gives_the_values_of_rhs() {
+        let params = Params::lv184a10().expect("shipped parameters");
+        let mut rng = Lcg(7);
+        for case in 0..2000 {
+            let mut d = Dynamics::new(&params, case % 3 != 0);
+            d.valve = match case % 4 {
+                0 => Valve {
+                    t0: 0.0,
+                    t1: 1.0,
+                    u0: 0.0,
+                    u1: 0.8,
+                },
+                1 => Valve::constant(-0.6),
+                2 => Valve::constant(0.0),
+                _ => Valve::constant(1.0),
+            };
+            let t = rng.next();
+            let y = [
+                -0.3 + 1.2 * rng.next(),
+                rng.next() - 0.6,
+                2.2e7 * rng.next(),
+                params.p0 - 1e5 + 1e7 * rng.next(),
+            ];
+            let (mut a, mut az) = ([0.0; N], [0.0; NE]);
+            let (mut b, mut bz) = ([0.0; N], [0.0; NE]);
+            d.rhs(t, &y, &mut a, &mut az);
+            d.rhs_and_jacobian(t, &y, &mut b, &mut bz);
+            // The same operations; sin_cos may round the gravity moment's cosine differently
+            // from cos in the last bit.
+            for (x, z) in a.iter().chain(&az).zip(b.iter().chain(&bz)) {
+                assert!(
+                    (x - z).abs() <= 1e-14 * x.abs().max(1e-300),
+                    "{x:e} vs {z:e} at t = {t}, y = {y:?}"
+                );
+            }
+        }
     }
 
     #[test]
