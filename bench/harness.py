@@ -10,6 +10,7 @@ table and the machine it ran on between the file's result markers.
     bench/run                       # every workload, 3 runs each (bench/run builds first)
     bench/run --only model_solve --runs 5
     bench/run --quick               # small inputs: checks the harness, measures nothing
+    bench/run --runs 5 --peer-runs 2   # fewer runs of the peers that take minutes
 """
 
 from __future__ import annotations
@@ -116,12 +117,14 @@ def run_workload(name: str, args: argparse.Namespace, repo: Path, target: Path) 
     problems: list[str] = []
     for round_ in range(args.runs):
         for m in measured:
+            if not m.contender.hydrobench and round_ >= args.peer_runs:
+                continue
             log = logs / f"{m.contender.name.replace('/', '_').replace(' ', '_')}.log"
             seconds, rss = run_once(m.contender, log)
             m.seconds.append(seconds)
             m.peak_rss.append(rss)
             print(
-                f"   run {round_ + 1}/{args.runs}  {m.contender.name:<34} {seconds:10.4f} s"
+                f"   run {round_ + 1}  {m.contender.name:<34} {seconds:10.4f} s"
                 f"  {rss / 2**20:8.1f} MiB",
                 flush=True,
             )
@@ -163,7 +166,7 @@ def ratio(m: Measured, reference: Measured | None) -> str:
     return f"{m.median / reference.median:.1f}x"
 
 
-def table(outcomes: list[Outcome], runs: int) -> list[str]:
+def table(outcomes: list[Outcome], runs: int, peer_runs: int) -> list[str]:
     lines = [
         f"| workload | contender | median [s] | min-max [s] | peak RSS [MiB] | time / hydrobench |",
         "|---|---|---:|---:|---:|---:|",
@@ -177,7 +180,8 @@ def table(outcomes: list[Outcome], runs: int) -> list[str]:
                 f"{max(m.peak_rss) / 2**20:.1f} | {ratio(m, reference)} |"
             )
     lines.append("")
-    lines.append(f"Medians over {runs} runs; peak RSS is the largest of the runs.")
+    peers = f" ({peer_runs} for the peers)" if peer_runs != runs else ""
+    lines.append(f"Medians over {runs} runs{peers}; peak RSS is the largest of the runs.")
     for o in outcomes:
         if o.problems:
             lines.append(f"- **{o.name}: the answers check failed** (nothing was timed further):")
@@ -239,6 +243,11 @@ def write_markdown(path: Path, block: list[str]) -> None:
 def main() -> int:
     parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     parser.add_argument("--runs", type=int, default=3, help="runs per contender (default 3)")
+    parser.add_argument(
+        "--peer-runs",
+        type=int,
+        help="runs per peer when fewer than --runs (the 10 M-frame Python import takes minutes)",
+    )
     parser.add_argument("--only", nargs="+", choices=WORKLOADS, help="these workloads only")
     parser.add_argument("--quick", action="store_true", help="small inputs (a smoke run)")
     parser.add_argument("--target", type=Path, help="cargo's release dir (default target/release)")
@@ -246,6 +255,10 @@ def main() -> int:
     args = parser.parse_args()
     if args.runs < 1:
         parser.error("--runs must be at least 1")
+    if args.peer_runs is None:
+        args.peer_runs = args.runs
+    if not 1 <= args.peer_runs <= args.runs:
+        parser.error("--peer-runs must be between 1 and --runs")
     if args.write and (args.only or args.quick):
         parser.error("--write records a full measurement: not with --only or --quick")
     repo = Path(__file__).resolve().parent.parent
@@ -261,7 +274,7 @@ def main() -> int:
     except BenchError as e:
         print(f"bench: {e}", file=sys.stderr)
         return 2
-    block = header + [""] + table(outcomes, args.runs)
+    block = header + [""] + table(outcomes, args.runs, args.peer_runs)
     print("\n" + "\n".join(block))
     results = repo / "bench" / "work" / "results.md"
     results.write_text("\n".join(block) + "\n")
