@@ -465,7 +465,8 @@ impl<const N: usize> Rosenbrock<N> {
                     };
                     stats.steps += 1;
                     let grow = if err > 0.0 {
-                        (0.9 * err.powf(-0.25)).min(1.5)
+                        // err^(-1/4) by square roots: a power costs as much as the model's.
+                        (0.9 / err.sqrt().sqrt()).min(1.5)
                     } else {
                         1.5
                     };
@@ -512,7 +513,7 @@ impl<const N: usize> Rosenbrock<N> {
                 Some((_, _, err)) => {
                     stats.rejected += 1;
                     lin_at_t = Some(lin);
-                    h = h_step * (0.9 * err.powf(-1.0 / 3.0)).clamp(0.1, 0.5);
+                    h = h_step * (0.9 / err.cbrt()).clamp(0.1, 0.5);
                 }
                 None => {
                     stats.rejected += 1;
