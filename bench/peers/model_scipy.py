@@ -15,8 +15,9 @@ Absolute tolerances are hydrobench's: rtol times the state scales (1 rad, 0.1 ra
 Dynamics::jacobian, transcribed in Model.jac_function), passed as solve_ivp's `jac`
 (Radau, BDF, LSODA use it); `--jacobian differences` leaves it to solve_ivp's finite
 differences instead. Timed: the solve_ivp calls of one run, not the imports or the file
-reading, as CPU time of the thread (time.thread_time; "seconds"), and as wall time
-("seconds_wall"). CPU time because a 30-200 ms solve on this shared 2-core machine is
+reading, as CPU time of the thread (time.thread_time; "seconds" is the mean over the
+repeats, as hydrobench's bench_model reports it), and as wall time ("seconds_wall", the
+median). CPU time because a 30-200 ms solve on this shared 2-core machine is
 preempted in most repetitions (at load 6 its wall time was twice its CPU time, 53 vs 28 ms
 for LSODA on the lift), while hydrobench's 0.3 ms solves mostly run between preemptions
 (their median wall time is their CPU time): wall against wall would credit hydrobench
@@ -380,11 +381,12 @@ def main() -> int:
         "case": a.case,
         "solver": f"scipy {a.method}",
         "rtol": a.rtol,
-        "seconds": times[len(times) // 2],
+        "seconds": sum(times) / len(times),
+        "seconds_median": times[len(times) // 2],
         "repeats": len(times),
         "seconds_min": times[0],
         "seconds_wall": walls[len(walls) // 2],
-        "timing": "thread CPU time (time.thread_time)",
+        "timing": "thread CPU time, mean over the repeats (time.thread_time)",
         "peak_pressure_mpa": p[i_peak] / MPA,
         "peak_time_s": t[i_peak],
         "final": {
@@ -401,8 +403,8 @@ def main() -> int:
     }
     a.out.write_text(json.dumps(out) + "\n")
     print(
-        f"{a.case} scipy {a.method} rtol {a.rtol:g}: median {out['seconds'] * 1e3:.1f} ms CPU "
-        f"({out['seconds_wall'] * 1e3:.1f} ms wall) over "
+        f"{a.case} scipy {a.method} rtol {a.rtol:g}: {out['seconds'] * 1e3:.1f} ms CPU "
+        f"({out['seconds_wall'] * 1e3:.1f} ms wall median) per solve over "
         f"{len(times)} solves, peak {out['peak_pressure_mpa']:.6f} MPa, {r.nfev} rhs evals, "
         f"{r.njev} jacobians ({out['jacobian']})",
         file=sys.stderr,

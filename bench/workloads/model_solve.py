@@ -33,7 +33,10 @@ second-difference recurrence makes it larger again (1.5e-3 MPa on the lift), so 
 reaches hydrobench's accuracy at rtol 1e-6; 1e-6 s (1e7 steps for 10 s) comes closest.
 
 Model runs take milliseconds, so each contender repeats its solve in-process and reports the
-median of one solve (timing = "reported").
+time of one solve (timing = "reported"): the thread's CPU time, mean over the repeats, on
+both sides (the machine is shared: wall clocks also count the other programs' turns, which
+inflated the peers' 30-200 ms solves 2x and hydrobench's 0.3 ms ones by up to 35 %; the
+wall-clock medians are in the out files as seconds_wall).
 """
 
 from __future__ import annotations
@@ -144,7 +147,8 @@ def contenders(ctx: Context) -> list[Contender]:
         for key, _, solver, _, _ in SOLVES:
             setting = _setting(case, key)
             if solver == "rosenbrock":
-                repeats = 20 if ctx.quick else 300
+                # >= 0.5 s of solving: the CPU clock advances in scheduler ticks (4 ms).
+                repeats = 20 if ctx.quick else 2000
             elif solver == "paper":
                 repeats = 1
             elif solver == "LSODA":

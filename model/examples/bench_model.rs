@@ -1,6 +1,7 @@
 //! One contender of the benchmark's model workload (bench/workloads/model_solve.py): solves
-//! a case `--repeats` times in-process and writes the median time of one solve and the
-//! answers (peak pressure, final state, the trace's phi and p) as JSON.
+//! a case `--repeats` times in-process and writes the time of one solve (CPU time, the mean
+//! over the repeats; the wall-clock median beside it) and the answers (peak pressure, final
+//! state, the trace's phi and p) as JSON.
 //!
 //! ```text
 //! cargo run -p hydrobench-model --release --example bench_model -- \
@@ -131,6 +132,15 @@ fn json_numbers(values: &[f64]) -> String {
     s
 }
 
+/// The CPU time this thread has run [s]: the first field of /proc/thread-self/schedstat
+/// (Linux, nanoseconds; the kernel updates it at scheduler ticks and switches, so it resolves
+/// a loop of many solves, not one 0.3 ms solve). None where it cannot be read.
+fn thread_cpu_s() -> Option<f64> {
+    let text = std::fs::read_to_string("/proc/thread-self/schedstat").ok()?;
+    let ns: u64 = text.split_whitespace().next()?.parse().ok()?;
+    Some(ns as f64 * 1e-9)
+}
+
 fn column<'a>(r: &'a Run, name: &str) -> Result<&'a [f64], Box<dyn Error>> {
     r.trace
         .column(name)
@@ -153,15 +163,26 @@ fn bench() -> Result<(), Box<dyn Error>> {
     let scenario = scenario(&args.case)?;
     let mut times = Vec::with_capacity(args.repeats);
     let mut last = None;
+    let cpu_start = thread_cpu_s();
     for _ in 0..args.repeats {
         let started = Instant::now();
         let r = run_with_output(&params, &scenario, true, args.solver, args.output)?;
         times.push(started.elapsed().as_secs_f64());
         last = Some(r);
     }
+    let cpu = cpu_start
+        .zip(thread_cpu_s())
+        .map(|(a, b)| (b - a) / args.repeats as f64);
     let r = last.ok_or("no run")?;
     times.sort_by(f64::total_cmp);
-    let median = times[times.len() / 2];
+    let median_wall = times[times.len() / 2];
+    // The reported time: CPU time per solve (the mean over the repeats), as the scipy peer
+    // reports its CPU time; on this shared machine a wall clock also counts the other
+    // programs' turns. The wall-clock median beside it.
+    let (median, timing) = match cpu {
+        Some(c) => (c, "thread CPU time, mean over the repeats (/proc/thread-self/schedstat)"),
+        None => (median_wall, "wall time, median over the repeats"),
+    };
     let t = r.trace.t_s();
     let phi = column(&r, PHI_RAD)?;
     let p = column(&r, P_PISTON_MPA)?;
@@ -188,7 +209,8 @@ fn bench() -> Result<(), Box<dyn Error>> {
     };
     let json = format!(
         "{{\"case\": \"{case}\", \"solver\": \"{solver}\", {setting}, \"output\": \"{output}\", \
-         \"columns\": {columns}, \"seconds\": {median:e}, \
+         \"columns\": {columns}, \"seconds\": {median:e}, \"timing\": \"{timing}\", \
+         \"seconds_wall\": {median_wall:e}, \
          \"repeats\": {repeats}, \"seconds_min\": {min:e}, \
          \"peak_pressure_mpa\": {peak:e}, \"peak_time_s\": {tpeak:e}, \
          \"peak_pressure_steps_mpa\": {peak_steps:e}, \
@@ -219,10 +241,11 @@ fn bench() -> Result<(), Box<dyn Error>> {
     );
     std::fs::write(&args.out, json).map_err(|e| format!("writing {}: {e}", args.out.display()))?;
     eprintln!(
-        "{} {solver} ({output} trace): median {:.3} ms over {} solves, peak {peak:.6} MPa, \
-         {} steps",
+        "{} {solver} ({output} trace): {:.3} ms CPU ({:.3} ms wall median) per solve over {} \
+         solves, peak {peak:.6} MPa, {} steps",
         args.case,
         median * 1e3,
+        median_wall * 1e3,
         args.repeats,
         s.steps
     );
