@@ -180,7 +180,10 @@ fn bench() -> Result<(), Box<dyn Error>> {
     // reports its CPU time; on this shared machine a wall clock also counts the other
     // programs' turns. The wall-clock median beside it.
     let (median, timing) = match cpu {
-        Some(c) => (c, "thread CPU time, mean over the repeats (/proc/thread-self/schedstat)"),
+        Some(c) => (
+            c,
+            "thread CPU time, mean over the repeats (/proc/thread-self/schedstat)",
+        ),
         None => (median_wall, "wall time, median over the repeats"),
     };
     let t = r.trace.t_s();
