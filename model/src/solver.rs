@@ -3,9 +3,9 @@
 //! - [`Rosenbrock`]: an adaptive, linearly implicit (stiff) 4th-order Rosenbrock method with
 //!   an embedded 3rd-order error estimate (Kaps-Rentrop form with Shampine's 1982
 //!   coefficients, as in Numerical Recipes' `stiff`), the system's closed-form Jacobian
-//!   ([`Ode::jacobian`]) or finite differences, a dense
-//!   partial-pivoting LU, cubic Hermite dense output and event location. The accurate
-//!   reference and the default.
+//!   ([`Ode::jacobian`]) or finite differences, stage solves with the iteration matrix's
+//!   inverse (Gauss-Jordan, partial pivoting), cubic Hermite dense output and event
+//!   location. The accurate reference and the default.
 //! - [`paper_scheme`]: the paper's forward differences on a uniform grid (eq. 6) iterated as
 //!   second-order recurrences, with divergence detection.
 //!
@@ -216,79 +216,43 @@ const C4X: f64 = 29.0 / 250.0;
 const A2X: f64 = 1.0;
 const A3X: f64 = 3.0 / 5.0;
 
-/// LU factors with row permutation of an N x N matrix, and the reciprocals of U's diagonal
-/// (a solve multiplies by them: divisions are what a 4 x 4 back substitution waits on).
-struct Lu<const N: usize> {
-    a: [[f64; N]; N],
-    perm: [usize; N],
-    inv_diag: [f64; N],
-}
-
-impl<const N: usize> Lu<N> {
-    fn factor(mut a: [[f64; N]; N]) -> Option<Lu<N>> {
-        let mut perm = [0usize; N];
-        let mut inv_diag = [0.0; N];
-        for (i, p) in perm.iter_mut().enumerate() {
-            *p = i;
-        }
-        for col in 0..N {
-            let mut piv = col;
-            for row in col + 1..N {
-                if a[row][col].abs() > a[piv][col].abs() {
-                    piv = row;
-                }
-            }
-            if a[piv][col] == 0.0 || !a[piv][col].is_finite() {
-                return None;
-            }
-            a.swap(col, piv);
-            perm.swap(col, piv);
-            inv_diag[col] = 1.0 / a[col][col];
-            for row in col + 1..N {
-                let factor = a[row][col] * inv_diag[col];
-                a[row][col] = factor;
-                for c in col + 1..N {
-                    a[row][c] -= factor * a[col][c];
-                }
-            }
-        }
-        Some(Lu { a, perm, inv_diag })
+/// The inverse of an N x N matrix by Gauss-Jordan elimination with partial pivoting (one
+/// pass, the rows' updates independent of each other), or None when a pivot is zero or not
+/// finite.
+fn invert<const N: usize>(mut a: [[f64; N]; N]) -> Option<[[f64; N]; N]> {
+    let mut inv = [[0.0; N]; N];
+    for (i, row) in inv.iter_mut().enumerate() {
+        row[i] = 1.0;
     }
-
-    fn solve(&self, b: &[f64; N]) -> [f64; N] {
-        let mut x = [0.0; N];
-        for i in 0..N {
-            let mut s = b[self.perm[i]];
-            for j in 0..i {
-                s -= self.a[i][j] * x[j];
+    for col in 0..N {
+        let mut piv = col;
+        for row in col + 1..N {
+            if a[row][col].abs() > a[piv][col].abs() {
+                piv = row;
             }
-            x[i] = s;
         }
-        for i in (0..N).rev() {
-            let mut s = x[i];
-            for j in i + 1..N {
-                s -= self.a[i][j] * x[j];
+        if a[piv][col] == 0.0 || !a[piv][col].is_finite() {
+            return None;
+        }
+        a.swap(col, piv);
+        inv.swap(col, piv);
+        let d = 1.0 / a[col][col];
+        for c in 0..N {
+            a[col][c] *= d;
+            inv[col][c] *= d;
+        }
+        for row in 0..N {
+            if row == col {
+                continue;
             }
-            x[i] = s * self.inv_diag[i];
+            let f = a[row][col];
+            for c in 0..N {
+                a[row][c] -= f * a[col][c];
+                inv[row][c] -= f * inv[col][c];
+            }
         }
-        x
     }
-
-    /// The inverse matrix, column by column (N independent solves): a Rosenbrock step
-    /// solves with one matrix four times in sequence, and a product with the inverse has no
-    /// chain of dependent operations as the substitutions have.
-    fn inverse(&self) -> [[f64; N]; N] {
-        let mut inv = [[0.0; N]; N];
-        for j in 0..N {
-            let mut e = [0.0; N];
-            e[j] = 1.0;
-            let col = self.solve(&e);
-            for i in 0..N {
-                inv[i][j] = col[i];
-            }
-        }
-        inv
-    }
+    Some(inv)
 }
 
 /// The product of a matrix and a vector.
@@ -436,7 +400,7 @@ impl<const N: usize> Rosenbrock<N> {
                 }
                 w[i][i] += 1.0 / (GAM * h_step);
             }
-            let Some(w_inv) = Lu::factor(w).map(|lu| lu.inverse()) else {
+            let Some(w_inv) = invert(w) else {
                 break Err(Error::SolverFailed {
                     t_s: t,
                     reason: format!("singular iteration matrix at h = {h_step:e} s"),
@@ -1030,6 +994,22 @@ mod tests {
         assert_eq!(st.steps, 6);
         // 4th order at h = 0.05: e^-0.3 to about 1e-7.
         assert!((out.y[0] - (-0.3f64).exp()).abs() < 1e-6, "{}", out.y[0]);
+    }
+
+    #[test]
+    fn gauss_jordan_inverts_and_refuses_a_singular_matrix() {
+        // Needs a row swap (zero first pivot); the inverse by hand (python3 numpy.linalg.inv):
+        // [[0, 2, 1], [1, 0, 0], [4, 1, 3]]^-1 = [[0, 1, 0], [0.6, 0.8, -0.2],
+        // [-0.2, -1.6, 0.4]].
+        let a = [[0.0, 2.0, 1.0], [1.0, 0.0, 0.0], [4.0, 1.0, 3.0]];
+        let inv = invert(a).expect("regular");
+        let want = [[0.0, 1.0, 0.0], [0.6, 0.8, -0.2], [-0.2, -1.6, 0.4]];
+        for i in 0..3 {
+            for j in 0..3 {
+                assert!((inv[i][j] - want[i][j]).abs() < 1e-14, "{inv:?}");
+            }
+        }
+        assert_eq!(invert([[1.0, 2.0], [2.0, 4.0]]), None);
     }
 
     #[test]
