@@ -720,9 +720,14 @@ fn summary_fits(bytes: &[u8]) -> bool {
     pos == footer_at
 }
 
+/// Chunks that claim at most this many bytes (the recorder's hold 4 MiB at most) are
+/// decompressed in one call; larger claims go through the stream, which allocates only what
+/// the data really holds.
+const ONE_CALL_MAX_BYTES: u64 = 16 << 20;
+
 /// Decompresses a zstd chunk that claims `size` bytes into `out` (cleared first) with the
-/// context `zstd`. Memory grows with the data actually decompressed, so a corrupt size
-/// field cannot demand a huge allocation.
+/// context `zstd`. Memory grows with the data actually decompressed (past
+/// [`ONE_CALL_MAX_BYTES`]), so a corrupt size field cannot demand a huge allocation.
 fn unzstd(
     data: &[u8],
     size: u64,
@@ -731,7 +736,17 @@ fn unzstd(
 ) -> std::result::Result<(), String> {
     use std::io::Read;
     out.clear();
-    out.reserve(usize::try_from(size.min(16 << 20)).unwrap_or(0));
+    if size <= ONE_CALL_MAX_BYTES {
+        // Into the buffer's spare room: no zeroing, no copy through zstd's stream buffers
+        // (4 % of unpacking). Anything but exactly `size` bytes goes the stream's way below,
+        // which says what is wrong.
+        out.reserve(size as usize);
+        if zstd.decompress(out, data).is_ok() && out.len() as u64 == size {
+            return Ok(());
+        }
+        out.clear();
+    }
+    out.reserve(usize::try_from(size.min(ONE_CALL_MAX_BYTES)).unwrap_or(0));
     zstd::stream::read::Decoder::with_context(data, zstd)
         .take(size)
         .read_to_end(out)
