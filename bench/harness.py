@@ -2,7 +2,7 @@
 
 Every contender runs as its own process, `--runs` times, interleaved with the others so that
 the machine's drift hits all of them alike; the harness measures wall time and peak resident
-memory (os.wait4), checks after the first round that the contenders computed the same answers
+memory (GNU time), checks after the first round that the contenders computed the same answers
 (a benchmark of different work is worthless: the harness stops there when they do not), and
 prints medians, the peer/hydrobench ratio and peak memory. `--write BENCHMARKS.md` puts the
 table and the machine it ran on between the file's result markers.
@@ -63,6 +63,12 @@ class BenchError(Exception):
     pass
 
 
+# Peak memory comes from GNU time's wait4 on the contender, a child of the small `time`
+# process: a child forked from this Python process would count Python's own ~25 MiB, because
+# Linux carries the high-water mark of the forked image across exec.
+GNU_TIME = "/usr/bin/time"
+
+
 def run_once(c: Contender, log: Path) -> tuple[float, int]:
     """One run of one contender: (seconds, peak RSS in bytes)."""
     if c.out.is_dir():
@@ -70,17 +76,16 @@ def run_once(c: Contender, log: Path) -> tuple[float, int]:
     elif c.out.exists():
         c.out.unlink()
     env = dict(os.environ, **(c.env or {}))
+    rss_file = log.with_suffix(".maxrss")
+    argv = [GNU_TIME, "-f", "%M", "-o", str(rss_file), *map(str, c.argv)]
     with open(log, "wb") as sink:
         start = time.perf_counter()
-        proc = subprocess.Popen(c.argv, stdout=sink, stderr=subprocess.STDOUT, env=env)
-        _, status, usage = os.wait4(proc.pid, 0)
+        code = subprocess.run(argv, stdout=sink, stderr=subprocess.STDOUT, env=env).returncode
         wall = time.perf_counter() - start
-    proc.returncode = os.waitstatus_to_exitcode(status)
-    if proc.returncode != 0:
+    if code != 0:
         tail = log.read_text(errors="replace").splitlines()[-20:]
         raise BenchError(
-            f"{c.name} exited with {proc.returncode}: {' '.join(map(str, c.argv))}\n  "
-            + "\n  ".join(tail)
+            f"{c.name} exited with {code}: {' '.join(map(str, c.argv))}\n  " + "\n  ".join(tail)
         )
     if not c.out.exists():
         raise BenchError(f"{c.name} wrote no {c.out}")
@@ -90,8 +95,8 @@ def run_once(c: Contender, log: Path) -> tuple[float, int]:
             seconds = float(json.loads(c.out.read_text())["seconds"])
         except (ValueError, KeyError, TypeError) as e:
             raise BenchError(f"{c.name}: {c.out} has no reported \"seconds\": {e}") from e
-    # ru_maxrss is in KiB on Linux
-    return seconds, usage.ru_maxrss * 1024
+    # GNU time's %M: the maximum resident set size in KiB
+    return seconds, int(rss_file.read_text().split()[-1]) * 1024
 
 
 def run_workload(name: str, args: argparse.Namespace, repo: Path, target: Path) -> Outcome:
@@ -263,6 +268,10 @@ def main() -> int:
         parser.error("--write records a full measurement: not with --only or --quick")
     repo = Path(__file__).resolve().parent.parent
     target = args.target or Path(os.environ.get("CARGO_TARGET_DIR", repo / "target")) / "release"
+    if not os.access(GNU_TIME, os.X_OK):
+        print(f"bench: {GNU_TIME} is missing (Debian package `time`; bench/run installs it)",
+              file=sys.stderr)
+        return 2
     if not (target / "hydrobench").exists():
         print(f"bench: no release build in {target} (bench/run builds it)", file=sys.stderr)
         return 2

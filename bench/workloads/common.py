@@ -17,7 +17,7 @@ Each workload is a module bench/workloads/<name>.py with:
                                                  20, model 100); the harness says met or not met
 
 The harness runs every contender ctx.runs times, each as its own process, and measures its wall
-time and peak resident memory (os.wait4). A contender whose work is too short for a process
+time and peak resident memory (GNU time). A contender whose work is too short for a process
 (the model: milliseconds against Python's start-up) sets timing="reported": it repeats the work
 in-process and writes {"seconds": <median seconds of one repetition>, ...} into its out file
 (JSON), and the harness takes that figure instead of the wall time.
