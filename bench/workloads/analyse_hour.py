@@ -21,6 +21,8 @@ from pathlib import Path
 from workloads.common import Context, Contender
 
 TITLE = "Analyse: one-hour 1 kHz recording -> cycles, Table 1, energy"
+TARGET_RATIO = 20
+TARGET_SECONDS = 2.0  # the one-hour recording in under 2 s
 
 # Per-cycle fields compared, and how: exact values picked from the data (peaks, times) to
 # 1e-9 MPa / s; medians, durations alike; integrals (energies) and quantities derived from
@@ -129,5 +131,9 @@ def notes(ctx: Context, medians: dict[str, float]) -> list[str]:
     size = rec.stat().st_size / 1e6 if rec.exists() else float("nan")
     lines = [f"input {rec.name}: {size:.0f} MB"]
     if "hydrobench" in medians:
-        lines.append(f"hydrobench: {size / medians['hydrobench']:.0f} MB/s of MCAP")
+        seconds = medians["hydrobench"]
+        lines.append(f"hydrobench: {size / seconds:.0f} MB/s of MCAP")
+        if not ctx.quick:
+            verdict = "met" if seconds < TARGET_SECONDS else "NOT met"
+            lines.append(f"the hour in {seconds:.2f} s (target < {TARGET_SECONDS:g} s: {verdict})")
     return lines
