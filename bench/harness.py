@@ -144,7 +144,7 @@ def run_workload(name: str, args: argparse.Namespace, repo: Path, target: Path) 
     medians = {m.contender.name: m.median for m in measured}
     notes = module.notes(ctx, medians) if hasattr(module, "notes") and not problems else []
     target_ratio = getattr(module, "TARGET_RATIO", None)
-    if target_ratio and not problems:
+    if target_ratio and not problems and not args.quick:  # small inputs measure nothing
         for m in measured:
             reference = reference_of(m, measured)
             if reference and m is not reference:
