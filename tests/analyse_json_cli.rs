@@ -1,0 +1,73 @@
+//! `hydrobench analyse --json-out FILE` (the benchmark harness's machine-readable output) on a
+//! virtual-stand recording: the file holds exactly the JSON `--json` prints, and a file that
+//! cannot be written is an error naming it (exit 2), not a lost analysis.
+
+use std::path::{Path, PathBuf};
+use std::process::Command;
+
+use hydrobench_acquire::virtual_stand::{self, VirtualStandOptions};
+use hydrobench_model::params::Params;
+use hydrobench_model::scenario::{self, Scenario, SolverChoice};
+
+/// The first two cycles of the bench series with the accumulator, through the virtual stand.
+fn record(dir: &Path) -> PathBuf {
+    let params = Params::lv184a10().expect("default parameters");
+    let mut bench = Scenario::bench_series().expect("bench scenario");
+    bench.cycles = 2;
+    bench.loads_kg.truncate(2);
+    let run = scenario::run(&params, &bench, true, SolverChoice::default()).expect("simulates");
+    let options = VirtualStandOptions::default();
+    let meta = virtual_stand::run_metadata(&bench, true, &options);
+    let path = dir.join("with.mcap");
+    virtual_stand::record_run(&run.trace, &options, meta, &path, None).expect("records");
+    path
+}
+
+fn analyse(args: &[&str]) -> (i32, String, String) {
+    let out = Command::new(env!("CARGO_BIN_EXE_hydrobench"))
+        .arg("analyse")
+        .args(args)
+        .output()
+        .expect("the hydrobench binary runs");
+    (
+        out.status.code().unwrap_or(-1),
+        String::from_utf8_lossy(&out.stdout).into_owned(),
+        String::from_utf8_lossy(&out.stderr).into_owned(),
+    )
+}
+
+#[test]
+fn json_out_writes_what_json_prints() {
+    let dir = tempfile::tempdir().expect("temp dir");
+    let rec = record(dir.path());
+    let rec = rec.to_str().expect("UTF-8 path");
+    let file = dir.path().join("analysis.json");
+    let (code, _, err) = analyse(&[rec, "--json-out", file.to_str().expect("UTF-8")]);
+    assert_eq!(code, 0, "{err}");
+    let written: serde_json::Value =
+        serde_json::from_str(&std::fs::read_to_string(&file).expect("written")).expect("JSON");
+    let (code, printed, err) = analyse(&[rec, "--json"]);
+    assert_eq!(code, 0, "{err}");
+    let printed: serde_json::Value = serde_json::from_str(&printed).expect("JSON on stdout");
+    assert_eq!(written, printed);
+    // and it is the analysis of this recording: one run, the bench series' two cycles
+    let runs = written["runs"].as_array().expect("runs");
+    assert_eq!(runs.len(), 1);
+    assert_eq!(runs[0]["name"], rec);
+    assert_eq!(runs[0]["cycles"].as_array().expect("cycles").len(), 2);
+}
+
+#[test]
+fn json_out_that_cannot_be_written_names_the_file_with_exit_2() {
+    let dir = tempfile::tempdir().expect("temp dir");
+    let rec = record(dir.path());
+    let target = dir.path().join("nodir").join("analysis.json");
+    let (code, _, err) = analyse(&[
+        rec.to_str().expect("UTF-8"),
+        "--json-out",
+        target.to_str().expect("UTF-8"),
+    ]);
+    assert_eq!(code, 2, "{err}");
+    assert!(err.contains("nodir/analysis.json"), "{err}");
+    assert!(err.contains("No such file or directory"), "{err}");
+}
