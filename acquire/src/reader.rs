@@ -648,7 +648,11 @@ fn fields_fit(op: u8, body: &[u8]) -> Option<()> {
         // compression
         0x08 => {
             take(b, 32)?;
+            // entries of u16 channel id + u64 offset: the crate reads whole entries while
+            // it is inside the byte length, so a length that is no multiple of 10 makes it
+            // read the next field (the compression string's length) from the wrong place
             let n = len(b, 4)?;
+            (n % 10 == 0).then_some(())?;
             take(b, n)?;
             take(b, 8)?;
             string(b)?;

@@ -932,6 +932,29 @@ fn metadata_string_length_of_4_gib_is_corrupt_not_an_allocation() -> TestResult 
 }
 
 #[test]
+fn chunk_index_offsets_that_are_no_whole_entries_are_corrupt_not_an_allocation() -> TestResult {
+    // fuzz/mcap_read (session 2): a chunk index whose message-index-offsets map claims 1
+    // byte; the crate reads whole 10-byte entries while inside the length, so it took the
+    // compression string's length from the wrong place and reserved 2.3 GiB.
+    let mut body = vec![0u8; 32]; // start/end time, chunk offset, chunk length
+    body.extend_from_slice(&1u32.to_le_bytes()); // offsets map: 1 byte
+    body.push(0);
+    body.extend_from_slice(&0u64.to_le_bytes()); // message index length
+    body.extend_from_slice(&0u32.to_le_bytes()); // compression ""
+    body.extend_from_slice(&[0xFF; 16]); // compressed and uncompressed size
+    let mut bytes = mcap::MAGIC.to_vec();
+    bytes.extend(record(0x08, &body));
+    let rec = read_recording(&bytes)?;
+    let damage = rec.damage.ok_or("a corrupt record reads as intact")?;
+    assert!(
+        damage.contains("record at byte 8 is corrupt: a length inside it exceeds"),
+        "{damage}"
+    );
+    assert_no_huge_allocation("chunk index offsets length");
+    Ok(())
+}
+
+#[test]
 fn attachment_without_room_for_its_crc_is_corrupt_not_a_panic() -> TestResult {
     // The mcap crate slices body[header..len - 4]: an attachment that ends right after
     // its data length has no CRC, and the slice panicked.
