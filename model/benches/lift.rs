@@ -8,27 +8,21 @@ use criterion::{Criterion, criterion_group, criterion_main};
 use hydrobench_model::params::Params;
 use hydrobench_model::scenario::{Output, Scenario, SolverChoice, run, run_with_output};
 
-fn lift(c: &mut Criterion) {
+/// The full-trace and states-only runs of one case, benchmarked as `<name>` and
+/// `<name>_states_only`.
+fn both_outputs(c: &mut Criterion, name: &str, scenario: &Scenario) {
     let params = Params::lv184a10().expect("default parameters");
-    let scenario = Scenario::paper_lift().expect("paper-lift");
-    c.bench_function("paper_lift_10s_adaptive_rtol1e-6", |b| {
-        b.iter(|| {
-            run(
-                &params,
-                &scenario,
-                true,
-                SolverChoice::Adaptive { rtol: 1e-6 },
-            )
-            .expect("runs")
-        })
+    let solver = SolverChoice::Adaptive { rtol: 1e-6 };
+    c.bench_function(name, |b| {
+        b.iter(|| run(&params, scenario, true, solver).expect("runs"))
     });
-    c.bench_function("paper_lift_10s_adaptive_rtol1e-6_states_only", |b| {
+    c.bench_function(&format!("{name}_states_only"), |b| {
         b.iter(|| {
             run_with_output(
                 &params,
-                &scenario,
+                scenario,
                 true,
-                SolverChoice::Adaptive { rtol: 1e-6 },
+                solver,
                 Output::StatesWithoutEnergies,
             )
             .expect("runs")
@@ -36,34 +30,16 @@ fn lift(c: &mut Criterion) {
     });
 }
 
+fn lift(c: &mut Criterion) {
+    let scenario = Scenario::paper_lift().expect("paper-lift");
+    both_outputs(c, "paper_lift_10s_adaptive_rtol1e-6", &scenario);
+}
+
 fn bench_cycle(c: &mut Criterion) {
-    let params = Params::lv184a10().expect("default parameters");
     let mut scenario = Scenario::bench_series().expect("bench-series");
     scenario.cycles = 1;
     scenario.loads_kg.truncate(1);
-    c.bench_function("bench_cycle_11s_adaptive_rtol1e-6", |b| {
-        b.iter(|| {
-            run(
-                &params,
-                &scenario,
-                true,
-                SolverChoice::Adaptive { rtol: 1e-6 },
-            )
-            .expect("runs")
-        })
-    });
-    c.bench_function("bench_cycle_11s_adaptive_rtol1e-6_states_only", |b| {
-        b.iter(|| {
-            run_with_output(
-                &params,
-                &scenario,
-                true,
-                SolverChoice::Adaptive { rtol: 1e-6 },
-                Output::StatesWithoutEnergies,
-            )
-            .expect("runs")
-        })
-    });
+    both_outputs(c, "bench_cycle_11s_adaptive_rtol1e-6", &scenario);
 }
 
 criterion_group!(benches, lift, bench_cycle);
