@@ -1091,17 +1091,10 @@ fn collect(
                 schemas.insert(id, name.to_owned());
             }
             Item::Channel(c) => {
-                let iface = if c.message_encoding == RAW_ENCODING {
-                    let index: u16 = c
-                        .metadata
-                        .get("iface_index")
-                        .and_then(|v| v.parse().ok())
-                        .ok_or_else(|| {
-                            Error::Recording(format!(
-                                "raw channel {} has no iface_index metadata",
-                                c.topic
-                            ))
-                        })?;
+                let index = c.metadata.get("iface_index").and_then(|v| v.parse().ok());
+                let iface = if c.message_encoding != RAW_ENCODING {
+                    None
+                } else if let Some(index) = index {
                     let name = c
                         .metadata
                         .get("iface")
@@ -1114,6 +1107,13 @@ fn collect(
                     rec.interfaces[i] = name;
                     Some(index)
                 } else {
+                    // A damaged channel record: the other channels are still read.
+                    bad.get_or_insert_with(|| {
+                        format!(
+                            "raw channel {} has no valid iface_index metadata: its messages are not read",
+                            c.topic
+                        )
+                    });
                     None
                 };
                 let id = usize::from(c.id);

@@ -540,6 +540,63 @@ fn a_foreign_mcap_without_can_channels_says_it_has_no_frames() -> TestResult {
     Ok(())
 }
 
+/// fuzz/mcap_mutate found a file whose `/can/can1` channel record had its `iface_index`
+/// value overwritten: the reader refused the whole recording, and `recover` copied the
+/// channel as it was into a file that nothing could read either.
+#[test]
+fn raw_channel_with_a_damaged_interface_index_leaves_the_other_channels_readable() -> TestResult {
+    use hydrobench_acquire::sink::{RAW_ENCODING, RAW_SCHEMA_NAME, encode_raw};
+    let dir = workdir()?;
+    let path = dir.path().join("chan.mcap");
+    let mut w =
+        mcap::WriteOptions::new().create(std::io::BufWriter::new(std::fs::File::create(&path)?))?;
+    let schema = w.add_schema(RAW_SCHEMA_NAME, "", b"")?;
+    let mut frames = Vec::new();
+    for (iface, index) in [("can0", "0"), ("can1", "\0")] {
+        let meta = [
+            ("iface".to_owned(), iface.to_owned()),
+            ("iface_index".to_owned(), index.to_owned()),
+        ];
+        let ch = w.add_channel(schema, &format!("/can/{iface}"), RAW_ENCODING, &meta.into())?;
+        let frame = Frame::data(1_000 + u64::from(ch), 0, 0x101, &[1, 2]);
+        let mut data = Vec::new();
+        encode_raw(&frame, &mut data);
+        let header = mcap::records::MessageHeader {
+            channel_id: ch,
+            sequence: 1,
+            log_time: frame.t_ns,
+            publish_time: frame.t_ns,
+        };
+        w.write_to_known_channel(&header, &data)?;
+        frames.push(frame);
+    }
+    w.finish()?;
+    drop(w);
+
+    let rec = Recording::open(&path)?;
+    assert_eq!(rec.frames, frames[..1], "the frame on can0 is read");
+    let damage = rec.damage.ok_or("the damaged channel is not reported")?;
+    assert!(
+        damage.contains("raw channel /can/can1 has no valid iface_index metadata"),
+        "{damage}"
+    );
+    let (code, info) = run_in(dir.path(), &["info", "chan.mcap"])?;
+    assert_eq!(code, 0, "{info}");
+    assert!(
+        info.contains("DAMAGED") && info.contains("/can/can1"),
+        "{info}"
+    );
+    // recover copies the channel as it was: its file reads the same
+    let (code, text) = run_in(dir.path(), &["recover", "chan.mcap", "--out", "fixed.mcap"])?;
+    assert_eq!(code, 0, "{text}");
+    let fixed = Recording::open(dir.path().join("fixed.mcap"))?;
+    assert_eq!(
+        (fixed.frames, fixed.message_count),
+        (frames[..1].to_vec(), 2)
+    );
+    Ok(())
+}
+
 fn import_with(
     file: &str,
     text: &[u8],

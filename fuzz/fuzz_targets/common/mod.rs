@@ -105,8 +105,9 @@ pub fn check(bytes: &[u8]) -> Option<Recording> {
         assert!(r.frames.windows(2).all(|w| w[0].t_ns <= w[1].t_ns));
     }
     if let Ok((report, out)) = recover(bytes, Cursor::new(Vec::new())) {
-        // Structurally valid and indexed for the official reader; message contents are
-        // copied as they were (a bad raw frame stays bad, and is reported as such).
+        // Structurally valid and indexed for the official reader; channel and message
+        // contents are copied as they were (a bad raw frame, or a raw channel without its
+        // interface index, stays bad and is reported as such).
         let fixed = out.into_inner();
         let summary = mcap::Summary::read(&fixed)
             .expect("the recovered file's summary reads")
@@ -123,7 +124,7 @@ pub fn check(bytes: &[u8]) -> Option<Recording> {
         assert_eq!(again.message_count, report.messages);
         if let Some(d) = &again.damage {
             assert!(
-                d.starts_with("message "),
+                d.starts_with("message ") || d.starts_with("raw channel "),
                 "the recovered file has structural damage: {d}"
             );
         }
