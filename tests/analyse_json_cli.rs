@@ -71,3 +71,20 @@ fn json_out_that_cannot_be_written_names_the_file_with_exit_2() {
     assert!(err.contains("nodir/analysis.json"), "{err}");
     assert!(err.contains("No such file or directory"), "{err}");
 }
+
+#[test]
+fn a_batch_with_an_unreadable_file_analyses_the_others_and_exits_1() {
+    let dir = tempfile::tempdir().expect("temp dir");
+    let rec = record(dir.path());
+    let png = dir.path().join("photo.png");
+    std::fs::write(&png, b"\x89PNG\r\n\x1a\n\0\0\0\rIHDR").expect("written");
+    let (rec, png) = (rec.to_str().expect("UTF-8"), png.to_str().expect("UTF-8"));
+    let (code, out, err) = analyse(&[rec, png, "--json"]);
+    assert_eq!(code, 1, "{err}");
+    assert_eq!(err.matches(png).count(), 1, "the PNG named once: {err}");
+    assert!(err.contains("not an MCAP file"), "{err}");
+    let a: serde_json::Value = serde_json::from_str(&out).expect("JSON on stdout");
+    assert_eq!(a["runs"].as_array().expect("runs").len(), 1);
+    assert_eq!(a["runs"][0]["cycles"].as_array().expect("cycles").len(), 2);
+    assert_eq!(a["failed"][0][0], png);
+}

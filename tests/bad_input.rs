@@ -32,6 +32,16 @@ fn expect(got: (i32, String), code: i32, needles: &[&str]) {
     }
 }
 
+/// Asserts that the message names `file` exactly once (layers of context each adding the
+/// path made it three times).
+fn names_once(text: &str, file: &str) {
+    assert_eq!(
+        text.matches(file).count(),
+        1,
+        "{file:?} not named once: {text}"
+    );
+}
+
 /// A folder with `name` holding `text`.
 fn with_file(name: &str, text: &[u8]) -> Result<tempfile::TempDir, Box<dyn std::error::Error>> {
     let dir = tempfile::tempdir()?;
@@ -43,7 +53,56 @@ fn with_file(name: &str, text: &[u8]) -> Result<tempfile::TempDir, Box<dyn std::
 fn table1_of_a_missing_file_names_it() -> TestResult {
     let dir = tempfile::tempdir()?;
     let got = run_in(dir.path(), &["table1", "none.csv"])?;
+    names_once(&got.1, "none.csv");
     expect(got, 2, &["reading none.csv", "No such file or directory"]);
+    Ok(())
+}
+
+const PNG: &[u8] = b"\x89PNG\r\n\x1a\n\0\0\0\rIHDR";
+
+#[test]
+fn analyse_of_a_png_names_it_once_and_is_exit_2() -> TestResult {
+    let dir = with_file("photo.png", PNG)?;
+    let got = run_in(dir.path(), &["analyse", "photo.png"])?;
+    names_once(&got.1, "photo.png");
+    expect(
+        got,
+        2,
+        &[
+            "error: recording: photo.png: not an MCAP file: starts with [89, 50, 4E, 47",
+            "no recording could be read (1 failed)",
+        ],
+    );
+    Ok(())
+}
+
+#[test]
+fn analyse_of_a_missing_recording_names_it_once() -> TestResult {
+    let dir = tempfile::tempdir()?;
+    let got = run_in(dir.path(), &["analyse", "none.mcap"])?;
+    names_once(&got.1, "none.mcap");
+    expect(
+        got,
+        2,
+        &["error: reading none.mcap: No such file or directory"],
+    );
+    Ok(())
+}
+
+#[test]
+fn report_of_a_png_names_it_once_and_is_exit_2() -> TestResult {
+    let dir = with_file("photo.png", PNG)?;
+    let got = run_in(dir.path(), &["report", "photo.png", "--out", "rep"])?;
+    names_once(&got.1, "photo.png");
+    expect(
+        got,
+        2,
+        &["no recording could be read: recording: photo.png: not an MCAP file"],
+    );
+    assert!(
+        !dir.path().join("rep").exists(),
+        "no report without a recording"
+    );
     Ok(())
 }
 
@@ -285,7 +344,12 @@ fn params_file_missing_is_named() -> TestResult {
             "o.csv",
         ],
     )?;
-    expect(got, 2, &["reading none.toml", "No such file or directory"]);
+    names_once(&got.1, "none.toml");
+    expect(
+        got,
+        2,
+        &["parameters none.toml: No such file or directory (os error 2)"],
+    );
     Ok(())
 }
 

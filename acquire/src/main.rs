@@ -388,7 +388,8 @@ fn prepare(run: &RunArgs, source: &str, fsync: bool) -> Result<Prepared> {
         opts,
         rotation,
     )
-    .with_context(|| format!("creating {}", run.out.display()))?;
+    // The sink's errors name the file it creates (with --rotate-* not `run.out`).
+    .context("starting the recording")?;
     Ok(Prepared {
         sink,
         out: run.out.clone(),
@@ -714,7 +715,7 @@ fn sim(a: SimArgs) -> Result<ExitCode> {
             },
             Rotation::default(),
         )
-        .with_context(|| format!("creating {}", out.display()))?;
+        .context("starting the recording")?;
         let result = drive(&mut source, &mut sink, &stop, &bar, realtime);
         bar.finish_and_clear();
         let (files_written, counters) = sink

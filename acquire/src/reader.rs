@@ -962,7 +962,7 @@ fn reading(path: &Path, e: std::io::Error) -> Error {
 const PIECE_BYTES: usize = 8 << 20;
 
 impl Recording {
-    /// Reads a recording from a file (see [`read_recording`]).
+    /// Reads a recording from a file (see [`read_recording`]). Its errors name the file.
     pub fn open(path: impl AsRef<Path>) -> Result<Recording> {
         let path = path.as_ref();
         let bytes = read_file(path)?;
@@ -970,7 +970,8 @@ impl Recording {
     }
 
     /// Reads a recording from a file, handing its frames to `on_frame` instead of keeping
-    /// them (see [`read_recording_with`]). The file is read in pieces, never whole.
+    /// them (see [`read_recording_with`]). The file is read in pieces, never whole. Its
+    /// errors name the file.
     pub fn open_with(
         path: impl AsRef<Path>,
         on_frame: &mut dyn FnMut(&Recording, &Frame),
@@ -1005,9 +1006,11 @@ fn read_file(path: &Path) -> Result<Vec<u8>> {
         .map_err(|e| std::io::Error::new(e.kind(), format!("reading {}: {e}", path.display())))?)
 }
 
+/// Names the file in an error of reading it, once: I/O errors already say `reading PATH`.
 fn with_path(e: Error, path: &Path) -> Error {
     match e {
         Error::Recording(m) => Error::Recording(format!("{}: {m}", path.display())),
+        Error::Mcap(m) => Error::Recording(format!("{}: {}", path.display(), Error::Mcap(m))),
         e => e,
     }
 }

@@ -834,6 +834,12 @@ fn output_in_a_missing_folder_is_named() -> TestResult {
         dir.path(),
         &["import", "small.log", "--out", "nodir/run.mcap"],
     )?;
+    assert_eq!(
+        got.1.matches("nodir/run.mcap").count(),
+        1,
+        "named once: {}",
+        got.1
+    );
     expect(
         got,
         2,
@@ -863,6 +869,12 @@ fn output_below_a_regular_file_is_named() -> TestResult {
         dir.path(),
         &["import", "small.log", "--out", "small.log/run.mcap"],
     )?;
+    assert_eq!(
+        got.1.matches("run.mcap").count(),
+        1,
+        "named once: {}",
+        got.1
+    );
     expect(got, 2, &["creating small.log/run.mcap", "Not a directory"]);
     Ok(())
 }

@@ -10,10 +10,10 @@ use hydrobench_model::trace::Trace;
 use polars::prelude::*;
 use serde::Serialize;
 
-use crate::Result;
 use crate::cycles::{Cycle, CycleOptions, EnergyParams, cycles};
 use crate::load::{Flagged, LoadOptions, LoadedRun, expand_paths, load_recording};
 use crate::stats::{Comparison, Descriptive, compare, descriptive};
+use crate::{Error, Result};
 
 /// Options of [`analyse_runs`] and [`analyse_traces`].
 #[derive(Debug, Clone)]
@@ -106,7 +106,8 @@ pub struct Analysis {
     /// Present when the series include `accumulator=off` and `accumulator=on` (alone or
     /// with other keys equal).
     pub comparison: Option<WithWithout>,
-    /// Files that could not be analysed, with the error (the batch went on).
+    /// Files that could not be analysed, with the error, which names the file too (the
+    /// batch went on).
     pub failed: Vec<(String, String)>,
 }
 
@@ -154,7 +155,7 @@ fn analyse_file(path: &Path, opts: &Options, energy: &EnergyParams) -> Result<Ru
         name: path.display().to_string(),
         series: series_name(&run.metadata, &opts.by),
         rows: run.trace.len(),
-        cycles: cycles(&run.trace, &opts.cycles, energy)?,
+        cycles: cycles(&run.trace, &opts.cycles, energy).map_err(|e| Error::in_file(path, e))?,
         metadata: run.metadata,
         flagged: run.flagged,
         damage: run.damage,

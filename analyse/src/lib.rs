@@ -82,9 +82,18 @@ pub enum Error {
     /// A model parameter file could not be read.
     #[error("model: {0}")]
     Model(#[from] hydrobench_model::Error),
-    /// Reading or decoding a recording failed (the acquire crate's message).
-    #[error("recording: {0}")]
+    /// Reading or decoding a recording failed (the acquire crate's message; the reader's
+    /// name the file).
+    #[error("{0}")]
     Acquire(String),
+    /// An error in one file, named once (`error` is not a `source`: it is part of the message).
+    #[error("{}: {error}", path.display())]
+    InFile {
+        /// The file.
+        path: std::path::PathBuf,
+        /// What went wrong in it.
+        error: Box<Error>,
+    },
     /// A statistic that is undefined for this data (constant series, non-finite values...).
     #[error("{statistic} is undefined: {reason}")]
     Undefined {
@@ -97,3 +106,13 @@ pub enum Error {
 
 /// This crate's result type.
 pub type Result<T> = std::result::Result<T, Error>;
+
+impl Error {
+    /// `error`, said of the file `path`.
+    pub fn in_file(path: &std::path::Path, error: Error) -> Error {
+        Error::InFile {
+            path: path.to_owned(),
+            error: Box::new(error),
+        }
+    }
+}

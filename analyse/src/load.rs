@@ -79,7 +79,7 @@ pub struct LoadedRun {
     pub damage: Option<String>,
 }
 
-/// Reads an MCAP file into a trace (see the module docs).
+/// Reads an MCAP file into a trace (see the module docs). Its errors name the file.
 ///
 /// The frames are decoded while the file is read, not kept: memory holds the file and the
 /// samples of the role columns, not 88 bytes per frame.
@@ -109,16 +109,19 @@ pub fn load_recording(path: &Path, opts: &LoadOptions) -> Result<LoadedRun> {
             None => early.push(*frame),
         }
     })
-    .map_err(|e| Error::Acquire(format!("{}: {e}", path.display())))?;
+    // The reader's errors name the file; the others get its name here.
+    .map_err(|e| Error::Acquire(e.to_string()))?;
     let decoder = match decoder {
         Some(d) => d,
         None => rec.decoder().map_err(|e| e.to_string()),
     }
-    .map_err(Error::Acquire)?;
+    .map_err(|e| Error::in_file(path, Error::Acquire(e)))?;
     for f in &early {
         columns.push(&decoder, f);
     }
-    let mut run = columns.into_run(&rec, opts)?;
+    let mut run = columns
+        .into_run(&rec, opts)
+        .map_err(|e| Error::in_file(path, e))?;
     run.path = path.to_owned();
     Ok(run)
 }

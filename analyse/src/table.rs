@@ -80,9 +80,10 @@ fn write_frame(path: &Path, format: Format, df: &mut DataFrame) -> Result<()> {
 /// Reads a CSV (with a header line) or Parquet table, by the path's extension.
 pub fn read_table(path: &Path) -> Result<DataFrame> {
     let df = match Format::of(path)? {
+        // Opened here: polars' own open error names the path three times.
         Format::Csv => CsvReadOptions::default()
             .with_has_header(true)
-            .try_into_reader_with_file_path(Some(path.to_path_buf()))?
+            .into_reader_with_file_handle(File::open(path)?)
             .finish()?,
         Format::Parquet => ParquetReader::new(File::open(path)?).finish()?,
     };

@@ -115,13 +115,14 @@ pub enum Error {
     /// simulation at the start point).
     #[error("fit: {0}")]
     Fit(String),
-    /// Reading a file failed.
-    #[error("reading {path}: {source}")]
+    /// Reading a file failed. The message is the OS error alone: the caller names the file
+    /// (as for every error of a file's contents), so that the path is said once.
+    #[error("{cause}")]
     Io {
         /// The file.
         path: String,
-        /// The cause.
-        source: std::io::Error,
+        /// The cause (part of the message, so not a `source` to be printed again).
+        cause: std::io::Error,
     },
 }
 

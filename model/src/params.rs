@@ -142,11 +142,11 @@ impl Params {
         Params::from_toml_str(LV184A10_TOML)
     }
 
-    /// Reads and validates a parameter file.
+    /// Reads and validates a parameter file. Its errors do not name the file: the caller does.
     pub fn load(path: &Path) -> Result<Params> {
-        let text = std::fs::read_to_string(path).map_err(|source| Error::Io {
+        let text = std::fs::read_to_string(path).map_err(|cause| Error::Io {
             path: path.display().to_string(),
-            source,
+            cause,
         })?;
         Params::from_toml_str(&text)
     }

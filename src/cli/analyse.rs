@@ -73,7 +73,7 @@ pub fn run(args: Args) -> anyhow::Result<ExitCode> {
         c.seal_wear_decrement = v;
     }
     if let Some(p) = &args.params {
-        opts.params = Params::load(p).with_context(|| format!("reading {}", p.display()))?;
+        opts.params = Params::load(p).with_context(|| format!("parameters {}", p.display()))?;
     }
     let bar = indicatif::ProgressBar::new(0);
     bar.set_style(
@@ -100,9 +100,14 @@ pub fn run(args: Args) -> anyhow::Result<ExitCode> {
             );
         }
     }
-    for (file, err) in &a.failed {
-        eprintln!("error: {file}: {err}");
+    for (_, err) in &a.failed {
+        eprintln!("error: {err}");
     }
+    anyhow::ensure!(
+        !a.runs.is_empty(),
+        "no recording could be read ({} failed)",
+        a.failed.len()
+    );
     let mut frame = cycle_frame(&a)?;
     for path in [&args.csv, &args.parquet].into_iter().flatten() {
         write_table(path, &mut frame).with_context(|| format!("writing {}", path.display()))?;

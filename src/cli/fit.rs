@@ -126,8 +126,8 @@ pub fn load_cycles(
     accumulator: Option<&str>,
     wanted: Option<&BTreeSet<usize>>,
 ) -> anyhow::Result<Recorded> {
-    let run = load_recording(path, &LoadOptions::default())
-        .with_context(|| format!("reading {}", path.display()))?;
+    // Its errors name the file.
+    let run = load_recording(path, &LoadOptions::default())?;
     if let Some(damage) = &run.damage {
         eprintln!("warning: {}: {damage}", path.display());
     }

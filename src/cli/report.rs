@@ -57,7 +57,8 @@ pub struct Built {
     pub index: PathBuf,
     /// The key figures as printed text (Table 1 per series, ratio, share, Table 2).
     pub text: String,
-    /// Files that could not be used (path, reason); the report covers the others.
+    /// Files that could not be used (path, reason naming the path); the report covers the
+    /// others.
     pub failed: Vec<(String, String)>,
 }
 
@@ -71,8 +72,8 @@ pub fn run(args: Args) -> anyhow::Result<ExitCode> {
     let built = build(&args.inputs, &opts)?;
     print!("{}", built.text);
     println!("report: {}", built.index.display());
-    for (path, why) in &built.failed {
-        eprintln!("error: {path}: {why}");
+    for (_, why) in &built.failed {
+        eprintln!("error: {why}");
     }
     Ok(if built.failed.is_empty() {
         ExitCode::SUCCESS
@@ -104,7 +105,7 @@ pub fn build(inputs: &[PathBuf], opts: &ReportOptions) -> anyhow::Result<Built> 
         "no recording could be read: {}",
         failed
             .iter()
-            .map(|(p, e)| format!("{p}: {e}"))
+            .map(|(_, e)| e.as_str())
             .collect::<Vec<_>>()
             .join("; ")
     );
