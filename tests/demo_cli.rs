@@ -84,11 +84,13 @@ fn demo_writes_recordings_report_and_the_models_peaks() {
         (ratio / model_ratio - 1.0).abs() < 0.01,
         "ratio {ratio} vs the model's {model_ratio}"
     );
-    // The share measured from the accumulator's gas energy includes the throttle's losses,
-    // so it is at least the model's share of energy delivered into the line (~0.30).
+    // The share measured from the recorded pressures (p C(P_A) dP_A summed over the samples)
+    // is the model's share of energy delivered into the line (~0.30), up to sensor noise and
+    // the boom rate's centred difference: 0.3034 vs 0.3023 when written. (Measured from the
+    // gas energy released, as it was, it read 0.355: the throttle's loss included.)
     let share = summary["accumulator_energy_share"].as_f64().expect("share");
     assert!(
-        share >= with.summary.accumulator_energy_share && share < 0.45,
+        (share / with.summary.accumulator_energy_share - 1.0).abs() < 0.02,
         "share {share} vs the model's {}",
         with.summary.accumulator_energy_share
     );

@@ -75,9 +75,12 @@ pub struct SeriesResult {
     pub mean_pump_energy_kj: Option<f64>,
     /// Mean accumulator energy stored per lowering [kJ].
     pub mean_accumulator_stored_kj: Option<f64>,
-    /// Mean accumulator energy returned per lift [kJ].
+    /// Mean accumulator energy returned (released by the gas) per lift [kJ].
     pub mean_accumulator_returned_kj: Option<f64>,
-    /// Mean share of the lift's cylinder energy from the accumulator.
+    /// Mean accumulator energy delivered into the line per lift [kJ] (returned less the
+    /// throttle's loss).
+    pub mean_accumulator_delivered_kj: Option<f64>,
+    /// Mean share of the lift's cylinder energy delivered by the accumulator.
     pub mean_accumulator_share: Option<f64>,
     /// Cycles flagged for seal wear (log decrement <= 0.533).
     pub seal_wear_cycles: usize,
@@ -233,6 +236,9 @@ fn summarise(runs: Vec<RunResult>, opts: &Options) -> Result<Analysis> {
             mean_accumulator_returned_kj: mean_of(
                 cs.iter().filter_map(|c| c.accumulator_returned_kj),
             ),
+            mean_accumulator_delivered_kj: mean_of(
+                cs.iter().filter_map(|c| c.accumulator_delivered_kj),
+            ),
             mean_accumulator_share: mean_of(cs.iter().filter_map(|c| c.accumulator_share)),
             seal_wear_cycles: cs.iter().filter(|c| c.seal_wear).count(),
         });
@@ -329,6 +335,7 @@ pub fn cycle_frame(a: &Analysis) -> Result<DataFrame> {
         num("cylinder_energy_kj", &|c| Some(c.cylinder_energy_kj)),
         num("accumulator_stored_kj", &|c| c.accumulator_stored_kj),
         num("accumulator_returned_kj", &|c| c.accumulator_returned_kj),
+        num("accumulator_delivered_kj", &|c| c.accumulator_delivered_kj),
         num("accumulator_share", &|c| c.accumulator_share),
     ];
     Ok(DataFrame::new(all.len(), cols)?)

@@ -149,6 +149,35 @@ impl EnergyParams {
     pub fn accumulator_energy_j(&self, p_a_pa: f64) -> f64 {
         physics::accumulator_energy(p_a_pa, self.p0_pa, self.v0_m3, self.k, self.e_liq_pa)
     }
+
+    /// Accumulator compliance C(P_A) = dV_oil/dP_A [m^3/Pa] (eq. 1, third line).
+    pub fn accumulator_compliance_m3_pa(&self, p_a_pa: f64) -> f64 {
+        physics::accumulator_compliance(p_a_pa, self.p0_pa, self.v0_m3, self.k, self.e_liq_pa)
+    }
+
+    /// Energy the accumulator delivered into the line over rows [a, b) [J]: the integral of
+    /// p Q_acc dt with Q_acc = -C(P_A) dP_A/dt (eq. 1, third line, with the recuperation
+    /// cylinder shut, as while lifting), summed over the sampled steps of P_A at their
+    /// midpoints. It is what the model integrates as its accumulator energy (p Q_acc): the
+    /// gas energy released less the throttle loss (P_A - p) Q_acc. Pressures in MPa.
+    pub fn accumulator_delivered_j(
+        &self,
+        p_mpa: &[f64],
+        pa_mpa: &[f64],
+        a: usize,
+        b: usize,
+    ) -> f64 {
+        (a + 1..b)
+            .map(|i| {
+                let (p0, p1, q0, q1) = (p_mpa[i - 1], p_mpa[i], pa_mpa[i - 1], pa_mpa[i]);
+                if [p0, p1, q0, q1].iter().any(|v| v.is_nan()) {
+                    return 0.0;
+                }
+                let c = self.accumulator_compliance_m3_pa(0.5 * (q0 + q1) * 1e6);
+                0.5 * (p0 + p1) * 1e6 * c * (q0 - q1) * 1e6
+            })
+            .sum()
+    }
 }
 
 /// The per-cycle quantities (one row of the cycle table).
@@ -198,8 +227,13 @@ pub struct Cycle {
     /// Energy the accumulator released while lifting, U(P_A at the lift start) - U(P_A at
     /// its end) [kJ] (`None` without the column).
     pub accumulator_returned_kj: Option<f64>,
+    /// Energy the accumulator delivered into the line while lifting, the integral of
+    /// p Q_acc dt ([`EnergyParams::accumulator_delivered_j`]) [kJ]: `returned` less the
+    /// throttle's loss (`None` without the column).
+    pub accumulator_delivered_kj: Option<f64>,
     /// Share of the lift's cylinder energy that came from the accumulator,
-    /// returned / cylinder energy (`None` without the column or a zero cylinder energy).
+    /// delivered / cylinder energy: the model's definition (`None` without the column or
+    /// a zero cylinder energy).
     pub accumulator_share: Option<f64>,
 }
 
@@ -494,6 +528,7 @@ pub fn cycles(trace: &Trace, opts: &CycleOptions, energy: &EnergyParams) -> Resu
             .filter(|x| x.phase == Phase::Lower && x.start >= prev_lift_end)
             .collect();
         let u = |v: f64| energy.accumulator_energy_j(v * 1e6);
+        let delivered = pa.map(|pa| energy.accumulator_delivered_j(p, pa, a, b) / 1e3);
         let (peak_acc, stored, returned) = match pa {
             Some(pa) => {
                 let c0 = lowering.first().map_or(a, |l| l.start);
@@ -526,9 +561,10 @@ pub fn cycles(trace: &Trace, opts: &CycleOptions, energy: &EnergyParams) -> Resu
             cylinder_energy_kj: cyl_j / 1e3,
             accumulator_stored_kj: stored,
             accumulator_returned_kj: returned,
-            accumulator_share: returned
+            accumulator_delivered_kj: delivered,
+            accumulator_share: delivered
                 .filter(|_| cyl_j.abs() > 0.0)
-                .map(|r| r * 1e3 / cyl_j),
+                .map(|d| d * 1e3 / cyl_j),
         });
     }
     Ok(out)
@@ -699,6 +735,54 @@ mod tests {
         assert!((returned - du).abs() < 0.01 * du, "{returned} vs {du}");
         let stored = c[0].accumulator_stored_kj.expect("a lowering");
         assert!((stored - du).abs() < 0.01 * du, "{stored} vs {du}");
+        Ok(())
+    }
+
+    /// The energy the accumulator delivered, from the sampled pressures alone, against the
+    /// model's own integral of p Q_acc along its solution (the trace's `e_acc_kj`) over the
+    /// same lift rows: two independent computations of one quantity. On the bench series
+    /// (2 ms samples, rtol 1e-8) they agreed to 5 digits (11.8477 vs 11.8477 kJ, cycle 2,
+    /// when checked with numpy on `hydrobench simulate`'s CSV).
+    #[test]
+    fn delivered_accumulator_energy_is_the_models_integral() -> Result<()> {
+        use hydrobench_model::scenario::{self, Scenario, SolverChoice};
+        use hydrobench_model::trace::{E_ACC_KJ, E_CYL_KJ};
+        let params = Params::lv184a10()?;
+        let mut bench = Scenario::bench_series()?;
+        bench.cycles = 3;
+        bench.loads_kg.truncate(3);
+        let run = scenario::run(&params, &bench, true, SolverChoice::Adaptive { rtol: 1e-8 })?;
+        let trace = &run.trace;
+        let cs = cycles(
+            trace,
+            &CycleOptions::default(),
+            &EnergyParams::from_params(&params),
+        )?;
+        assert_eq!(cs.len(), 3);
+        let col = |name| trace.column(name).expect("a model trace column");
+        let (t, e_acc, e_cyl) = (col(T_S), col(E_ACC_KJ), col(E_CYL_KJ));
+        let row = |time: f64| t.iter().position(|&x| x == time).expect("a sample time");
+        for c in &cs {
+            let (a, b) = (row(c.t_lift_start_s), row(c.t_lift_end_s));
+            let model = e_acc[b] - e_acc[a];
+            let delivered = c.accumulator_delivered_kj.expect("P_A column");
+            assert!(
+                (delivered - model).abs() < 1e-3 * model,
+                "cycle {}: {delivered} kJ vs the model's {model} kJ",
+                c.cycle
+            );
+            // less than the gas gave: the throttle took its share
+            let returned = c.accumulator_returned_kj.expect("P_A column");
+            assert!(delivered < returned, "{delivered} vs {returned}");
+            // the share is the model's definition; the cylinder work differs only by the
+            // boom rate, a centred difference here
+            let share = c.accumulator_share.expect("share");
+            let model_share = model / (e_cyl[b] - e_cyl[a]);
+            assert!(
+                (share - model_share).abs() < 0.01,
+                "{share} vs {model_share}"
+            );
+        }
         Ok(())
     }
 

@@ -270,6 +270,19 @@ def accumulator_energy(p_a, e):
     return gas + oil
 
 
+def accumulator_delivered(p_mpa, pa_mpa, e):
+    """Energy the accumulator delivered into the line [J]: sum of p C(P_A) (-dP_A) over the
+    sampled steps at their midpoints, C from the denominator of the paper's eq. (3):
+    V0 [1 - r + E_liq/(K P_A) r] / E_liq, r = (P0/P_A)^(1/K) (1 below P0)."""
+    pm = 0.5 * (p_mpa[:-1] + p_mpa[1:]) * 1e6
+    qm = 0.5 * (pa_mpa[:-1] + pa_mpa[1:]) * 1e6
+    with np.errstate(invalid="ignore", divide="ignore"):
+        r = np.where(qm <= e["p0"], 1.0, (e["p0"] / qm) ** (1.0 / e["k"]))
+        c = e["v0"] * (1.0 - r + e["e_liq"] / (e["k"] * qm) * r) / e["e_liq"]
+        step = pm * c * -np.diff(pa_mpa) * 1e6
+    return float(np.where(np.isnan(step), 0.0, step).sum())
+
+
 def cycles(tr, e):
     t, p, phi = tr["t_s"], tr["p_piston_mpa"], tr["phi_rad"]
     pa, valve = tr["p_accumulator_mpa"], tr["valve_pct"]
@@ -309,6 +322,7 @@ def cycles(tr, e):
         stored = ((u(pa[lowering[-1][2] - 1]) - u(pa[lowering[0][1]])) / 1e3
                   if lowering else None)
         returned = (u(pa[a]) - u(pa[b - 1])) / 1e3
+        delivered = accumulator_delivered(p[a:b], pa[a:b], e) / 1e3
         prev_lift_end = b
         out.append({
             "cycle": len(out) + 1,
@@ -329,7 +343,8 @@ def cycles(tr, e):
             "cylinder_energy_kj": cyl_j / 1e3,
             "accumulator_stored_kj": stored,
             "accumulator_returned_kj": returned,
-            "accumulator_share": returned * 1e3 / cyl_j if abs(cyl_j) > 0 else None,
+            "accumulator_delivered_kj": delivered,
+            "accumulator_share": delivered * 1e3 / cyl_j if abs(cyl_j) > 0 else None,
         })
     return out
 
@@ -380,6 +395,7 @@ def main() -> int:
         "mean_pump_energy_kj": mean("pump_energy_kj"),
         "mean_accumulator_stored_kj": mean("accumulator_stored_kj"),
         "mean_accumulator_returned_kj": mean("accumulator_returned_kj"),
+        "mean_accumulator_delivered_kj": mean("accumulator_delivered_kj"),
         "mean_accumulator_share": mean("accumulator_share"),
         "seal_wear_cycles": int(df["seal_wear"].sum()),
     }

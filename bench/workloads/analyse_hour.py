@@ -32,12 +32,13 @@ EXACT = ["t_lift_start_s", "t_lift_end_s", "lift_duration_s", "angle_range_rad",
          "peak_piston_mpa", "t_peak_s", "steady_lift_mpa", "overshoot_mpa", "overshoot_pct",
          "rise_time_s", "peak_accumulator_mpa", "log_decrement", "seal_wear"]
 ENERGY = ["pump_energy_kj", "cylinder_energy_kj", "accumulator_stored_kj",
-          "accumulator_returned_kj", "accumulator_share"]
+          "accumulator_returned_kj", "accumulator_delivered_kj", "accumulator_share"]
 TABLE1 = ["count", "mean", "standard_error", "median", "mode", "standard_deviation",
           "sample_variance", "kurtosis", "skewness", "range", "minimum", "maximum", "sum",
           "confidence_level_95"]
 SERIES_ENERGY = ["mean_pump_energy_kj", "mean_accumulator_stored_kj",
-                 "mean_accumulator_returned_kj", "mean_accumulator_share"]
+                 "mean_accumulator_returned_kj", "mean_accumulator_delivered_kj",
+                 "mean_accumulator_share"]
 
 
 def _recording(ctx: Context) -> Path:

@@ -93,8 +93,11 @@ pub struct CycleEnergy {
     pub lift_j: f64,
     /// Energy stored in the accumulator while lowering \[J\].
     pub stored_j: f64,
-    /// Energy the accumulator returned during the lift \[J\].
+    /// Energy the accumulator's gas returned during the lift \[J\].
     pub returned_j: f64,
+    /// Of it, the energy delivered into the line (the throttle took the rest) \[J\]: the
+    /// share's numerator, as in the model.
+    pub delivered_j: f64,
 }
 
 /// One per-cycle row of `summary.json` (and of the peak table).
@@ -261,7 +264,8 @@ pub struct Report {
     pub table2: Option<Table2>,
     /// Mean peak without / mean peak with the accumulator (paper: 1.5-1.6).
     pub peak_ratio: Option<f64>,
-    /// Energy returned by the accumulator / hydraulic work of the lift (paper: about 0.3).
+    /// Energy delivered into the line by the accumulator / hydraulic work of the lift
+    /// (paper: about 0.3).
     pub accumulator_energy_share: Option<f64>,
     /// Per-cycle peaks of every run.
     pub cycles: Vec<CycleRow>,
@@ -344,7 +348,8 @@ struct Words {
     lift_kj: &'static str,
     stored_kj: &'static str,
     returned_kj: &'static str,
-    returned_share: &'static str,
+    delivered_kj: &'static str,
+    delivered_share: &'static str,
     total: &'static str,
     flags: &'static str,
     no_flags: &'static str,
@@ -370,7 +375,7 @@ static EN: Words = Words {
     generated: "Generated",
     key_figures: "Key figures",
     peak_ratio: "Peak ratio (mean peak without / with accumulator; paper: 1.5-1.6)",
-    energy_share: "Accumulator energy share (returned / lift work; paper: about 30 %)",
+    energy_share: "Accumulator energy share (delivered into the line / lift work; paper: about 30 %)",
     runs: "Runs and their metadata",
     run: "Run",
     series: "Series",
@@ -414,8 +419,9 @@ static EN: Words = Words {
     cycle: "Cycle",
     lift_kj: "Lift work, kJ",
     stored_kj: "Stored when lowering, kJ",
-    returned_kj: "Returned on lift, kJ",
-    returned_share: "Returned / lift work",
+    returned_kj: "Returned by the gas on lift, kJ",
+    delivered_kj: "Delivered into the line, kJ",
+    delivered_share: "Delivered / lift work",
     total: "Total",
     flags: "Diagnostic flags",
     no_flags: "no flags computed",
@@ -498,7 +504,7 @@ static RU: Words = Words {
     generated: "Создан",
     key_figures: "Основные показатели",
     peak_ratio: "Отношение пиковых давлений (среднее без / с аккумулятором; в статье 1,5-1,6)",
-    energy_share: "Доля энергии аккумулятора (возвращённая / работа подъёма; в статье около 30 %)",
+    energy_share: "Доля энергии аккумулятора (отданная в линию / работа подъёма; в статье около 30 %)",
     runs: "Запуски и их метаданные",
     run: "Запуск",
     series: "Серия",
@@ -542,8 +548,9 @@ static RU: Words = Words {
     cycle: "Цикл",
     lift_kj: "Работа подъёма, кДж",
     stored_kj: "Запасено при опускании, кДж",
-    returned_kj: "Возвращено при подъёме, кДж",
-    returned_share: "Возвращено / работа подъёма",
+    returned_kj: "Возвращено газом при подъёме, кДж",
+    delivered_kj: "Отдано в линию, кДж",
+    delivered_share: "Отдано / работа подъёма",
     total: "Итого",
     flags: "Диагностические признаки",
     no_flags: "признаки не вычислялись",
@@ -843,37 +850,42 @@ pub fn render(report: &Report) -> String {
         let _ = writeln!(
             h,
             "<h2 id=\"energy\">{}</h2>\n<table id=\"energy-table\">\n\
-             <tr><th>{}</th><th>{}</th><th>{}</th><th>{}</th><th>{}</th></tr>",
-            w.energy_caption, w.cycle, w.lift_kj, w.stored_kj, w.returned_kj, w.returned_share
+             <tr><th>{}</th><th>{}</th><th>{}</th><th>{}</th><th>{}</th><th>{}</th></tr>",
+            w.energy_caption,
+            w.cycle,
+            w.lift_kj,
+            w.stored_kj,
+            w.returned_kj,
+            w.delivered_kj,
+            w.delivered_share
         );
-        let row = |label: String, lift: f64, stored: f64, returned: f64| {
-            let share = if lift != 0.0 {
-                format!("{} %", num(lang, 100.0 * returned / lift, 1))
+        let row = |label: String, e: &CycleEnergy| {
+            let share = if e.lift_j != 0.0 {
+                format!("{} %", num(lang, 100.0 * e.delivered_j / e.lift_j, 1))
             } else {
                 "—".to_owned()
             };
+            let kj = |j: f64| format!("<td class=\"num\">{}</td>", num(lang, j / 1e3, 3));
             format!(
-                "<tr><th>{label}</th><td class=\"num\">{}</td><td class=\"num\">{}</td><td class=\"num\">{}</td><td class=\"num\">{share}</td></tr>\n",
-                num(lang, lift / 1e3, 3),
-                num(lang, stored / 1e3, 3),
-                num(lang, returned / 1e3, 3)
+                "<tr><th>{label}</th>{}{}{}{}<td class=\"num\">{share}</td></tr>\n",
+                kj(e.lift_j),
+                kj(e.stored_j),
+                kj(e.returned_j),
+                kj(e.delivered_j)
             )
         };
         for e in &report.energy {
-            h.push_str(&row(
-                e.cycle.to_string(),
-                e.lift_j,
-                e.stored_j,
-                e.returned_j,
-            ));
+            h.push_str(&row(e.cycle.to_string(), e));
         }
         let sum = |f: fn(&CycleEnergy) -> f64| report.energy.iter().map(f).sum::<f64>();
-        h.push_str(&row(
-            w.total.to_owned(),
-            sum(|e| e.lift_j),
-            sum(|e| e.stored_j),
-            sum(|e| e.returned_j),
-        ));
+        let total = CycleEnergy {
+            cycle: 0,
+            lift_j: sum(|e| e.lift_j),
+            stored_j: sum(|e| e.stored_j),
+            returned_j: sum(|e| e.returned_j),
+            delivered_j: sum(|e| e.delivered_j),
+        };
+        h.push_str(&row(w.total.to_owned(), &total));
         h.push_str("</table>\n");
     }
 

@@ -3,7 +3,7 @@
 //! Keys: `table1` (`without`, `with`: the [`DescriptiveStats`](crate::DescriptiveStats)
 //! field names), `table2` ([`Table2`](crate::Table2) field names or null), `peak_ratio`,
 //! `accumulator_energy_share` (numbers or null), `cycles` (per-cycle rows
-//! `{series, run, cycle, peak_mpa}`), `energy` (`{cycle, lift_j, stored_j, returned_j}`),
+//! `{series, run, cycle, peak_mpa}`), `energy` (`{cycle, lift_j, stored_j, returned_j, delivered_j}`),
 //! `flags`, `inputs` (`{path, bytes, sha256}`), `software`, `lang`.
 
 use std::path::{Path, PathBuf};

@@ -132,9 +132,10 @@ fn energy_table_totals_and_share() {
     let h = html::render(&common::sample_report(Lang::En, &fixture_input(dir.path())));
     // Totals of common::energy(): lift 11 * 60 + 0.5 * (1 + ... + 11) = 693 kJ; stored 242 kJ;
     // returned 11 * 18 + 0.1 * (4 * 1 + 4 * 2) = 199.2 kJ (c % 3 is 1 for c = 1, 4, 7, 10 and
-    // 2 for c = 2, 5, 8, 11); share 199.2 / 693 = 28.74 %.
+    // 2 for c = 2, 5, 8, 11); delivered 3 kJ less per cycle: 199.2 - 33 = 166.2 kJ; share
+    // delivered / lift 166.2 / 693 = 23.98 %.
     assert!(h.contains(
-        "<tr><th>Total</th><td class=\"num\">693.000</td><td class=\"num\">242.000</td><td class=\"num\">199.200</td><td class=\"num\">28.7 %</td></tr>"
+        "<tr><th>Total</th><td class=\"num\">693.000</td><td class=\"num\">242.000</td><td class=\"num\">199.200</td><td class=\"num\">166.200</td><td class=\"num\">24.0 %</td></tr>"
     ), "{}", &h[h.find("energy-table").expect("energy table")..][..2000]);
 }
 

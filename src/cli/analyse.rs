@@ -134,12 +134,12 @@ fn text(a: &Analysis, lang: Lang) -> String {
     let mut out = String::new();
     out.push_str(if ru { "Циклы\n" } else { "Cycles\n" });
     out.push_str(
-        "run  cycle  t_lift_s  peak_mpa  overshoot_mpa  rise_s  lift_s  angle_deg  p_acc_peak_mpa  log_dec  pump_kj  acc_returned_kj  acc_share\n",
+        "run  cycle  t_lift_s  peak_mpa  overshoot_mpa  rise_s  lift_s  angle_deg  p_acc_peak_mpa  log_dec  pump_kj  acc_returned_kj  acc_delivered_kj  acc_share\n",
     );
     for r in &a.runs {
         for c in &r.cycles {
             out.push_str(&format!(
-                "{}  {}  {}  {}  {}  {}  {}  {}  {}  {}{}  {}  {}  {}\n",
+                "{}  {}  {}  {}  {}  {}  {}  {}  {}  {}{}  {}  {}  {}  {}\n",
                 r.name,
                 c.cycle,
                 n(Some(c.t_lift_start_s)),
@@ -153,6 +153,7 @@ fn text(a: &Analysis, lang: Lang) -> String {
                 if c.seal_wear { " (seal wear)" } else { "" },
                 n(Some(c.pump_energy_kj)),
                 n(c.accumulator_returned_kj),
+                n(c.accumulator_delivered_kj),
                 n(c.accumulator_share),
             ));
         }
@@ -177,7 +178,7 @@ fn text(a: &Analysis, lang: Lang) -> String {
     });
     for s in &a.series {
         out.push_str(&format!(
-            "{}: {} {} kJ, {} {} kJ, {} {} kJ, {} {}, {} {}\n",
+            "{}: {} {} kJ, {} {} kJ, {} {} kJ, {} {} kJ, {} {}, {} {}\n",
             s.name,
             if ru { "насос" } else { "pump" },
             n(s.mean_pump_energy_kj),
@@ -189,6 +190,12 @@ fn text(a: &Analysis, lang: Lang) -> String {
                 "returned"
             },
             n(s.mean_accumulator_returned_kj),
+            if ru {
+                "отдано в линию"
+            } else {
+                "delivered"
+            },
+            n(s.mean_accumulator_delivered_kj),
             if ru {
                 "доля аккумулятора"
             } else {

@@ -203,6 +203,7 @@ fn fill_runs(
                     lift_j: c.cylinder_energy_kj * 1e3,
                     stored_j: c.accumulator_stored_kj.unwrap_or(f64::NAN) * 1e3,
                     returned_j: c.accumulator_returned_kj.unwrap_or(f64::NAN) * 1e3,
+                    delivered_j: c.accumulator_delivered_kj.unwrap_or(f64::NAN) * 1e3,
                 });
             }
             if let (true, Some(d)) = (c.seal_wear, c.log_decrement) {

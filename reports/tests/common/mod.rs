@@ -138,7 +138,8 @@ pub fn run(peaks: &[f64]) -> Run {
     r
 }
 
-/// 11 cycles: lift work 60 kJ + 0.5 kJ per cycle, stored 22 kJ, returned 18 kJ (30 %).
+/// 11 cycles: lift work 60 kJ + 0.5 kJ per cycle, stored 22 kJ, returned 18 kJ (30 %), of
+/// which 15 kJ delivered into the line (the throttle took 3 kJ).
 pub fn energy() -> Vec<CycleEnergy> {
     (1..=11)
         .map(|c| CycleEnergy {
@@ -146,6 +147,7 @@ pub fn energy() -> Vec<CycleEnergy> {
             lift_j: 60_000.0 + 500.0 * c as f64,
             stored_j: 22_000.0,
             returned_j: 18_000.0 + 100.0 * (c % 3) as f64,
+            delivered_j: 15_000.0 + 100.0 * (c % 3) as f64,
         })
         .collect()
 }
