@@ -687,8 +687,18 @@ fn fields_fit(op: u8, body: &[u8]) -> Option<()> {
     Some(())
 }
 
-/// True when every record of the summary section passes [`fields_fit`], so that
-/// `mcap::Summary::read` cannot be made to allocate by a hostile summary.
+/// Record kinds of a summary section (MCAP spec): schema, channel, chunk index,
+/// attachment index, statistics, metadata index, summary offset; 0x80 and up are
+/// user-defined and skipped by the mcap crate.
+fn in_summary(op: u8) -> bool {
+    matches!(op, 0x03 | 0x04 | 0x08 | 0x0A | 0x0B | 0x0D | 0x0E | 0x80..)
+}
+
+/// True when every record of the summary section is a summary record ([`in_summary`])
+/// and passes [`fields_fit`], so that `mcap::Summary::read` cannot be made to allocate by
+/// a hostile summary. The crate's summary reader unpacks a chunk it meets there and parses
+/// its records unchecked: a footer pointing the summary start at chunks (fuzz/mcap_read)
+/// must not get that far.
 fn summary_fits(bytes: &[u8]) -> bool {
     let magic = mcap::MAGIC.len();
     // footer record: opcode, u64 length 20, summary start, summary offset start, crc
@@ -716,7 +726,7 @@ fn summary_fits(bytes: &[u8]) -> bool {
         else {
             return false;
         };
-        if fields_fit(head[0], body).is_none() {
+        if !in_summary(head[0]) || fields_fit(head[0], body).is_none() {
             return false;
         }
         pos += 9 + body.len();

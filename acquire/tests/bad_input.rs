@@ -1062,6 +1062,64 @@ fn summary_with_a_huge_string_length_is_not_trusted() -> TestResult {
 }
 
 #[test]
+fn summary_start_pointing_at_a_chunk_is_not_trusted() -> TestResult {
+    // fuzz/mcap_read (session 3): the footer's summary start pointed at chunk records
+    // after the data end. Every record from there to the footer passed the summary's
+    // length checks, but the mcap crate's summary reader unpacks a chunk it meets and
+    // parses the records inside, unchecked: a channel topic claiming 4 GiB was reserved.
+    // A chunk has no place in a summary section: such a summary is not read.
+    let mut channel = 1u16.to_le_bytes().to_vec(); // id
+    channel.extend_from_slice(&0u16.to_le_bytes()); // schema id
+    channel.extend_from_slice(&0xFFFF_FFF0u32.to_le_bytes()); // topic "length"
+    channel.extend_from_slice(b"/can/can0");
+    let records = record(0x04, &channel);
+    let mut chunk = vec![0u8; 16]; // message start and end time
+    chunk.extend_from_slice(&(records.len() as u64).to_le_bytes()); // uncompressed size
+    chunk.extend_from_slice(&0u32.to_le_bytes()); // no CRC
+    chunk.extend_from_slice(&0u32.to_le_bytes()); // compression "" (none)
+    chunk.extend_from_slice(&(records.len() as u64).to_le_bytes());
+    chunk.extend_from_slice(&records);
+    let mut bytes = mcap::MAGIC.to_vec();
+    let mut header = 0u32.to_le_bytes().to_vec(); // profile ""
+    header.extend_from_slice(&0u32.to_le_bytes()); // library ""
+    bytes.extend(record(0x01, &header));
+    bytes.extend(record(0x0F, &0u32.to_le_bytes()));
+    let chunk_at = bytes.len() as u64;
+    bytes.extend(record(0x06, &chunk));
+    let mut footer = chunk_at.to_le_bytes().to_vec(); // summary start: the chunk
+    footer.extend_from_slice(&0u64.to_le_bytes()); // no summary offsets
+    footer.extend_from_slice(&0u32.to_le_bytes()); // no CRC
+    bytes.extend(record(0x02, &footer));
+    bytes.extend_from_slice(mcap::MAGIC);
+    let rec = read_recording(&bytes)?;
+    assert_eq!(rec.frames.len(), 0);
+    assert_no_huge_allocation("channel topic length in a chunk the summary start points at");
+    Ok(())
+}
+
+#[test]
+fn the_recorders_summary_is_read_and_its_message_count_checked() -> TestResult {
+    // The summary checks above must accept every summary the recorder writes: a wrong
+    // count in its statistics record is reported, so the summary was read.
+    let dir = workdir()?;
+    let mut bytes = std::fs::read(dir.path().join("run.mcap"))?;
+    let footer = bytes.len() - 8 - 29;
+    let mut pos = u64::from_le_bytes(bytes[footer + 9..footer + 17].try_into()?) as usize;
+    while bytes[pos] != 0x0B {
+        pos += 9 + u64::from_le_bytes(bytes[pos + 1..pos + 9].try_into()?) as usize;
+        assert!(pos < footer, "no statistics record");
+    }
+    bytes[pos + 9..pos + 17].copy_from_slice(&1000u64.to_le_bytes()); // message count
+    let rec = read_recording(&bytes)?;
+    let damage = rec.damage.ok_or("the wrong count is not seen")?;
+    assert!(
+        damage.starts_with("the summary counts 1000 messages"),
+        "{damage}"
+    );
+    Ok(())
+}
+
+#[test]
 fn error_frame_id_with_flag_bits_above_29_is_rejected_not_rewritten() {
     // fuzz/candump_line: "A1ABCDE0#" has CAN_ERR_FLAG (0x20000000) and bit 31 set; it
     // was read as error class 0x01ABCDE0 and written back as "21ABCDE0#".
