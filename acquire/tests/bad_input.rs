@@ -1044,14 +1044,20 @@ fn attachment_without_room_for_its_crc_is_corrupt_not_a_panic() -> TestResult {
     Ok(())
 }
 
+/// Where a finished file's summary section starts and its footer record is.
+fn summary_section(bytes: &[u8]) -> Result<(usize, usize), Box<dyn std::error::Error>> {
+    let footer = bytes.len() - mcap::MAGIC.len() - 29;
+    let start = u64::from_le_bytes(bytes[footer + 9..footer + 17].try_into()?);
+    Ok((usize::try_from(start)?, footer))
+}
+
 #[test]
 fn summary_with_a_huge_string_length_is_not_trusted() -> TestResult {
     // The summary section is parsed by the mcap crate: a schema name there claiming
     // 4 GiB is checked first and the summary ignored, the data section still read.
     let dir = workdir()?;
     let mut bytes = std::fs::read(dir.path().join("run.mcap"))?;
-    let footer = bytes.len() - 8 - 29;
-    let start = u64::from_le_bytes(bytes[footer + 9..footer + 17].try_into()?) as usize;
+    let (start, _) = summary_section(&bytes)?;
     assert_eq!(bytes[start], 0x03, "the summary starts with the schemas");
     // schema body: id u16, then the name's u32 length
     bytes[start + 9 + 2..start + 9 + 6].copy_from_slice(&0xFFFF_FFF0u32.to_le_bytes());
@@ -1103,8 +1109,7 @@ fn the_recorders_summary_is_read_and_its_message_count_checked() -> TestResult {
     // count in its statistics record is reported, so the summary was read.
     let dir = workdir()?;
     let mut bytes = std::fs::read(dir.path().join("run.mcap"))?;
-    let footer = bytes.len() - 8 - 29;
-    let mut pos = u64::from_le_bytes(bytes[footer + 9..footer + 17].try_into()?) as usize;
+    let (mut pos, footer) = summary_section(&bytes)?;
     while bytes[pos] != 0x0B {
         pos += 9 + u64::from_le_bytes(bytes[pos + 1..pos + 9].try_into()?) as usize;
         assert!(pos < footer, "no statistics record");
