@@ -400,24 +400,41 @@ fn argmax(v: &[f64]) -> Option<(usize, f64)> {
 }
 
 /// Logarithmic decrement of the oscillation of `p` after a stop:
-/// delta = ln(H_1 / H_m) / (m - 1) over the successive peak-to-peak swings H_k (a local
-/// maximum minus the next local minimum), starting at the largest swing and keeping those
-/// above 2 x `min_amplitude`. Peak-to-peak swings make it independent of the settled level;
-/// for a damped oscillation they shrink by exp(delta) per period, as the amplitudes do.
+/// delta = ln(H_1 / H_m) / (m - 1) over the successive peak-to-peak swings H_k (a maximum
+/// minus the next minimum), starting at the largest swing. Peak-to-peak swings make it
+/// independent of the settled level; for a damped oscillation they shrink by exp(delta) per
+/// period, as the amplitudes do.
+///
+/// The turning points have a hysteresis of 2 x `min_amplitude`: a maximum counts once `p`
+/// has fallen that far below it, a minimum once `p` has risen that far above it. Sensor
+/// noise (0.02 MPa on the bench, the default threshold 0.1 MPa) then makes no turning
+/// points: taking every local extremum of 1 kHz samples, as this did, let noise end the
+/// swing run early or make swings of a stop that does not ring at all. NaN samples are
+/// skipped; the level before the first turn (the lift's end) is no maximum.
 pub fn log_decrement(p: &[f64], min_amplitude: f64) -> Option<f64> {
-    if p.len() < 5 {
-        return None;
-    }
+    let h = 2.0 * min_amplitude;
     let mut swings = Vec::new();
+    let (mut hi, mut lo) = (f64::NEG_INFINITY, f64::INFINITY);
     let mut last_max: Option<f64> = None;
-    for i in 1..p.len() - 1 {
-        if p[i] > p[i - 1] && p[i] >= p[i + 1] {
-            last_max = Some(p[i]);
-        } else if p[i] < p[i - 1]
-            && p[i] <= p[i + 1]
-            && let Some(m) = last_max.take()
-        {
-            swings.push(m - p[i]);
+    // None before the first turn, then whether p is rising (tracking `hi`) or falling (`lo`)
+    let mut rising: Option<bool> = None;
+    for &x in p.iter().filter(|x| !x.is_nan()) {
+        hi = hi.max(x);
+        lo = lo.min(x);
+        match rising {
+            None if x > lo + h => (rising, hi) = (Some(true), x),
+            None if x < hi - h => (rising, lo) = (Some(false), x),
+            Some(true) if x < hi - h => {
+                last_max = Some(hi);
+                (rising, lo) = (Some(false), x);
+            }
+            Some(false) if x > lo + h => {
+                if let Some(m) = last_max.take() {
+                    swings.push(m - lo);
+                }
+                (rising, hi) = (Some(true), x);
+            }
+            _ => {}
         }
     }
     let first = swings
@@ -425,11 +442,7 @@ pub fn log_decrement(p: &[f64], min_amplitude: f64) -> Option<f64> {
         .enumerate()
         .fold((0, f64::MIN), |b, (i, &v)| if v > b.1 { (i, v) } else { b })
         .0;
-    let kept: Vec<f64> = swings[first.min(swings.len())..]
-        .iter()
-        .copied()
-        .take_while(|h| *h > 2.0 * min_amplitude)
-        .collect();
+    let kept = swings.get(first..)?;
     if kept.len() < 2 {
         return None;
     }
@@ -706,6 +719,56 @@ mod tests {
             assert_eq!(c[0].seal_wear, worn);
         }
         Ok(())
+    }
+
+    /// Uniform noise of standard deviation `sigma` from a 64-bit LCG (Knuth's MMIX constants).
+    fn noise(n: usize, seed: u64, sigma: f64) -> Vec<f64> {
+        let a = sigma * 3f64.sqrt();
+        let mut x = seed;
+        (0..n)
+            .map(|_| {
+                x = x
+                    .wrapping_mul(6364136223846793005)
+                    .wrapping_add(1442695040888963407);
+                ((x >> 11) as f64 / (1u64 << 53) as f64 * 2.0 - 1.0) * a
+            })
+            .collect()
+    }
+
+    /// The bench's sensor noise (0.02 MPa) on 2 s of a stop sampled at 1 kHz. Taking every
+    /// local extremum, as the estimator did, read a decrement of 0.4 as 0.23, 0.50 or
+    /// nothing and 0.8 as 0.04 to 1.02 depending on the noise (numpy, seeds 1-5), and
+    /// found a "decrement" of 0.47 in a stop that does not ring. With hysteresis it is
+    /// stable; the noise raises each peak and lowers each trough a little, so it reads
+    /// low: 0.35 for 0.4, 0.65-0.66 for 0.8 (same seeds), on the right side of 0.533 both.
+    #[test]
+    fn log_decrement_is_not_made_by_sensor_noise() {
+        let s: Vec<f64> = (0..2000).map(|i| i as f64 * 1e-3).collect();
+        for seed in 1..=5 {
+            let n = noise(s.len(), seed, 0.02);
+            for (delta, lo, hi) in [(0.4, 0.33, 0.40), (0.8, 0.62, 0.80)] {
+                let p: Vec<f64> = s
+                    .iter()
+                    .zip(&n)
+                    .map(|(&t, e)| {
+                        8.0 + 1.5
+                            * (-delta * t / 0.25).exp()
+                            * (2.0 * std::f64::consts::PI * t / 0.25).cos()
+                            + e
+                    })
+                    .collect();
+                let d = log_decrement(&p, 0.05).expect("a ringing stop");
+                assert!((lo..=hi).contains(&d), "delta {delta}, seed {seed}: {d}");
+                assert_eq!(d <= SEAL_WEAR_DECREMENT, delta < SEAL_WEAR_DECREMENT);
+            }
+            // a stop that settles without ringing has no decrement
+            let p: Vec<f64> = s
+                .iter()
+                .zip(&n)
+                .map(|(&t, e)| 8.0 + 1.5 * (-t / 0.1).exp() + e)
+                .collect();
+            assert_eq!(log_decrement(&p, 0.05), None, "seed {seed}");
+        }
     }
 
     /// Hand arithmetic: lift at 10 MPa for 3 s (plus the spike, whose integral is

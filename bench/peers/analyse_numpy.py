@@ -222,22 +222,28 @@ def boom_rate(t, phi, window):
 
 
 def log_decrement(p):
-    """ln(H_1/H_m)/(m-1) of the peak-to-peak swings after a stop (cycles.rs)."""
-    if len(p) < 5:
-        return None
-    mid, left, right = p[1:-1], p[:-2], p[2:]
-    is_max = (mid > left) & (mid >= right)
-    is_min = (mid < left) & (mid <= right)
-    ev = np.flatnonzero(is_max | is_min)
-    kind_max = is_max[ev]
-    # A minimum closes a swing when the event before it is a maximum.
-    closes = np.flatnonzero(~kind_max[1:] & kind_max[:-1]) + 1
-    swings = mid[ev[closes - 1]] - mid[ev[closes]]
-    if len(swings) == 0:
+    """ln(H_1/H_m)/(m-1) of the peak-to-peak swings after a stop, from the largest swing on;
+    turning points with a hysteresis of 2 MIN_AMPLITUDE_MPA (cycles.rs)."""
+    h = 2 * MIN_AMPLITUDE_MPA
+    swings, hi, lo, last_max, rising = [], -math.inf, math.inf, None, None
+    for x in p[~np.isnan(p)].tolist():
+        hi, lo = max(hi, x), min(lo, x)
+        if rising is None:
+            if x > lo + h:
+                rising, hi = True, x
+            elif x < hi - h:
+                rising, lo = False, x
+        elif rising:
+            if x < hi - h:
+                last_max, rising, lo = hi, False, x
+        elif x > lo + h:
+            if last_max is not None:
+                swings.append(last_max - lo)
+                last_max = None
+            rising, hi = True, x
+    if not swings:
         return None
     kept = swings[int(np.argmax(swings)):]
-    small = np.flatnonzero(~(kept > 2 * MIN_AMPLITUDE_MPA))
-    kept = kept[: small[0]] if len(small) else kept
     if len(kept) < 2:
         return None
     return math.log(kept[0] / kept[-1]) / (len(kept) - 1)
