@@ -437,12 +437,8 @@ pub fn log_decrement(p: &[f64], min_amplitude: f64) -> Option<f64> {
             _ => {}
         }
     }
-    let first = swings
-        .iter()
-        .enumerate()
-        .fold((0, f64::MIN), |b, (i, &v)| if v > b.1 { (i, v) } else { b })
-        .0;
-    let kept = swings.get(first..)?;
+    let (first, _) = argmax(&swings)?;
+    let kept = &swings[first..];
     if kept.len() < 2 {
         return None;
     }
@@ -541,8 +537,7 @@ pub fn cycles(trace: &Trace, opts: &CycleOptions, energy: &EnergyParams) -> Resu
             .filter(|x| x.phase == Phase::Lower && x.start >= prev_lift_end)
             .collect();
         let u = |v: f64| energy.accumulator_energy_j(v * 1e6);
-        let delivered = pa.map(|pa| energy.accumulator_delivered_j(p, pa, a, b) / 1e3);
-        let (peak_acc, stored, returned) = match pa {
+        let (peak_acc, stored, returned, delivered) = match pa {
             Some(pa) => {
                 let c0 = lowering.first().map_or(a, |l| l.start);
                 let peak_acc = argmax(&pa[c0..b]).map(|(_, v)| v);
@@ -550,9 +545,11 @@ pub fn cycles(trace: &Trace, opts: &CycleOptions, energy: &EnergyParams) -> Resu
                     (Some(f), Some(l)) => Some((u(pa[l.end - 1]) - u(pa[f.start])) / 1e3),
                     _ => None,
                 };
-                (peak_acc, stored, Some((u(pa[a]) - u(pa[b - 1])) / 1e3))
+                let returned = (u(pa[a]) - u(pa[b - 1])) / 1e3;
+                let delivered = energy.accumulator_delivered_j(p, pa, a, b) / 1e3;
+                (peak_acc, stored, Some(returned), Some(delivered))
             }
-            None => (None, None, None),
+            None => (None, None, None, None),
         };
         prev_lift_end = b;
         out.push(Cycle {
