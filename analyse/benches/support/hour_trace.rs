@@ -3,9 +3,7 @@
 //! measure the same recording. Included with `#[path]` (examples and benches are separate
 //! crates).
 
-use hydrobench_model::trace::{
-    P_ACCUMULATOR_MPA, P_PISTON_MPA, P_PUMP_MPA, P_ROD_MPA, PHI_RAD, T_OIL_C, Trace, VALVE_PCT,
-};
+use hydrobench_model::trace::{ROLE_COLUMNS, Trace};
 
 /// Length of one bench cycle: lower 2 s, hold 1 s, lift 3 s, hold 3 s.
 const CYCLE_S: f64 = 9.0;
@@ -55,21 +53,13 @@ pub fn trace(seconds: f64) -> Trace {
                 * (2.0 * std::f64::consts::PI * s / period).cos();
             (0.5, 8.0 + osc, 0.0, 10.0)
         };
+        // in ROLE_COLUMNS' order: phi, p_piston, p_rod, p_accumulator, p_pump, valve, t_oil
         for (col, x) in cols.iter_mut().zip([phi, p, 0.3, pa, p + 0.5, v, 40.0]) {
             col.push(x);
         }
     }
     let mut trace = Trace::new(t);
-    let names = [
-        PHI_RAD,
-        P_PISTON_MPA,
-        P_ROD_MPA,
-        P_ACCUMULATOR_MPA,
-        P_PUMP_MPA,
-        VALVE_PCT,
-        T_OIL_C,
-    ];
-    for (name, col) in names.into_iter().zip(cols) {
+    for (name, col) in ROLE_COLUMNS.into_iter().zip(cols) {
         trace.set_column(name, col);
     }
     trace
