@@ -1,7 +1,7 @@
 """The Python peer of the model workload: scipy's solve_ivp on the same equations.
 
 A transcription of hydrobench's model (model/src/system.rs, equations (1)-(3) in their
-physical form with the NOTES.md sign fixes: physical sign of the compressibility term, signed
+physical form with the sign errata of docs/model.md: physical sign of the compressibility term, signed
 regularised square root in the throttle law) and of its scenario runner (model/src/scenario.rs:
 dwell, valve ramp up to the target angle as a terminal event, hold, ramp down, dwell). The
 parameters are read from data/params/lv184a10.toml and the scenarios from data/scenarios/, the
