@@ -64,19 +64,19 @@ pub enum Error {
          the linearised explicit step is stable for h below {h_stable_s:.2e} s here"
     )]
     Diverged {
-        /// Time of detection [s].
+        /// Time of detection \[s\].
         t_s: f64,
-        /// Step used [s].
+        /// Step used \[s\].
         h_s: f64,
         /// The offending state.
         state: String,
-        /// Largest stable step of the linearisation at the last finite state [s].
+        /// Largest stable step of the linearisation at the last finite state \[s\].
         h_stable_s: f64,
     },
     /// The adaptive solver could not meet its tolerance.
     #[error("adaptive solver failed at t = {t_s:.6} s: {reason}")]
     SolverFailed {
-        /// Time of failure [s].
+        /// Time of failure \[s\].
         t_s: f64,
         /// Why (step underflow, singular matrix, too many steps), with numbers.
         reason: String,
@@ -88,11 +88,11 @@ pub enum Error {
     TargetNotReached {
         /// "lift" or "lower".
         phase: &'static str,
-        /// The target angle [rad].
+        /// The target angle \[rad\].
         target_rad: f64,
-        /// The time allowed [s].
+        /// The time allowed \[s\].
         max_s: f64,
-        /// The angle reached [rad].
+        /// The angle reached \[rad\].
         phi_rad: f64,
     },
     /// The boom cylinder left its stroke (the scenario asks for more motion than it has).
@@ -100,15 +100,15 @@ pub enum Error {
         "boom cylinder out of stroke at t = {t_s:.3} s: length {s_m:.4} m outside [{min_m}, {max_m}] m (phi = {phi_rad:.4} rad)"
     )]
     OutOfStroke {
-        /// Time [s].
+        /// Time \[s\].
         t_s: f64,
-        /// Cylinder length [m].
+        /// Cylinder length \[m\].
         s_m: f64,
-        /// Shortest length [m].
+        /// Shortest length \[m\].
         min_m: f64,
-        /// Longest length [m].
+        /// Longest length \[m\].
         max_m: f64,
-        /// Boom angle [rad].
+        /// Boom angle \[rad\].
         phi_rad: f64,
     },
     /// A fit that cannot be set up or run (unknown free parameter, missing column, failed

@@ -5,7 +5,7 @@ use crate::params::Params;
 use crate::physics::sin_beta;
 use crate::trace::{P_PISTON_MPA, PHI_RAD, Trace};
 
-/// Fig. 3: `n` points (phi [rad], sin(beta)) for phi from `phi_min` to `phi_max` (eq. 3).
+/// Fig. 3: `n` points (phi \[rad\], sin(beta)) for phi from `phi_min` to `phi_max` (eq. 3).
 pub fn figure3(params: &Params, phi_min: f64, phi_max: f64, n: usize) -> Vec<(f64, f64)> {
     let n = n.max(2);
     (0..n)
@@ -16,7 +16,7 @@ pub fn figure3(params: &Params, phi_min: f64, phi_max: f64, n: usize) -> Vec<(f6
         .collect()
 }
 
-/// Fig. 4: (t [s], phi [rad]) of a simulated run.
+/// Fig. 4: (t \[s\], phi \[rad\]) of a simulated run.
 pub fn figure4(run: &Trace) -> Vec<(f64, f64)> {
     let phi = run.column(PHI_RAD).unwrap_or(&[]);
     run.t_s().iter().copied().zip(phi.iter().copied()).collect()

@@ -23,7 +23,7 @@
 //!
 //! # The equations and where they deviate from the paper
 //!
-//! States phi [rad], phi' [rad/s], p [Pa] (piston-side line), P_A [Pa] (accumulator);
+//! States phi \[rad\], phi' [rad/s], p \[Pa\] (piston-side line), P_A \[Pa\] (accumulator);
 //! A = pi d_c^2/4, r(phi) = l sin(beta) (eq. 3), J = J_logs + J_stick + J_boom,
 //! M_g = G_logs L + G_stick l_stick + G_boom l_boom, u(t) in [-1, 1] the valve command.
 //!

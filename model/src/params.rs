@@ -63,6 +63,9 @@ macro_rules! params {
         /// Build with [`Params::lv184a10`], [`Params::load`] or [`Params::from_toml_str`];
         /// change with [`Params::set`] so that every value stays validated.
         #[derive(Debug, Clone, PartialEq)]
+        // The field docs are the meanings the parameter file shows too, with units in brackets
+        // ("[m]"), not links.
+        #[allow(rustdoc::broken_intra_doc_links)]
         pub struct Params {
             $( #[doc = $doc] pub $field: f64, )*
             entries: BTreeMap<String, ParamEntry>,

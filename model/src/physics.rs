@@ -5,13 +5,13 @@
 
 use std::f64::consts::PI;
 
-/// Piston area of a cylinder of bore `d` [m]: A = pi d^2 / 4 [m^2] (eq. 1).
+/// Piston area of a cylinder of bore `d` \[m\]: A = pi d^2 / 4 [m^2] (eq. 1).
 pub fn piston_area(d: f64) -> f64 {
     PI * d * d / 4.0
 }
 
 /// Boom cylinder length (eye to eye) s(phi) in triangle O1 D C by the cosine rule (eq. 3):
-/// s = sqrt(l^2 + b1^2 - 2 l b1 cos(gamma + phi)) [m].
+/// s = sqrt(l^2 + b1^2 - 2 l b1 cos(gamma + phi)) \[m\].
 pub fn cylinder_length(l: f64, b1: f64, gamma: f64, phi: f64) -> f64 {
     (l * l + b1 * b1 - 2.0 * l * b1 * (gamma + phi).cos()).sqrt()
 }
@@ -22,7 +22,7 @@ pub fn sin_beta(l: f64, b1: f64, gamma: f64, phi: f64) -> f64 {
     b1 * (gamma + phi).sin() / cylinder_length(l, b1, gamma, phi)
 }
 
-/// Cylinder length s(phi) [m] and sin(beta)(phi) together (eq. 3), one cosine rule and one
+/// Cylinder length s(phi) \[m\] and sin(beta)(phi) together (eq. 3), one cosine rule and one
 /// sine for both: the same values as [`cylinder_length`] and [`sin_beta`].
 pub fn cylinder_length_and_sin_beta(l: f64, b1: f64, gamma: f64, phi: f64) -> (f64, f64) {
     let (sin, cos) = (gamma + phi).sin_cos();
@@ -30,13 +30,13 @@ pub fn cylinder_length_and_sin_beta(l: f64, b1: f64, gamma: f64, phi: f64) -> (f
     (s, b1 * sin / s)
 }
 
-/// Moment arm of the cylinder force about O1: r(phi) = l sin(beta) [m] (eq. 1, 3).
+/// Moment arm of the cylinder force about O1: r(phi) = l sin(beta) \[m\] (eq. 1, 3).
 /// It equals ds/dphi, so the cylinder's volume flow is A r(phi) phi'.
 pub fn moment_arm(l: f64, b1: f64, gamma: f64, phi: f64) -> f64 {
     l * sin_beta(l, b1, gamma, phi)
 }
 
-/// Volume flow swept by a cylinder of area `area` [m^2] at arm `arm` [m] and boom speed
+/// Volume flow swept by a cylinder of area `area` [m^2] at arm `arm` \[m\] and boom speed
 /// `omega` [rad/s]: Q = A r phi' [m^3/s] (the first term of eq. 1's flow balance).
 pub fn cylinder_flow(area: f64, arm: f64, omega: f64) -> f64 {
     area * arm * omega
@@ -61,8 +61,8 @@ pub fn signed_sqrt(x: f64, x_cr: f64) -> f64 {
     x / (x * x + x_cr * x_cr).sqrt().sqrt()
 }
 
-/// Gas volume of the accumulator at pressure `p_a` [Pa] for a polytropic gas with precharge
-/// `p0` [Pa] at volume `v0` [m^3] and exponent `k` (eq. 1): V_gas = V0 (P0/P_A)^(1/K),
+/// Gas volume of the accumulator at pressure `p_a` \[Pa\] for a polytropic gas with precharge
+/// `p0` \[Pa\] at volume `v0` [m^3] and exponent `k` (eq. 1): V_gas = V0 (P0/P_A)^(1/K),
 /// valid for P_A >= P0; below P0 the bladder is fully expanded and V_gas = V0.
 pub fn gas_volume(p_a: f64, p0: f64, v0: f64, k: f64) -> f64 {
     if p_a <= p0 {
@@ -84,7 +84,7 @@ pub fn accumulator_compliance(p_a: f64, p0: f64, v0: f64, k: f64, e_liq: f64) ->
     v0 * ((1.0 - x) / e_liq + x / (k * p_a))
 }
 
-/// Energy stored in the accumulator at `p_a` relative to the empty state at `p0` [J]:
+/// Energy stored in the accumulator at `p_a` relative to the empty state at `p0` \[J\]:
 /// U = integral of P C(P) dP from P0 to P_A with C the compliance of eq. (1). Closed form:
 /// gas (P_A V_gas - P0 V0) / (K - 1) plus oil V0/E_liq [(P_A^2 - P0^2)/2 -
 /// P0^(1/K) (P_A^(2-1/K) - P0^(2-1/K)) / (2 - 1/K)]. Zero for P_A <= P0.
@@ -116,13 +116,13 @@ pub fn gravity_moment(
     g_logs * l_load + g_stick * l_stick + g_boom * l_boom
 }
 
-/// Potential energy of the boom and load relative to phi = alpha [J]: M_g sin(phi - alpha),
+/// Potential energy of the boom and load relative to phi = alpha \[J\]: M_g sin(phi - alpha),
 /// whose derivative is the gravity moment M_g cos(phi - alpha) of eq. (1).
 pub fn potential_energy(m_g: f64, phi: f64, alpha: f64) -> f64 {
     m_g * (phi - alpha).sin()
 }
 
-/// Hydraulic energy stored by compressing the line [J]: V_sum p^2 / (2 E_red).
+/// Hydraulic energy stored by compressing the line \[J\]: V_sum p^2 / (2 E_red).
 pub fn line_energy(p: f64, v_sum: f64, e_red: f64) -> f64 {
     v_sum * p * p / (2.0 * e_red)
 }

@@ -57,32 +57,32 @@ pub struct Scenario {
     pub kind: Kind,
     /// Oil temperature written to the trace [°C] (constant: the model is isothermal).
     pub t_oil_c: f64,
-    /// Sampling interval of the trace [s].
+    /// Sampling interval of the trace \[s\].
     pub output_dt_s: f64,
-    /// Duration of each valve ramp (opening and closing) [s].
+    /// Duration of each valve ramp (opening and closing) \[s\].
     pub ramp_s: f64,
-    /// Rest before the first move and after every move [s].
+    /// Rest before the first move and after every move \[s\].
     pub dwell_s: f64,
     /// Valve opening when lifting [%] (0..100).
     pub valve_lift_pct: f64,
     /// Valve opening when lowering [%] (0..100, magnitude).
     pub valve_lower_pct: f64,
-    /// Boom angle at the start [rad].
+    /// Boom angle at the start \[rad\].
     pub phi_start_rad: f64,
-    /// Angle at which the lift valve starts closing [rad].
+    /// Angle at which the lift valve starts closing \[rad\].
     pub phi_top_rad: f64,
-    /// Angle at which the lowering valve starts closing [rad] (bench series).
+    /// Angle at which the lowering valve starts closing \[rad\] (bench series).
     pub phi_bottom_rad: f64,
-    /// Accumulator pressure at the start [MPa] (with the accumulator).
+    /// Accumulator pressure at the start \[MPa\] (with the accumulator).
     pub p_accumulator_start_mpa: f64,
-    /// End of the run [s] (lift: rest is added up to this time).
+    /// End of the run \[s\] (lift: rest is added up to this time).
     pub t_end_s: f64,
     /// Number of bench cycles.
     pub cycles: usize,
-    /// Load in the grab per cycle [kg] (bench series: one per cycle; lift: empty = the
+    /// Load in the grab per cycle \[kg\] (bench series: one per cycle; lift: empty = the
     /// parameter file's G_logs, J_logs, or one value).
     pub loads_kg: Vec<f64>,
-    /// Longest time a move may hold the valve open before it is an error [s].
+    /// Longest time a move may hold the valve open before it is an error \[s\].
     pub max_move_s: f64,
 }
 
@@ -211,9 +211,9 @@ pub enum SolverChoice {
         /// Relative tolerance (absolute tolerances are `rtol` times the states' scales).
         rtol: f64,
     },
-    /// The paper's explicit scheme with step `h` [s].
+    /// The paper's explicit scheme with step `h` \[s\].
     Paper {
-        /// Grid step [s].
+        /// Grid step \[s\].
         h: f64,
     },
 }
@@ -244,7 +244,7 @@ pub enum Output {
     StatesWithoutEnergies,
 }
 
-/// Energies of one stretch of a run [kJ] (the `E_*` integrals of [`crate::system`] plus the
+/// Energies of one stretch of a run \[kJ\] (the `E_*` integrals of [`crate::system`] plus the
 /// change of the stored energies).
 #[derive(Debug, Clone, Copy, PartialEq, Default, Serialize)]
 pub struct Energies {
@@ -321,7 +321,7 @@ impl Energies {
         self.d_accumulator_kj += o.d_accumulator_kj;
     }
 
-    /// Energy released by the accumulator: -(change of stored energy) [kJ].
+    /// Energy released by the accumulator: -(change of stored energy) \[kJ\].
     pub fn accumulator_released_kj(&self) -> f64 {
         -self.d_accumulator_kj
     }
@@ -355,17 +355,17 @@ impl Energies {
 pub struct CycleSummary {
     /// 1-based cycle number.
     pub cycle: usize,
-    /// Load in the grab [kg] (NaN when the parameter file's load is used).
+    /// Load in the grab \[kg\] (NaN when the parameter file's load is used).
     pub load_kg: f64,
-    /// Start time [s].
+    /// Start time \[s\].
     pub t_start_s: f64,
-    /// Highest piston-side pressure in the cycle [MPa].
+    /// Highest piston-side pressure in the cycle \[MPa\].
     pub peak_pressure_mpa: f64,
-    /// Highest piston-side pressure during the lift [MPa].
+    /// Highest piston-side pressure during the lift \[MPa\].
     pub peak_lift_mpa: f64,
-    /// Time from opening the valve to reaching phi_top [s].
+    /// Time from opening the valve to reaching phi_top \[s\].
     pub lift_time_s: f64,
-    /// Accumulator pressure at the start of the lift [MPa].
+    /// Accumulator pressure at the start of the lift \[MPa\].
     pub p_accumulator_lift_start_mpa: f64,
     /// Energies during the lift (opening ramp, hold, closing ramp).
     pub lift: Energies,
@@ -378,9 +378,9 @@ pub struct CycleSummary {
 pub struct RunSummary {
     /// True with the accumulator connected.
     pub accumulator: bool,
-    /// Highest piston-side pressure of the run [MPa].
+    /// Highest piston-side pressure of the run \[MPa\].
     pub peak_pressure_mpa: f64,
-    /// When it occurred [s].
+    /// When it occurred \[s\].
     pub peak_time_s: f64,
     /// Accumulator energy delivered into the line during the lifts / hydraulic energy
     /// delivered to the boom cylinder during the lifts (the definition).
@@ -391,7 +391,7 @@ pub struct RunSummary {
     pub lift_energies: Energies,
     /// Largest relative energy-balance residual of any cycle.
     pub max_balance_residual: f64,
-    /// Mean lift time [s].
+    /// Mean lift time \[s\].
     pub mean_lift_time_s: f64,
     /// Per cycle.
     pub cycles: Vec<CycleSummary>,
@@ -1020,7 +1020,7 @@ pub fn run_with_output(
 /// The load in the grab of an input-driven run ([`simulate_inputs`]).
 #[derive(Debug, Clone, Copy, PartialEq, Serialize)]
 pub enum Load {
-    /// A point mass at the reach L [kg] (G = m g, J = m L^2, as the bench scenario's loads).
+    /// A point mass at the reach L \[kg\] (G = m g, J = m L^2, as the bench scenario's loads).
     Mass(f64),
     /// The point mass whose holding pressure at the initial angle equals the initial line
     /// pressure ([`load_mass_for_holding`]): a recording does not say what the grab holds,
@@ -1031,25 +1031,25 @@ pub enum Load {
 /// Where an input-driven run starts: a recorded cycle's own state at its first sample.
 #[derive(Debug, Clone, Copy, PartialEq, Serialize)]
 pub struct InitialState {
-    /// Start time [s] (the recording's time base).
+    /// Start time \[s\] (the recording's time base).
     pub t_s: f64,
-    /// Boom angle phi [rad].
+    /// Boom angle phi \[rad\].
     pub phi_rad: f64,
     /// Boom speed phi' [rad/s] (0 for a boom at rest).
     pub omega_rad_s: f64,
-    /// Piston-side line pressure p [Pa].
+    /// Piston-side line pressure p \[Pa\].
     pub p_pa: f64,
-    /// Accumulator pressure P_A [Pa] (ignored without the accumulator).
+    /// Accumulator pressure P_A \[Pa\] (ignored without the accumulator).
     pub p_accumulator_pa: f64,
     /// The load in the grab.
     pub load: Load,
 }
 
-/// Output step of [`simulate_inputs`] [s].
+/// Output step of [`simulate_inputs`] \[s\].
 pub const INPUT_OUTPUT_DT_S: f64 = 0.002;
 
-/// The point mass at the reach L [kg] for which the boom is held at rest at `phi` [rad] by
-/// the line pressure `p` [Pa]: eq. (1) with phi'' = phi' = 0, A r(phi) p = M_g cos(phi -
+/// The point mass at the reach L \[kg\] for which the boom is held at rest at `phi` \[rad\] by
+/// the line pressure `p` \[Pa\]: eq. (1) with phi'' = phi' = 0, A r(phi) p = M_g cos(phi -
 /// alpha), M_g = m g L + G_stick l_stick + G_boom l_boom, solved for m.
 ///
 /// Errors when `p` does not even hold the empty boom and stick (m <= 0).
@@ -1109,7 +1109,7 @@ pub fn valve_breakpoints(valve: &[(f64, f64)], tol: f64) -> Vec<(f64, f64)> {
 }
 
 /// Simulates a recorded stretch (one bench cycle, say) from its own initial state with its
-/// recorded valve command `valve` = (t [s], u in [-1, 1]) samples, interpolated linearly and
+/// recorded valve command `valve` = (t \[s\], u in [-1, 1]) samples, interpolated linearly and
 /// held before the first and after the last sample, to `t_end_s`; output every
 /// [`INPUT_OUTPUT_DT_S`] from `initial.t_s`. Same equations and solvers as [`run`].
 pub fn simulate_inputs(

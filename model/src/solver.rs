@@ -64,7 +64,7 @@ pub struct SolverStats {
     pub rhs_evals: usize,
     /// Jacobian evaluations.
     pub jacobians: usize,
-    /// Wall-clock time [s].
+    /// Wall-clock time \[s\].
     pub wall_time_s: f64,
 }
 
@@ -182,7 +182,7 @@ pub struct Rosenbrock<const N: usize> {
     pub rtol: f64,
     /// Absolute tolerance per state (in the state's unit).
     pub atol: [f64; N],
-    /// Largest step [s].
+    /// Largest step \[s\].
     pub h_max: f64,
     /// Largest number of steps (accepted + rejected) per call.
     pub max_steps: usize,

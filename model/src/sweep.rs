@@ -18,9 +18,9 @@ use crate::scenario::{Output, Scenario, SolverChoice, run_with_output};
 pub struct SweepGrid {
     /// Accumulator volumes V0 [m^3].
     pub v0_m3: Vec<f64>,
-    /// Precharge pressures P0 [Pa].
+    /// Precharge pressures P0 \[Pa\].
     pub p0_pa: Vec<f64>,
-    /// Throttle bores d_ak [m].
+    /// Throttle bores d_ak \[m\].
     pub d_ak_m: Vec<f64>,
 }
 
@@ -53,19 +53,19 @@ impl SweepGrid {
 pub struct SweepPoint {
     /// V0 [m^3].
     pub v0_m3: f64,
-    /// P0 [Pa].
+    /// P0 \[Pa\].
     pub p0_pa: f64,
-    /// d_ak [m].
+    /// d_ak \[m\].
     pub d_ak_m: f64,
-    /// Peak piston-side pressure [MPa].
+    /// Peak piston-side pressure \[MPa\].
     pub peak_pressure_mpa: f64,
-    /// Energy stored in the accumulator by the recuperation cylinder [kJ].
+    /// Energy stored in the accumulator by the recuperation cylinder \[kJ\].
     pub stored_kj: f64,
-    /// Accumulator energy delivered into the line during the lifts [kJ].
+    /// Accumulator energy delivered into the line during the lifts \[kJ\].
     pub returned_kj: f64,
     /// returned / hydraulic energy delivered to the boom cylinder during the lifts.
     pub energy_share: f64,
-    /// Mean lift time [s].
+    /// Mean lift time \[s\].
     pub lift_time_s: f64,
     /// Why the point failed (invalid parameters, solver failure), if it did.
     pub error: Option<String>,

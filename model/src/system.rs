@@ -17,42 +17,42 @@ pub const N: usize = 4;
 /// Number of energy integrals.
 pub const NE: usize = 9;
 
-/// Index of the boom angle phi [rad] in the state.
+/// Index of the boom angle phi \[rad\] in the state.
 pub const PHI: usize = 0;
 /// Index of the boom speed phi' [rad/s].
 pub const OMEGA: usize = 1;
-/// Index of the piston-side line pressure p [Pa].
+/// Index of the piston-side line pressure p \[Pa\].
 pub const P: usize = 2;
-/// Index of the accumulator pressure P_A [Pa].
+/// Index of the accumulator pressure P_A \[Pa\].
 pub const PA: usize = 3;
 
-/// Energy integral: pump energy into the line, integral of p Q_pump [J].
+/// Energy integral: pump energy into the line, integral of p Q_pump \[J\].
 pub const E_PUMP: usize = 0;
-/// Energy integral: accumulator energy delivered into the line, integral of p Q_acc [J].
+/// Energy integral: accumulator energy delivered into the line, integral of p Q_acc \[J\].
 pub const E_ACC: usize = 1;
-/// Energy integral: hydraulic energy delivered to the boom cylinder, integral of p A r phi' [J].
+/// Energy integral: hydraulic energy delivered to the boom cylinder, integral of p A r phi' \[J\].
 pub const E_CYL: usize = 2;
-/// Energy integral: throttle (damper) loss, integral of (P_A - p) Q_acc [J].
+/// Energy integral: throttle (damper) loss, integral of (P_A - p) Q_acc \[J\].
 pub const E_THROTTLE: usize = 3;
-/// Energy integral: leakage loss, integral of a_y p^2 [J].
+/// Energy integral: leakage loss, integral of a_y p^2 \[J\].
 pub const E_LEAK: usize = 4;
-/// Energy integral: relief valve loss, integral of p Q_relief [J].
+/// Energy integral: relief valve loss, integral of p Q_relief \[J\].
 pub const E_RELIEF: usize = 5;
-/// Energy integral: loss in the directional valve when lowering, integral of p Q_valve [J].
+/// Energy integral: loss in the directional valve when lowering, integral of p Q_valve \[J\].
 pub const E_VALVE: usize = 6;
 /// Energy integral: energy pumped into the accumulator by the recuperation cylinder,
-/// integral of P_A Q_recup [J].
+/// integral of P_A Q_recup \[J\].
 pub const E_RECUP: usize = 7;
-/// Energy integral: viscous friction loss, integral of c omega^2 [J].
+/// Energy integral: viscous friction loss, integral of c omega^2 \[J\].
 pub const E_FRICTION: usize = 8;
 
 /// Directional valve command u(t) in [-1, 1] (+1 full lift, -1 full lowering), linear from
 /// `u0` at `t0` to `u1` at `t1` and constant outside.
 #[derive(Debug, Clone, Copy, PartialEq)]
 pub struct Valve {
-    /// Start of the ramp [s].
+    /// Start of the ramp \[s\].
     pub t0: f64,
-    /// End of the ramp [s].
+    /// End of the ramp \[s\].
     pub t1: f64,
     /// Command at and before `t0`.
     pub u0: f64,
@@ -111,15 +111,15 @@ pub struct Flows {
     pub q_valve: f64,
     /// Leakage flow [m^3/s].
     pub q_leak: f64,
-    /// Pump outlet pressure [Pa].
+    /// Pump outlet pressure \[Pa\].
     pub p_pump: f64,
-    /// Rod-side pressure of the boom cylinder [Pa].
+    /// Rod-side pressure of the boom cylinder \[Pa\].
     pub p_rod: f64,
-    /// Moment arm r(phi) [m].
+    /// Moment arm r(phi) \[m\].
     pub arm: f64,
     /// sin(beta)(phi) (eq. 3).
     pub sin_beta: f64,
-    /// Boom cylinder length [m].
+    /// Boom cylinder length \[m\].
     pub s: f64,
 }
 
@@ -196,7 +196,7 @@ impl Dynamics {
         self.area
     }
 
-    /// Line pressure that holds the boom at rest at `phi` against gravity alone [Pa]
+    /// Line pressure that holds the boom at rest at `phi` against gravity alone \[Pa\]
     /// (eq. 1 with phi'' = 0, phi' = 0).
     pub fn holding_pressure(&self, phi: f64) -> f64 {
         let p = &self.params;
@@ -462,7 +462,7 @@ impl Dynamics {
         jac
     }
 
-    /// Energy stored in the state [J]: (potential, kinetic, line, accumulator).
+    /// Energy stored in the state \[J\]: (potential, kinetic, line, accumulator).
     pub fn stored_energy(&self, y: &[f64; N]) -> [f64; 4] {
         let p = &self.params;
         [

@@ -7,17 +7,17 @@
 //! `data/stand.toml`) with a unit suffix; the suffix is the unit of the stored values
 //! (engineering units at this edge: MPa, not Pa).
 
-/// Time since the start of the run [s].
+/// Time since the start of the run \[s\].
 pub const T_S: &str = "t_s";
-/// Boom angle phi [rad] (paper: φ).
+/// Boom angle phi \[rad\] (paper: φ).
 pub const PHI_RAD: &str = "phi_rad";
-/// Pressure in the boom cylinder's piston-side line p [MPa] (paper: p).
+/// Pressure in the boom cylinder's piston-side line p \[MPa\] (paper: p).
 pub const P_PISTON_MPA: &str = "p_piston_mpa";
-/// Pressure on the boom cylinder's rod side [MPa].
+/// Pressure on the boom cylinder's rod side \[MPa\].
 pub const P_ROD_MPA: &str = "p_rod_mpa";
-/// Accumulator pressure P_A [MPa] (paper: P_A).
+/// Accumulator pressure P_A \[MPa\] (paper: P_A).
 pub const P_ACCUMULATOR_MPA: &str = "p_accumulator_mpa";
-/// Pump outlet pressure [MPa].
+/// Pump outlet pressure \[MPa\].
 pub const P_PUMP_MPA: &str = "p_pump_mpa";
 /// Directional valve command [%], +100 = full lift, -100 = full lower, 0 = closed.
 pub const VALVE_PCT: &str = "valve_pct";
@@ -78,7 +78,7 @@ impl Trace {
             .map(|(_, v)| v.as_slice())
     }
 
-    /// The time column [s].
+    /// The time column \[s\].
     pub fn t_s(&self) -> &[f64] {
         self.columns
             .first()
@@ -119,19 +119,19 @@ pub const Q_RELIEF_LPM: &str = "q_relief_lpm";
 pub const SIN_BETA: &str = "sin_beta";
 /// Bench cycle number, 1-based (model only).
 pub const CYCLE: &str = "cycle";
-/// Cumulative pump energy into the line [kJ] (model only).
+/// Cumulative pump energy into the line \[kJ\] (model only).
 pub const E_PUMP_KJ: &str = "e_pump_kj";
-/// Cumulative accumulator energy delivered into the line [kJ] (model only).
+/// Cumulative accumulator energy delivered into the line \[kJ\] (model only).
 pub const E_ACC_KJ: &str = "e_acc_kj";
-/// Cumulative hydraulic energy delivered to the boom cylinder [kJ] (model only).
+/// Cumulative hydraulic energy delivered to the boom cylinder \[kJ\] (model only).
 pub const E_CYL_KJ: &str = "e_cyl_kj";
-/// Cumulative throttle (damper) loss [kJ] (model only).
+/// Cumulative throttle (damper) loss \[kJ\] (model only).
 pub const E_THROTTLE_KJ: &str = "e_throttle_kj";
-/// Cumulative energy pumped into the accumulator by the recuperation cylinder [kJ].
+/// Cumulative energy pumped into the accumulator by the recuperation cylinder \[kJ\].
 pub const E_RECUP_KJ: &str = "e_recup_kj";
-/// Potential energy of boom and load relative to phi = alpha [kJ] (model only).
+/// Potential energy of boom and load relative to phi = alpha \[kJ\] (model only).
 pub const E_POTENTIAL_KJ: &str = "e_potential_kj";
-/// Energy stored in the accumulator relative to empty (P0) [kJ] (model only).
+/// Energy stored in the accumulator relative to empty (P0) \[kJ\] (model only).
 pub const E_ACC_STORED_KJ: &str = "e_acc_stored_kj";
 
 /// The columns of a simulated trace, in order: time, the stand's roles, then model-only
