@@ -2,98 +2,12 @@
 
 use std::collections::BTreeMap;
 
-use hydrobench_model::trace;
 use serde::Deserialize;
 
 use crate::{Error, Result};
 
-/// A measured quantity of the stand; every recorded trace column is a role plus a unit.
-#[derive(Debug, Clone, Copy, PartialEq, Eq, Hash, PartialOrd, Ord)]
-pub enum Role {
-    /// Pressure in the boom cylinder's piston-side line.
-    PPiston,
-    /// Pressure on the boom cylinder's rod side.
-    PRod,
-    /// Accumulator pressure.
-    PAccumulator,
-    /// Pump outlet pressure.
-    PPump,
-    /// Boom angle.
-    Phi,
-    /// Directional valve command.
-    Valve,
-    /// Oil temperature.
-    TOil,
-}
-
-impl Role {
-    /// Every role, in the trace's display order.
-    pub const ALL: [Role; 7] = [
-        Role::Phi,
-        Role::PPiston,
-        Role::PRod,
-        Role::PAccumulator,
-        Role::PPump,
-        Role::Valve,
-        Role::TOil,
-    ];
-
-    /// The key in `stand.toml` (`p_piston`, `phi`, ...).
-    pub fn key(&self) -> &'static str {
-        match self {
-            Role::PPiston => "p_piston",
-            Role::PRod => "p_rod",
-            Role::PAccumulator => "p_accumulator",
-            Role::PPump => "p_pump",
-            Role::Phi => "phi",
-            Role::Valve => "valve",
-            Role::TOil => "t_oil",
-        }
-    }
-
-    /// The trace column this role fills (constants of `hydrobench_model::trace`).
-    pub fn column(&self) -> &'static str {
-        match self {
-            Role::PPiston => trace::P_PISTON_MPA,
-            Role::PRod => trace::P_ROD_MPA,
-            Role::PAccumulator => trace::P_ACCUMULATOR_MPA,
-            Role::PPump => trace::P_PUMP_MPA,
-            Role::Phi => trace::PHI_RAD,
-            Role::Valve => trace::VALVE_PCT,
-            Role::TOil => trace::T_OIL_C,
-        }
-    }
-
-    /// The unit of the column's values: `MPa`, `rad`, `%` or `degC`.
-    pub fn column_unit(&self) -> &'static str {
-        match self {
-            Role::PPiston | Role::PRod | Role::PAccumulator | Role::PPump => "MPa",
-            Role::Phi => "rad",
-            Role::Valve => "%",
-            Role::TOil => "degC",
-        }
-    }
-
-    /// The role for a `stand.toml` key.
-    pub fn from_key(key: &str) -> Option<Role> {
-        Role::ALL.into_iter().find(|r| r.key() == key)
-    }
-
-    /// Factor from a DBC signal unit to this role's column unit, if the pair is known.
-    pub fn factor_from(&self, dbc_unit: &str) -> Option<f64> {
-        match (self.column_unit(), dbc_unit) {
-            ("MPa", "MPa") => Some(1.0),
-            ("MPa", "bar") => Some(0.1),
-            ("MPa", "kPa") => Some(1e-3),
-            ("MPa", "Pa") => Some(1e-6),
-            ("rad", "rad") => Some(1.0),
-            ("rad", "deg") => Some(std::f64::consts::PI / 180.0),
-            ("%", "%") => Some(1.0),
-            ("degC", "degC" | "°C" | "C") => Some(1.0),
-            _ => None,
-        }
-    }
-}
+/// The stand's roles live with the trace schema they fill (`hydrobench_model::trace`).
+pub use hydrobench_model::trace::Role;
 
 /// Where one role comes from and what values are valid.
 #[derive(Debug, Clone, PartialEq)]
@@ -184,7 +98,7 @@ impl StandConfig {
                 valid: (lo, hi),
             });
         }
-        roles.sort_by_key(|m| Role::ALL.iter().position(|r| *r == m.role));
+        roles.sort_by_key(|m| m.role.index());
         Ok(StandConfig {
             name: raw.stand.name,
             description: raw.stand.description,

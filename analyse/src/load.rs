@@ -24,7 +24,7 @@ use hydrobench_acquire::decode::{Decoder, SampleStatus};
 use hydrobench_acquire::frame::Frame;
 use hydrobench_acquire::reader::Recording;
 use hydrobench_acquire::stand::Role;
-use hydrobench_model::trace::{P_PISTON_MPA, ROLE_COLUMNS, Trace};
+use hydrobench_model::trace::{P_PISTON_MPA, Trace};
 use serde::Serialize;
 
 use crate::{Error, Result};
@@ -136,33 +136,21 @@ pub fn recording_to_trace(rec: &Recording, opts: &LoadOptions) -> Result<LoadedR
     columns.into_run(rec, opts)
 }
 
-/// The samples of each role column ([`ROLE_COLUMNS`] order) as the frames are decoded.
+/// The samples of each role column, in the slots of [`Role::index`] ([`Role::ALL`] order),
+/// as the frames are decoded.
 #[derive(Default)]
 struct Columns {
     /// Per column: (t_ns, value), NaN for a flagged sample; in frame order.
-    samples: [Vec<(u64, f64)>; ROLE_COLUMNS.len()],
+    samples: [Vec<(u64, f64)>; Role::COUNT],
     /// Valid samples per column.
-    valid: [u64; ROLE_COLUMNS.len()],
+    valid: [u64; Role::COUNT],
     /// Flagged samples per column.
-    flagged: [Flagged; ROLE_COLUMNS.len()],
+    flagged: [Flagged; Role::COUNT],
     /// Frames seen, and those whose id the DBC does not know.
     frames: u64,
     unknown: u64,
     /// The earliest frame time.
     first_ns: Option<u64>,
-}
-
-/// The index of a role's column in [`ROLE_COLUMNS`] (checked by `every_role_has_its_slot`).
-fn slot(role: Role) -> usize {
-    match role {
-        Role::Phi => 0,
-        Role::PPiston => 1,
-        Role::PRod => 2,
-        Role::PAccumulator => 3,
-        Role::PPump => 4,
-        Role::Valve => 5,
-        Role::TOil => 6,
-    }
 }
 
 impl Columns {
@@ -171,7 +159,7 @@ impl Columns {
         self.first_ns = Some(self.first_ns.map_or(frame.t_ns, |t| t.min(frame.t_ns)));
         let known = decoder.decode(frame, &mut |s| {
             let Some(role) = s.role else { return };
-            let col = slot(role);
+            let col = role.index();
             let value = match s.status {
                 SampleStatus::Valid => {
                     self.valid[col] += 1;
@@ -206,7 +194,7 @@ impl Columns {
             if s.is_empty() {
                 continue;
             }
-            let col = ROLE_COLUMNS[k];
+            let col = Role::ALL[k].column();
             // Log-time order, ties in file order (a stable sort of each column is the same
             // as sorting the frames first).
             if !s.is_sorted_by_key(|x| x.0) {
@@ -246,7 +234,7 @@ impl Columns {
             .collect();
         let mut trace = Trace::new(t_s);
         let stale_ns = (opts.stale_s * 1e9) as u64;
-        for col in ROLE_COLUMNS {
+        for col in Role::ALL.map(Role::column) {
             // Each column's samples are freed once it is aligned (peak memory).
             let values = if col == base_col {
                 base.iter().map(|&(_, v)| v).collect()
@@ -302,16 +290,4 @@ pub fn expand_paths(paths: &[PathBuf]) -> Result<Vec<PathBuf>> {
         }
     }
     Ok(out)
-}
-
-#[cfg(test)]
-mod tests {
-    use super::*;
-
-    #[test]
-    fn every_role_has_its_slot() {
-        for role in Role::ALL {
-            assert_eq!(ROLE_COLUMNS[slot(role)], role.column(), "{role:?}");
-        }
-    }
 }
