@@ -5,12 +5,13 @@
 #[derive(Debug, thiserror::Error)]
 pub enum Error {
     /// A TOML document that does not parse (syntax, or a field of the wrong type).
-    #[error("{what}: {message}")]
+    #[error("{what}")]
     Toml {
         /// What was being read ("parameters", "scenario").
         what: &'static str,
-        /// The parser's message (it names line and column).
-        message: String,
+        /// The parser's error (its message names line and column).
+        #[source]
+        source: toml::de::Error,
     },
     /// A parameter key the model needs is not in the file.
     #[error("parameter {key:?} is missing (expected unit {unit:?}: {meaning})")]
@@ -111,10 +112,26 @@ pub enum Error {
         /// Boom angle \[rad\].
         phi_rad: f64,
     },
-    /// A fit that cannot be set up or run (unknown free parameter, missing column, failed
-    /// simulation at the start point).
+    /// A fit that cannot be set up or run (unknown free parameter, missing column, too few
+    /// residuals).
     #[error("fit: {0}")]
     Fit(String),
+    /// A recorded cycle that the fit or the replay could not simulate.
+    #[error("fit: {label}")]
+    FitCycle {
+        /// The cycle's label ("run.mcap cycle 3").
+        label: String,
+        /// Why its simulation failed.
+        #[source]
+        source: Box<Error>,
+    },
+    /// Levenberg-Marquardt gave up: the model failed at every point it tried.
+    #[error("fit: the fit stopped")]
+    FitStopped {
+        /// The last failure of the model (a trial point's simulation).
+        #[source]
+        source: Option<Box<Error>>,
+    },
     /// Reading a file failed. The message is the OS error alone: the caller names the file
     /// (as for every error of a file's contents), so that the path is said once.
     #[error("{cause}")]
@@ -128,3 +145,19 @@ pub enum Error {
 
 /// This crate's result type.
 pub type Result<T> = std::result::Result<T, Error>;
+
+/// The text of the file at `path` (a parameter file, a scenario).
+pub(crate) fn read_text(path: &std::path::Path) -> Result<String> {
+    std::fs::read_to_string(path).map_err(|cause| Error::Io {
+        path: path.display().to_string(),
+        cause,
+    })
+}
+
+/// `text` parsed as TOML into `T`; `what` names the document in the error.
+pub(crate) fn parse_toml<T: serde::de::DeserializeOwned>(
+    what: &'static str,
+    text: &str,
+) -> Result<T> {
+    toml::from_str(text).map_err(|source| Error::Toml { what, source })
+}

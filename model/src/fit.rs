@@ -478,7 +478,7 @@ struct Problem<'a> {
     iterations: Cell<usize>,
     evaluations: Cell<usize>,
     simulations: Cell<usize>,
-    last_error: RefCell<Option<String>>,
+    last_error: RefCell<Option<Error>>,
     progress: RefCell<&'a mut dyn FnMut(&FitProgress)>,
 }
 
@@ -555,7 +555,10 @@ impl Core<'_> {
             self.solver,
             Output::StatesWithoutEnergies,
         )
-        .map_err(|e| Error::Fit(format!("{}: {e}", cycle.label)))?;
+        .map_err(|e| Error::FitCycle {
+            label: cycle.label.clone(),
+            source: Box::new(e),
+        })?;
         let sim = [
             run.trace.column(P_PISTON_MPA).unwrap_or(&[]),
             run.trace.column(P_ACCUMULATOR_MPA).unwrap_or(&[]),
@@ -681,7 +684,7 @@ impl LeastSquaresProblem<f64, Dyn, Dyn> for Problem<'_> {
             Err(e) => {
                 // A trial point where the model fails: a large residual makes LM reject
                 // the step and shrink its trust region.
-                *self.last_error.borrow_mut() = Some(e.to_string());
+                *self.last_error.borrow_mut() = Some(e);
                 DVector::from_element(m, self.penalty / (m as f64).sqrt())
             }
         };
@@ -700,7 +703,7 @@ impl LeastSquaresProblem<f64, Dyn, Dyn> for Problem<'_> {
         match self.jacobian_theta(&self.theta) {
             Ok(j) => Some(j),
             Err(e) => {
-                *self.last_error.borrow_mut() = Some(e.to_string());
+                *self.last_error.borrow_mut() = Some(e);
                 None
             }
         }
@@ -887,8 +890,9 @@ pub fn fit(
     let termination = format!("{:?}", report.termination);
     let converged = report.termination.was_successful();
     if let levenberg_marquardt::TerminationReason::User(_) = report.termination {
-        let why = problem.last_error.borrow().clone().unwrap_or_default();
-        return Err(Error::Fit(format!("the fit stopped: {why}")));
+        return Err(Error::FitStopped {
+            source: problem.last_error.take().map(Box::new),
+        });
     }
     let theta = problem.theta.clone();
     let residuals = problem.all_residuals(&theta)?;
@@ -1198,7 +1202,10 @@ pub fn replay(params: &Params, cycles: &[FitCycle], solver: SolverChoice) -> Res
                 Output::StatesWithoutEnergies,
             )
             .map(|r| r.trace)
-            .map_err(|e| Error::Fit(format!("{}: {e}", c.label)))
+            .map_err(|e| Error::FitCycle {
+                label: c.label.clone(),
+                source: Box::new(e),
+            })
         })
         .collect::<Result<_>>()?;
     Ok(Replay {

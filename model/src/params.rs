@@ -18,7 +18,7 @@ use std::path::Path;
 
 use serde::Deserialize;
 
-use crate::error::{Error, Result};
+use crate::error::{Error, Result, parse_toml, read_text};
 
 /// The default parameter file of the LV-184A-10 boom (copied into the binary).
 pub const LV184A10_TOML: &str = include_str!("../../data/params/lv184a10.toml");
@@ -147,21 +147,13 @@ impl Params {
 
     /// Reads and validates a parameter file. Its errors do not name the file: the caller does.
     pub fn load(path: &Path) -> Result<Params> {
-        let text = std::fs::read_to_string(path).map_err(|cause| Error::Io {
-            path: path.display().to_string(),
-            cause,
-        })?;
-        Params::from_toml_str(&text)
+        Params::from_toml_str(&read_text(path)?)
     }
 
     /// Parses and validates a parameter document: every key present, in its unit, inside its
     /// bounds and physical; unknown keys are errors.
     pub fn from_toml_str(text: &str) -> Result<Params> {
-        let entries: BTreeMap<String, ParamEntry> =
-            toml::from_str(text).map_err(|e| Error::Toml {
-                what: "parameters",
-                message: e.to_string(),
-            })?;
+        let entries: BTreeMap<String, ParamEntry> = parse_toml("parameters", text)?;
         let mut params = Params::zeroed();
         for key in entries.keys() {
             if !SPECS.iter().any(|(k, ..)| k == key) {
@@ -367,6 +359,14 @@ pub fn parameter_specs() -> impl Iterator<Item = (&'static str, &'static str, &'
 #[cfg(test)]
 mod tests {
     use super::*;
+
+    #[test]
+    fn syntax_error_carries_the_parsers_error_as_its_source() {
+        let err = Params::from_toml_str("V0 = {").expect_err("not TOML");
+        assert_eq!(err.to_string(), "parameters");
+        let source = std::error::Error::source(&err).expect("the parser's error");
+        assert!(source.to_string().contains("line 1"), "{source}");
+    }
 
     fn replace_entry(key: &str, new_line: &str) -> String {
         LV184A10_TOML

@@ -14,7 +14,7 @@ use std::path::Path;
 
 use serde::{Deserialize, Serialize};
 
-use crate::error::{Error, Result};
+use crate::error::{Error, Result, parse_toml, read_text};
 use crate::params::Params;
 use crate::solver::{
     DivergenceLimits, Event, Jacobian, Ode, Outcome, Rosenbrock, SolverStats, Step, paper_scheme,
@@ -89,19 +89,12 @@ pub struct Scenario {
 impl Scenario {
     /// Reads and validates a scenario file. Its errors do not name the file: the caller does.
     pub fn load(path: &Path) -> Result<Scenario> {
-        let text = std::fs::read_to_string(path).map_err(|cause| Error::Io {
-            path: path.display().to_string(),
-            cause,
-        })?;
-        Scenario::from_toml_str(&text)
+        Scenario::from_toml_str(&read_text(path)?)
     }
 
     /// Parses and validates a scenario document.
     pub fn from_toml_str(text: &str) -> Result<Scenario> {
-        let s: Scenario = toml::from_str(text).map_err(|e| Error::Toml {
-            what: "scenario",
-            message: e.to_string(),
-        })?;
+        let s: Scenario = parse_toml("scenario", text)?;
         s.validate()?;
         Ok(s)
     }
