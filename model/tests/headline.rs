@@ -83,26 +83,23 @@ fn energy_balance_closes_within_one_percent() -> Result<(), Error> {
 
 #[test]
 fn bench_cycles_differ_only_through_their_loads() -> Result<(), Error> {
+    // Each cycle's peak pressure without the accumulator.
+    let cycle_peaks = |bench: &Scenario| -> Result<Vec<f64>, Error> {
+        let r = run(&params(), bench, false, SolverChoice::default())?;
+        Ok(r.summary
+            .cycles
+            .iter()
+            .map(|c| c.peak_pressure_mpa)
+            .collect())
+    };
     let mut bench = Scenario::bench_series()?;
-    let varied = run(&params(), &bench, false, SolverChoice::default())?;
-    let peaks: Vec<f64> = varied
-        .summary
-        .cycles
-        .iter()
-        .map(|c| c.peak_pressure_mpa)
-        .collect();
+    let peaks = cycle_peaks(&bench)?;
     let spread = peaks.iter().cloned().fold(f64::MIN, f64::max)
         - peaks.iter().cloned().fold(f64::MAX, f64::min);
     assert!(spread > 0.1, "loads vary, so peaks vary: {peaks:?}");
     // Same load every cycle: without the accumulator every cycle is the same to 1e-3 MPa.
     bench.loads_kg = vec![580.0; bench.cycles];
-    let same = run(&params(), &bench, false, SolverChoice::default())?;
-    let p: Vec<f64> = same
-        .summary
-        .cycles
-        .iter()
-        .map(|c| c.peak_pressure_mpa)
-        .collect();
+    let p = cycle_peaks(&bench)?;
     for w in p.windows(2) {
         assert!((w[0] - w[1]).abs() < 1e-3, "{p:?}");
     }
