@@ -1,8 +1,8 @@
 """The Python peer of the model workload: scipy's solve_ivp on the same equations.
 
-A transcription of hydrobench's model (model/src/system.rs, equations (1)-(3) in their
+A transcription of hydrobench's model (model/src/system/, equations (1)-(3) in their
 physical form with the NOTES.md sign fixes: physical sign of the compressibility term, signed
-regularised square root in the throttle law) and of its scenario runner (model/src/scenario.rs:
+regularised square root in the throttle law) and of its scenario runner (model/src/scenario/:
 dwell, valve ramp up to the target angle as a terminal event, hold, ramp down, dwell). The
 parameters are read from data/params/lv184a10.toml and the scenarios from data/scenarios/, the
 same files the Rust crate compiles in. Only the four states are integrated; hydrobench also
@@ -11,7 +11,7 @@ carries nine energy quadratures, which this peer leaves out (less work for the p
     python model_scipy.py --case paper-lift --method Radau --rtol 1e-6 --repeats 5 --out x.json
 
 Absolute tolerances are hydrobench's: rtol times the state scales (1 rad, 0.1 rad/s, 10 MPa,
-10 MPa). The Jacobian is the closed form hydrobench's solver uses (system.rs
+10 MPa). The Jacobian is the closed form hydrobench's solver uses (system/jacobian.rs
 Dynamics::jacobian, transcribed in Model.jac_function), passed as solve_ivp's `jac`
 (Radau, BDF, LSODA use it); `--jacobian differences` leaves it to solve_ivp's finite
 differences instead. Timed: the solve_ivp calls of one run, not the imports or the file
@@ -39,7 +39,7 @@ from scipy.integrate import solve_ivp
 
 REPO = Path(__file__).resolve().parents[2]
 MPA = 1e6
-SCALE = (1.0, 0.1, 1e7, 1e7)  # scenario.rs SCALE: tolerances are rtol * SCALE
+SCALE = (1.0, 0.1, 1e7, 1e7)  # scenario/runner.rs SCALE: tolerances are rtol * SCALE
 
 
 def load_params(path: Path) -> dict[str, float]:
@@ -58,7 +58,7 @@ def scenario(case: str) -> dict:
 
 
 class Valve:
-    """system.rs Valve: linear from u0 at t0 to u1 at t1, constant outside."""
+    """system/mod.rs Valve: linear from u0 at t0 to u1 at t1, constant outside."""
 
     def __init__(self, t0: float, t1: float, u0: float, u1: float):
         self.t0, self.t1, self.u0, self.u1 = t0, t1, u0, u1
@@ -75,7 +75,7 @@ def constant(u: float) -> Valve:
 
 
 class Model:
-    """system.rs Dynamics with the accumulator connected."""
+    """system/mod.rs Dynamics with the accumulator connected."""
 
     def __init__(self, p: dict[str, float]):
         self.p = p
@@ -169,7 +169,7 @@ class Model:
         return f
 
     def jac_function(self):
-        """df/dy of rhs_function in closed form (system.rs Dynamics::jacobian, states only)."""
+        """df/dy of rhs_function in closed form (system/jacobian.rs Dynamics::jacobian, states only)."""
         p = self.p
         l, b1, gamma, alpha = p["l"], p["b1"], p["gamma"], p["alpha"]
         ll_bb, two_lb, lb1 = l * l + b1 * b1, 2.0 * l * b1, l * b1
@@ -250,7 +250,7 @@ class Model:
 
 
 class Runner:
-    """scenario.rs Runner: segments with a valve command, terminal angle events."""
+    """scenario/runner.rs Runner: segments with a valve command, terminal angle events."""
 
     def __init__(self, model: Model, y0, dt: float, method: str, rtol: float, jacobian: bool):
         self.model, self.method, self.rtol, self.jacobian = model, method, rtol, jacobian
@@ -332,7 +332,7 @@ class Runner:
 
 def run(params: dict[str, float], scen: dict, method: str, rtol: float,
         jacobian: bool) -> Runner:
-    """scenario.rs run() for one cycle with the accumulator (lift or bench cycle)."""
+    """scenario/moves.rs run() for one cycle with the accumulator (lift or bench cycle)."""
     model = Model(params)
     if scen["loads_kg"]:
         model.set_load_mass(scen["loads_kg"][0])

@@ -63,7 +63,7 @@ REF_AGREE = 1e-6  # relative agreement of the two references
 # scipy at equal accuracy: the loosest rtol of the ladder 1e-5, 5e-6, 3e-6, 2e-6, 1e-6, 5e-7,
 # 3e-7, 2e-7, 1e-7, 5e-8, 3e-8, 1e-8 whose scaled error (SCALES) is at most hydrobench's at
 # rtol 1e-6 (measured with bench/peers/model_scipy.py; check() re-verifies it every run).
-SCALES = {"p": 10.0, "phi": 1.0, "pa": 10.0}  # MPa, rad, MPa: scenario.rs SCALE
+SCALES = {"p": 10.0, "phi": 1.0, "pa": 10.0}  # MPa, rad, MPa: scenario/runner.rs SCALE
 MATCHED = {
     "paper-lift": {"LSODA": 1e-7, "Radau": 5e-6},
     "bench-cycle": {"LSODA": 1e-8, "Radau": 5e-7},
