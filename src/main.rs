@@ -1,6 +1,11 @@
 //! `hydrobench`: the user-facing command line. Thin: it parses arguments and wires the
 //! library crates together; every command lives in `cli/<command>.rs`.
+//!
+//! Every command prints through the one locked stdout passed to it and returns the io
+//! errors; a closed pipe (`hydrobench table1 x.csv | head -1`) is recognised once, here,
+//! and ends the program quietly with exit 0.
 
+use std::io::{self, Write};
 use std::process::ExitCode;
 
 use clap::{Parser, Subcommand};
@@ -39,23 +44,45 @@ enum Command {
 
 fn main() -> ExitCode {
     let cli = Cli::parse();
-    let result = match cli.command {
-        Command::Demo(args) => cli::demo::run(args),
-        Command::Analyse(args) => cli::analyse::run(args),
-        Command::Table1(args) => cli::table1::run(args),
-        Command::Table2(args) => cli::table2::run(args),
-        Command::Simulate(args) => cli::simulate::run(args),
-        Command::Sweep(args) => cli::sweep::run(args),
-        Command::Report(args) => cli::report::run(args),
-        Command::Fit(args) => cli::fit::run(args),
-        Command::Check(args) => cli::check::run(args),
-    };
+    let stdout = io::stdout();
+    let mut out = stdout.lock();
+    let result = run(cli.command, &mut out).and_then(|code| {
+        out.flush()?;
+        Ok(code)
+    });
     match result {
         Ok(code) => code,
+        // The reader went away (`hydrobench ... | head`): nothing more to say, as ripgrep does.
+        Err(err) if is_broken_pipe(&err) => ExitCode::SUCCESS,
         Err(err) => {
             eprintln!("error: {err:#}");
             // 2 = bad input or a failure to run; commands that judge data (check) return 1 themselves.
             ExitCode::from(2)
         }
     }
+}
+
+/// Runs `command`, printing to `out` (stdout; every command's io errors come back here).
+fn run(command: Command, out: &mut impl Write) -> anyhow::Result<ExitCode> {
+    match command {
+        Command::Demo(args) => cli::demo::run(args, out),
+        Command::Analyse(args) => cli::analyse::run(args, out),
+        Command::Table1(args) => cli::table1::run(args, out),
+        Command::Table2(args) => cli::table2::run(args, out),
+        Command::Simulate(args) => cli::simulate::run(args, out),
+        // Writes its table to a file and its progress to stderr: nothing on stdout.
+        Command::Sweep(args) => cli::sweep::run(args),
+        Command::Report(args) => cli::report::run(args, out),
+        Command::Fit(args) => cli::fit::run(args, out),
+        Command::Check(args) => cli::check::run(args, out),
+    }
+}
+
+/// Whether a closed pipe on stdout is anywhere in `err`'s chain.
+fn is_broken_pipe(err: &anyhow::Error) -> bool {
+    err.chain().any(|cause| {
+        cause
+            .downcast_ref::<io::Error>()
+            .is_some_and(|e| e.kind() == io::ErrorKind::BrokenPipe)
+    })
 }

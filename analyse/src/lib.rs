@@ -6,7 +6,8 @@
 //! too) -> [`cycles`] (lift / lower / hold, per-cycle peaks, decrement, energies) ->
 //! [`stats`] (Excel's Descriptive Statistics = Table 1, Excel's Regression + correlation =
 //! Table 2, the with/without-accumulator comparison) -> [`analysis`] (a batch of runs in
-//! series) -> [`print`] (the paper's row names) and [`table`] (polars frames, CSV/Parquet).
+//! series) and [`table`] (polars frames, CSV/Parquet). Printing them is presentation: the
+//! `hydrobench` CLI does it with the labels and number formats of hydrobench-reports.
 //!
 //! ```
 //! use hydrobench_analyse::stats::descriptive;
@@ -24,7 +25,6 @@ pub mod analysis;
 pub mod compare;
 pub mod cycles;
 pub mod load;
-pub mod print;
 pub mod stats;
 pub mod table;
 

@@ -4,6 +4,8 @@ use std::sync::OnceLock;
 
 use plotters::style::{FontStyle, register_font};
 
+use crate::{Error, Result};
+
 /// DejaVu Sans 2.37 (Debian fonts-dejavu-core 2.37-6); licence in `assets/README.md`.
 static DEJAVU_SANS: &[u8] = include_bytes!("../assets/DejaVuSans.ttf");
 
@@ -11,7 +13,7 @@ static DEJAVU_SANS: &[u8] = include_bytes!("../assets/DejaVuSans.ttf");
 pub(crate) const FAMILY: &str = "DejaVu Sans";
 
 /// Registers the font (first call only). Fails only if the embedded file is not a font.
-pub(crate) fn ensure_registered() -> Result<(), &'static str> {
+pub(crate) fn ensure_registered() -> Result<()> {
     static DONE: OnceLock<bool> = OnceLock::new();
     let ok = *DONE.get_or_init(|| {
         [FAMILY, "sans-serif"].iter().all(|name| {
@@ -19,9 +21,5 @@ pub(crate) fn ensure_registered() -> Result<(), &'static str> {
                 && register_font(name, FontStyle::Bold, DEJAVU_SANS).is_ok()
         })
     });
-    if ok {
-        Ok(())
-    } else {
-        Err("the embedded DejaVuSans.ttf is not a valid font")
-    }
+    if ok { Ok(()) } else { Err(Error::Font) }
 }

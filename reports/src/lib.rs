@@ -7,7 +7,9 @@
 //! crate (no dataframes): the caller maps its results into the types here.
 //!
 //! Text is drawn with the embedded DejaVu Sans (see `assets/README.md`), so figures need
-//! no system fonts and Russian labels render. Every figure and the report take a [`Lang`].
+//! no system fonts and Russian labels render. Every figure and the report take a [`Lang`];
+//! [`i18n`] holds every label of both languages and [`number`] every number format, for
+//! the `hydrobench` CLI's printed tables too.
 //!
 //! ```
 //! use hydrobench_reports::{figures, Lang, Xy};
@@ -27,7 +29,7 @@
 //! ```
 //! use hydrobench_reports::{
 //!     figures, write_report, write_summary, summary_json, Figure, Flag, InputFile, Lang, Report,
-//!     RunMeta, Software,
+//!     RunMeta, SealWear, Software,
 //! };
 //!
 //! let dir = tempfile::tempdir().expect("tempdir");
@@ -42,7 +44,9 @@
 //!         cycles: 11,
 //!         metadata: vec![("notes".into(), "<script>alert(1)</script>".into())],
 //!     }],
-//!     flags: vec![Flag::seal_wear(0.52, lang)],
+//!     // The analysis decided the seals are worn, at its limit (the paper's 0.533).
+//!     flags: vec![Flag::seal_wear(SealWear { log_decrement: 0.52, worn: true, limit: 0.533 }, lang)],
+//!     seal_wear_limit: Some(0.533),
 //!     figures: vec![Figure {
 //!         caption: "Peaks".into(),
 //!         png: figures::peak_boxplots(&[17.0, 18.0, 19.5], &[10.0, 10.5, 11.0], lang)?,
@@ -61,20 +65,21 @@
 pub mod figures;
 mod font;
 pub mod html;
-mod i18n;
+pub mod i18n;
+pub mod number;
+mod report;
 pub mod summary;
 pub mod traceability;
 
 pub use figures::{Peak, Phase, PhaseKind, RunPlot, SweepPoint, Xy};
-pub use html::{
-    CycleEnergy, CycleRow, DescriptiveStats, Figure, Flag, FlagStatus, Report, RunMeta, Table1,
-    Table2, write_report,
+pub use html::write_report;
+pub use i18n::{Lang, labels};
+pub use report::{
+    CycleEnergy, CycleRow, DescriptiveStats, Figure, Flag, FlagStatus, Report, RunMeta, SealWear,
+    Table1, Table2,
 };
 pub use summary::{summary_json, write_summary};
 pub use traceability::{InputFile, Software};
-
-use std::fmt;
-use std::str::FromStr;
 
 /// Errors of the reports crate.
 #[derive(Debug, thiserror::Error)]
@@ -88,33 +93,39 @@ pub enum Error {
         detail: String,
     },
     /// Plotters failed while drawing.
-    #[error("drawing {what} failed: {detail}")]
+    #[error("drawing {what} failed")]
     Draw {
         /// The figure being drawn.
         what: &'static str,
-        /// The backend's message.
-        detail: String,
+        /// The backend's error.
+        #[source]
+        source: Box<dyn std::error::Error + Send + Sync>,
     },
+    /// The embedded font could not be registered with plotters.
+    #[error("the embedded DejaVuSans.ttf is not a valid font")]
+    Font,
     /// PNG encoding failed.
-    #[error("encoding {what} as PNG failed: {source}")]
+    #[error("encoding {what} as PNG failed")]
     Png {
         /// The figure being encoded.
         what: &'static str,
         /// The encoder's error.
+        #[source]
         source: png::EncodingError,
     },
     /// A file could not be read or written.
-    #[error("{action} {path}: {source}")]
+    #[error("{action} {path}")]
     Io {
-        /// "reading" or "writing".
+        /// "reading", "writing" or "creating".
         action: &'static str,
         /// The file.
         path: String,
         /// The OS error.
+        #[source]
         source: std::io::Error,
     },
     /// `summary.json` could not be serialised.
-    #[error("serialising summary.json: {0}")]
+    #[error("serialising summary.json")]
     Json(#[from] serde_json::Error),
     /// A language code other than `en` or `ru`.
     #[error("unknown language {found:?}: expected \"en\" or \"ru\"")]
@@ -127,46 +138,6 @@ pub enum Error {
 /// Result of this crate.
 pub type Result<T> = std::result::Result<T, Error>;
 
-/// The language of figure labels and report text.
-#[derive(Debug, Clone, Copy, PartialEq, Eq, Default, serde::Serialize, serde::Deserialize)]
-#[serde(rename_all = "lowercase")]
-pub enum Lang {
-    /// English (Excel's English names in the tables).
-    #[default]
-    En,
-    /// Russian, as in the paper (decimal comma, the paper's row names).
-    Ru,
-}
-
-impl Lang {
-    /// The code: `"en"` or `"ru"`.
-    pub fn code(self) -> &'static str {
-        match self {
-            Lang::En => "en",
-            Lang::Ru => "ru",
-        }
-    }
-}
-
-impl FromStr for Lang {
-    type Err = Error;
-    fn from_str(s: &str) -> Result<Self> {
-        match s.trim().to_ascii_lowercase().as_str() {
-            "en" => Ok(Lang::En),
-            "ru" => Ok(Lang::Ru),
-            _ => Err(Error::Lang {
-                found: s.to_owned(),
-            }),
-        }
-    }
-}
-
-impl fmt::Display for Lang {
-    fn fmt(&self, f: &mut fmt::Formatter<'_>) -> fmt::Result {
-        f.write_str(self.code())
-    }
-}
-
 /// Writes `bytes` to `path`, mapping the error to [`Error::Io`] with the path.
 pub fn write_file(path: &std::path::Path, bytes: &[u8]) -> Result<()> {
     std::fs::write(path, bytes).map_err(|source| Error::Io {
@@ -174,17 +145,4 @@ pub fn write_file(path: &std::path::Path, bytes: &[u8]) -> Result<()> {
         path: path.display().to_string(),
         source,
     })
-}
-
-#[cfg(test)]
-mod tests {
-    use super::*;
-
-    #[test]
-    fn lang_parses_codes_and_rejects_others_with_the_value() {
-        assert_eq!("ru".parse::<Lang>().ok(), Some(Lang::Ru));
-        assert_eq!(" EN ".parse::<Lang>().ok(), Some(Lang::En));
-        let err = "de".parse::<Lang>().expect_err("must fail");
-        assert!(err.to_string().contains("\"de\""), "{err}");
-    }
 }

@@ -98,7 +98,8 @@ fn all_figures(lang: Lang) -> Vec<(&'static str, Vec<u8>)> {
         ),
         (
             "regression",
-            figures::regression_scatter(&pw, &model_peaks, lang).expect("scatter"),
+            figures::regression_scatter(&pw, &model_peaks, &common::table2(), lang)
+                .expect("scatter"),
         ),
         (
             "design-sweep",
@@ -173,4 +174,13 @@ fn run_plot_from_a_trace_uses_the_schema_columns() {
     assert_eq!(plot.p_accumulator_mpa, Some(&[9.0, 9.5, 9.2][..]));
     let (w, h, _) = inspect(&figures::run_pressures(&plot, Lang::Ru).expect("draw"));
     assert_eq!((w, h), (1200, 720));
+}
+
+#[test]
+fn regression_scatter_draws_table2s_line_only_for_the_pairs_it_was_computed_from() {
+    let (pw, pa) = common::table1_peaks();
+    let err = figures::regression_scatter(&pw[..10], &pa[..10], &common::table2(), Lang::En)
+        .expect_err("Table 2 has 11 observations");
+    let msg = err.to_string();
+    assert!(msg.contains("10") && msg.contains("11"), "{msg}");
 }

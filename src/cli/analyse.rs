@@ -1,14 +1,18 @@
 //! `hydrobench analyse`: recordings -> cycles -> Table 1 per series, the with/without
 //! comparison and the energy figures.
 
+use std::io::{self, Write};
 use std::path::PathBuf;
 use std::process::ExitCode;
 
 use anyhow::Context;
 use hydrobench_analyse::analysis::{Analysis, Options, analyse_runs_with_progress, cycle_frame};
-use hydrobench_analyse::print::{Lang, comparison_text, number, table1_text};
 use hydrobench_analyse::table::write_table;
 use hydrobench_model::params::Params;
+use hydrobench_reports::number::precise;
+use hydrobench_reports::{Lang, labels};
+
+use super::print;
 
 /// Arguments.
 #[derive(clap::Args)]
@@ -35,7 +39,7 @@ pub struct Args {
     #[arg(long)]
     pub params: Option<PathBuf>,
     /// Language of the printed row names: en or ru.
-    #[arg(long, default_value = "en")]
+    #[arg(long, default_value = "en", ignore_case = true, value_parser = super::lang_parser())]
     pub lang: Lang,
     /// Detect phases from the boom rate even when the valve command is recorded.
     #[arg(long)]
@@ -55,7 +59,7 @@ pub struct Args {
 }
 
 /// Runs the command.
-pub fn run(args: Args) -> anyhow::Result<ExitCode> {
+pub fn run(args: Args, out: &mut impl Write) -> anyhow::Result<ExitCode> {
     let mut opts = Options::new(args.by.clone())?;
     let c = &mut opts.cycles;
     c.use_valve = !args.no_valve;
@@ -117,9 +121,9 @@ pub fn run(args: Args) -> anyhow::Result<ExitCode> {
         std::fs::write(path, text).with_context(|| format!("writing {}", path.display()))?;
     }
     if args.json {
-        println!("{}", serde_json::to_string_pretty(&a)?);
+        writeln!(out, "{}", serde_json::to_string_pretty(&a)?)?;
     } else {
-        print!("{}", text(&a, args.lang));
+        text(out, &a, args.lang)?;
     }
     Ok(if a.failed.is_empty() {
         ExitCode::SUCCESS
@@ -128,18 +132,21 @@ pub fn run(args: Args) -> anyhow::Result<ExitCode> {
     })
 }
 
-fn text(a: &Analysis, lang: Lang) -> String {
-    let ru = lang == Lang::Ru;
-    let n = |v: Option<f64>| number(v, lang);
-    let mut out = String::new();
-    out.push_str(if ru { "Циклы\n" } else { "Cycles\n" });
-    out.push_str(
-        "run  cycle  t_lift_s  peak_mpa  overshoot_mpa  rise_s  lift_s  angle_deg  p_acc_peak_mpa  log_dec  pump_kj  acc_returned_kj  acc_delivered_kj  acc_share\n",
-    );
+/// The column names of the cycle table: the per-cycle table's (CSV) names, not translated.
+const CYCLE_COLUMNS: &str = "run  cycle  t_lift_s  peak_mpa  overshoot_mpa  rise_s  lift_s  angle_deg  p_acc_peak_mpa  log_dec  pump_kj  acc_returned_kj  acc_delivered_kj  acc_share";
+
+/// The analysis as text: the cycles, Table 1 per series, the mean energies and the
+/// with/without comparison.
+fn text(out: &mut impl Write, a: &Analysis, lang: Lang) -> io::Result<()> {
+    let all = labels(lang);
+    let l = &all.analysis;
+    let n = |v: Option<f64>| precise(lang, v);
+    writeln!(out, "{}\n{CYCLE_COLUMNS}", l.cycles)?;
     for r in &a.runs {
         for c in &r.cycles {
-            out.push_str(&format!(
-                "{}  {}  {}  {}  {}  {}  {}  {}  {}  {}{}  {}  {}  {}  {}\n",
+            writeln!(
+                out,
+                "{}  {}  {}  {}  {}  {}  {}  {}  {}  {}{}  {}  {}  {}  {}",
                 r.name,
                 c.cycle,
                 n(Some(c.t_lift_start_s)),
@@ -150,12 +157,12 @@ fn text(a: &Analysis, lang: Lang) -> String {
                 n(Some(c.angle_range_rad.to_degrees())),
                 n(c.peak_accumulator_mpa),
                 n(c.log_decrement),
-                if c.seal_wear { " (seal wear)" } else { "" },
+                if c.seal_wear { l.seal_wear_mark } else { "" },
                 n(Some(c.pump_energy_kj)),
                 n(c.accumulator_returned_kj),
                 n(c.accumulator_delivered_kj),
                 n(c.accumulator_share),
-            ));
+            )?;
         }
     }
     let described: Vec<(String, hydrobench_analyse::stats::Descriptive)> = a
@@ -164,73 +171,39 @@ fn text(a: &Analysis, lang: Lang) -> String {
         .filter_map(|s| s.table1.clone().map(|t| (s.name.clone(), t)))
         .collect();
     if !described.is_empty() {
-        out.push_str(if ru {
-            "\nТаблица 1: пиковое давление в поршневой полости [МПа]\n"
-        } else {
-            "\nTable 1: peak piston-side pressure [MPa]\n"
-        });
-        out.push_str(&table1_text(&described, lang));
+        writeln!(out, "\n{}", l.table1_heading)?;
+        print::table1(out, &described, lang)?;
     }
-    out.push_str(if ru {
-        "\nЭнергия (среднее за цикл)\n"
-    } else {
-        "\nEnergy (mean per cycle)\n"
-    });
+    writeln!(out, "\n{}", l.energy_heading)?;
+    let kj = all.kj;
     for s in &a.series {
-        out.push_str(&format!(
-            "{}: {} {} kJ, {} {} kJ, {} {} kJ, {} {} kJ, {} {}, {} {}\n",
+        writeln!(
+            out,
+            "{}: {} {} {kj}, {} {} {kj}, {} {} {kj}, {} {} {kj}, {} {}, {} {}",
             s.name,
-            if ru { "насос" } else { "pump" },
+            l.pump,
             n(s.mean_pump_energy_kj),
-            if ru { "запасено" } else { "stored" },
+            l.stored,
             n(s.mean_accumulator_stored_kj),
-            if ru {
-                "возвращено"
-            } else {
-                "returned"
-            },
+            l.returned,
             n(s.mean_accumulator_returned_kj),
-            if ru {
-                "отдано в линию"
-            } else {
-                "delivered"
-            },
+            l.delivered,
             n(s.mean_accumulator_delivered_kj),
-            if ru {
-                "доля аккумулятора"
-            } else {
-                "accumulator share"
-            },
+            l.accumulator_share,
             n(s.mean_accumulator_share),
-            if ru {
-                "циклов с износом уплотнений"
-            } else {
-                "seal-wear cycles"
-            },
+            l.seal_wear_cycles,
             s.seal_wear_cycles,
-        ));
+        )?;
     }
     if let Some(c) = &a.comparison {
-        out.push_str(&format!(
-            "\n{}: {} / {}\n",
-            if ru {
-                "Сравнение пиков"
-            } else {
-                "Peaks compared"
-            },
-            c.without,
-            c.with
-        ));
-        out.push_str(&comparison_text(&c.without, &c.with, &c.peaks, lang));
-        out.push_str(&format!(
-            "{}: {} %\n",
-            if ru {
-                "экономия энергии насоса"
-            } else {
-                "pump energy saved"
-            },
+        writeln!(out, "\n{}: {} / {}", l.peaks_compared, c.without, c.with)?;
+        print::comparison(out, &c.without, &c.with, &c.peaks, lang)?;
+        writeln!(
+            out,
+            "{}: {} %",
+            l.pump_energy_saved,
             n(c.pump_energy_saved_pct)
-        ));
+        )?;
     }
-    out
+    Ok(())
 }

@@ -5,6 +5,7 @@
 //! holds, 1 when one fails (each named), 2 on bad input (a bad file is reported and the
 //! others are still checked).
 
+use std::io::Write;
 use std::path::PathBuf;
 use std::process::ExitCode;
 
@@ -58,22 +59,28 @@ fn row(name: &str, a: &Agreement) -> String {
     )
 }
 
-fn print_comparison(path: &str, c: &ModelComparison, loads: &[f64]) {
-    println!("{path}");
-    println!(
+fn print_comparison(
+    out: &mut impl Write,
+    path: &str,
+    c: &ModelComparison,
+    loads: &[f64],
+) -> std::io::Result<()> {
+    writeln!(out, "{path}")?;
+    writeln!(
+        out,
         "{:<8} {:>8} {:>8} {:>8} {:>8} {:>8} {:>9} {:>9}",
         "cycle", "mult. R", "R^2", "Pearson", "Spearman", "NRMSE", "peak [%]", "t_pk [s]"
-    );
+    )?;
     for cy in &c.cycles {
-        println!("{}", row(&cy.span.cycle.to_string(), &cy.agreement));
+        writeln!(out, "{}", row(&cy.span.cycle.to_string(), &cy.agreement))?;
     }
-    println!("{}", row("overall", &c.overall));
+    writeln!(out, "{}", row("overall", &c.overall))?;
     let l: Vec<String> = loads.iter().map(|m| format!("{m:.1}")).collect();
-    println!("cycle loads [kg]: {}", l.join(", "));
+    writeln!(out, "cycle loads [kg]: {}", l.join(", "))
 }
 
 /// Runs the command.
-pub fn run(args: Args) -> anyhow::Result<ExitCode> {
+pub fn run(args: Args, out: &mut impl Write) -> anyhow::Result<ExitCode> {
     let params = load_params(args.params.as_deref())?;
     let limits = Thresholds {
         min_r2: args.min_r2,
@@ -98,9 +105,9 @@ pub fn run(args: Args) -> anyhow::Result<ExitCode> {
                 let failures = cmp.failures(&limits);
                 failed += failures.len();
                 if !args.json {
-                    print_comparison(&path.display().to_string(), &cmp, &loads);
+                    print_comparison(out, &path.display().to_string(), &cmp, &loads)?;
                     for f in &failures {
-                        println!("FAIL {}: {f}", path.display());
+                        writeln!(out, "FAIL {}: {f}", path.display())?;
                     }
                 }
                 results.push(json!({
@@ -129,17 +136,18 @@ pub fn run(args: Args) -> anyhow::Result<ExitCode> {
             "bad_input": bad_input,
             "passed": passed,
         });
-        println!("{}", serde_json::to_string_pretty(&v)?);
+        writeln!(out, "{}", serde_json::to_string_pretty(&v)?)?;
     } else if passed {
-        println!(
+        writeln!(
+            out,
             "check passed: {} recordings, every cycle within R^2 >= {}, NRMSE <= {}, |peak error| <= {} %",
             files.len(),
             limits.min_r2,
             limits.max_nrmse,
             limits.max_peak_error_pct
-        );
+        )?;
     } else if failed > 0 {
-        println!("check failed: {failed} thresholds not met");
+        writeln!(out, "check failed: {failed} thresholds not met")?;
     }
     Ok(if bad_input {
         ExitCode::from(2)

@@ -9,6 +9,7 @@
 //!    `hydrobench report runs/` would do it.
 
 use std::collections::BTreeMap;
+use std::io::Write;
 use std::path::PathBuf;
 use std::process::ExitCode;
 use std::time::Instant;
@@ -17,6 +18,7 @@ use anyhow::Context;
 use hydrobench_acquire::virtual_stand::{self, VirtualStandOptions};
 use hydrobench_model::params::Params;
 use hydrobench_model::scenario::{self, Scenario, SolverChoice};
+use hydrobench_reports::Lang;
 use indicatif::{ProgressBar, ProgressDrawTarget, ProgressStyle};
 
 use super::report::{self, ReportOptions};
@@ -28,15 +30,15 @@ pub struct Args {
     #[arg(long, default_value = "demo-out")]
     pub out: PathBuf,
     /// Language of the report and the printed tables.
-    #[arg(long, default_value = "en", value_parser = ["en", "ru"])]
-    pub lang: String,
+    #[arg(long, default_value = "en", ignore_case = true, value_parser = super::lang_parser())]
+    pub lang: Lang,
     /// Seed of the virtual stand's sensor noise.
     #[arg(long, default_value_t = 1)]
     pub seed: u64,
 }
 
 /// Runs the demo.
-pub fn run(args: Args) -> anyhow::Result<ExitCode> {
+pub fn run(args: Args, out: &mut impl Write) -> anyhow::Result<ExitCode> {
     let started = Instant::now();
     let runs_dir = args.out.join("runs");
     std::fs::create_dir_all(&runs_dir)
@@ -71,17 +73,18 @@ pub fn run(args: Args) -> anyhow::Result<ExitCode> {
     }
 
     let opts = ReportOptions {
-        lang: args.lang.parse().context("--lang")?,
+        lang: args.lang,
         params: None,
         out: args.out.clone(),
     };
     let summary = report::build(&recordings, &opts)?;
-    print!("{}", summary.text);
-    println!(
+    out.write_all(&summary.text)?;
+    writeln!(
+        out,
         "demo: report {} ({:.1} s)",
         summary.index.display(),
         started.elapsed().as_secs_f64()
-    );
+    )?;
     Ok(ExitCode::SUCCESS)
 }
 

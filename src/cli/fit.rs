@@ -3,6 +3,7 @@
 //! Also home of what `check` shares with it: loading recordings into replayable cycles.
 
 use std::collections::BTreeSet;
+use std::io::Write;
 use std::path::{Path, PathBuf};
 use std::process::ExitCode;
 
@@ -210,19 +211,22 @@ fn fmt_opt(v: Option<f64>) -> String {
     v.map_or_else(|| "-".to_owned(), |v| format!("{v:.5e}"))
 }
 
-fn print_report(r: &FitReport, out: &Path) {
-    println!(
+fn print_report(out: &mut impl Write, r: &FitReport, written: &Path) -> std::io::Result<()> {
+    writeln!(
+        out,
         "{:<10} {:>13} {:>13} {:>12} {:>29}",
         "parameter", "start", "estimate", "std. error", "95 % interval"
-    );
+    )?;
     for p in &r.parameters {
         if r.is_unidentifiable(&p.name) {
-            println!(
+            writeln!(
+                out,
                 "{:<10} {:>13.5e} {:>13.5e}   cannot be told apart from the data",
                 p.name, p.start, p.estimate
-            );
+            )?;
         } else {
-            println!(
+            writeln!(
+                out,
                 "{:<10} {:>13.5e} {:>13.5e} {:>12} [{}, {}]{}",
                 p.name,
                 p.start,
@@ -231,20 +235,21 @@ fn print_report(r: &FitReport, out: &Path) {
                 fmt_opt(p.lower_95),
                 fmt_opt(p.upper_95),
                 if p.at_bound { " (at its bound)" } else { "" }
-            );
+            )?;
         }
     }
     for u in &r.unidentifiable {
-        println!(
+        writeln!(
+            out,
             "not identifiable: {}: {}",
             u.parameters.join(", "),
             u.reason
-        );
+        )?;
     }
     if let Some(corr) = &r.correlation
         && r.parameters.len() > 1
     {
-        println!("correlation:");
+        writeln!(out, "correlation:")?;
         for (p, row) in r.parameters.iter().zip(corr) {
             let cells: Vec<String> = row
                 .iter()
@@ -256,7 +261,7 @@ fn print_report(r: &FitReport, out: &Path) {
                     }
                 })
                 .collect();
-            println!("  {:<10} {}", p.name, cells.join(" "));
+            writeln!(out, "  {:<10} {}", p.name, cells.join(" "))?;
         }
     }
     let loads: Vec<String> = r
@@ -264,15 +269,17 @@ fn print_report(r: &FitReport, out: &Path) {
         .iter()
         .map(|l| format!("{:.1}", l.estimate))
         .collect();
-    println!("cycle loads [kg]: {}", loads.join(", "));
+    writeln!(out, "cycle loads [kg]: {}", loads.join(", "))?;
     let d = &r.valve_delay;
-    println!(
+    writeln!(
+        out,
         "valve delay: {:.3} ms{}",
         d.estimate * 1e3,
         d.standard_error
             .map_or(String::new(), |se| format!(" (se {:.3} ms)", se * 1e3))
-    );
-    println!(
+    )?;
+    writeln!(
+        out,
         "residual RMS: piston {:.4} MPa (noise {:.4}){}; weighted {:.3} (start {:.3})",
         r.piston.rms_mpa,
         r.piston.noise_mpa,
@@ -282,8 +289,9 @@ fn print_report(r: &FitReport, out: &Path) {
         )),
         r.residual_rms,
         r.start_rms
-    );
-    println!(
+    )?;
+    writeln!(
+        out,
         "{} cycles, {} residuals, {} iterations, {} evaluations, {} simulations, {:.2} s; {}",
         r.cycles,
         r.residuals,
@@ -292,12 +300,12 @@ fn print_report(r: &FitReport, out: &Path) {
         r.simulations,
         r.wall_time_s,
         r.termination
-    );
-    println!("fitted parameters -> {}", out.display());
+    )?;
+    writeln!(out, "fitted parameters -> {}", written.display())
 }
 
 /// Runs the command.
-pub fn run(args: Args) -> anyhow::Result<ExitCode> {
+pub fn run(args: Args, out: &mut impl Write) -> anyhow::Result<ExitCode> {
     let params = load_params(args.params.as_deref())?;
     let free: Vec<String> = args
         .free
@@ -344,9 +352,9 @@ pub fn run(args: Args) -> anyhow::Result<ExitCode> {
         .with_context(|| format!("writing {}", args.out.display()))?;
     if args.json {
         let v = json!({ "out": args.out.display().to_string(), "fit": report });
-        println!("{}", serde_json::to_string_pretty(&v)?);
+        writeln!(out, "{}", serde_json::to_string_pretty(&v)?)?;
     } else {
-        print_report(&report, &args.out);
+        print_report(out, &report, &args.out)?;
     }
     Ok(ExitCode::SUCCESS)
 }

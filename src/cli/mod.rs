@@ -1,11 +1,21 @@
-//! One module per subcommand: its arguments and its `run`.
+//! One module per subcommand: its arguments and its `run`, which prints to the `out` it is
+//! given (stdout, locked once in `main`). `print` writes the tables several commands print.
 
 pub mod analyse;
 pub mod check;
 pub mod demo;
 pub mod fit;
+pub mod print;
 pub mod report;
 pub mod simulate;
 pub mod sweep;
 pub mod table1;
 pub mod table2;
+
+use clap::builder::{PossibleValuesParser, TypedValueParser};
+use hydrobench_reports::Lang;
+
+/// The parser of every command's `--lang`: `en` or `ru` (any case), listed in `--help`.
+pub fn lang_parser() -> impl TypedValueParser<Value = Lang> {
+    PossibleValuesParser::new(["en", "ru"]).try_map(|s| s.parse::<Lang>())
+}

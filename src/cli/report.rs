@@ -4,6 +4,7 @@
 //! This module is the glue between the analyse crate (which knows polars and statistics)
 //! and the reports crate (which only draws plain data): it maps one into the other.
 
+use std::io::Write;
 use std::path::{Path, PathBuf};
 use std::process::ExitCode;
 
@@ -12,16 +13,16 @@ use hydrobench_analyse::analysis::{self, Analysis, RunResult};
 use hydrobench_analyse::compare;
 use hydrobench_analyse::cycles::{self, Phase};
 use hydrobench_analyse::load::{self, LoadedRun};
-use hydrobench_analyse::print;
 use hydrobench_analyse::stats::Descriptive;
 use hydrobench_model::figures as model_figures;
 use hydrobench_model::params::Params;
 use hydrobench_model::scenario::{self, Scenario, SolverChoice};
 use hydrobench_model::sweep::{self, SweepGrid};
 use hydrobench_model::trace::P_PISTON_MPA;
+use hydrobench_reports::number::fixed;
 use hydrobench_reports::{
     CycleEnergy, CycleRow, DescriptiveStats, Figure, Flag, InputFile, Lang, PhaseKind, Report,
-    RunMeta, RunPlot, Software, SweepPoint, Table1, Table2, Xy, figures,
+    RunMeta, RunPlot, SealWear, Software, SweepPoint, Table1, Table2, Xy, figures, labels,
 };
 
 /// Arguments.
@@ -37,8 +38,8 @@ pub struct Args {
     #[arg(long)]
     pub params: Option<PathBuf>,
     /// Language of the report.
-    #[arg(long, default_value = "en", value_parser = ["en", "ru"])]
-    pub lang: String,
+    #[arg(long, default_value = "en", ignore_case = true, value_parser = super::lang_parser())]
+    pub lang: Lang,
 }
 
 /// What [`build`] needs besides the inputs.
@@ -55,23 +56,23 @@ pub struct ReportOptions {
 pub struct Built {
     /// The report's index.html.
     pub index: PathBuf,
-    /// The key figures as printed text (Table 1 per series, ratio, share, Table 2).
-    pub text: String,
+    /// The key figures as printed text, UTF-8 (Table 1 per series, ratio, share, Table 2).
+    pub text: Vec<u8>,
     /// Files that could not be used (path, reason naming the path); the report covers the
     /// others.
     pub failed: Vec<(String, String)>,
 }
 
 /// Runs the command: exit 0 when every input was used, 2 when some were not.
-pub fn run(args: Args) -> anyhow::Result<ExitCode> {
+pub fn run(args: Args, out: &mut impl Write) -> anyhow::Result<ExitCode> {
     let opts = ReportOptions {
-        lang: args.lang.parse().context("--lang")?,
+        lang: args.lang,
         params: args.params,
         out: args.out,
     };
     let built = build(&args.inputs, &opts)?;
-    print!("{}", built.text);
-    println!("report: {}", built.index.display());
+    out.write_all(&built.text)?;
+    writeln!(out, "report: {}", built.index.display())?;
     for (_, why) in &built.failed {
         eprintln!("error: {why}");
     }
@@ -131,6 +132,7 @@ pub fn build(inputs: &[PathBuf], opts: &ReportOptions) -> anyhow::Result<Built> 
         lang,
         software: Some(Software::new("hydrobench", env!("CARGO_PKG_VERSION"))),
         generated: now_utc(),
+        seal_wear_limit: Some(aopts.cycles.seal_wear_decrement),
         ..Report::default()
     };
     for f in &files {
@@ -143,7 +145,13 @@ pub fn build(inputs: &[PathBuf], opts: &ReportOptions) -> anyhow::Result<Built> 
             .inputs
             .push(InputFile::hash(p).with_context(|| format!("hashing {}", p.display()))?);
     }
-    fill_runs(&mut report, &analysis, &loaded, lang)?;
+    fill_runs(
+        &mut report,
+        &analysis,
+        &loaded,
+        aopts.cycles.seal_wear_decrement,
+        lang,
+    )?;
     fill_series(
         &mut report,
         &analysis,
@@ -163,20 +171,25 @@ pub fn build(inputs: &[PathBuf], opts: &ReportOptions) -> anyhow::Result<Built> 
     let summary = hydrobench_reports::summary_json(&report)?;
     hydrobench_reports::write_summary(&opts.out, &summary)?;
     failed.extend(analysis.failed.iter().cloned());
+    let mut text = Vec::new();
+    key_figures(&mut text, &analysis, &report, lang)?;
     Ok(Built {
         index,
-        text: key_figures(&analysis, &report, lang),
+        text,
         failed,
     })
 }
 
 /// Run metadata, per-cycle peaks, energies, flags and one pressure figure per run.
+/// `seal_wear_limit` is the decrement limit the analysis flagged the cycles with.
 fn fill_runs(
     report: &mut Report,
     analysis: &Analysis,
     loaded: &[LoadedRun],
+    seal_wear_limit: f64,
     lang: Lang,
 ) -> anyhow::Result<()> {
+    let l = labels(lang);
     let copts = cycles::CycleOptions::default();
     for (run, data) in analysis.runs.iter().zip(loaded) {
         let series = series_label(run);
@@ -207,12 +220,17 @@ fn fill_runs(
                 });
             }
             if let (true, Some(d)) = (c.seal_wear, c.log_decrement) {
-                let mut flag = Flag::seal_wear(d, lang);
+                let seal = SealWear {
+                    log_decrement: d,
+                    worn: c.seal_wear,
+                    limit: seal_wear_limit,
+                };
+                let mut flag = Flag::seal_wear(seal, lang);
                 flag.quantity = format!(
                     "{}: {}, {} {}",
                     flag.quantity,
                     file_name(&run.name),
-                    words(lang).cycle,
+                    l.flags.cycle,
                     c.cycle
                 );
                 report.flags.push(flag);
@@ -242,7 +260,7 @@ fn fill_runs(
         let name = file_name(&run.name);
         let plot = RunPlot::from_trace(&name, &data.trace, &phases, &peaks)?;
         report.figures.push(Figure {
-            caption: format!("{} {name}", words(lang).run_caption),
+            caption: format!("{} {name}", l.captions.run),
             png: figures::run_pressures(&plot, lang)?,
         });
     }
@@ -296,14 +314,14 @@ fn fill_series(
     if !without.is_empty() && !with.is_empty() {
         let png = figures::peak_boxplots(&without, &with, lang)?;
         report.figures.push(Figure {
-            caption: words(lang).peaks_caption.into(),
+            caption: labels(lang).captions.peaks.into(),
             png,
         });
     }
     if !report.energy.is_empty() {
         let png = figures::energy_per_cycle(&report.energy, lang)?;
         report.figures.push(Figure {
-            caption: words(lang).energy_caption.into(),
+            caption: labels(lang).captions.energy.into(),
             png,
         });
     }
@@ -337,6 +355,8 @@ fn fill_comparison(
         observations: r.observations,
         f: r.f,
         significance_f: r.significance_f,
+        slope: r.slope,
+        intercept: r.intercept,
     });
     if let (Some(run), Some(c)) = (loaded.last(), comparisons.last()) {
         let png = figures::model_vs_experiment(
@@ -347,7 +367,7 @@ fn fill_comparison(
         report.figures.push(Figure {
             caption: format!(
                 "{} {}",
-                words(lang).overlay_caption,
+                labels(lang).captions.overlay,
                 run.path
                     .file_name()
                     .map_or_else(String::new, |n| n.to_string_lossy().into_owned())
@@ -355,33 +375,36 @@ fn fill_comparison(
             png,
         });
     }
-    let png = figures::regression_scatter(&measured, &simulated, lang)?;
-    report.figures.push(Figure {
-        caption: words(lang).scatter_caption.into(),
-        png,
-    });
+    if let Some(t2) = &report.table2 {
+        let png = figures::regression_scatter(&measured, &simulated, t2, lang)?;
+        report.figures.push(Figure {
+            caption: labels(lang).captions.scatter.into(),
+            png,
+        });
+    }
     Ok(())
 }
 
 /// The paper's model figures (Fig. 3, 4, 5) and the design sweep.
 fn fill_model_figures(report: &mut Report, params: &Params, lang: Lang) -> anyhow::Result<()> {
+    let captions = &labels(lang).captions;
     let lift = Scenario::paper_lift().context("built-in paper-lift scenario")?;
     let with = scenario::run(params, &lift, true, SolverChoice::default())?;
     let without = scenario::run(params, &lift, false, SolverChoice::default())?;
     let fig3 = model_figures::figure3(params, 0.0, 1.4, 200);
     let (phi, sb): (Vec<f64>, Vec<f64>) = fig3.into_iter().unzip();
     report.figures.push(Figure {
-        caption: words(lang).fig3_caption.into(),
+        caption: captions.fig3.into(),
         png: figures::sin_beta_vs_phi(&phi, &sb, lang)?,
     });
     let fig4 = model_figures::figure4(&with.trace);
     let (t, phi): (Vec<f64>, Vec<f64>) = fig4.into_iter().unzip();
     report.figures.push(Figure {
-        caption: words(lang).fig4_caption.into(),
+        caption: captions.fig4.into(),
         png: figures::phi_vs_time(&t, &phi, lang)?,
     });
     report.figures.push(Figure {
-        caption: words(lang).fig5_caption.into(),
+        caption: captions.fig5.into(),
         png: figures::pressure_with_without(
             Xy::from_trace(&without.trace, P_PISTON_MPA)?,
             Xy::from_trace(&with.trace, P_PISTON_MPA)?,
@@ -412,7 +435,7 @@ fn fill_model_figures(report: &mut Report, params: &Params, lang: Lang) -> anyho
         .collect();
     if !points.is_empty() {
         report.figures.push(Figure {
-            caption: words(lang).sweep_caption.into(),
+            caption: captions.sweep.into(),
             png: figures::design_sweep(&points, lang)?,
         });
     }
@@ -453,36 +476,51 @@ fn file_name(path: &str) -> String {
         .map_or_else(|| path.to_owned(), |n| n.to_string_lossy().into_owned())
 }
 
-/// The figures the demo and the report print.
-fn key_figures(analysis: &Analysis, report: &Report, lang: Lang) -> String {
-    let plang = match lang {
-        Lang::En => print::Lang::En,
-        Lang::Ru => print::Lang::Ru,
-    };
+/// The figures the demo and the report print: Table 1 per series, the peak ratio, the
+/// accumulator's share and the model's Table 2.
+fn key_figures(
+    out: &mut impl Write,
+    analysis: &Analysis,
+    report: &Report,
+    lang: Lang,
+) -> std::io::Result<()> {
+    let l = &labels(lang).key_figures;
     let series: Vec<(String, Descriptive)> = analysis
         .series
         .iter()
         .filter_map(|s| s.table1.clone().map(|t| (s.name.clone(), t)))
         .collect();
-    let mut out = print::table1_text(&series, plang);
+    super::print::table1(out, &series, lang)?;
     if let Some(r) = report.peak_ratio {
-        out.push_str(&format!("{}: {r:.3}\n", words(lang).ratio_line));
+        writeln!(out, "{}: {}", l.peak_ratio, fixed(lang, r, 3))?;
     }
     if let Some(s) = report.accumulator_energy_share {
-        out.push_str(&format!("{}: {:.1} %\n", words(lang).share_line, s * 100.0));
+        writeln!(
+            out,
+            "{}: {} %",
+            l.lift_energy_share,
+            fixed(lang, s * 100.0, 1)
+        )?;
     }
     if let Some(t) = &report.table2 {
-        out.push_str(&format!(
-            "{}: Multiple R {:.4}, R^2 {:.4}, Pearson {:.4}, Spearman {:.4} ({} points)\n",
-            words(lang).model_line,
-            t.multiple_r,
-            t.r_squared,
-            t.pearson,
-            t.spearman,
-            t.observations
-        ));
+        let f = |v: f64| fixed(lang, v, 4);
+        writeln!(
+            out,
+            "{}: {} {}, {} {}, {} {}, {} {} ({} {})",
+            l.model_vs_experiment,
+            l.multiple_r,
+            f(t.multiple_r),
+            l.r_squared,
+            f(t.r_squared),
+            l.pearson,
+            f(t.pearson),
+            l.spearman,
+            f(t.spearman),
+            t.observations,
+            l.points
+        )?;
     }
-    out
+    Ok(())
 }
 
 /// Current UTC time as `YYYY-MM-DD HH:MM:SS UTC` (no clock crate needed for one line).
@@ -507,57 +545,4 @@ fn now_utc() -> String {
         rem / 60 % 60,
         rem % 60
     )
-}
-
-struct Words {
-    cycle: &'static str,
-    ratio_line: &'static str,
-    share_line: &'static str,
-    model_line: &'static str,
-    run_caption: &'static str,
-    peaks_caption: &'static str,
-    energy_caption: &'static str,
-    overlay_caption: &'static str,
-    scatter_caption: &'static str,
-    fig3_caption: &'static str,
-    fig4_caption: &'static str,
-    fig5_caption: &'static str,
-    sweep_caption: &'static str,
-}
-
-fn words(lang: Lang) -> &'static Words {
-    const EN: Words = Words {
-        cycle: "cycle",
-        ratio_line: "peak ratio without/with accumulator",
-        share_line: "lift energy from the accumulator",
-        model_line: "model vs experiment",
-        run_caption: "Pressures of run",
-        peaks_caption: "Per-cycle peak pressure in the piston-side line, without and with the accumulator (Table 1 as a picture)",
-        energy_caption: "Energy per cycle, series with the accumulator",
-        overlay_caption: "Model vs experiment, piston-side pressure of run",
-        scatter_caption: "Model vs experiment, all runs (Table 2 as a picture)",
-        fig3_caption: "sin(beta) over the boom angle phi (paper's Fig. 3)",
-        fig4_caption: "Boom angle phi(t) in the paper's calculated case (Fig. 4)",
-        fig5_caption: "Piston-side pressure p(t) without and with the accumulator (Fig. 5)",
-        sweep_caption: "Design sweep: peak pressure and recovered energy over V0 x P0",
-    };
-    const RU: Words = Words {
-        cycle: "цикл",
-        ratio_line: "отношение пиковых давлений без / с аккумулятором",
-        share_line: "доля энергии подъёма от аккумулятора",
-        model_line: "модель и эксперимент",
-        run_caption: "Давление в опыте",
-        peaks_caption: "Пиковое давление в поршневой полости за цикл без аккумулятора и с аккумулятором (табл. 1 в виде графика)",
-        energy_caption: "Энергия за цикл, серия с аккумулятором",
-        overlay_caption: "Модель и эксперимент, давление в поршневой полости, опыт",
-        scatter_caption: "Модель и эксперимент, все опыты (табл. 2 в виде графика)",
-        fig3_caption: "sin(β) в зависимости от угла стрелы φ (рис. 3 статьи)",
-        fig4_caption: "Угол стрелы φ(t) в расчётном случае статьи (рис. 4)",
-        fig5_caption: "Давление p(t) без аккумулятора и с аккумулятором (рис. 5)",
-        sweep_caption: "Выбор параметров: пиковое давление и возвращённая энергия по V0 × P0",
-    };
-    match lang {
-        Lang::En => &EN,
-        Lang::Ru => &RU,
-    }
 }

@@ -1,5 +1,6 @@
 //! `hydrobench simulate`: runs a scenario with the paper's model and writes the trace.
 
+use std::io::Write;
 use std::path::{Path, PathBuf};
 use std::process::ExitCode;
 
@@ -81,7 +82,7 @@ fn summary_json(r: &Run, path: &Path) -> serde_json::Value {
 }
 
 /// Runs the command.
-fn run_cmd(args: Args) -> anyhow::Result<ExitCode> {
+pub fn run(args: Args, out: &mut impl Write) -> anyhow::Result<ExitCode> {
     let params = load_params(args.params.as_deref())?;
     let scenario = Scenario::load(&args.scenario)
         .with_context(|| format!("scenario {}", args.scenario.display()))?;
@@ -145,15 +146,11 @@ fn run_cmd(args: Args) -> anyhow::Result<ExitCode> {
     }
     report.insert("scenario".into(), json!(scenario.name));
     if args.json {
-        println!(
+        writeln!(
+            out,
             "{}",
             serde_json::to_string_pretty(&serde_json::Value::Object(report))?
-        );
+        )?;
     }
     Ok(ExitCode::SUCCESS)
-}
-
-/// Runs the command (entry point used by main.rs).
-pub fn run(args: Args) -> anyhow::Result<ExitCode> {
-    run_cmd(args)
 }

@@ -1,13 +1,14 @@
 //! `hydrobench table1`: Excel's Descriptive Statistics (the paper's Table 1) for columns of a
 //! CSV or Parquet file.
 
+use std::io::Write;
 use std::path::PathBuf;
 use std::process::ExitCode;
 
 use anyhow::Context;
-use hydrobench_analyse::print::{Lang, table1_text};
 use hydrobench_analyse::stats::descriptive;
 use hydrobench_analyse::table::read_numeric_columns;
+use hydrobench_reports::Lang;
 
 /// Arguments.
 #[derive(clap::Args)]
@@ -21,12 +22,12 @@ pub struct Args {
     #[arg(long)]
     pub json: bool,
     /// Language of the printed row names: en, or ru (the paper's names, decimal comma).
-    #[arg(long, default_value = "en")]
+    #[arg(long, default_value = "en", ignore_case = true, value_parser = super::lang_parser())]
     pub lang: Lang,
 }
 
 /// Runs the command.
-pub fn run(args: Args) -> anyhow::Result<ExitCode> {
+pub fn run(args: Args, out: &mut impl Write) -> anyhow::Result<ExitCode> {
     let columns = read_numeric_columns(&args.file, &args.columns)
         .with_context(|| format!("reading {}", args.file.display()))?;
     let mut described = Vec::new();
@@ -46,9 +47,9 @@ pub fn run(args: Args) -> anyhow::Result<ExitCode> {
             .iter()
             .map(|(n, d)| Ok((n.clone(), serde_json::to_value(d)?)))
             .collect::<serde_json::Result<_>>()?;
-        println!("{}", serde_json::to_string_pretty(&map)?);
+        writeln!(out, "{}", serde_json::to_string_pretty(&map)?)?;
     } else {
-        print!("{}", table1_text(&described, args.lang));
+        super::print::table1(out, &described, args.lang)?;
     }
     Ok(ExitCode::SUCCESS)
 }

@@ -1,13 +1,14 @@
 //! `hydrobench table2`: Excel's Regression output with Pearson and Spearman correlation (the
 //! paper's Table 2) for two columns of a CSV or Parquet file.
 
+use std::io::Write;
 use std::path::PathBuf;
 use std::process::ExitCode;
 
 use anyhow::{Context, bail};
-use hydrobench_analyse::print::{Lang, table2_text};
 use hydrobench_analyse::stats::regression;
 use hydrobench_analyse::table::read_numeric_columns;
+use hydrobench_reports::Lang;
 
 /// Arguments.
 #[derive(clap::Args)]
@@ -24,12 +25,12 @@ pub struct Args {
     #[arg(long)]
     pub json: bool,
     /// Language of the printed row names: en, or ru (the paper's names, decimal comma).
-    #[arg(long, default_value = "en")]
+    #[arg(long, default_value = "en", ignore_case = true, value_parser = super::lang_parser())]
     pub lang: Lang,
 }
 
 /// Runs the command.
-pub fn run(args: Args) -> anyhow::Result<ExitCode> {
+pub fn run(args: Args, out: &mut impl Write) -> anyhow::Result<ExitCode> {
     let cols = read_numeric_columns(&args.file, &[args.x.clone(), args.y.clone()])
         .with_context(|| format!("reading {}", args.file.display()))?;
     let [x, y] = cols.as_slice() else {
@@ -54,9 +55,9 @@ pub fn run(args: Args) -> anyhow::Result<ExitCode> {
             map.insert("x".to_owned(), x.name.clone().into());
             map.insert("y".to_owned(), y.name.clone().into());
         }
-        println!("{}", serde_json::to_string_pretty(&v)?);
+        writeln!(out, "{}", serde_json::to_string_pretty(&v)?)?;
     } else {
-        print!("{}", table2_text(&x.name, &y.name, &r, args.lang));
+        super::print::table2(out, &x.name, &y.name, &r, args.lang)?;
     }
     Ok(ExitCode::SUCCESS)
 }

@@ -184,6 +184,23 @@ pub fn geometry() -> (Vec<f64>, Vec<f64>) {
     (phi, sb)
 }
 
+/// Table 2 at the paper's level (Multiple R 0.974, R² 0.948, Spearman 0.9736), with the
+/// line that `model_peaks` of [`draw_sample_figures`] were made from (0.95 x + 0.7, plus a
+/// wiggle): the figure draws the line it is given.
+pub fn table2() -> hydrobench_reports::Table2 {
+    hydrobench_reports::Table2 {
+        multiple_r: 0.974,
+        r_squared: 0.948,
+        spearman: 0.9736,
+        pearson: 0.974,
+        observations: 11,
+        f: Some(164.1),
+        significance_f: Some(4.4e-7),
+        slope: 0.95,
+        intercept: 0.7,
+    }
+}
+
 /// The note a hostile (or careless) operator typed: must show as text, never run.
 pub const HOSTILE_NOTE: &str =
     "<script>alert(1)</script><img src=x onerror=\"document.title='pwned'\">";
@@ -194,7 +211,7 @@ pub fn sample_report(
     lang: hydrobench_reports::Lang,
     input: &std::path::Path,
 ) -> hydrobench_reports::Report {
-    use hydrobench_reports::{CycleRow, Flag, InputFile, Report, RunMeta, Software, Table2};
+    use hydrobench_reports::{CycleRow, Flag, InputFile, Report, RunMeta, SealWear, Software};
     let (pw, pa) = table1_peaks();
     let mut software = Software::new("hydrobench", "0.1.0");
     let mut cycles = Vec::new();
@@ -240,24 +257,32 @@ pub fn sample_report(
             },
         ],
         table1: Some(table1()),
-        table2: Some(Table2 {
-            multiple_r: 0.974,
-            r_squared: 0.948,
-            spearman: 0.9736,
-            pearson: 0.974,
-            observations: 11,
-            f: Some(164.1),
-            significance_f: Some(4.4e-7),
-        }),
+        table2: Some(table2()),
         peak_ratio: Some(17.933 / 10.460363636363637),
         accumulator_energy_share: Some(0.3),
         cycles,
         energy: energy(),
+        // As the analysis decides at the paper's limit 0.533: 0.61 in order, 0.52 worn.
         flags: vec![
-            Flag::seal_wear(0.61, lang),
-            Flag::seal_wear(0.52, lang),
+            Flag::seal_wear(
+                SealWear {
+                    log_decrement: 0.61,
+                    worn: false,
+                    limit: 0.533,
+                },
+                lang,
+            ),
+            Flag::seal_wear(
+                SealWear {
+                    log_decrement: 0.52,
+                    worn: true,
+                    limit: 0.533,
+                },
+                lang,
+            ),
             Flag::relief_valve(20.013, 22.0, lang),
         ],
+        seal_wear_limit: Some(0.533),
         figures: sample_figures(lang),
     }
 }
@@ -319,7 +344,7 @@ fn draw_sample_figures(lang: hydrobench_reports::Lang) -> Vec<hydrobench_reports
         ),
         fig(
             "Table 2",
-            figures::regression_scatter(&pw, &model_peaks, lang).expect("scatter"),
+            figures::regression_scatter(&pw, &model_peaks, &table2(), lang).expect("scatter"),
         ),
         fig(
             "sweep",

@@ -1,0 +1,63 @@
+//! The model figures: the paper's Figs. 3, 4 and 5.
+
+use super::Xy;
+use super::kit::{BLUE, GREEN, Line, LineChart, RED, SIZE};
+use crate::i18n::labels;
+use crate::{Lang, Result};
+
+/// The paper's Fig. 3: sin β of the boom cylinder against the boom angle φ \[rad\] (eq. 3).
+pub fn sin_beta_vs_phi(phi_rad: &[f64], sin_beta: &[f64], lang: Lang) -> Result<Vec<u8>> {
+    let tx = &labels(lang).figures;
+    let chart = LineChart {
+        what: "sin β vs φ",
+        title: tx.fig3_title.to_owned(),
+        x_desc: tx.phi_rad,
+        y_desc: tx.sin_beta,
+        lines: vec![Line::new(Xy::new(phi_rad, sin_beta), "sin β", BLUE)],
+        legend: None,
+        ..LineChart::default()
+    };
+    chart.render(SIZE, lang)
+}
+
+/// The paper's Fig. 4: boom angle φ \[rad\] over time \[s\].
+pub fn phi_vs_time(t_s: &[f64], phi_rad: &[f64], lang: Lang) -> Result<Vec<u8>> {
+    let tx = &labels(lang).figures;
+    let chart = LineChart {
+        what: "φ(t)",
+        title: tx.fig4_title.to_owned(),
+        x_desc: tx.time_s,
+        y_desc: tx.phi_rad,
+        lines: vec![Line::new(Xy::new(t_s, phi_rad), "φ", BLUE)],
+        legend: None,
+        ..LineChart::default()
+    };
+    chart.render(SIZE, lang)
+}
+
+/// The paper's Fig. 5: piston-side pressure p(t) \[MPa\] without and with the accumulator,
+/// optionally with the accumulator pressure P_A(t) \[MPa\] of the run with it.
+pub fn pressure_with_without(
+    without: Xy<'_>,
+    with: Xy<'_>,
+    accumulator: Option<Xy<'_>>,
+    lang: Lang,
+) -> Result<Vec<u8>> {
+    let tx = &labels(lang).figures;
+    let mut lines = vec![
+        Line::new(without, tx.without_acc, RED),
+        Line::new(with, tx.with_acc, BLUE),
+    ];
+    if let Some(acc) = accumulator {
+        lines.push(Line::new(acc, tx.acc_pressure, GREEN));
+    }
+    let chart = LineChart {
+        what: "p(t) with and without accumulator",
+        title: tx.fig5_title.to_owned(),
+        x_desc: tx.time_s,
+        y_desc: tx.pressure_mpa,
+        lines,
+        ..LineChart::default()
+    };
+    chart.render(SIZE, lang)
+}

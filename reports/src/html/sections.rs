@@ -1,0 +1,366 @@
+//! The report's sections, one function each, in display order: key figures, runs, Table 1,
+//! Table 2, per-cycle peaks, energy, flags, figures, definitions, traceability.
+
+use std::fmt::Write as _;
+
+use base64::Engine as _;
+
+use super::escape;
+use crate::i18n::labels;
+use crate::number::{fixed, scientific, significant};
+use crate::{CycleEnergy, DescriptiveStats, FlagStatus, Lang, Report, Table1, Table2};
+
+/// The peak ratio and the accumulator's energy share.
+pub(super) fn key_figures(h: &mut String, report: &Report) {
+    let lang = report.lang;
+    let l = &labels(lang).report;
+    let _ = writeln!(
+        h,
+        "<h2 id=\"key-figures\">{}</h2>\n<table id=\"key-figures-table\">",
+        l.key_figures
+    );
+    let opt = |v: Option<f64>, f: &dyn Fn(f64) -> String| v.map_or(l.not_available.to_owned(), f);
+    let _ = writeln!(
+        h,
+        "<tr><th>{}</th><td class=\"num\">{}</td></tr>",
+        l.peak_ratio,
+        opt(report.peak_ratio, &|v| significant(lang, v, 3))
+    );
+    let _ = writeln!(
+        h,
+        "<tr><th>{}</th><td class=\"num\">{}</td></tr>\n</table>",
+        l.energy_share,
+        opt(report.accumulator_energy_share, &|v| format!(
+            "{} %",
+            fixed(lang, 100.0 * v, 1)
+        ))
+    );
+}
+
+/// One metadata table per run, everything escaped.
+pub(super) fn runs(h: &mut String, report: &Report) {
+    let lang = report.lang;
+    let l = &labels(lang).report;
+    let _ = writeln!(h, "<h2 id=\"runs\">{}</h2>", l.runs);
+    for (i, run) in report.runs.iter().enumerate() {
+        let _ = writeln!(
+            h,
+            "<table class=\"run-meta\" id=\"run-{i}\">\n<caption>{} {}</caption>\n\
+             <tr><th>{}</th><td>{}</td></tr>\n<tr><th>{}</th><td class=\"num\">{}</td></tr>",
+            l.run,
+            escape(&run.name),
+            l.series,
+            escape(&series_name(lang, &run.series)),
+            l.cycles,
+            run.cycles
+        );
+        if run.metadata.is_empty() {
+            let _ = writeln!(h, "<tr><td colspan=\"2\">{}</td></tr>", l.no_metadata);
+        }
+        for (k, v) in &run.metadata {
+            let _ = writeln!(h, "<tr><th>{}</th><td>{}</td></tr>", escape(k), escape(v));
+        }
+        h.push_str("</table>\n");
+    }
+}
+
+/// The paper's Table 1, with as many significant digits as the paper prints.
+pub(super) fn table1(h: &mut String, t1: &Table1, lang: Lang) {
+    let all = labels(lang);
+    let l = &all.report;
+    let _ = writeln!(
+        h,
+        "<h2 id=\"table1\">{}</h2>\n<table id=\"table1-table\">\n<caption>{}</caption>\n\
+         <tr><th></th><th>{}</th><th>{}</th></tr>\n<tr><th>{}</th><th colspan=\"2\">{}</th></tr>",
+        l.table1, l.table1_caption, l.without, l.with, all.name, all.value
+    );
+    let na =
+        |v: Option<f64>, digits| v.map_or(l.excel_na.to_owned(), |v| significant(lang, v, digits));
+    let rows = |s: &DescriptiveStats| -> [String; 14] {
+        [
+            significant(lang, s.mean, 5),
+            na(s.standard_error, 4),
+            significant(lang, s.median, 5),
+            na(s.mode, 5),
+            na(s.standard_deviation, 5),
+            na(s.sample_variance, 5),
+            na(s.kurtosis, 4),
+            na(s.skewness, 4),
+            significant(lang, s.range, 5),
+            significant(lang, s.minimum, 5),
+            significant(lang, s.maximum, 5),
+            significant(lang, s.sum, 6),
+            s.count.to_string(),
+            na(s.confidence_level_95, 4),
+        ]
+    };
+    let (a, b) = (rows(&t1.without), rows(&t1.with));
+    for (i, name) in all.stats.table1_rows.iter().enumerate() {
+        let _ = writeln!(
+            h,
+            "<tr><th>{name}</th><td class=\"num\">{}</td><td class=\"num\">{}</td></tr>",
+            a[i], b[i]
+        );
+    }
+    h.push_str("</table>\n");
+}
+
+/// The paper's Table 2 (model vs experiment).
+pub(super) fn table2(h: &mut String, t2: &Table2, lang: Lang) {
+    let all = labels(lang);
+    let l = &all.report;
+    let _ = writeln!(
+        h,
+        "<h2 id=\"table2\">{}</h2>\n<table id=\"table2-table\">\n<caption>{}</caption>\n\
+         <tr><th>{}</th><th>{}</th></tr>",
+        l.table2, l.table2_caption, all.name, all.value
+    );
+    for (name, v) in
+        l.table2_rows
+            .iter()
+            .zip([t2.multiple_r, t2.r_squared, t2.spearman, t2.pearson])
+    {
+        let _ = writeln!(
+            h,
+            "<tr><th>{name}</th><td class=\"num\">{}</td></tr>",
+            significant(lang, v, 4)
+        );
+    }
+    let _ = writeln!(
+        h,
+        "<tr><th>{}</th><td class=\"num\">{}</td></tr>",
+        all.stats.observations, t2.observations
+    );
+    if let Some(f) = t2.f {
+        let _ = writeln!(
+            h,
+            "<tr><th>{}</th><td class=\"num\">{}</td></tr>",
+            l.f_stat,
+            significant(lang, f, 4)
+        );
+    }
+    if let Some(p) = t2.significance_f {
+        let _ = writeln!(
+            h,
+            "<tr><th>{}</th><td class=\"num\">{}</td></tr>",
+            all.stats.significance_f,
+            scientific(lang, p)
+        );
+    }
+    h.push_str("</table>\n");
+}
+
+/// Per-cycle peaks: one row per cycle number, one column per run.
+pub(super) fn peaks(h: &mut String, report: &Report) {
+    let lang = report.lang;
+    let all = labels(lang);
+    let l = &all.report;
+    let mut runs: Vec<(&str, &str)> = Vec::new();
+    for c in &report.cycles {
+        if !runs.contains(&(c.run.as_str(), c.series.as_str())) {
+            runs.push((c.run.as_str(), c.series.as_str()));
+        }
+    }
+    let mut numbers: Vec<u32> = report.cycles.iter().map(|c| c.cycle).collect();
+    numbers.sort_unstable();
+    numbers.dedup();
+    let _ = write!(
+        h,
+        "<h2 id=\"peaks\">{}</h2>\n<table id=\"peaks-table\">\n<tr><th>{}</th>",
+        l.peaks_heading, all.cycle
+    );
+    for (run, series) in &runs {
+        let _ = write!(
+            h,
+            "<th>{}<br>{}, {}</th>",
+            escape(run),
+            escape(&series_name(lang, series)),
+            l.peak_mpa
+        );
+    }
+    h.push_str("</tr>\n");
+    for n in numbers {
+        let _ = write!(h, "<tr><th>{n}</th>");
+        for (run, series) in &runs {
+            let cell = report
+                .cycles
+                .iter()
+                .find(|c| c.cycle == n && c.run == *run && c.series == *series)
+                .map_or(String::new(), |c| fixed(lang, c.peak_mpa, 3));
+            let _ = write!(h, "<td class=\"num\">{cell}</td>");
+        }
+        h.push_str("</tr>\n");
+    }
+    h.push_str("</table>\n");
+}
+
+/// Energies per cycle \[kJ\] and their total.
+pub(super) fn energy(h: &mut String, report: &Report) {
+    let lang = report.lang;
+    let all = labels(lang);
+    let l = &all.report;
+    let _ = writeln!(
+        h,
+        "<h2 id=\"energy\">{}</h2>\n<table id=\"energy-table\">\n\
+         <tr><th>{}</th><th>{}</th><th>{}</th><th>{}</th><th>{}</th><th>{}</th></tr>",
+        l.energy_heading,
+        all.cycle,
+        l.lift_kj,
+        l.stored_kj,
+        l.returned_kj,
+        l.delivered_kj,
+        l.delivered_share
+    );
+    let row = |label: String, e: &CycleEnergy| {
+        let share = if e.lift_j != 0.0 {
+            format!("{} %", fixed(lang, 100.0 * e.delivered_j / e.lift_j, 1))
+        } else {
+            "—".to_owned()
+        };
+        let kj = |j: f64| format!("<td class=\"num\">{}</td>", fixed(lang, j / 1e3, 3));
+        format!(
+            "<tr><th>{label}</th>{}{}{}{}<td class=\"num\">{share}</td></tr>\n",
+            kj(e.lift_j),
+            kj(e.stored_j),
+            kj(e.returned_j),
+            kj(e.delivered_j)
+        )
+    };
+    for e in &report.energy {
+        h.push_str(&row(e.cycle.to_string(), e));
+    }
+    let sum = |f: fn(&CycleEnergy) -> f64| report.energy.iter().map(f).sum::<f64>();
+    let total = CycleEnergy {
+        cycle: 0,
+        lift_j: sum(|e| e.lift_j),
+        stored_j: sum(|e| e.stored_j),
+        returned_j: sum(|e| e.returned_j),
+        delivered_j: sum(|e| e.delivered_j),
+    };
+    h.push_str(&row(all.stats.total.to_owned(), &total));
+    h.push_str("</table>\n");
+}
+
+/// The diagnostic flags as the caller passed them.
+pub(super) fn flags(h: &mut String, report: &Report) {
+    let all = labels(report.lang);
+    let l = &all.report;
+    let _ = writeln!(h, "<h2 id=\"flags\">{}</h2>", l.flags);
+    if report.flags.is_empty() {
+        let _ = writeln!(h, "<p>{}</p>", l.no_flags);
+        return;
+    }
+    let _ = writeln!(
+        h,
+        "<table id=\"flags-table\">\n<tr><th>{}</th><th>{}</th><th>{}</th><th>{}</th><th>{}</th></tr>",
+        l.status, l.quantity, all.value, l.limit, l.meaning
+    );
+    for f in &report.flags {
+        let (class, label) = match f.status {
+            FlagStatus::Ok => ("ok", l.statuses[0]),
+            FlagStatus::Warning => ("warning", l.statuses[1]),
+            FlagStatus::Alarm => ("alarm", l.statuses[2]),
+        };
+        let _ = writeln!(
+            h,
+            "<tr><td class=\"{class}\">{label}</td><td>{}</td><td class=\"num\">{}</td><td class=\"num\">{}</td><td>{}</td></tr>",
+            escape(&f.quantity),
+            escape(&f.value),
+            escape(&f.limit),
+            escape(&f.message)
+        );
+    }
+    h.push_str("</table>\n");
+}
+
+/// The figures, embedded as data URIs, numbered.
+pub(super) fn figures(h: &mut String, report: &Report) {
+    let l = &labels(report.lang).report;
+    let _ = writeln!(h, "<h2 id=\"figures\">{}</h2>", l.figures);
+    let b64 = base64::engine::general_purpose::STANDARD;
+    for (i, f) in report.figures.iter().enumerate() {
+        let cap = escape(&f.caption);
+        let _ = writeln!(
+            h,
+            "<figure id=\"figure-{}\"><img src=\"data:image/png;base64,{}\" alt=\"{cap}\">\
+             <figcaption>{} {}. {cap}</figcaption></figure>",
+            i + 1,
+            b64.encode(&f.png),
+            l.figure,
+            i + 1
+        );
+    }
+}
+
+/// The terms, with the seal-wear limit the analysis applied.
+pub(super) fn definitions(h: &mut String, report: &Report) {
+    let lang = report.lang;
+    let l = &labels(lang).report;
+    let _ = writeln!(h, "<h2 id=\"definitions\">{}</h2>\n<dl>", l.definitions);
+    for (term, def) in l.definitions_list {
+        let _ = writeln!(h, "<dt>{term}</dt><dd>{def}</dd>");
+    }
+    let decrement = match report.seal_wear_limit {
+        Some(limit) => {
+            let (before, after) = l.decrement_limit;
+            format!(
+                "{}; {before}{}{after}.",
+                l.decrement_definition,
+                fixed(lang, limit, 3)
+            )
+        }
+        None => format!("{}.", l.decrement_definition),
+    };
+    let _ = writeln!(h, "<dt>{}</dt><dd>{decrement}</dd>", l.decrement_term);
+    h.push_str("</dl>\n");
+}
+
+/// The software and every input with its SHA-256.
+pub(super) fn traceability(h: &mut String, report: &Report) {
+    let l = &labels(report.lang).report;
+    let _ = writeln!(h, "<h2 id=\"traceability\">{}</h2>", l.traceability);
+    if let Some(sw) = &report.software {
+        let _ = writeln!(
+            h,
+            "<table id=\"software-table\">\n<caption>{}</caption>\n<tr><th>{}</th><td>{} {}</td></tr>",
+            l.software,
+            l.software,
+            escape(&sw.name),
+            escape(&sw.version)
+        );
+        let _ = writeln!(
+            h,
+            "<tr><th>hydrobench-reports</th><td>{}</td></tr>",
+            env!("CARGO_PKG_VERSION")
+        );
+        for (k, v) in &sw.details {
+            let _ = writeln!(h, "<tr><th>{}</th><td>{}</td></tr>", escape(k), escape(v));
+        }
+        h.push_str("</table>\n");
+    }
+    let _ = writeln!(
+        h,
+        "<table id=\"inputs-table\">\n<caption>{}</caption>\n<tr><th>{}</th><th>{}</th><th>SHA-256</th></tr>",
+        l.inputs, l.path, l.size
+    );
+    for f in &report.inputs {
+        let _ = writeln!(
+            h,
+            "<tr><td>{}</td><td class=\"num\">{}</td><td><code>{}</code></td></tr>",
+            escape(&f.path),
+            f.bytes,
+            escape(&f.sha256)
+        );
+    }
+    h.push_str("</table>\n");
+}
+
+/// The report's name of the series `key` ("without" / "with"), else the key itself.
+fn series_name(lang: Lang, key: &str) -> String {
+    let l = &labels(lang).report;
+    match key {
+        "without" => l.without.to_owned(),
+        "with" => l.with.to_owned(),
+        other => other.to_owned(),
+    }
+}

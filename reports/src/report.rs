@@ -1,0 +1,309 @@
+//! What the report shows, as plain data: the caller maps the analysis' results into these
+//! types (one field each where the analysis has the same quantity), then writes them with
+//! [`crate::write_report`] and [`crate::write_summary`]. Nothing here recomputes a statistic
+//! or re-decides a flag the analysis computed.
+
+use crate::Lang;
+use crate::i18n::labels;
+use crate::number;
+use crate::traceability::{InputFile, Software};
+
+/// Excel's Descriptive Statistics of one series (the rows of the paper's Table 1).
+///
+/// Field names and optionality are those of `hydrobench_analyse::stats::Descriptive`, so
+/// the mapping is one field each and both serialise to the same JSON.
+///
+/// Definitions as in Excel: standard error s/√n, sample variance s² with n − 1,
+/// kurtosis KURT (excess), skewness SKEW, range max − min, confidence level
+/// t(0.975, n − 1) s/√n.
+#[derive(Debug, Clone, PartialEq, serde::Serialize, serde::Deserialize)]
+pub struct DescriptiveStats {
+    /// Mean.
+    pub mean: f64,
+    /// Standard error of the mean; `None` where Excel prints an error (too few values, s = 0).
+    pub standard_error: Option<f64>,
+    /// Median.
+    pub median: f64,
+    /// Mode; `None` when no value repeats (Excel prints #N/A).
+    pub mode: Option<f64>,
+    /// Sample standard deviation s; `None` where Excel prints an error (too few values, s = 0).
+    pub standard_deviation: Option<f64>,
+    /// Sample variance s²; `None` where Excel prints an error (too few values, s = 0).
+    pub sample_variance: Option<f64>,
+    /// Excess kurtosis (Excel KURT); `None` where Excel prints an error (too few values, s = 0).
+    pub kurtosis: Option<f64>,
+    /// Skewness (Excel SKEW); `None` where Excel prints an error (too few values, s = 0).
+    pub skewness: Option<f64>,
+    /// Maximum − minimum.
+    pub range: f64,
+    /// Minimum.
+    pub minimum: f64,
+    /// Maximum.
+    pub maximum: f64,
+    /// Sum.
+    pub sum: f64,
+    /// Number of values n.
+    pub count: usize,
+    /// Half-width of the 95 % confidence interval of the mean; `None` where Excel prints an error (too few values, s = 0).
+    pub confidence_level_95: Option<f64>,
+}
+
+/// The paper's Table 1: the statistics of the per-cycle peak pressure \[MPa\] of both series.
+#[derive(Debug, Clone, PartialEq, serde::Serialize, serde::Deserialize)]
+pub struct Table1 {
+    /// Series without the accumulator.
+    pub without: DescriptiveStats,
+    /// Series with the accumulator.
+    pub with: DescriptiveStats,
+}
+
+/// The paper's Table 2: regression and correlation of model against experiment.
+///
+/// Field names are those of `hydrobench_analyse::stats::Regression` (a subset): the
+/// caller copies them from the analysis, the report computes none of them.
+#[derive(Debug, Clone, PartialEq, serde::Serialize, serde::Deserialize)]
+pub struct Table2 {
+    /// Excel's "Multiple R" (the paper's "regression coefficient"), |Pearson r|.
+    pub multiple_r: f64,
+    /// R².
+    pub r_squared: f64,
+    /// Spearman's rank correlation.
+    pub spearman: f64,
+    /// Pearson's correlation.
+    pub pearson: f64,
+    /// Number of pairs n.
+    pub observations: usize,
+    /// Regression ANOVA F (`None` for a perfect fit, Excel's #NUM!).
+    pub f: Option<f64>,
+    /// P(F(1, n − 2) > F), Excel's "Significance F" (`None` for a perfect fit).
+    pub significance_f: Option<f64>,
+    /// Slope of the regression line model = intercept + slope experiment (drawn in the
+    /// scatter figure as the statistics computed it).
+    pub slope: f64,
+    /// Intercept of that line \[MPa\].
+    pub intercept: f64,
+}
+
+/// Energies of one cycle \[J\].
+#[derive(Debug, Clone, Copy, PartialEq, serde::Serialize, serde::Deserialize)]
+pub struct CycleEnergy {
+    /// Cycle number (1-based, as the analysis numbers them).
+    pub cycle: u32,
+    /// Hydraulic work delivered to the boom cylinder during the lift \[J\].
+    pub lift_j: f64,
+    /// Energy stored in the accumulator while lowering \[J\].
+    pub stored_j: f64,
+    /// Energy the accumulator's gas returned during the lift \[J\].
+    pub returned_j: f64,
+    /// Of it, the energy delivered into the line (the throttle took the rest) \[J\]: the
+    /// share's numerator, as in the model.
+    pub delivered_j: f64,
+}
+
+/// One per-cycle row of `summary.json` (and of the peak table).
+#[derive(Debug, Clone, PartialEq, serde::Serialize, serde::Deserialize)]
+pub struct CycleRow {
+    /// `"without"` or `"with"` (the accumulator).
+    pub series: String,
+    /// The run (file) the cycle comes from.
+    pub run: String,
+    /// Cycle number (1-based within its run).
+    pub cycle: u32,
+    /// Peak piston-side pressure \[MPa\].
+    pub peak_mpa: f64,
+}
+
+/// How a diagnostic flag came out.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, serde::Serialize, serde::Deserialize)]
+#[serde(rename_all = "lowercase")]
+pub enum FlagStatus {
+    /// Within limits.
+    Ok,
+    /// Worth a look.
+    Warning,
+    /// Out of limits: act.
+    Alarm,
+}
+
+/// A diagnostic flag: a quantity, its value, the limit and what it means.
+#[derive(Debug, Clone, PartialEq, serde::Serialize, serde::Deserialize)]
+pub struct Flag {
+    /// Outcome.
+    pub status: FlagStatus,
+    /// The quantity checked (shown escaped).
+    pub quantity: String,
+    /// Its value, formatted with unit.
+    pub value: String,
+    /// The limit it is compared with, formatted with unit.
+    pub limit: String,
+    /// What the outcome means.
+    pub message: String,
+}
+
+/// The analysis' seal-wear decision for one cycle: the report shows it, never decides it.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct SealWear {
+    /// Logarithmic decrement δ = ln(A_i / A_{i+1}) of the pressure oscillations.
+    pub log_decrement: f64,
+    /// Whether the analysis flagged the seals as worn (δ at or below `limit`).
+    pub worn: bool,
+    /// The limit the analysis applied (`CycleOptions::seal_wear_decrement`; the paper's
+    /// repair limit 0.533 by default).
+    pub limit: f64,
+}
+
+impl Flag {
+    /// Seal wear as the analysis decided it: alarm when `seal.worn`, a warning when the
+    /// decrement is not a number; the limit shown is the one the analysis applied.
+    pub fn seal_wear(seal: SealWear, lang: Lang) -> Flag {
+        let tx = &labels(lang).flags;
+        let limit = format!("> {}", number::fixed(lang, seal.limit, 3));
+        if !seal.log_decrement.is_finite() {
+            return Flag {
+                status: FlagStatus::Warning,
+                quantity: tx.decrement.to_owned(),
+                value: seal.log_decrement.to_string(),
+                limit,
+                message: labels(lang).report.not_available.to_owned(),
+            };
+        }
+        let (status, message) = if seal.worn {
+            (FlagStatus::Alarm, tx.seals_worn)
+        } else {
+            (FlagStatus::Ok, tx.seals_ok)
+        };
+        Flag {
+            status,
+            quantity: tx.decrement.to_owned(),
+            value: number::fixed(lang, seal.log_decrement, 3),
+            limit,
+            message: message.to_owned(),
+        }
+    }
+
+    /// Peak pressure against the relief-valve setting \[MPa\]: alarm when the peak reaches it
+    /// (the relief valve then turns the flow's energy into heat).
+    pub fn relief_valve(peak_mpa: f64, relief_mpa: f64, lang: Lang) -> Flag {
+        let l = labels(lang);
+        let over = peak_mpa >= relief_mpa;
+        Flag {
+            status: if over {
+                FlagStatus::Alarm
+            } else {
+                FlagStatus::Ok
+            },
+            quantity: l.flags.peak.to_owned(),
+            value: format!("{} {}", number::fixed(lang, peak_mpa, 2), l.mpa),
+            limit: format!("< {} {}", number::fixed(lang, relief_mpa, 1), l.mpa),
+            message: if over {
+                l.flags.relief_reached
+            } else {
+                l.flags.relief_below
+            }
+            .to_owned(),
+        }
+    }
+}
+
+/// Metadata of one run (recording): shown as a key/value table, everything escaped.
+#[derive(Debug, Clone, PartialEq, Default, serde::Serialize, serde::Deserialize)]
+pub struct RunMeta {
+    /// Run name (usually the file name).
+    pub name: String,
+    /// `"without"` or `"with"` (the accumulator), or empty when unknown.
+    pub series: String,
+    /// Number of cycles found.
+    pub cycles: usize,
+    /// Recording metadata in file order (operator, notes, stand, ...).
+    pub metadata: Vec<(String, String)>,
+}
+
+/// A figure to embed: PNG bytes and a caption.
+#[derive(Debug, Clone, PartialEq)]
+pub struct Figure {
+    /// Caption under the figure (escaped).
+    pub caption: String,
+    /// PNG file content, as returned by the functions in [`crate::figures`].
+    pub png: Vec<u8>,
+}
+
+/// Everything the report shows. Build it from the analysis results, then
+/// [`crate::write_report`] and [`crate::write_summary`].
+#[derive(Debug, Clone, PartialEq, Default)]
+pub struct Report {
+    /// Language of all fixed text.
+    pub lang: Lang,
+    /// Title (escaped); empty for the default title.
+    pub title: String,
+    /// When the report was made, as text (the caller's clock; shown escaped).
+    pub generated: String,
+    /// The program and its version.
+    pub software: Option<Software>,
+    /// Every input file with its hash.
+    pub inputs: Vec<InputFile>,
+    /// Run metadata, one entry per recording.
+    pub runs: Vec<RunMeta>,
+    /// Table 1, when both series were analysed.
+    pub table1: Option<Table1>,
+    /// Table 2, when model and experiment were compared.
+    pub table2: Option<Table2>,
+    /// Mean peak without / mean peak with the accumulator (paper: 1.5-1.6).
+    pub peak_ratio: Option<f64>,
+    /// Energy delivered into the line by the accumulator / hydraulic work of the lift
+    /// (paper: about 0.3).
+    pub accumulator_energy_share: Option<f64>,
+    /// Per-cycle peaks of every run.
+    pub cycles: Vec<CycleRow>,
+    /// Energies per cycle (series with the accumulator).
+    pub energy: Vec<CycleEnergy>,
+    /// Diagnostic flags.
+    pub flags: Vec<Flag>,
+    /// The log-decrement limit at or below which the analysis flagged seal wear
+    /// (`CycleOptions::seal_wear_decrement`), for the definitions; `None` leaves the
+    /// number out.
+    pub seal_wear_limit: Option<f64>,
+    /// Figures in display order.
+    pub figures: Vec<Figure>,
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    fn seal(log_decrement: f64, worn: bool, limit: f64) -> SealWear {
+        SealWear {
+            log_decrement,
+            worn,
+            limit,
+        }
+    }
+
+    #[test]
+    fn seal_wear_flag_follows_the_analysis_decision_and_shows_its_limit() {
+        // The analysis flags δ ≤ its limit (analyse::cycles); the flag repeats that decision.
+        assert_eq!(
+            Flag::seal_wear(seal(0.533, true, 0.533), Lang::En).status,
+            FlagStatus::Alarm
+        );
+        assert_eq!(
+            Flag::seal_wear(seal(0.40, true, 0.533), Lang::Ru).status,
+            FlagStatus::Alarm
+        );
+        assert_eq!(
+            Flag::seal_wear(seal(0.60, false, 0.533), Lang::En).status,
+            FlagStatus::Ok
+        );
+        assert_eq!(
+            Flag::seal_wear(seal(f64::NAN, false, 0.533), Lang::En).status,
+            FlagStatus::Warning
+        );
+        // A stricter limit in the analysis' options: 0.60 is worn there, and the flag says so
+        // with that limit (the report used to re-decide with its own 0.533).
+        let strict = Flag::seal_wear(seal(0.60, true, 0.65), Lang::Ru);
+        assert_eq!(strict.status, FlagStatus::Alarm);
+        assert_eq!(
+            (strict.value.as_str(), strict.limit.as_str()),
+            ("0,600", "> 0,650")
+        );
+    }
+}
