@@ -138,11 +138,29 @@ pub enum Error {
 /// Result of this crate.
 pub type Result<T> = std::result::Result<T, Error>;
 
-/// Writes `bytes` to `path`, mapping the error to [`Error::Io`] with the path.
+/// Writes `bytes` to `path` atomically, mapping the error to [`Error::Io`] with the path.
+///
+/// The bytes go to a temporary file in the same folder, which is renamed over `path` once
+/// complete: a CI job or a browser that reads the report folder while it is written, or after
+/// the process was killed, sees the old file or the new one, never half of one.
 pub fn write_file(path: &std::path::Path, bytes: &[u8]) -> Result<()> {
-    std::fs::write(path, bytes).map_err(|source| Error::Io {
+    use std::io::Write as _;
+    let io = |source| Error::Io {
         action: "writing",
         path: path.display().to_string(),
         source,
-    })
+    };
+    let dir = match path.parent() {
+        Some(d) if !d.as_os_str().is_empty() => d,
+        _ => std::path::Path::new("."),
+    };
+    let mut builder = tempfile::Builder::new();
+    builder.prefix(".hydrobench-");
+    // The mode `fs::write` would give (0o666 less the umask), not the temp file's private 0o600.
+    #[cfg(unix)]
+    builder.permissions(std::os::unix::fs::PermissionsExt::from_mode(0o666));
+    let mut tmp = builder.tempfile_in(dir).map_err(io)?;
+    tmp.write_all(bytes).map_err(io)?;
+    tmp.persist(path).map_err(|e| io(e.error))?;
+    Ok(())
 }

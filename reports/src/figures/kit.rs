@@ -414,7 +414,7 @@ mod tests {
 
     #[test]
     fn quartiles_match_excel_quartile_inc() {
-        // Table 1 "with accumulator" peaks, sorted (reports/tests/data/table1-peaks.csv).
+        // Table 1 "with accumulator" peaks, sorted (tests/data/table1-peaks.csv).
         // Q1 at position 10 * 0.25 = 2.5: 9.875 + 0.5 * (9.916 - 9.875) = 9.8955;
         // median at 5: 10.235; Q3 at 7.5: 10.377 + 0.5 * (11.659 - 10.377) = 11.018.
         let v = [

@@ -5,7 +5,7 @@ use hydrobench_reports::{CycleEnergy, DescriptiveStats, Peak, Phase, PhaseKind, 
 
 /// The 11 + 11 peaks of `tests/data/table1-peaks.csv` [MPa]: (without, with).
 pub fn table1_peaks() -> (Vec<f64>, Vec<f64>) {
-    let text = include_str!("../data/table1-peaks.csv");
+    let text = include_str!("../../../tests/data/table1-peaks.csv");
     let mut without = Vec::new();
     let mut with = Vec::new();
     for line in text.lines().skip(1) {
