@@ -49,7 +49,9 @@ pub const STAND_DBC: &str = include_str!("../../data/stand.dbc");
 /// The repository's `data/stand.toml`, embedded as the default role mapping.
 pub const STAND_TOML: &str = include_str!("../../data/stand.toml");
 
-/// Everything that can go wrong in this crate; messages carry the evidence.
+/// Everything that can go wrong in this crate; messages carry the evidence, and an error
+/// that has a cause (the OS error of a file or socket, the MCAP crate's error) carries it as
+/// its [`source`](std::error::Error::source): print the chain (`{:#}` of `anyhow`).
 #[derive(Debug, thiserror::Error)]
 pub enum Error {
     /// A candump line was rejected.
@@ -66,31 +68,70 @@ pub enum Error {
     /// The DBC could not be parsed or is inconsistent.
     #[error("DBC: {0}")]
     Dbc(String),
-    /// The MCAP library failed.
-    #[error("MCAP: {}", chain(.0))]
+    /// The MCAP library failed (its I/O errors hold the OS error, e.g. "No space left on
+    /// device", in their source).
+    #[error("MCAP")]
     Mcap(#[from] mcap::McapError),
     /// A recording is not what this crate writes, or is damaged beyond reading.
     #[error("recording: {0}")]
     Recording(String),
-    /// SocketCAN is unavailable or failed.
+    /// A fault to inject is not `ROLE:FROM..TO[:error|na]` (see
+    /// [`virtual_stand::InjectedFault`]).
+    #[error("{reason} (expected ROLE:FROM..TO[:error|na], e.g. p_piston:10..12:error)")]
+    FaultSpec {
+        /// What is wrong with it.
+        reason: String,
+    },
+    /// SocketCAN is unavailable or refused what was asked.
     #[error("SocketCAN: {0}")]
     SocketCan(String),
+    /// A SocketCAN call failed.
+    #[error("SocketCAN: {context}")]
+    SocketCanIo {
+        /// The interface and the call (`vcan0: SO_RXQ_OVFL`).
+        context: String,
+        /// The OS error.
+        #[source]
+        source: std::io::Error,
+    },
+    /// Opening, reading or writing a file (or a stream) failed.
+    #[error("{context}")]
+    File {
+        /// What was done to which file (`opening run.log`, `reading candump line 7`).
+        context: String,
+        /// The OS error.
+        #[source]
+        source: std::io::Error,
+    },
     /// An I/O error (the caller adds the path).
     #[error(transparent)]
     Io(#[from] std::io::Error),
 }
 
-/// An error and its sources on one line (the MCAP crate's I/O errors hide the OS
-/// error, e.g. "No space left on device", in their source).
-fn chain(e: &dyn std::error::Error) -> String {
-    let mut s = e.to_string();
-    let mut cur = e.source();
-    while let Some(c) = cur {
-        s.push_str(": ");
-        s.push_str(&c.to_string());
-        cur = c.source();
+impl Error {
+    /// `source` with what was done to which file (see [`Error::File`]).
+    pub(crate) fn file(context: impl Into<String>, source: std::io::Error) -> Error {
+        Error::File {
+            context: context.into(),
+            source,
+        }
     }
-    s
+
+    /// The kind of the I/O error at the root of this one, if there is one (a closed pipe
+    /// is [`std::io::ErrorKind::BrokenPipe`]).
+    pub fn io_kind(&self) -> Option<std::io::ErrorKind> {
+        let mut cause: Option<&(dyn std::error::Error + 'static)> = Some(self);
+        while let Some(e) = cause {
+            if let Some(io) = e.downcast_ref::<std::io::Error>() {
+                return Some(io.kind());
+            }
+            if let Some(Error::Io(io)) = e.downcast_ref::<Error>() {
+                return Some(io.kind());
+            }
+            cause = e.source();
+        }
+        None
+    }
 }
 
 /// Result with this crate's [`Error`].

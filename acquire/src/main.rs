@@ -863,7 +863,7 @@ fn info(a: InfoArgs) -> Result<ExitCode> {
     if a.json {
         let j = serde_json::json!({
             "file": a.input.display().to_string(),
-            "damage": rec.damage,
+            "damage": rec.damage.as_ref().map(ToString::to_string),
             "message_count": rec.message_count,
             "frames": rec.frames.len(),
             "interfaces": rec.interfaces,
@@ -964,7 +964,10 @@ fn recover(a: RecoverArgs) -> Result<ExitCode> {
         report.metadata,
         a.input.display(),
         a.out.display(),
-        report.damage.as_deref().unwrap_or("none")
+        report
+            .damage
+            .as_ref()
+            .map_or_else(|| "none".to_owned(), ToString::to_string)
     );
     Ok(ExitCode::SUCCESS)
 }

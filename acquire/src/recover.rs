@@ -11,7 +11,7 @@ use mcap::records::{MessageHeader, Metadata};
 use mcap::{Attachment, WriteOptions};
 
 use crate::Result;
-use crate::reader::{Item, scan};
+use crate::reader::{Damage, Item, scan};
 
 /// What [`recover`] copied.
 #[derive(Debug, Clone, Default, PartialEq, Eq)]
@@ -25,7 +25,7 @@ pub struct RecoveryReport {
     /// Metadata records copied.
     pub metadata: u64,
     /// What was damaged in the input (None if it was intact).
-    pub damage: Option<String>,
+    pub damage: Option<Damage>,
 }
 
 /// Copies what is readable in `input` into a new indexed MCAP written to `out`.
@@ -93,11 +93,15 @@ pub fn recover<W: Write + Seek>(input: &[u8], out: W) -> Result<(RecoveryReport,
         }
         Ok(())
     })?;
-    report.damage = damage;
+    // The structure is what the scan saw; the content of what it copied is left as it was.
+    report.damage = Damage::of(damage, None);
     let mut meta = BTreeMap::new();
     meta.insert(
         "damage".to_owned(),
-        report.damage.clone().unwrap_or_else(|| "none".into()),
+        report
+            .damage
+            .as_ref()
+            .map_or_else(|| "none".into(), ToString::to_string),
     );
     meta.insert("input_bytes".to_owned(), input.len().to_string());
     meta.insert("messages_recovered".to_owned(), report.messages.to_string());

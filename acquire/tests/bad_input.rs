@@ -10,6 +10,7 @@ use hydrobench_acquire::frame::Frame;
 use hydrobench_acquire::reader::{Recording, read_recording};
 use hydrobench_acquire::sink::{McapSink, SinkOptions};
 use hydrobench_acquire::stand::StandConfig;
+use mcap::records::op;
 
 type TestResult = Result<(), Box<dyn std::error::Error>>;
 
@@ -484,7 +485,7 @@ fn a_truncated_recording_yields_its_closed_chunks_and_says_where_it_ends() -> Te
     assert!(info.contains("2 frames"), "{info}");
     // cut inside the data section: the message says at which byte the file ends
     let rec = read_recording(&bytes[..bytes.len() / 2])?;
-    let damage = rec.damage.ok_or("a cut file reads as intact")?;
+    let damage = rec.damage.ok_or("a cut file reads as intact")?.to_string();
     assert!(damage.contains("byte"), "{damage}");
     Ok(())
 }
@@ -575,7 +576,10 @@ fn raw_channel_with_a_damaged_interface_index_leaves_the_other_channels_readable
 
     let rec = Recording::open(&path)?;
     assert_eq!(rec.frames, frames[..1], "the frame on can0 is read");
-    let damage = rec.damage.ok_or("the damaged channel is not reported")?;
+    let damage = rec
+        .damage
+        .ok_or("the damaged channel is not reported")?
+        .to_string();
     assert!(
         damage.contains("raw channel /can/can1 has no valid iface_index metadata"),
         "{damage}"
@@ -973,8 +977,8 @@ fn assert_no_huge_allocation(what: &str) {
 }
 
 /// A record: opcode, u64 length, body.
-fn record(op: u8, body: &[u8]) -> Vec<u8> {
-    let mut r = vec![op];
+fn record(opcode: u8, body: &[u8]) -> Vec<u8> {
+    let mut r = vec![opcode];
     r.extend_from_slice(&(body.len() as u64).to_le_bytes());
     r.extend_from_slice(body);
     r
@@ -987,9 +991,12 @@ fn metadata_string_length_of_4_gib_is_corrupt_not_an_allocation() -> TestResult 
     let mut body = 0xFFFF_FF11u32.to_le_bytes().to_vec();
     body.extend_from_slice(b"run\0\0\0\0\0\0\0\0");
     let mut bytes = mcap::MAGIC.to_vec();
-    bytes.extend(record(0x0C, &body));
+    bytes.extend(record(op::METADATA, &body));
     let rec = read_recording(&bytes)?;
-    let damage = rec.damage.ok_or("a corrupt record reads as intact")?;
+    let damage = rec
+        .damage
+        .ok_or("a corrupt record reads as intact")?
+        .to_string();
     assert!(
         damage.contains(
             "metadata record at byte 8 is corrupt: a length inside it exceeds its 15 bytes"
@@ -1012,9 +1019,12 @@ fn chunk_index_offsets_that_are_no_whole_entries_are_corrupt_not_an_allocation()
     body.extend_from_slice(&0u32.to_le_bytes()); // compression ""
     body.extend_from_slice(&[0xFF; 16]); // compressed and uncompressed size
     let mut bytes = mcap::MAGIC.to_vec();
-    bytes.extend(record(0x08, &body));
+    bytes.extend(record(op::CHUNK_INDEX, &body));
     let rec = read_recording(&bytes)?;
-    let damage = rec.damage.ok_or("a corrupt record reads as intact")?;
+    let damage = rec
+        .damage
+        .ok_or("a corrupt record reads as intact")?
+        .to_string();
     assert!(
         damage.contains("record at byte 8 is corrupt: a length inside it exceeds"),
         "{damage}"
@@ -1032,9 +1042,12 @@ fn attachment_without_room_for_its_crc_is_corrupt_not_a_panic() -> TestResult {
     body.extend_from_slice(&0u32.to_le_bytes()); // media type ""
     body.extend_from_slice(&0u64.to_le_bytes()); // data length 0, then no CRC
     let mut bytes = mcap::MAGIC.to_vec();
-    bytes.extend(record(0x09, &body));
+    bytes.extend(record(op::ATTACHMENT, &body));
     let rec = read_recording(&bytes)?;
-    let damage = rec.damage.ok_or("a corrupt record reads as intact")?;
+    let damage = rec
+        .damage
+        .ok_or("a corrupt record reads as intact")?
+        .to_string();
     assert!(
         damage.contains("attachment record at byte 8 is corrupt"),
         "{damage}"
@@ -1058,7 +1071,11 @@ fn summary_with_a_huge_string_length_is_not_trusted() -> TestResult {
     let dir = workdir()?;
     let mut bytes = std::fs::read(dir.path().join("run.mcap"))?;
     let (start, _) = summary_section(&bytes)?;
-    assert_eq!(bytes[start], 0x03, "the summary starts with the schemas");
+    assert_eq!(
+        bytes[start],
+        op::SCHEMA,
+        "the summary starts with the schemas"
+    );
     // schema body: id u16, then the name's u32 length
     bytes[start + 9 + 2..start + 9 + 6].copy_from_slice(&0xFFFF_FFF0u32.to_le_bytes());
     let rec = read_recording(&bytes)?;
@@ -1078,7 +1095,7 @@ fn summary_start_pointing_at_a_chunk_is_not_trusted() -> TestResult {
     channel.extend_from_slice(&0u16.to_le_bytes()); // schema id
     channel.extend_from_slice(&0xFFFF_FFF0u32.to_le_bytes()); // topic "length"
     channel.extend_from_slice(b"/can/can0");
-    let records = record(0x04, &channel);
+    let records = record(op::CHANNEL, &channel);
     let mut chunk = vec![0u8; 16]; // message start and end time
     chunk.extend_from_slice(&(records.len() as u64).to_le_bytes()); // uncompressed size
     chunk.extend_from_slice(&0u32.to_le_bytes()); // no CRC
@@ -1088,14 +1105,14 @@ fn summary_start_pointing_at_a_chunk_is_not_trusted() -> TestResult {
     let mut bytes = mcap::MAGIC.to_vec();
     let mut header = 0u32.to_le_bytes().to_vec(); // profile ""
     header.extend_from_slice(&0u32.to_le_bytes()); // library ""
-    bytes.extend(record(0x01, &header));
-    bytes.extend(record(0x0F, &0u32.to_le_bytes()));
+    bytes.extend(record(op::HEADER, &header));
+    bytes.extend(record(op::DATA_END, &0u32.to_le_bytes()));
     let chunk_at = bytes.len() as u64;
-    bytes.extend(record(0x06, &chunk));
+    bytes.extend(record(op::CHUNK, &chunk));
     let mut footer = chunk_at.to_le_bytes().to_vec(); // summary start: the chunk
     footer.extend_from_slice(&0u64.to_le_bytes()); // no summary offsets
     footer.extend_from_slice(&0u32.to_le_bytes()); // no CRC
-    bytes.extend(record(0x02, &footer));
+    bytes.extend(record(op::FOOTER, &footer));
     bytes.extend_from_slice(mcap::MAGIC);
     let rec = read_recording(&bytes)?;
     assert_eq!(rec.frames.len(), 0);
@@ -1110,13 +1127,13 @@ fn the_recorders_summary_is_read_and_its_message_count_checked() -> TestResult {
     let dir = workdir()?;
     let mut bytes = std::fs::read(dir.path().join("run.mcap"))?;
     let (mut pos, footer) = summary_section(&bytes)?;
-    while bytes[pos] != 0x0B {
+    while bytes[pos] != op::STATISTICS {
         pos += 9 + u64::from_le_bytes(bytes[pos + 1..pos + 9].try_into()?) as usize;
         assert!(pos < footer, "no statistics record");
     }
     bytes[pos + 9..pos + 17].copy_from_slice(&1000u64.to_le_bytes()); // message count
     let rec = read_recording(&bytes)?;
-    let damage = rec.damage.ok_or("the wrong count is not seen")?;
+    let damage = rec.damage.ok_or("the wrong count is not seen")?.to_string();
     assert!(
         damage.starts_with("the summary counts 1000 messages"),
         "{damage}"

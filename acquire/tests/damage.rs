@@ -85,7 +85,7 @@ fn truncated_chunk_is_recovered() -> TestResult {
     // Recover a file cut in the middle of a chunk.
     let cut = (chunks[4].0 + chunks[5].0) as usize / 2;
     let cut_rec = read_recording(&bytes[..cut])?;
-    let damage = cut_rec.damage.clone().ok_or("damaged")?;
+    let damage = cut_rec.damage.clone().ok_or("damaged")?.to_string();
     assert!(damage.contains("chunk"), "{damage}");
     let (report, out) = recover(&bytes[..cut], Cursor::new(Vec::new()))?;
     let fixed = out.into_inner();

@@ -110,10 +110,10 @@ pub fn load_recording(path: &Path, opts: &LoadOptions) -> Result<LoadedRun> {
         }
     })
     // The reader's errors name the file; the others get its name here.
-    .map_err(|e| Error::Acquire(e.to_string()))?;
+    .map_err(|e| Error::Acquire(acquire_text(&e)))?;
     let decoder = match decoder {
         Some(d) => d,
-        None => rec.decoder().map_err(|e| e.to_string()),
+        None => rec.decoder().map_err(|e| acquire_text(&e)),
     }
     .map_err(|e| Error::in_file(path, Error::Acquire(e)))?;
     for f in &early {
@@ -126,9 +126,24 @@ pub fn load_recording(path: &Path, opts: &LoadOptions) -> Result<LoadedRun> {
     Ok(run)
 }
 
+/// An error of the acquire crate with its causes (the OS error of a file is its source),
+/// on one line.
+fn acquire_text(e: &hydrobench_acquire::Error) -> String {
+    let mut text = e.to_string();
+    let mut cause = std::error::Error::source(e);
+    while let Some(c) = cause {
+        text.push_str(": ");
+        text.push_str(&c.to_string());
+        cause = c.source();
+    }
+    text
+}
+
 /// The trace of a recording already read (see the module docs).
 pub fn recording_to_trace(rec: &Recording, opts: &LoadOptions) -> Result<LoadedRun> {
-    let decoder = rec.decoder().map_err(|e| Error::Acquire(e.to_string()))?;
+    let decoder = rec
+        .decoder()
+        .map_err(|e| Error::Acquire(acquire_text(&e)))?;
     let mut columns = Columns::default();
     for frame in &rec.frames {
         columns.push(&decoder, frame);
@@ -277,7 +292,7 @@ impl Columns {
             flagged,
             valid,
             unknown_frames: unknown,
-            damage: rec.damage.clone(),
+            damage: rec.damage.as_ref().map(ToString::to_string),
         })
     }
 }

@@ -50,8 +50,7 @@ impl CandumpSource<Box<dyn BufRead>> {
             source.piped = Some(Piped::spawn(BufReader::with_capacity(1 << 16, io::stdin())));
             return Ok(source);
         }
-        let f = File::open(path)
-            .map_err(|e| io::Error::new(e.kind(), format!("opening {path}: {e}")))?;
+        let f = File::open(path).map_err(|e| Error::file(format!("opening {path}"), e))?;
         Ok(CandumpSource::new(
             Box::new(BufReader::with_capacity(1 << 16, f)),
             skip_bad,
@@ -166,6 +165,11 @@ impl State {
 }
 
 impl State {
+    /// The error of reading the next line.
+    fn reading(&self, e: io::Error) -> Error {
+        Error::file(format!("reading candump line {}", self.line_no + 1), e)
+    }
+
     fn event(&mut self, line: &[u8]) -> Result<SourceEvent> {
         let (name, what) = match parse_line(line) {
             Ok(Line::Frame { iface, frame, .. }) => (iface, Ok(frame)),
@@ -227,13 +231,7 @@ impl<R: BufRead> Source for CandumpSource<R> {
                 let avail = match self.reader.fill_buf() {
                     Ok(avail) => avail,
                     Err(e) if e.kind() == io::ErrorKind::Interrupted => continue,
-                    Err(e) => {
-                        return Err(io::Error::new(
-                            e.kind(),
-                            format!("reading candump line {}: {e}", self.state.line_no + 1),
-                        )
-                        .into());
-                    }
+                    Err(e) => return Err(self.state.reading(e)),
                 };
                 if avail.is_empty() {
                     self.done = true;
@@ -263,12 +261,7 @@ impl<R: BufRead> Source for CandumpSource<R> {
                     Err(Some(e)) => Err(e),
                 },
             };
-            let n = read.map_err(|e| {
-                io::Error::new(
-                    e.kind(),
-                    format!("reading candump line {}: {e}", self.state.line_no + 1),
-                )
-            })?;
+            let n = read.map_err(|e| self.state.reading(e))?;
             if n == 0 {
                 self.done = true;
                 return Ok(None);

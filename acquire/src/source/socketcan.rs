@@ -103,7 +103,10 @@ impl SocketCanSource {
             }
             let socket = CanFdSocket::open_iface(index).map_err(|e| no_can(name, &e))?;
             let fd = socket.as_raw_fd();
-            let ctx = |what: &str, e: io::Error| Error::SocketCan(format!("{name}: {what}: {e}"));
+            let ctx = |what: &str, source: io::Error| Error::SocketCanIo {
+                context: format!("{name}: {what}"),
+                source,
+            };
             socket
                 .set_error_filter_accept_all()
                 .map_err(|e| ctx("error filter", e))?;
@@ -304,7 +307,10 @@ impl Source for SocketCanSource {
                 if e.kind() == io::ErrorKind::Interrupted {
                     return Ok(Some(SourceEvent::Idle));
                 }
-                return Err(Error::SocketCan(format!("poll: {e}")));
+                return Err(Error::SocketCanIo {
+                    context: "poll".into(),
+                    source: e,
+                });
             }
             if r == 0 {
                 return Ok(Some(SourceEvent::Idle));
@@ -400,11 +406,11 @@ impl SocketCanSender {
                     tries += 1;
                     std::thread::sleep(std::time::Duration::from_micros(200));
                 }
-                Err(e) => {
-                    return Err(Error::SocketCan(format!(
-                        "{}: sending 0x{:X}: {e}",
-                        self.name, frame.id
-                    )));
+                Err(source) => {
+                    return Err(Error::SocketCanIo {
+                        context: format!("{}: sending 0x{:X}", self.name, frame.id),
+                        source,
+                    });
                 }
             }
         }

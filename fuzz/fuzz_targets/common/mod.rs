@@ -124,7 +124,7 @@ pub fn check(bytes: &[u8]) -> Option<Recording> {
         assert_eq!(again.message_count, report.messages);
         if let Some(d) = &again.damage {
             assert!(
-                d.starts_with("message ") || d.starts_with("raw channel "),
+                d.structure.is_none(),
                 "the recovered file has structural damage: {d}"
             );
         }

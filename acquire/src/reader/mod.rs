@@ -1,0 +1,206 @@
+//! Reading recordings back: finished (indexed) files and unfinished ones alike.
+//!
+//! The data section is scanned record by record, so a file whose writer died (no
+//! summary, a chunk cut in half) still yields every message of every closed chunk;
+//! [`Recording::damage`] then says what was cut and where. A finished file's
+//! summary is cross-checked against what the scan found.
+//!
+//! One module per step: `validate` checks what the `mcap` crate would trust (length
+//! fields, the summary section), `decompress` unpacks chunks (on a thread ahead of the
+//! walk for large files), `walk` walks the records of a file in memory or in pieces, and
+//! `assemble` builds the [`Recording`]; [`Damage`] is what can be wrong with it.
+
+use std::collections::BTreeMap;
+use std::path::Path;
+
+use crate::decode::Decoder;
+use crate::frame::Frame;
+use crate::stand::StandConfig;
+use crate::{Error, Result};
+
+mod assemble;
+mod damage;
+mod decompress;
+mod validate;
+mod walk;
+
+pub use self::damage::{ChunkFault, ContentDamage, Damage, StructureDamage};
+pub(crate) use self::walk::scan;
+
+/// An attachment (the recording's `stand.dbc` and `stand.toml`).
+#[derive(Debug, Clone, PartialEq, Eq)]
+pub struct Attachment {
+    /// File name.
+    pub name: String,
+    /// Media type.
+    pub media_type: String,
+    /// Content.
+    pub data: Vec<u8>,
+}
+
+/// What happened besides frames.
+#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+pub enum EventKind {
+    /// The kernel dropped `dropped` frames (`total` so far on that socket).
+    Drop {
+        /// Frames dropped since the previous report.
+        dropped: u32,
+        /// Total on this socket.
+        total: u32,
+    },
+}
+
+/// An event of the `/events` channel.
+#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+pub struct Event {
+    /// Time \[ns\].
+    pub t_ns: u64,
+    /// Interface index.
+    pub iface: u16,
+    /// What happened.
+    pub kind: EventKind,
+}
+
+/// One channel of the file and how many messages it had.
+#[derive(Debug, Clone, PartialEq, Eq)]
+pub struct ChannelSummary {
+    /// Channel id.
+    pub id: u16,
+    /// Topic.
+    pub topic: String,
+    /// Message encoding.
+    pub message_encoding: String,
+    /// Schema name ("" without schema).
+    pub schema_name: String,
+    /// Messages read.
+    pub messages: u64,
+}
+
+/// A recording read back.
+#[derive(Debug, Clone, Default, PartialEq)]
+pub struct Recording {
+    /// Interface names; [`Frame::iface`] indexes this.
+    pub interfaces: Vec<String>,
+    /// Raw frames in log-time order (ties in file order).
+    pub frames: Vec<Frame>,
+    /// Kernel drop reports in log-time order.
+    pub events: Vec<Event>,
+    /// Metadata records by name (`run`, `acquisition`).
+    pub metadata: BTreeMap<String, BTreeMap<String, String>>,
+    /// Attachments in file order.
+    pub attachments: Vec<Attachment>,
+    /// Every channel with its message count.
+    pub channels: Vec<ChannelSummary>,
+    /// Messages read (all channels).
+    pub message_count: u64,
+    /// `None` for an intact file, else what was cut or corrupt.
+    pub damage: Option<Damage>,
+}
+
+/// One record of the data section, as [`scan`] hands it out.
+pub(crate) enum Item<'a> {
+    Schema {
+        id: u16,
+        name: &'a str,
+        encoding: &'a str,
+        data: &'a [u8],
+    },
+    Channel(&'a mcap::records::Channel),
+    Message {
+        header: mcap::records::MessageHeader,
+        data: &'a [u8],
+    },
+    Attachment {
+        log_time: u64,
+        create_time: u64,
+        name: &'a str,
+        media_type: &'a str,
+        data: &'a [u8],
+    },
+    Metadata(&'a mcap::records::Metadata),
+}
+
+/// Pieces of this size hold the file being read by [`Recording::open_with`].
+const PIECE_BYTES: usize = 8 << 20;
+
+impl Recording {
+    /// Reads a recording from a file (see [`read_recording`]). Its errors name the file.
+    pub fn open(path: impl AsRef<Path>) -> Result<Recording> {
+        let path = path.as_ref();
+        let bytes = std::fs::read(path).map_err(|e| reading(path, e))?;
+        read_recording(&bytes).map_err(|e| with_path(e, path))
+    }
+
+    /// Reads a recording from a file, handing its frames to `on_frame` instead of keeping
+    /// them (see [`read_recording_with`]). The file is read in pieces, never whole. Its
+    /// errors name the file.
+    pub fn open_with(
+        path: impl AsRef<Path>,
+        on_frame: &mut dyn FnMut(&Recording, &Frame),
+    ) -> Result<Recording> {
+        let path = path.as_ref();
+        let ahead = std::fs::metadata(path).map_err(|e| reading(path, e))?.len()
+            >= decompress::UNPACK_AHEAD_FROM_BYTES as u64;
+        assemble::read_file_in_pieces(path, PIECE_BYTES, ahead, on_frame)
+            .map_err(|e| with_path(e, path))
+    }
+
+    /// The attachment called `name`.
+    pub fn attachment(&self, name: &str) -> Option<&Attachment> {
+        self.attachments.iter().find(|a| a.name == name)
+    }
+
+    /// A decoder built from the recording's own `stand.dbc` and `stand.toml`.
+    pub fn decoder(&self) -> Result<Decoder> {
+        let text = |name: &str| -> Result<&str> {
+            let a = self
+                .attachment(name)
+                .ok_or_else(|| Error::Recording(format!("no attachment named {name}")))?;
+            std::str::from_utf8(&a.data)
+                .map_err(|e| Error::Recording(format!("attachment {name} is not UTF-8: {e}")))
+        };
+        let stand = StandConfig::from_toml_str(text("stand.toml")?)?;
+        Decoder::new(text("stand.dbc")?, &stand)
+    }
+}
+
+/// The error of reading `path`.
+fn reading(path: &Path, e: std::io::Error) -> Error {
+    Error::file(format!("reading {}", path.display()), e)
+}
+
+/// Names the file in an error of reading it, once: I/O errors already say `reading PATH`.
+fn with_path(e: Error, path: &Path) -> Error {
+    match e {
+        Error::Recording(m) => Error::Recording(format!("{}: {m}", path.display())),
+        e => e,
+    }
+}
+
+/// Reads a recording written by this crate from memory.
+pub fn read_recording(bytes: &[u8]) -> Result<Recording> {
+    let mut frames = Vec::new();
+    let mut rec = read_recording_with(bytes, &mut |_, frame| frames.push(*frame))?;
+    frames.sort_by_key(|f| f.t_ns);
+    rec.frames = frames;
+    Ok(rec)
+}
+
+/// Reads a recording like [`read_recording`], but hands every raw frame to `on_frame`, in
+/// file order, instead of keeping it: the returned [`Recording::frames`] is empty. With each
+/// frame comes the recording as read so far (the attachments and metadata before that
+/// frame; the recorder writes them first). One pass over a long recording without holding
+/// its frames (88 bytes each, 700 MB for an hour of the stand) in memory.
+pub fn read_recording_with(
+    bytes: &[u8],
+    on_frame: &mut dyn FnMut(&Recording, &Frame),
+) -> Result<Recording> {
+    assemble::read(
+        bytes,
+        bytes.len() >= decompress::UNPACK_AHEAD_FROM_BYTES,
+        on_frame,
+    )
+}
+
+#[cfg(test)]
+mod tests;
