@@ -1,14 +1,17 @@
 //! Throughput of `hydrobench-acquire import` on the stand's traffic (one bench cycle of the
 //! virtual stand written as a candump -l log, 25,203 frames), by stage: parsing the log,
-//! parsing + DBC decoding, and the whole import (parse, decode, JSON, zstd chunks, MCAP)
-//! into memory. `cargo bench -p hydrobench-acquire --bench import`.
+//! parsing + DBC decoding, and the whole import (parse, decode, JSON, zstd chunks, MCAP
+//! into memory, through the pipeline as `import` runs it). `cargo bench -p
+//! hydrobench-acquire --bench import`.
 
 use std::collections::BTreeMap;
 use std::io::{BufReader, Cursor};
+use std::sync::atomic::AtomicBool;
 
 use criterion::{Criterion, Throughput, criterion_group, criterion_main};
 use hydrobench_acquire::candump::{export_format, write_frame};
 use hydrobench_acquire::decode::Decoder;
+use hydrobench_acquire::pipeline;
 use hydrobench_acquire::sink::{McapSink, SinkOptions};
 use hydrobench_acquire::source::{
     CandumpSource, Source, SourceEvent, VirtualStand, VirtualStandOptions,
@@ -82,15 +85,8 @@ fn bench(c: &mut Criterion) {
                 SinkOptions::default(),
             )
             .expect("sink");
-            while let Some(e) = s.next_event().expect("event") {
-                match e {
-                    SourceEvent::Interface { name, .. } => {
-                        sink.add_interface(&name).expect("interface");
-                    }
-                    SourceEvent::Frame(f) => sink.write_frame(&f).expect("frame"),
-                    _ => {}
-                }
-            }
+            pipeline::pump(&mut s, &mut sink, &AtomicBool::new(false), &mut |_| {})
+                .expect("import");
             sink.finish().expect("finish").into_inner().len()
         })
     });

@@ -8,10 +8,12 @@
 //! - [`decode`]: the stand's DBC turns a frame into [`decode::Sample`]s in engineering
 //!   units, flagged when J1939 says error/not available or the value is out of range;
 //!   [`stand`] maps DBC signals to the trace roles (`p_piston`, `phi`, ...).
-//! - [`sink`]: writes raw frames, decoded signals, metadata and the stand files into
-//!   an MCAP file with chunks closed every 500 ms; [`reader`] reads it back (also
-//!   unfinished files), [`recover`] rewrites a damaged one as a valid indexed file.
-//! - [`pipeline`]: the one loop that moves a source's events into the sink.
+//! - [`sink`]: a [`sink::Sink`] takes the events: the MCAP sink writes raw frames,
+//!   decoded signals, metadata and the stand files into a file with chunks closed every
+//!   500 ms (others write a candump log or send onto a bus); [`reader`] reads a recording
+//!   back (also unfinished files, saying what is damaged), [`recover`] rewrites a damaged
+//!   one as a valid indexed file.
+//! - [`pipeline`]: the one loop that moves a source's events into a sink.
 //! - [`encode`]: the inverse of [`decode`] (value -> quantised raw -> payload).
 //! - [`candump`]: the `candump -l` text format, parsed and written byte-level.
 //!

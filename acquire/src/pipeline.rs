@@ -1,18 +1,19 @@
-//! The one place where a source meets the sink: [`pump`] moves every event of a
-//! [`Source`] into a [`FileSink`] (frames decoded and written, drops and notices on
-//! `/events`, skipped lines counted) until the end of the stream, a stop request or an
-//! error. `record`, `import`, `sim` and [`crate::virtual_stand::record_run`] all use it,
-//! so a virtual-stand recording goes through exactly the path of a live one.
+//! The one place where a source meets a sink: [`pump`] moves every event of a [`Source`]
+//! into a [`Sink`] (frames, interfaces, drops, notices, skipped lines, idle ticks) until
+//! the end of the stream, a stop request or an error. Every command of
+//! `hydrobench-acquire` that moves frames uses it (`record`, `import`, `sim` into a file, a
+//! log or onto a bus, `export`), and so does [`crate::virtual_stand::record_run`]: a
+//! virtual-stand recording goes through exactly the path of a live one.
 
 use std::sync::atomic::{AtomicBool, Ordering};
 use std::time::{Duration, Instant};
 
-use crate::sink::FileSink;
+use crate::Result;
+use crate::sink::Sink;
 use crate::source::{Source, SourceEvent};
-use crate::{Error, Result};
 
 /// What [`pump`] tells its observer.
-pub enum Report<'a> {
+pub enum Report<'a, S: ?Sized> {
     /// About every 200 ms of wall time (and at idle).
     Progress {
         /// Frames written so far.
@@ -21,17 +22,17 @@ pub enum Report<'a> {
         rate: f64,
         /// [`Source::position`].
         position: u64,
-        /// The sink (counters, latest values).
-        sink: &'a FileSink,
+        /// The sink (e.g. its counters and latest values).
+        sink: &'a S,
     },
-    /// The kernel dropped frames (already written to `/events`).
+    /// The kernel dropped frames (already handed to the sink).
     Drop {
         /// Dropped since the previous report.
         dropped: u32,
         /// Total on that socket.
         total: u32,
     },
-    /// A notice from the source (already written to `/events`).
+    /// A notice from the source (already handed to the sink).
     Notice(&'a str),
 }
 
@@ -46,14 +47,17 @@ pub struct Outcome {
     pub stopped: bool,
 }
 
+/// Skipped lines kept in [`Outcome::bad_lines`] at most.
+const BAD_LINES_KEPT: usize = 1000;
+
 /// Moves events from `source` into `sink` until the end, `stop`, or an error. The sink
 /// is not finished: the caller finishes it in every case, so that what was written
 /// before an error is kept.
-pub fn pump(
+pub fn pump<S: Sink + ?Sized>(
     source: &mut dyn Source,
-    sink: &mut FileSink,
+    sink: &mut S,
     stop: &AtomicBool,
-    observe: &mut dyn FnMut(Report<'_>),
+    observe: &mut dyn FnMut(Report<'_, S>),
 ) -> Result<Outcome> {
     let mut out = Outcome::default();
     let mut last_draw = Instant::now();
@@ -70,16 +74,9 @@ pub fn pump(
         events += 1;
         let mut idle = false;
         match event {
-            SourceEvent::Interface { iface, name } => {
-                let got = sink.add_interface(&name)?;
-                if got != iface {
-                    return Err(Error::Recording(format!(
-                        "interface {name}: source index {iface}, sink index {got}"
-                    )));
-                }
-            }
+            SourceEvent::Interface { iface, name } => sink.interface(iface, &name)?,
             SourceEvent::Frame(f) => {
-                sink.write_frame(&f)?;
+                sink.frame(&f)?;
                 out.frames += 1;
             }
             SourceEvent::Drop {
@@ -88,12 +85,12 @@ pub fn pump(
                 dropped,
                 total,
             } => {
-                sink.write_drop(t_ns, iface, dropped, total)?;
+                sink.drop_report(t_ns, iface, dropped, total)?;
                 observe(Report::Drop { dropped, total });
             }
             SourceEvent::BadLine { line, reason } => {
-                sink.count_bad_line()?;
-                if out.bad_lines.len() < 1000 {
+                sink.bad_line()?;
+                if out.bad_lines.len() < BAD_LINES_KEPT {
                     out.bad_lines.push((line, reason));
                 }
             }
@@ -102,11 +99,11 @@ pub fn pump(
                 iface,
                 message,
             } => {
-                sink.write_notice(t_ns, iface, &message)?;
+                sink.notice(t_ns, iface, &message)?;
                 observe(Report::Notice(&message));
             }
             SourceEvent::Idle => {
-                sink.tick()?;
+                sink.idle()?;
                 idle = true;
             }
         }

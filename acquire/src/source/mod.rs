@@ -5,16 +5,19 @@
 //! Every source passes the shared conformance test in `acquire/tests/source_conformance.rs`
 //! (ordered timestamps, every input accounted for, end of stream reported and sticky).
 //! The virtual stand ([`virtual_stand`], frames generated from the model's bench series)
-//! is one more module implementing [`Source`].
+//! is one more module implementing [`Source`], and so is a recording played back
+//! ([`RecordingSource`]).
 
 use crate::Result;
 use crate::frame::Frame;
 
 mod candump;
+mod recording;
 pub mod socketcan;
 pub mod virtual_stand;
 
 pub use self::candump::CandumpSource;
+pub use self::recording::RecordingSource;
 pub use self::socketcan::{SocketCanOptions, SocketCanSource};
 pub use self::virtual_stand::{VirtualStand, VirtualStandOptions};
 

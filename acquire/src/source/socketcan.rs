@@ -20,6 +20,7 @@ use socketcan::{CanFdSocket, Socket, SocketOptions};
 
 use super::{Source, SourceEvent};
 use crate::frame::{Frame, FrameKind};
+use crate::sink::Sink;
 use crate::{Error, Result};
 
 const CAN_EFF_FLAG: u32 = 0x8000_0000;
@@ -335,7 +336,8 @@ impl Source for SocketCanSource {
 }
 
 /// Sends frames onto one SocketCAN interface (the virtual stand as a fake bench:
-/// `hydrobench-acquire sim --iface vcan0`). Not a source: the binary connects it.
+/// `hydrobench-acquire sim --iface vcan0`). Not a source but a [`Sink`]: it lives here
+/// with the socket code, and [`crate::pipeline::pump`] connects it.
 pub struct SocketCanSender {
     socket: CanFdSocket,
     name: String,
@@ -414,6 +416,33 @@ impl SocketCanSender {
                 }
             }
         }
+    }
+}
+
+/// Only the frames go onto the bus; the rest has no place there.
+impl Sink for SocketCanSender {
+    fn interface(&mut self, _iface: u16, _name: &str) -> Result<()> {
+        Ok(())
+    }
+
+    fn frame(&mut self, frame: &Frame) -> Result<()> {
+        self.send(frame)
+    }
+
+    fn drop_report(&mut self, _t_ns: u64, _iface: u16, _dropped: u32, _total: u32) -> Result<()> {
+        Ok(())
+    }
+
+    fn notice(&mut self, _t_ns: u64, _iface: u16, _message: &str) -> Result<()> {
+        Ok(())
+    }
+
+    fn bad_line(&mut self) -> Result<()> {
+        Ok(())
+    }
+
+    fn idle(&mut self) -> Result<()> {
+        Ok(())
     }
 }
 

@@ -25,7 +25,9 @@
 //! as the consumer takes frames.
 //!
 //! [`record_run`] runs a trace through this source and the same [`crate::pipeline::pump`]
-//! and [`FileSink`] as `import` and `record` into an MCAP file.
+//! and [`crate::sink::FileSink`] as `import` and `record` into an MCAP file
+//! (`virtual_stand/record.rs`, with [`run_metadata`]); the faults are in
+//! `virtual_stand/fault.rs`.
 //!
 //! ```
 //! use hydrobench_acquire::{reader::Recording, virtual_stand};
@@ -48,21 +50,22 @@
 //! ```
 
 use std::collections::BTreeMap;
-use std::path::{Path, PathBuf};
-use std::sync::atomic::AtomicBool;
 use std::time::{Duration, Instant};
 
-use hydrobench_model::scenario::Scenario;
 use hydrobench_model::trace::{self, Trace};
 
 use super::{Source, SourceEvent};
 use crate::decode::{Decoder, MessageInfo, Mux};
 use crate::encode::{self, Marker};
 use crate::frame::Frame;
-use crate::pipeline::{self, Report};
-use crate::sink::{Counters, FileSink, Rotation, SinkOptions};
-use crate::stand::{Role, StandConfig};
+use crate::stand::Role;
 use crate::{Error, Result};
+
+mod fault;
+mod record;
+
+pub use self::fault::InjectedFault;
+pub use self::record::{record_run, run_metadata};
 
 /// Transmit phase between consecutive DBC messages \[ns\].
 pub const PHASE_STEP_NS: u64 = 100_000;
@@ -90,26 +93,6 @@ pub struct VirtualStandOptions {
     pub stand_toml: String,
     /// Sensor faults to inject (none by default).
     pub faults: Vec<InjectedFault>,
-}
-
-/// A sensor fault: from `from_s` (inclusive) to `to_s` (exclusive) of trace time, the
-/// role's signal sends the J1939 `marker` instead of a measurement.
-#[derive(Debug, Clone, Copy, PartialEq)]
-pub struct InjectedFault {
-    /// The sensor.
-    pub role: Role,
-    /// Start \[s of trace time\].
-    pub from_s: f64,
-    /// End \[s of trace time\].
-    pub to_s: f64,
-    /// What the signal sends meanwhile.
-    pub marker: Marker,
-}
-
-impl InjectedFault {
-    fn active(&self, role: Role, t: f64) -> bool {
-        self.role == role && t >= self.from_s && t < self.to_s
-    }
 }
 
 /// The transducer OK bits of stand.dbc's `SensorStatus` (bits 0..3) and the `Fault_*`
@@ -577,116 +560,6 @@ impl Source for VirtualStand {
 
     fn position(&self) -> u64 {
         self.sent
-    }
-}
-
-/// The `run` metadata of a virtual-stand run of `scenario`: `source = virtual-stand`,
-/// `accumulator = on|off`, `seed`, `scenario`, `cycles`, `load_kg` (the mean load of the
-/// cycles), `loads_kg` (comma-separated, one per cycle), `t_oil_c`, `start_ns` and the
-/// noise per role (`noise.<role>` in the column unit); with injected faults `faults`
-/// (`role:from..to:error|na`, comma-separated).
-pub fn run_metadata(
-    scenario: &Scenario,
-    accumulator: bool,
-    options: &VirtualStandOptions,
-) -> BTreeMap<String, String> {
-    let mut m = BTreeMap::new();
-    m.insert("source".into(), "virtual-stand".into());
-    m.insert(
-        "accumulator".into(),
-        if accumulator { "on" } else { "off" }.into(),
-    );
-    m.insert("seed".into(), options.seed.to_string());
-    m.insert("scenario".into(), scenario.name.clone());
-    m.insert("cycles".into(), scenario.cycles.to_string());
-    if !scenario.loads_kg.is_empty() {
-        let mean = scenario.loads_kg.iter().sum::<f64>() / scenario.loads_kg.len() as f64;
-        m.insert("load_kg".into(), mean.to_string());
-        let list: Vec<String> = scenario.loads_kg.iter().map(|l| l.to_string()).collect();
-        m.insert("loads_kg".into(), list.join(","));
-    }
-    m.insert("t_oil_c".into(), scenario.t_oil_c.to_string());
-    m.insert("start_ns".into(), options.start_ns.to_string());
-    for (r, sigma) in &options.noise {
-        m.insert(format!("noise.{}", r.key()), sigma.to_string());
-    }
-    if !options.faults.is_empty() {
-        let list: Vec<String> = options
-            .faults
-            .iter()
-            .map(|f| {
-                let marker = match f.marker {
-                    Marker::Error => "error",
-                    Marker::NotAvailable => "na",
-                };
-                format!("{}:{}..{}:{marker}", f.role.key(), f.from_s, f.to_s)
-            })
-            .collect();
-        m.insert("faults".into(), list.join(","));
-    }
-    m
-}
-
-/// Records `trace` through the virtual stand into the MCAP file `out`, through the same
-/// [`crate::pipeline::pump`] and [`FileSink`] as `hydrobench-acquire import` and `record`.
-///
-/// `metadata` goes into the `run` record (e.g. from [`run_metadata`] plus `operator`);
-/// `source = virtual-stand`, `seed`, `stand` and `tool` are added when it lacks them.
-/// `progress(frames_sent, total_frames)` is called about every 200 ms. Returns the
-/// sink's counters.
-pub fn record_run(
-    trace: &Trace,
-    options: &VirtualStandOptions,
-    metadata: BTreeMap<String, String>,
-    out: &Path,
-    progress: Option<&mut dyn FnMut(u64, u64)>,
-) -> Result<Counters> {
-    let stand = StandConfig::from_toml_str(&options.stand_toml)?;
-    let decoder = Decoder::new(&options.dbc, &stand)?;
-    let mut source = VirtualStand::new(trace, &decoder, options)?;
-    let total = source.total_frames();
-    let mut meta = metadata;
-    meta.entry("source".into())
-        .or_insert_with(|| "virtual-stand".into());
-    meta.entry("seed".into())
-        .or_insert_with(|| options.seed.to_string());
-    meta.entry("stand".into())
-        .or_insert_with(|| stand.name.clone());
-    meta.entry("tool".into())
-        .or_insert_with(|| concat!("hydrobench-acquire ", env!("CARGO_PKG_VERSION")).to_owned());
-    let mut sink = FileSink::create(
-        out,
-        decoder,
-        &options.dbc,
-        &options.stand_toml,
-        &meta,
-        SinkOptions::default(),
-        Rotation::default(),
-    )
-    .map_err(|e| with_path(e, out))?;
-    let stop = AtomicBool::new(false);
-    let mut progress = progress;
-    let result = pipeline::pump(&mut source, &mut sink, &stop, &mut |r| {
-        if let (Report::Progress { position, .. }, Some(f)) = (r, progress.as_mut()) {
-            f(position, total);
-        }
-    });
-    let finished = sink.finish();
-    result?;
-    let (_files, counters): (Vec<PathBuf>, Counters) = finished.map_err(|e| with_path(e, out))?;
-    if let Some(f) = progress.as_mut() {
-        f(total, total);
-    }
-    Ok(counters)
-}
-
-fn with_path(e: Error, path: &Path) -> Error {
-    match e {
-        Error::Io(io) => Error::Io(std::io::Error::new(
-            io.kind(),
-            format!("{}: {io}", path.display()),
-        )),
-        other => other,
     }
 }
 

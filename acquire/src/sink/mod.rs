@@ -1,0 +1,411 @@
+//! Sinks: where a source's events go. [`Sink`] is what every sink implements; the
+//! pipeline ([`crate::pipeline::pump`]) connects a source to one, and neither knows the
+//! other. The sinks: [`McapSink`] (a recording on any `Write + Seek`), [`FileSink`] (on
+//! files, with [`Rotation`]), [`CandumpSink`] (a `candump -l` log) and
+//! [`crate::source::socketcan::SocketCanSender`] (onto a bus).
+//!
+//! Layout of a recording (all times are frame timestamps, ns since the Unix epoch):
+//!
+//! | topic              | encoding                 | content                                   |
+//! |--------------------|--------------------------|-------------------------------------------|
+//! | `/can/<iface>`     | `hydrobench-can-frame`   | one raw frame per message, layout below   |
+//! | `/decoded/<Msg>`   | `json` + `jsonschema`    | one object per frame: `{"Sig": value|null, "invalid": {"Sig": "error"}}` |
+//! | `/events`          | `json` + `jsonschema`    | kernel drop reports `{"kind":"drop",...}` |
+//!
+//! Raw frame layout ([`RAW_LAYOUT`], little-endian): `u32 id` (11/29 bits, no flags),
+//! `u8 flags` (bit 0 extended, 1 remote, 2 FD, 3 BRS, 4 ESI, 5 error frame, 6 FDF),
+//! `u8 len`, `u8 raw_dlc`, `u8 reserved`, then the payload (`len` bytes; none for
+//! remote frames). Channel metadata `iface` and `iface_index` name the interface.
+//!
+//! Metadata records: `run` (operator, stand, accumulator, load_kg, t_oil_c, notes and
+//! any `--meta` keys) first, `acquisition` (counters, see [`Counters::to_metadata`])
+//! last. Attachments `stand.dbc` and `stand.toml`. Chunks are zstd-compressed and
+//! closed and flushed at least every `flush_ns` of frame time or wall time.
+//!
+//! One module per part: `wire` (the layout above), `counters`, `json` (the decoded
+//! messages' text), `rotate` ([`FileSink`]), `candump` ([`CandumpSink`]) and
+//! `mcap_writer` (the chunk writer under [`McapSink`]).
+
+use std::collections::BTreeMap;
+use std::io::{Seek, Write};
+use std::time::{Duration, Instant};
+
+use crate::decode::{Decoder, Sample, SampleStatus};
+use crate::frame::{Frame, FrameKind};
+use crate::stand::Role;
+use crate::{Error, Result};
+
+mod candump;
+mod counters;
+mod json;
+mod mcap_writer;
+mod rotate;
+mod wire;
+
+pub use self::candump::CandumpSink;
+pub use self::counters::Counters;
+use self::json::{NumberText, decoded_json};
+use self::mcap_writer::McapWriter;
+pub use self::rotate::{Counting, FileSink, Rotation, SyncFile};
+pub use self::wire::{
+    DECODED_TOPIC_PREFIX, EVENTS_TOPIC, RAW_ENCODING, RAW_LAYOUT, RAW_SCHEMA_NAME,
+    RAW_TOPIC_PREFIX, decode_raw, encode_raw,
+};
+
+/// Where the pipeline puts a source's events, one method per kind of event. A sink
+/// that has no place for a kind (a candump log for notices, a bus for drop reports)
+/// accepts it and leaves it out.
+pub trait Sink {
+    /// Frames with interface index `iface` come from `name` (announced before the first
+    /// of them; indexes count from 0 in the order announced).
+    fn interface(&mut self, iface: u16, name: &str) -> Result<()>;
+    /// A frame.
+    fn frame(&mut self, frame: &Frame) -> Result<()>;
+    /// The kernel dropped `dropped` frames on `iface` (`total` so far on that socket).
+    fn drop_report(&mut self, t_ns: u64, iface: u16, dropped: u32, total: u32) -> Result<()>;
+    /// Something worth logging that is not a frame (e.g. an interface went down).
+    fn notice(&mut self, t_ns: u64, iface: u16, message: &str) -> Result<()>;
+    /// A malformed input line was skipped.
+    fn bad_line(&mut self) -> Result<()>;
+    /// Nothing arrived for a while: a chance to write out what is due.
+    fn idle(&mut self) -> Result<()>;
+}
+
+/// How often chunks are closed, how they are compressed.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct SinkOptions {
+    /// Close and flush the open chunk after this much frame time or wall time \[ns\].
+    pub flush_ns: u64,
+    /// zstd level. The default, 1, compresses the stand's traffic as well as 3 does
+    /// (ratio 5.07 vs 5.05 on the chunks of 1 M frames of `sim` traffic) in 80 % of the
+    /// CPU time (0.23 s vs 0.29 s per 1 M frames); higher levels gain < 1 %.
+    pub zstd_level: u32,
+    /// [`FileSink`] only: `fsync` the file at every chunk flush, so that a power loss
+    /// loses at most `flush_ns` (the recorder sets it; imports do not need it).
+    pub fsync: bool,
+}
+
+impl Default for SinkOptions {
+    fn default() -> Self {
+        SinkOptions {
+            flush_ns: 500_000_000,
+            zstd_level: 1,
+            fsync: false,
+        }
+    }
+}
+
+/// Writes one MCAP recording. Create with [`McapSink::new`], feed frames, [`McapSink::finish`].
+pub struct McapSink<W: Write + Seek> {
+    writer: McapWriter<W>,
+    decoder: Decoder,
+    opts: SinkOptions,
+    interfaces: Vec<String>,
+    raw_channels: Vec<u16>,
+    raw_schema: u16,
+    decoded_channels: Vec<u16>,
+    events_channel: u16,
+    seq: u32,
+    samples: Vec<Sample>,
+    numbers: NumberText,
+    /// Per message: the index of its first signal in `numbers`' cache.
+    first_slot: Vec<usize>,
+    last_flush_t: Option<u64>,
+    last_flush_wall: Instant,
+    /// Frames since the wall clock was last read (it is read every 32 frames).
+    since_clock: u32,
+    counters: Counters,
+    latest: [Option<f64>; 7],
+}
+
+impl<W: Write + Seek> McapSink<W> {
+    /// Starts a recording: writes the `run` metadata and the `stand.dbc`/`stand.toml`
+    /// attachments, and one decoded channel per DBC message.
+    pub fn new(
+        w: W,
+        decoder: Decoder,
+        dbc_text: &str,
+        stand_toml: &str,
+        run: &BTreeMap<String, String>,
+        opts: SinkOptions,
+    ) -> Result<Self> {
+        let level = i32::try_from(opts.zstd_level)
+            .map_err(|_| Error::Recording(format!("zstd level {}", opts.zstd_level)))?;
+        let mut writer = McapWriter::new(
+            w,
+            concat!("hydrobench-acquire ", env!("CARGO_PKG_VERSION")),
+            level,
+            // chunks are closed by time (flush_ns); size only bounds memory
+            4 << 20,
+        )?;
+        writer.write_metadata("run", run)?;
+        for (name, media_type, text) in [
+            ("stand.dbc", "text/x-dbc", dbc_text),
+            ("stand.toml", "application/toml", stand_toml),
+        ] {
+            writer.attach(0, 0, name, media_type, text.as_bytes())?;
+        }
+        let raw_schema = writer.add_schema(RAW_SCHEMA_NAME, RAW_ENCODING, RAW_LAYOUT.as_bytes())?;
+        let mut decoded_channels = Vec::new();
+        for m in decoder.messages() {
+            let (schema, meta) = wire::decoded_channel(m);
+            let sid = writer.add_schema(&m.name, "jsonschema", schema.as_bytes())?;
+            decoded_channels.push(writer.add_channel(
+                sid,
+                &format!("{DECODED_TOPIC_PREFIX}{}", m.name),
+                "json",
+                &meta,
+            )?);
+        }
+        let sid = writer.add_schema(
+            wire::EVENTS_SCHEMA_NAME,
+            "jsonschema",
+            wire::EVENTS_SCHEMA.as_bytes(),
+        )?;
+        let events_channel = writer.add_channel(sid, EVENTS_TOPIC, "json", &BTreeMap::new())?;
+        let first_slot: Vec<usize> = decoder
+            .messages()
+            .iter()
+            .scan(0, |n, m| {
+                let first = *n;
+                *n += m.signals.len();
+                Some(first)
+            })
+            .collect();
+        let signals = decoder.messages().iter().map(|m| m.signals.len()).sum();
+        Ok(McapSink {
+            writer,
+            decoder,
+            opts,
+            interfaces: Vec::new(),
+            raw_channels: Vec::new(),
+            raw_schema,
+            decoded_channels,
+            events_channel,
+            seq: 0,
+            samples: Vec::with_capacity(64),
+            numbers: NumberText::new(signals),
+            first_slot,
+            last_flush_t: None,
+            last_flush_wall: Instant::now(),
+            since_clock: 0,
+            counters: Counters::default(),
+            latest: [None; 7],
+        })
+    }
+
+    /// Registers the next interface (index = number of interfaces so far).
+    pub fn add_interface(&mut self, name: &str) -> Result<u16> {
+        let index = u16::try_from(self.interfaces.len())
+            .map_err(|_| Error::Recording("more than 65535 interfaces".into()))?;
+        let mut meta = BTreeMap::new();
+        meta.insert("iface".to_owned(), name.to_owned());
+        meta.insert("iface_index".to_owned(), index.to_string());
+        let ch = self.writer.add_channel(
+            self.raw_schema,
+            &format!("{RAW_TOPIC_PREFIX}{name}"),
+            RAW_ENCODING,
+            &meta,
+        )?;
+        self.interfaces.push(name.to_owned());
+        self.raw_channels.push(ch);
+        self.counters.add_interface();
+        Ok(index)
+    }
+
+    /// The interfaces registered so far.
+    pub fn interfaces(&self) -> &[String] {
+        &self.interfaces
+    }
+
+    fn next_seq(&mut self) -> u32 {
+        self.seq = self.seq.wrapping_add(1);
+        self.seq
+    }
+
+    /// Writes a frame raw, decodes it and writes its decoded message; counts it.
+    pub fn write_frame(&mut self, frame: &Frame) -> Result<()> {
+        let Some(&channel_id) = self.raw_channels.get(usize::from(frame.iface)) else {
+            return Err(Error::Recording(format!(
+                "frame at {} ns names interface index {} but only {} are registered",
+                frame.t_ns,
+                frame.iface,
+                self.raw_channels.len()
+            )));
+        };
+        self.maybe_flush(frame.t_ns)?;
+        let sequence = self.next_seq();
+        self.writer
+            .write_message_with(channel_id, sequence, frame.t_ns, |b| encode_raw(frame, b))?;
+        let key = self.counters.count_frame(frame);
+        if matches!(frame.kind, FrameKind::Error | FrameKind::Remote) {
+            return Ok(());
+        }
+        self.samples.clear();
+        let samples = &mut self.samples;
+        let Some(msg) = self.decoder.decode(frame, &mut |s| samples.push(s)) else {
+            self.counters.count_unknown(key);
+            return Ok(());
+        };
+        for s in &self.samples {
+            self.counters.count_value(s.status);
+            if s.status == SampleStatus::Valid
+                && let Some(r) = s.role
+                && let Some(i) = Role::ALL.iter().position(|x| *x == r)
+            {
+                self.latest[i] = Some(s.value);
+            }
+        }
+        let sequence = self.next_seq();
+        let signals = &self.decoder.messages()[usize::from(msg)].signals;
+        let (samples, numbers) = (&self.samples, &mut self.numbers);
+        let first_slot = self.first_slot[usize::from(msg)];
+        self.writer.write_message_with(
+            self.decoded_channels[usize::from(msg)],
+            sequence,
+            frame.t_ns,
+            |b| decoded_json(b, samples, signals, numbers, first_slot),
+        )
+    }
+
+    /// Records a kernel drop report for interface `iface`.
+    pub fn write_drop(&mut self, t_ns: u64, iface: u16, dropped: u32, total: u32) -> Result<()> {
+        let name = self
+            .interfaces
+            .get(usize::from(iface))
+            .ok_or_else(|| {
+                Error::Recording(format!(
+                    "drop report names unregistered interface index {iface}"
+                ))
+            })?
+            .clone();
+        self.counters.kernel_drops[usize::from(iface)] += u64::from(dropped);
+        self.write_event(
+            t_ns,
+            &serde_json::json!({"kind": "drop", "iface": name, "iface_index": iface, "dropped": dropped, "total": total}),
+        )
+    }
+
+    /// Records a notice (e.g. an interface went down) on `/events`.
+    pub fn write_notice(&mut self, t_ns: u64, iface: u16, message: &str) -> Result<()> {
+        let name = self
+            .interfaces
+            .get(usize::from(iface))
+            .cloned()
+            .unwrap_or_default();
+        self.write_event(
+            t_ns,
+            &serde_json::json!({"kind": "notice", "iface": name, "iface_index": iface, "message": message}),
+        )
+    }
+
+    /// One JSON message on `/events` (serde_json escapes interface names and messages).
+    fn write_event(&mut self, t_ns: u64, event: &serde_json::Value) -> Result<()> {
+        let sequence = self.next_seq();
+        self.writer.write_message(
+            self.events_channel,
+            sequence,
+            t_ns,
+            event.to_string().as_bytes(),
+        )
+    }
+
+    /// Counts an input line that was skipped as malformed.
+    pub fn count_bad_line(&mut self) {
+        self.counters.bad_lines += 1;
+    }
+
+    /// Closes the open chunk if `flush_ns` of wall time passed (call when idle).
+    pub fn tick(&mut self) -> Result<()> {
+        if self.last_flush_wall.elapsed() >= Duration::from_nanos(self.opts.flush_ns) {
+            self.flush()?;
+        }
+        Ok(())
+    }
+
+    /// Closes the open chunk and flushes it to the underlying writer.
+    pub fn flush(&mut self) -> Result<()> {
+        self.writer.flush()?;
+        self.last_flush_wall = Instant::now();
+        self.last_flush_t = None;
+        Ok(())
+    }
+
+    fn maybe_flush(&mut self, t_ns: u64) -> Result<()> {
+        match self.last_flush_t {
+            None => self.last_flush_t = Some(t_ns),
+            Some(t0) if t_ns.saturating_sub(t0) >= self.opts.flush_ns => {
+                self.flush()?;
+                self.last_flush_t = Some(t_ns);
+            }
+            Some(_) => {
+                // the clock costs more than the frame-time test; 32 frames are a few ms
+                // even on a quiet bus
+                self.since_clock += 1;
+                if self.since_clock >= 32 {
+                    self.since_clock = 0;
+                    if self.last_flush_wall.elapsed() >= Duration::from_nanos(self.opts.flush_ns) {
+                        self.flush()?;
+                        self.last_flush_t = Some(t_ns);
+                    }
+                }
+            }
+        }
+        Ok(())
+    }
+
+    /// What was counted so far.
+    pub fn counters(&self) -> &Counters {
+        &self.counters
+    }
+
+    /// The latest valid value of `role` (column unit), for live display.
+    pub fn latest(&self, role: Role) -> Option<f64> {
+        Role::ALL
+            .iter()
+            .position(|r| *r == role)
+            .and_then(|i| self.latest[i])
+    }
+
+    /// Writes the `acquisition` record and the summary, and returns the writer.
+    pub fn finish(mut self) -> Result<W> {
+        let meta = self.counters.to_metadata(&self.interfaces);
+        self.writer.write_metadata("acquisition", &meta)?;
+        self.writer.finish()?;
+        self.writer.into_inner()
+    }
+}
+
+impl<W: Write + Seek> Sink for McapSink<W> {
+    /// Registers the interface; its index must be the next one.
+    fn interface(&mut self, iface: u16, name: &str) -> Result<()> {
+        let got = self.add_interface(name)?;
+        if got != iface {
+            return Err(Error::Recording(format!(
+                "interface {name}: source index {iface}, sink index {got}"
+            )));
+        }
+        Ok(())
+    }
+
+    fn frame(&mut self, frame: &Frame) -> Result<()> {
+        self.write_frame(frame)
+    }
+
+    fn drop_report(&mut self, t_ns: u64, iface: u16, dropped: u32, total: u32) -> Result<()> {
+        self.write_drop(t_ns, iface, dropped, total)
+    }
+
+    fn notice(&mut self, t_ns: u64, iface: u16, message: &str) -> Result<()> {
+        self.write_notice(t_ns, iface, message)
+    }
+
+    fn bad_line(&mut self) -> Result<()> {
+        self.count_bad_line();
+        Ok(())
+    }
+
+    fn idle(&mut self) -> Result<()> {
+        self.tick()
+    }
+}

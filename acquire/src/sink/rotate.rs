@@ -1,0 +1,255 @@
+//! [`FileSink`]: the MCAP sink on files, a new file when [`Rotation`] says so, every chunk
+//! flush synced to the disk when asked.
+
+use std::collections::BTreeMap;
+use std::fs::File;
+use std::io::{self, BufWriter, Seek, SeekFrom, Write};
+use std::path::{Path, PathBuf};
+use std::sync::Arc;
+use std::sync::atomic::{AtomicU64, Ordering};
+
+use super::{Counters, McapSink, Sink, SinkOptions};
+use crate::decode::Decoder;
+use crate::frame::Frame;
+use crate::stand::Role;
+use crate::{Error, Result};
+
+/// A `Write + Seek` that counts the bytes it was given (for rotation by size); the
+/// count is shared so that it can be read while the MCAP writer owns the writer.
+#[derive(Debug)]
+pub struct Counting<W> {
+    inner: W,
+    written: Arc<AtomicU64>,
+}
+
+impl<W> Counting<W> {
+    /// Wraps `inner`.
+    pub fn new(inner: W) -> Self {
+        Counting {
+            inner,
+            written: Arc::new(AtomicU64::new(0)),
+        }
+    }
+    /// A handle on the count of bytes written so far.
+    pub fn written(&self) -> Arc<AtomicU64> {
+        Arc::clone(&self.written)
+    }
+    /// The wrapped writer.
+    pub fn into_inner(self) -> W {
+        self.inner
+    }
+}
+
+impl<W: Write> Write for Counting<W> {
+    fn write(&mut self, buf: &[u8]) -> io::Result<usize> {
+        let n = self.inner.write(buf)?;
+        self.written.fetch_add(n as u64, Ordering::Relaxed);
+        Ok(n)
+    }
+    fn flush(&mut self) -> io::Result<()> {
+        self.inner.flush()
+    }
+}
+
+impl<W: Seek> Seek for Counting<W> {
+    fn seek(&mut self, pos: SeekFrom) -> io::Result<u64> {
+        self.inner.seek(pos)
+    }
+}
+
+/// A file whose `flush` also syncs its data to the disk when `sync` is set.
+#[derive(Debug)]
+pub struct SyncFile {
+    file: File,
+    sync: bool,
+}
+
+impl Write for SyncFile {
+    fn write(&mut self, buf: &[u8]) -> io::Result<usize> {
+        self.file.write(buf)
+    }
+    fn flush(&mut self) -> io::Result<()> {
+        if self.sync {
+            self.file.sync_data()
+        } else {
+            Ok(())
+        }
+    }
+}
+
+impl Seek for SyncFile {
+    fn seek(&mut self, pos: SeekFrom) -> io::Result<u64> {
+        self.file.seek(pos)
+    }
+}
+
+/// When to start a new file.
+#[derive(Debug, Clone, Copy, Default, PartialEq, Eq)]
+pub struct Rotation {
+    /// After this many bytes.
+    pub size_bytes: Option<u64>,
+    /// After this much frame time \[ns\].
+    pub duration_ns: Option<u64>,
+}
+
+/// The MCAP sink of one file.
+type FileMcapSink = McapSink<Counting<BufWriter<SyncFile>>>;
+
+/// A file sink that starts a new file when [`Rotation`] says so. Without rotation it
+/// writes `out` itself; with rotation `stem-000.mcap`, `stem-001.mcap`, ... each a
+/// complete recording (run metadata, attachments, its own counters).
+pub struct FileSink {
+    sink: Option<FileMcapSink>,
+    decoder: Decoder,
+    dbc: String,
+    stand: String,
+    run: BTreeMap<String, String>,
+    opts: SinkOptions,
+    rotation: Rotation,
+    out: PathBuf,
+    files: Vec<PathBuf>,
+    file_start_ns: Option<u64>,
+    written: Arc<AtomicU64>,
+    totals: Counters,
+}
+
+impl FileSink {
+    /// Creates the first file.
+    pub fn create(
+        out: &Path,
+        decoder: Decoder,
+        dbc: &str,
+        stand: &str,
+        run: &BTreeMap<String, String>,
+        opts: SinkOptions,
+        rotation: Rotation,
+    ) -> Result<FileSink> {
+        let mut s = FileSink {
+            sink: None,
+            decoder,
+            dbc: dbc.to_owned(),
+            stand: stand.to_owned(),
+            run: run.clone(),
+            opts,
+            rotation,
+            out: out.to_owned(),
+            files: Vec::new(),
+            file_start_ns: None,
+            written: Arc::new(AtomicU64::new(0)),
+            totals: Counters::default(),
+        };
+        s.open_next(&[])?;
+        Ok(s)
+    }
+
+    fn path_for(&self, n: usize) -> PathBuf {
+        if self.rotation == Rotation::default() {
+            return self.out.clone();
+        }
+        let stem = self
+            .out
+            .file_stem()
+            .map(|s| s.to_string_lossy().into_owned())
+            .unwrap_or_else(|| "run".into());
+        self.out.with_file_name(format!("{stem}-{n:03}.mcap"))
+    }
+
+    fn open_next(&mut self, interfaces: &[String]) -> Result<()> {
+        let path = self.path_for(self.files.len());
+        let file = File::create(&path)
+            .map_err(|e| Error::file(format!("creating {}", path.display()), e))?;
+        let counting = Counting::new(BufWriter::new(SyncFile {
+            file,
+            sync: self.opts.fsync,
+        }));
+        self.written = counting.written();
+        let mut sink = McapSink::new(
+            counting,
+            self.decoder.clone(),
+            &self.dbc,
+            &self.stand,
+            &self.run,
+            self.opts,
+        )?;
+        for name in interfaces {
+            sink.add_interface(name)?;
+        }
+        self.sink = Some(sink);
+        self.files.push(path);
+        self.file_start_ns = None;
+        Ok(())
+    }
+
+    fn sink(&mut self) -> Result<&mut FileMcapSink> {
+        self.sink
+            .as_mut()
+            .ok_or_else(|| Error::Recording("sink used after an error closed it".into()))
+    }
+
+    /// Counters of the current file.
+    pub fn counters(&self) -> Option<&Counters> {
+        self.sink.as_ref().map(|s| s.counters())
+    }
+
+    /// The latest valid value of a role.
+    pub fn latest(&self, role: Role) -> Option<f64> {
+        self.sink.as_ref().and_then(|s| s.latest(role))
+    }
+
+    fn close_current(&mut self) -> Result<()> {
+        if let Some(sink) = self.sink.take() {
+            self.totals.add(sink.counters());
+            let w = sink.finish()?;
+            let file = w.into_inner().into_inner().map_err(|e| e.into_error())?;
+            file.file.sync_all()?;
+        }
+        Ok(())
+    }
+
+    /// Finishes the current file; returns the files written and the summed counters.
+    pub fn finish(mut self) -> Result<(Vec<PathBuf>, Counters)> {
+        self.close_current()?;
+        Ok((self.files, self.totals))
+    }
+}
+
+impl Sink for FileSink {
+    fn interface(&mut self, iface: u16, name: &str) -> Result<()> {
+        self.sink()?.interface(iface, name)
+    }
+
+    /// Writes a frame, rotating first when due.
+    fn frame(&mut self, frame: &Frame) -> Result<()> {
+        let start = *self.file_start_ns.get_or_insert(frame.t_ns);
+        let rotate_time = self
+            .rotation
+            .duration_ns
+            .is_some_and(|d| frame.t_ns.saturating_sub(start) >= d);
+        let size = self.written.load(Ordering::Relaxed);
+        let rotate_size = self.rotation.size_bytes.is_some_and(|b| size >= b);
+        if rotate_time || rotate_size {
+            let interfaces = self.sink()?.interfaces().to_vec();
+            self.close_current()?;
+            self.open_next(&interfaces)?;
+            self.file_start_ns = Some(frame.t_ns);
+        }
+        self.sink()?.write_frame(frame)
+    }
+
+    fn drop_report(&mut self, t_ns: u64, iface: u16, dropped: u32, total: u32) -> Result<()> {
+        self.sink()?.write_drop(t_ns, iface, dropped, total)
+    }
+
+    fn notice(&mut self, t_ns: u64, iface: u16, message: &str) -> Result<()> {
+        self.sink()?.write_notice(t_ns, iface, message)
+    }
+
+    fn bad_line(&mut self) -> Result<()> {
+        self.sink()?.count_bad_line();
+        Ok(())
+    }
+
+    fn idle(&mut self) -> Result<()> {
+        self.sink()?.tick()
+    }
+}

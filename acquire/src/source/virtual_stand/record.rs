@@ -1,0 +1,114 @@
+//! A model run recorded through the virtual stand: [`record_run`] and the run metadata
+//! it is written with ([`run_metadata`]).
+
+use std::collections::BTreeMap;
+use std::path::Path;
+use std::sync::atomic::AtomicBool;
+
+use hydrobench_model::scenario::Scenario;
+use hydrobench_model::trace::Trace;
+
+use super::{VirtualStand, VirtualStandOptions};
+use crate::decode::Decoder;
+use crate::pipeline::{self, Report};
+use crate::sink::{Counters, FileSink, Rotation, SinkOptions};
+use crate::stand::StandConfig;
+use crate::{Error, Result};
+
+/// The `run` metadata of a virtual-stand run of `scenario`: `source = virtual-stand`,
+/// `accumulator = on|off`, `seed`, `scenario`, `cycles`, `load_kg` (the mean load of the
+/// cycles), `loads_kg` (comma-separated, one per cycle), `t_oil_c`, `start_ns` and the
+/// noise per role (`noise.<role>` in the column unit); with injected faults `faults`
+/// (`role:from..to:error|na`, comma-separated).
+pub fn run_metadata(
+    scenario: &Scenario,
+    accumulator: bool,
+    options: &VirtualStandOptions,
+) -> BTreeMap<String, String> {
+    let mut m = BTreeMap::new();
+    m.insert("source".into(), "virtual-stand".into());
+    m.insert(
+        "accumulator".into(),
+        if accumulator { "on" } else { "off" }.into(),
+    );
+    m.insert("seed".into(), options.seed.to_string());
+    m.insert("scenario".into(), scenario.name.clone());
+    m.insert("cycles".into(), scenario.cycles.to_string());
+    if !scenario.loads_kg.is_empty() {
+        let mean = scenario.loads_kg.iter().sum::<f64>() / scenario.loads_kg.len() as f64;
+        m.insert("load_kg".into(), mean.to_string());
+        let list: Vec<String> = scenario.loads_kg.iter().map(|l| l.to_string()).collect();
+        m.insert("loads_kg".into(), list.join(","));
+    }
+    m.insert("t_oil_c".into(), scenario.t_oil_c.to_string());
+    m.insert("start_ns".into(), options.start_ns.to_string());
+    for (r, sigma) in &options.noise {
+        m.insert(format!("noise.{}", r.key()), sigma.to_string());
+    }
+    if !options.faults.is_empty() {
+        let list: Vec<String> = options.faults.iter().map(ToString::to_string).collect();
+        m.insert("faults".into(), list.join(","));
+    }
+    m
+}
+
+/// Records `trace` through the virtual stand into the MCAP file `out`, through the same
+/// [`crate::pipeline::pump`] and [`FileSink`] as `hydrobench-acquire import` and `record`.
+///
+/// `metadata` goes into the `run` record (e.g. from [`run_metadata`] plus `operator`);
+/// `source = virtual-stand`, `seed`, `stand` and `tool` are added when it lacks them.
+/// `progress(frames_sent, total_frames)` is called about every 200 ms. Returns the
+/// sink's counters.
+pub fn record_run(
+    trace: &Trace,
+    options: &VirtualStandOptions,
+    metadata: BTreeMap<String, String>,
+    out: &Path,
+    progress: Option<&mut dyn FnMut(u64, u64)>,
+) -> Result<Counters> {
+    let stand = StandConfig::from_toml_str(&options.stand_toml)?;
+    let decoder = Decoder::new(&options.dbc, &stand)?;
+    let mut source = VirtualStand::new(trace, &decoder, options)?;
+    let total = source.total_frames();
+    let mut meta = metadata;
+    meta.entry("source".into())
+        .or_insert_with(|| "virtual-stand".into());
+    meta.entry("seed".into())
+        .or_insert_with(|| options.seed.to_string());
+    meta.entry("stand".into())
+        .or_insert_with(|| stand.name.clone());
+    meta.entry("tool".into())
+        .or_insert_with(|| concat!("hydrobench-acquire ", env!("CARGO_PKG_VERSION")).to_owned());
+    let mut sink = FileSink::create(
+        out,
+        decoder,
+        &options.dbc,
+        &options.stand_toml,
+        &meta,
+        SinkOptions::default(),
+        Rotation::default(),
+    )
+    .map_err(|e| with_path(e, out))?;
+    let stop = AtomicBool::new(false);
+    let mut progress = progress;
+    let result = pipeline::pump(&mut source, &mut sink, &stop, &mut |r| {
+        if let (Report::Progress { position, .. }, Some(f)) = (r, progress.as_mut()) {
+            f(position, total);
+        }
+    });
+    let finished = sink.finish();
+    result?;
+    let (_files, counters) = finished.map_err(|e| with_path(e, out))?;
+    if let Some(f) = progress.as_mut() {
+        f(total, total);
+    }
+    Ok(counters)
+}
+
+/// Names the file in a bare I/O error of writing it.
+fn with_path(e: Error, path: &Path) -> Error {
+    match e {
+        Error::Io(io) => Error::file(format!("writing {}", path.display()), io),
+        other => other,
+    }
+}
