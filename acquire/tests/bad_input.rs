@@ -1,14 +1,17 @@
 //! Bad input gives a clear error and keeps what was already written.
+//!
+//! One file of over 700 lines on purpose: it is the catalogue that docs/bad-input.md
+//! names for its **A** rows (one test per row, run as `--test bad_input`).
 
 mod common;
 
 use std::io::{self, Cursor, Seek, SeekFrom, Write};
 use std::sync::{Arc, Mutex};
 
+use common::SinkFixture;
 use hydrobench_acquire::decode::Decoder;
 use hydrobench_acquire::frame::Frame;
 use hydrobench_acquire::reader::{Recording, read_recording};
-use hydrobench_acquire::sink::{McapSink, SinkOptions};
 use hydrobench_acquire::stand::StandConfig;
 use mcap::records::op;
 
@@ -176,26 +179,15 @@ impl Seek for Full {
 
 #[test]
 fn disk_full_keeps_the_chunks_already_written() -> TestResult {
-    let stand = StandConfig::from_toml_str(hydrobench_acquire::STAND_TOML)?;
-    let decoder = Decoder::new(hydrobench_acquire::STAND_DBC, &stand)?;
     let buf = Arc::new(Mutex::new(Cursor::new(Vec::new())));
     let w = Full {
         buf: Arc::clone(&buf),
         limit: 20_000,
     };
-    let opts = SinkOptions {
-        flush_ns: 10_000_000,
-        ..SinkOptions::default()
-    };
-    let mut sink = McapSink::new(
-        w,
-        decoder,
-        hydrobench_acquire::STAND_DBC,
-        hydrobench_acquire::STAND_TOML,
-        &Default::default(),
-        opts,
-    )?;
-    sink.add_interface("can0")?;
+    let mut sink = SinkFixture::new()
+        .with_flush_ns(10_000_000)
+        .with_interface("can0")
+        .build_on(w)?;
     let mut written = 0u64;
     let mut error = None;
     for k in 0..100_000u64 {

@@ -5,32 +5,19 @@ mod common;
 
 use std::io::Cursor;
 
-use hydrobench_acquire::decode::Decoder;
+use common::SinkFixture;
 use hydrobench_acquire::frame::Frame;
 use hydrobench_acquire::reader::read_recording;
 use hydrobench_acquire::recover::recover;
-use hydrobench_acquire::sink::{McapSink, SinkOptions};
-use hydrobench_acquire::stand::StandConfig;
 
 type TestResult = Result<(), Box<dyn std::error::Error>>;
 
 /// 300 PressuresBoom frames 1 ms apart, chunks closed every 20 ms of frame time.
 fn recording() -> Result<Vec<u8>, Box<dyn std::error::Error>> {
-    let stand = StandConfig::from_toml_str(hydrobench_acquire::STAND_TOML)?;
-    let decoder = Decoder::new(hydrobench_acquire::STAND_DBC, &stand)?;
-    let opts = SinkOptions {
-        flush_ns: 20_000_000,
-        ..SinkOptions::default()
-    };
-    let mut sink = McapSink::new(
-        Cursor::new(Vec::new()),
-        decoder,
-        hydrobench_acquire::STAND_DBC,
-        hydrobench_acquire::STAND_TOML,
-        &Default::default(),
-        opts,
-    )?;
-    sink.add_interface("can0")?;
+    let mut sink = SinkFixture::new()
+        .with_flush_ns(20_000_000)
+        .with_interface("can0")
+        .build()?;
     for k in 0..300u64 {
         let raw = (k * 37 % 40_000) as u16;
         sink.write_frame(&Frame::data(

@@ -2,14 +2,10 @@
 
 mod common;
 
-use std::io::Cursor;
-
+use common::SinkFixture;
 use hydrobench_acquire::candump::{Line, parse_line};
-use hydrobench_acquire::decode::Decoder;
 use hydrobench_acquire::reader::read_recording;
-use hydrobench_acquire::sink::{McapSink, SinkOptions};
 use hydrobench_acquire::source::{CandumpSource, Source, SourceEvent};
-use hydrobench_acquire::stand::StandConfig;
 
 type TestResult = Result<(), Box<dyn std::error::Error>>;
 
@@ -66,16 +62,7 @@ fn import_then_export_gives_back_every_line() -> TestResult {
 #[test]
 fn library_round_trip_through_a_cursor_keeps_frames_and_drops() -> TestResult {
     let text = common::every_kind_log();
-    let stand = StandConfig::from_toml_str(hydrobench_acquire::STAND_TOML)?;
-    let decoder = Decoder::new(hydrobench_acquire::STAND_DBC, &stand)?;
-    let mut sink = McapSink::new(
-        Cursor::new(Vec::new()),
-        decoder,
-        hydrobench_acquire::STAND_DBC,
-        hydrobench_acquire::STAND_TOML,
-        &Default::default(),
-        SinkOptions::default(),
-    )?;
+    let mut sink = SinkFixture::new().build()?;
     let mut src = CandumpSource::new(text.as_bytes(), false);
     let mut sent = Vec::new();
     while let Some(e) = src.next_event()? {

@@ -5,9 +5,14 @@
 
 mod common;
 
+use std::sync::atomic::AtomicBool;
+
+use common::SinkFixture;
 use hydrobench_acquire::decode::Decoder;
+use hydrobench_acquire::pipeline;
+use hydrobench_acquire::reader::read_recording;
 use hydrobench_acquire::source::{
-    CandumpSource, Source, SourceEvent, VirtualStand, VirtualStandOptions,
+    CandumpSource, RecordingSource, Source, SourceEvent, VirtualStand, VirtualStandOptions,
 };
 use hydrobench_acquire::stand::StandConfig;
 use hydrobench_model::trace::{self, Trace};
@@ -141,5 +146,22 @@ fn virtual_stand_conforms() -> Result<(), Box<dyn std::error::Error>> {
     assert_eq!(seen.frames as u64, total);
     assert_eq!(total, 2501 + 2500 + 250 + 250 + 3 + 3);
     assert_eq!((seen.drops, seen.bad), (0, 0));
+    Ok(())
+}
+
+#[test]
+fn recording_source_conforms() -> Result<(), Box<dyn std::error::Error>> {
+    let mut sink = SinkFixture::new().build()?;
+    let text = common::every_kind_log();
+    let mut log = CandumpSource::new(text.as_bytes(), false);
+    pipeline::pump(&mut log, &mut sink, &AtomicBool::new(false), &mut |_| {})?;
+    let rec = read_recording(&sink.finish()?.into_inner())?;
+    let seen = conformance(&mut RecordingSource::new(&rec))?;
+    assert_eq!(
+        (seen.frames, seen.drops, seen.bad),
+        (rec.frames.len(), rec.events.len(), 0)
+    );
+    // every line of the log: 124 frames and 4 DROPCOUNT lines
+    assert_eq!((seen.frames, seen.drops), (124, 4));
     Ok(())
 }

@@ -1,8 +1,75 @@
 //! Fixtures shared by the integration tests, built in code.
 #![allow(dead_code)]
 
+use std::collections::BTreeMap;
+use std::io::{Cursor, Seek, Write};
 use std::path::PathBuf;
 use std::process::Command;
+
+use hydrobench_acquire::decode::Decoder;
+use hydrobench_acquire::sink::{McapSink, SinkOptions};
+use hydrobench_acquire::stand::StandConfig;
+
+/// The MCAP sink the tests write recordings with: the repository's stand files, no run
+/// metadata, the default options, into memory; each `with_` changes one of them.
+///
+/// ```ignore
+/// let mut sink = SinkFixture::new().with_flush_ns(20_000_000).with_interface("can0").build()?;
+/// ```
+#[derive(Debug, Clone, Default)]
+pub struct SinkFixture {
+    options: SinkOptions,
+    run: BTreeMap<String, String>,
+    interfaces: Vec<String>,
+}
+
+impl SinkFixture {
+    /// The defaults.
+    pub fn new() -> Self {
+        SinkFixture::default()
+    }
+
+    /// Chunks closed every `ns` of frame time.
+    pub fn with_flush_ns(mut self, ns: u64) -> Self {
+        self.options.flush_ns = ns;
+        self
+    }
+
+    /// `key = value` in the `run` metadata.
+    pub fn with_run(mut self, key: &str, value: &str) -> Self {
+        self.run.insert(key.to_owned(), value.to_owned());
+        self
+    }
+
+    /// Interface `name` registered when the sink is built (indexes in call order).
+    pub fn with_interface(mut self, name: &str) -> Self {
+        self.interfaces.push(name.to_owned());
+        self
+    }
+
+    /// The sink writing into a `Cursor<Vec<u8>>` (`finish()?.into_inner()` is the file).
+    pub fn build(self) -> Result<McapSink<Cursor<Vec<u8>>>, hydrobench_acquire::Error> {
+        self.build_on(Cursor::new(Vec::new()))
+    }
+
+    /// The sink writing into `w`.
+    pub fn build_on<W: Write + Seek>(self, w: W) -> Result<McapSink<W>, hydrobench_acquire::Error> {
+        let stand = StandConfig::from_toml_str(hydrobench_acquire::STAND_TOML)?;
+        let decoder = Decoder::new(hydrobench_acquire::STAND_DBC, &stand)?;
+        let mut sink = McapSink::new(
+            w,
+            decoder,
+            hydrobench_acquire::STAND_DBC,
+            hydrobench_acquire::STAND_TOML,
+            &self.run,
+            self.options,
+        )?;
+        for name in &self.interfaces {
+            sink.add_interface(name)?;
+        }
+        Ok(sink)
+    }
+}
 
 /// A candump log with every line kind: classic (11- and 29-bit), empty payload, remote
 /// (with and without length, raw DLC), classic with raw DLC, FD (flags 0..7), error
