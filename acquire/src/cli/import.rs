@@ -1,0 +1,73 @@
+//! `hydrobench-acquire import`: a candump -l log (file or standard input) into an MCAP
+//! recording.
+
+use anyhow::{Context, Result};
+use hydrobench_acquire::source::CandumpSource;
+
+use super::progress;
+use super::setup::RunArgs;
+
+/// Arguments.
+#[derive(clap::Args)]
+pub struct Args {
+    /// candump -l log, or - for standard input.
+    input: String,
+    /// Count and report malformed lines instead of stopping at the first.
+    #[arg(long)]
+    skip_bad: bool,
+    #[command(flatten)]
+    run: RunArgs,
+}
+
+/// Imports the log; on an error the frames before it are kept in a finished file.
+pub fn run(a: Args) -> Result<()> {
+    let mut source = CandumpSource::open(&a.input, a.skip_bad)?;
+    let stop = progress::stop_flag()?;
+    let out = &a.run.out;
+    let mut sink = a.run.create_sink(&format!("candump:{}", a.input), false)?;
+    let total = if a.input == "-" {
+        0
+    } else {
+        std::fs::metadata(&a.input).map_or(0, |m| m.len())
+    };
+    let bar = progress::bar("{bar:30} {bytes}/{total_bytes} {msg}");
+    bar.set_length(total);
+    let result = progress::into_recording(&mut source, &mut sink, &stop, &bar, false);
+    bar.finish_and_clear();
+    let outcome = match result {
+        Ok(outcome) => outcome,
+        Err(e) => {
+            let kept = sink.counters().map_or(0, |c| c.frames());
+            return Err(match sink.finish() {
+                Ok(_) => e.context(format!(
+                    "importing {} ({kept} frames before the error are kept in {})",
+                    a.input,
+                    out.display()
+                )),
+                Err(e2) => e.context(format!(
+                    "importing {} into {} (finishing the file also failed: {:#})",
+                    a.input,
+                    out.display(),
+                    anyhow::Error::from(e2)
+                )),
+            });
+        }
+    };
+    let (files, counters) = sink
+        .finish()
+        .with_context(|| format!("finishing {}", out.display()))?;
+    for (line, reason) in outcome.bad_lines.iter().take(10) {
+        status!("skipped line {line}: {reason}");
+    }
+    if counters.bad_lines > 0 {
+        status!(
+            "warning: {} malformed lines skipped (counted as bad_lines_skipped)",
+            counters.bad_lines
+        );
+    }
+    if outcome.stopped {
+        status!("interrupted: the file holds what was imported so far");
+    }
+    progress::report_written(&files, &counters);
+    Ok(())
+}

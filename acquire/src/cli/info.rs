@@ -1,0 +1,129 @@
+//! `hydrobench-acquire info`: channels, counts, time span, metadata and counters of a
+//! recording, as text or JSON on stdout.
+
+use std::collections::BTreeMap;
+use std::fmt::Write as _;
+use std::io::Write as _;
+use std::path::PathBuf;
+
+use anyhow::{Context, Result};
+use hydrobench_acquire::reader::Recording;
+
+/// Arguments.
+#[derive(clap::Args)]
+pub struct Args {
+    /// Recording.
+    input: PathBuf,
+    /// Machine-readable output.
+    #[arg(long)]
+    json: bool,
+}
+
+/// Prints the summary of the recording.
+pub fn run(a: Args) -> Result<()> {
+    let rec = Recording::open(&a.input)?;
+    let text = if a.json {
+        format!("{}\n", serde_json::to_string_pretty(&json(&a, &rec))?)
+    } else {
+        text(&a, &rec)
+    };
+    let mut out = std::io::stdout().lock();
+    out.write_all(text.as_bytes())
+        .and_then(|()| out.flush())
+        .context("writing to stdout")
+}
+
+/// First and last frame time \[ns\].
+fn span(rec: &Recording) -> Option<(u64, u64)> {
+    rec.frames
+        .first()
+        .zip(rec.frames.last())
+        .map(|(f, l)| (f.t_ns, l.t_ns))
+}
+
+fn json(a: &Args, rec: &Recording) -> serde_json::Value {
+    let counters: BTreeMap<String, serde_json::Value> = rec
+        .metadata
+        .get("acquisition")
+        .map(|m| {
+            m.iter()
+                .map(|(k, v)| {
+                    let j = v
+                        .parse::<u64>()
+                        .map(serde_json::Value::from)
+                        .unwrap_or_else(|_| v.clone().into());
+                    (k.clone(), j)
+                })
+                .collect()
+        })
+        .unwrap_or_default();
+    serde_json::json!({
+        "file": a.input.display().to_string(),
+        "damage": rec.damage.as_ref().map(ToString::to_string),
+        "message_count": rec.message_count,
+        "frames": rec.frames.len(),
+        "interfaces": rec.interfaces,
+        "channels": rec.channels.iter().map(|c| serde_json::json!({
+            "id": c.id, "topic": c.topic, "message_encoding": c.message_encoding,
+            "schema": c.schema_name, "messages": c.messages})).collect::<Vec<_>>(),
+        "span": span(rec).map(|(a, b)| serde_json::json!({"first_ns": a, "last_ns": b, "duration_s": (b - a) as f64 / 1e9})),
+        "counters": counters,
+        "metadata": rec.metadata,
+        "attachments": rec.attachments.iter().map(|x| serde_json::json!({
+            "name": x.name, "media_type": x.media_type, "bytes": x.data.len()})).collect::<Vec<_>>(),
+    })
+}
+
+fn text(a: &Args, rec: &Recording) -> String {
+    let mut o = String::new();
+    // Writing into a String cannot fail.
+    let _ = writeln!(
+        o,
+        "{}: {} messages, {} frames on {}",
+        a.input.display(),
+        rec.message_count,
+        rec.frames.len(),
+        rec.interfaces.join(", ")
+    );
+    match &rec.damage {
+        Some(d) => {
+            let _ = writeln!(o, "DAMAGED: {d}");
+        }
+        None => {
+            let _ = writeln!(o, "intact (indexed)");
+        }
+    }
+    if let Some((s, e)) = span(rec) {
+        let _ = writeln!(
+            o,
+            "time span: {:.6} s .. {:.6} s ({:.3} s)",
+            s as f64 / 1e9,
+            e as f64 / 1e9,
+            (e - s) as f64 / 1e9
+        );
+    }
+    let _ = writeln!(o, "channels:");
+    for c in &rec.channels {
+        let _ = writeln!(
+            o,
+            "  {:5} {:28} {:22} {:>10}",
+            c.id, c.topic, c.message_encoding, c.messages
+        );
+    }
+    for (name, m) in &rec.metadata {
+        let _ = writeln!(o, "metadata {name}:");
+        for (k, v) in m {
+            let _ = writeln!(o, "  {k} = {v}");
+        }
+    }
+    for x in &rec.attachments {
+        let _ = writeln!(
+            o,
+            "attachment {} ({}, {} bytes)",
+            x.name,
+            x.media_type,
+            x.data.len()
+        );
+    }
+    o
+}

@@ -1,0 +1,57 @@
+//! `hydrobench-acquire recover`: a damaged or unfinished recording rewritten as a valid
+//! indexed file.
+
+use std::io::BufWriter;
+use std::path::{Path, PathBuf};
+
+use anyhow::{Context, Result, bail};
+
+/// Arguments.
+#[derive(clap::Args)]
+pub struct Args {
+    /// Damaged recording.
+    input: PathBuf,
+    /// Output file.
+    #[arg(long)]
+    out: PathBuf,
+}
+
+/// Copies what is readable into `--out` (never over the input).
+pub fn run(a: Args) -> Result<()> {
+    let bytes =
+        std::fs::read(&a.input).with_context(|| format!("reading {}", a.input.display()))?;
+    if same_file(&a.input, &a.out) {
+        bail!(
+            "--out {} is the input file; write the recovered copy elsewhere",
+            a.out.display()
+        );
+    }
+    let file =
+        std::fs::File::create(&a.out).with_context(|| format!("creating {}", a.out.display()))?;
+    let (report, w) = hydrobench_acquire::recover::recover(&bytes, BufWriter::new(file))
+        .with_context(|| format!("recovering {} into {}", a.input.display(), a.out.display()))?;
+    w.into_inner()
+        .map_err(|e| e.into_error())
+        .and_then(|f| f.sync_all())
+        .with_context(|| format!("writing {}", a.out.display()))?;
+    status!(
+        "recovered {} messages, {} attachments, {} metadata records of {} into {}; damage: {}",
+        report.messages,
+        report.attachments,
+        report.metadata,
+        a.input.display(),
+        a.out.display(),
+        report
+            .damage
+            .as_ref()
+            .map_or_else(|| "none".to_owned(), ToString::to_string)
+    );
+    Ok(())
+}
+
+fn same_file(a: &Path, b: &Path) -> bool {
+    match (a.canonicalize(), b.canonicalize()) {
+        (Ok(x), Ok(y)) => x == y,
+        _ => false,
+    }
+}

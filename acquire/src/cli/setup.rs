@@ -1,0 +1,232 @@
+//! What the commands that write recordings share: the stand files, the run metadata, and
+//! the flags of `record` and `import` turned into a [`FileSink`].
+
+use std::collections::BTreeMap;
+use std::path::PathBuf;
+
+use anyhow::{Context, Result, bail};
+use hydrobench_acquire::decode::Decoder;
+use hydrobench_acquire::sink::{FileSink, Rotation, SinkOptions};
+use hydrobench_acquire::stand::StandConfig;
+
+/// `--accumulator on|off`.
+#[derive(Clone, Copy, clap::ValueEnum)]
+pub enum OnOff {
+    On,
+    Off,
+}
+
+impl OnOff {
+    /// The run metadata value.
+    pub fn as_str(self) -> &'static str {
+        match self {
+            OnOff::On => "on",
+            OnOff::Off => "off",
+        }
+    }
+}
+
+/// The stand description.
+#[derive(clap::Args)]
+pub struct StandArgs {
+    /// DBC file (default: the repository's data/stand.dbc, built in).
+    #[arg(long)]
+    pub dbc: Option<PathBuf>,
+    /// Stand role mapping (default: the repository's data/stand.toml, built in).
+    #[arg(long)]
+    pub stand: Option<PathBuf>,
+}
+
+/// Who ran the test, free text and extra keys for the `run` metadata.
+#[derive(clap::Args)]
+pub struct NoteArgs {
+    /// Who ran the test.
+    #[arg(long)]
+    pub operator: Option<String>,
+    /// Free text.
+    #[arg(long)]
+    pub notes: Option<String>,
+    /// Extra run metadata, repeatable.
+    #[arg(long = "meta", value_name = "KEY=VALUE")]
+    pub meta: Vec<String>,
+}
+
+/// The output file and run metadata of `record` and `import`.
+#[derive(clap::Args)]
+pub struct RunArgs {
+    /// Output MCAP file.
+    #[arg(long)]
+    pub out: PathBuf,
+    #[command(flatten)]
+    pub stand: StandArgs,
+    #[command(flatten)]
+    pub notes: NoteArgs,
+    /// Accumulator configuration of the run.
+    #[arg(long, value_enum)]
+    pub accumulator: Option<OnOff>,
+    /// Load on the boom [kg].
+    #[arg(long)]
+    pub load_kg: Option<f64>,
+    /// Oil temperature at the start [degC].
+    #[arg(long)]
+    pub t_oil_c: Option<f64>,
+    /// Close and flush chunks at least this often [ms] (frame time and wall time).
+    #[arg(long, default_value_t = 500)]
+    pub flush_ms: u64,
+    /// Start a new file after this size (bytes, or with K/M/G suffix).
+    #[arg(long)]
+    pub rotate_size: Option<String>,
+    /// Start a new file after this much time (seconds, or with s/m/h suffix).
+    #[arg(long)]
+    pub rotate_duration: Option<String>,
+}
+
+/// The DBC and stand texts (files or the built-in ones), parsed.
+pub struct StandFiles {
+    pub dbc: String,
+    pub stand_text: String,
+    pub stand: StandConfig,
+    pub decoder: Decoder,
+}
+
+fn read_text(path: &Option<PathBuf>, default: &str) -> Result<String> {
+    match path {
+        Some(p) => std::fs::read_to_string(p).with_context(|| format!("reading {}", p.display())),
+        None => Ok(default.to_owned()),
+    }
+}
+
+impl StandArgs {
+    /// Reads and parses the stand files.
+    pub fn load(&self) -> Result<StandFiles> {
+        let name = |p: &Option<PathBuf>| {
+            p.as_ref()
+                .map_or("(built in)".into(), |p| p.display().to_string())
+        };
+        let dbc = read_text(&self.dbc, hydrobench_acquire::STAND_DBC)?;
+        let stand_text = read_text(&self.stand, hydrobench_acquire::STAND_TOML)?;
+        let stand = StandConfig::from_toml_str(&stand_text)
+            .with_context(|| format!("stand file {}", name(&self.stand)))?;
+        let decoder =
+            Decoder::new(&dbc, &stand).with_context(|| format!("DBC {}", name(&self.dbc)))?;
+        Ok(StandFiles {
+            dbc,
+            stand_text,
+            stand,
+            decoder,
+        })
+    }
+}
+
+/// The `run` metadata every command writes: stand, source, tool, start, operator, notes.
+pub fn run_meta(stand: &StandConfig, source: &str, notes: &NoteArgs) -> BTreeMap<String, String> {
+    let mut meta = BTreeMap::new();
+    meta.insert("stand".to_owned(), stand.name.clone());
+    meta.insert("source".to_owned(), source.to_owned());
+    meta.insert(
+        "tool".to_owned(),
+        concat!("hydrobench-acquire ", env!("CARGO_PKG_VERSION")).to_owned(),
+    );
+    let started = std::time::SystemTime::now()
+        .duration_since(std::time::UNIX_EPOCH)
+        .map_or(0, |d| d.as_nanos());
+    meta.insert("started_unix_ns".to_owned(), started.to_string());
+    if let Some(v) = &notes.operator {
+        meta.insert("operator".to_owned(), v.clone());
+    }
+    if let Some(v) = &notes.notes {
+        meta.insert("notes".to_owned(), v.clone());
+    }
+    meta
+}
+
+/// Adds the `--meta KEY=VALUE` pairs (they override what is there).
+pub fn apply_meta_pairs(meta: &mut BTreeMap<String, String>, pairs: &[String]) -> Result<()> {
+    for kv in pairs {
+        let (k, v) = kv
+            .split_once('=')
+            .with_context(|| format!("--meta {kv:?}: expected KEY=VALUE"))?;
+        if k.is_empty() {
+            bail!("--meta {kv:?}: empty key");
+        }
+        meta.insert(k.to_owned(), v.to_owned());
+    }
+    Ok(())
+}
+
+fn parse_size(text: &str) -> Result<u64> {
+    let t = text.trim();
+    let (num, mult) = match t.chars().last() {
+        Some('K' | 'k') => (&t[..t.len() - 1], 1u64 << 10),
+        Some('M' | 'm') => (&t[..t.len() - 1], 1 << 20),
+        Some('G' | 'g') => (&t[..t.len() - 1], 1 << 30),
+        _ => (t, 1),
+    };
+    let n: u64 = num
+        .parse()
+        .with_context(|| format!("--rotate-size {text:?}: expected bytes, e.g. 500M"))?;
+    Ok(n * mult)
+}
+
+fn parse_duration_ns(text: &str) -> Result<u64> {
+    let t = text.trim();
+    let (num, mult) = match t.chars().last() {
+        Some('s') => (&t[..t.len() - 1], 1.0),
+        Some('m') => (&t[..t.len() - 1], 60.0),
+        Some('h') => (&t[..t.len() - 1], 3600.0),
+        _ => (t, 1.0),
+    };
+    let n: f64 = num
+        .parse()
+        .with_context(|| format!("--rotate-duration {text:?}: expected seconds, e.g. 10m"))?;
+    if n.is_nan() || n <= 0.0 {
+        bail!("--rotate-duration {text:?}: must be positive");
+    }
+    Ok((n * mult * 1e9) as u64)
+}
+
+impl RunArgs {
+    /// Starts the recording of `source` (the `source` metadata value); `fsync` syncs every
+    /// chunk flush to the disk (live recordings).
+    pub fn create_sink(&self, source: &str, fsync: bool) -> Result<FileSink> {
+        let files = self.stand.load()?;
+        let mut meta = run_meta(&files.stand, source, &self.notes);
+        if let Some(a) = self.accumulator {
+            meta.insert("accumulator".to_owned(), a.as_str().to_owned());
+        }
+        if let Some(v) = self.load_kg {
+            meta.insert("load_kg".to_owned(), v.to_string());
+        }
+        if let Some(v) = self.t_oil_c {
+            meta.insert("t_oil_c".to_owned(), v.to_string());
+        }
+        apply_meta_pairs(&mut meta, &self.notes.meta)?;
+        if self.flush_ms == 0 {
+            bail!("--flush-ms must be at least 1");
+        }
+        let opts = SinkOptions {
+            flush_ns: self.flush_ms * 1_000_000,
+            fsync,
+            ..SinkOptions::default()
+        };
+        let rotation = Rotation {
+            size_bytes: self.rotate_size.as_deref().map(parse_size).transpose()?,
+            duration_ns: self
+                .rotate_duration
+                .as_deref()
+                .map(parse_duration_ns)
+                .transpose()?,
+        };
+        FileSink::create(
+            &self.out,
+            files.decoder,
+            &files.dbc,
+            &files.stand_text,
+            &meta,
+            opts,
+            rotation,
+        )
+        // The sink's errors name the file it creates (with --rotate-* not `out`).
+        .context("starting the recording")
+    }
+}

@@ -1,0 +1,251 @@
+//! `hydrobench-acquire sim`: the virtual stand. The model simulates the bench series, the
+//! stand sends the frames a real stand would send into an MCAP file, a candump log, or
+//! onto a SocketCAN interface in real time.
+
+use std::path::PathBuf;
+use std::time::{Duration, Instant};
+
+use anyhow::{Context, Result, bail};
+use clap::ArgGroup;
+use hydrobench_acquire::sink::{CandumpSink, FileSink, Rotation, SinkOptions};
+use hydrobench_acquire::source::socketcan::SocketCanSender;
+use hydrobench_acquire::source::{VirtualStand, VirtualStandOptions};
+use hydrobench_acquire::stand::Role;
+use hydrobench_acquire::virtual_stand::{self, InjectedFault};
+use hydrobench_model::params::Params;
+use hydrobench_model::scenario::{Kind, Scenario, SolverChoice};
+
+use super::progress;
+use super::setup::{NoteArgs, OnOff, StandArgs, apply_meta_pairs, run_meta};
+
+/// Arguments.
+#[derive(clap::Args)]
+#[command(group(ArgGroup::new("target").required(true).args(["out", "candump", "iface"])))]
+pub struct Args {
+    /// Run the stand with or without the energy-recovering accumulator.
+    #[arg(long, value_enum, default_value = "on")]
+    accumulator: OnOff,
+    /// Number of bench cycles (default: the scenario's; loads repeat when more).
+    #[arg(long)]
+    cycles: Option<usize>,
+    /// Seed of the sensor noise.
+    #[arg(long, default_value_t = 1)]
+    seed: u64,
+    /// Model parameter file (default: data/params/lv184a10.toml, built in).
+    #[arg(long)]
+    params: Option<PathBuf>,
+    /// Scenario file (default: data/scenarios/bench-series.toml, built in).
+    #[arg(long)]
+    scenario: Option<PathBuf>,
+    /// Write an MCAP recording (decoded in-process, as record/import do).
+    #[arg(long)]
+    out: Option<PathBuf>,
+    /// Write a candump -l log (replayable with canplayer).
+    #[arg(long)]
+    candump: Option<PathBuf>,
+    /// Send onto this SocketCAN interface, paced in real time.
+    #[arg(long)]
+    iface: Option<String>,
+    /// Pace the frames in real time (always on with --iface).
+    #[arg(long)]
+    realtime: bool,
+    /// Time of the run's start [s since the Unix epoch, up to 6 decimals] (default: now).
+    #[arg(long)]
+    start: Option<f64>,
+    /// Interface name written into the MCAP file or candump log.
+    #[arg(long, default_value = "can0")]
+    iface_name: String,
+    /// Pressure noise, standard deviation [MPa].
+    #[arg(long, default_value_t = 0.02)]
+    noise_mpa: f64,
+    /// Angle noise, standard deviation [deg].
+    #[arg(long, default_value_t = 0.05)]
+    noise_deg: f64,
+    /// Inject a sensor fault, repeatable: ROLE:FROM..TO[:error|na] (seconds of run time;
+    /// e.g. p_piston:10..12:error). The signal sends the J1939 marker, the transducer's OK
+    /// bit and fault flag follow.
+    #[arg(long = "fault", value_name = "ROLE:FROM..TO[:error|na]")]
+    faults: Vec<String>,
+    #[command(flatten)]
+    stand: StandArgs,
+    #[command(flatten)]
+    notes: NoteArgs,
+}
+
+/// Where the frames go.
+enum Target {
+    Recording(PathBuf),
+    Candump(PathBuf),
+    Bus(SocketCanSender),
+}
+
+/// The scenario with `cycles` bench cycles (loads repeat in order when there are more).
+fn with_cycles(mut scenario: Scenario, cycles: Option<usize>) -> Result<Scenario> {
+    let Some(n) = cycles else {
+        return Ok(scenario);
+    };
+    if n == 0 {
+        bail!("--cycles 0: at least one cycle");
+    }
+    if scenario.kind != Kind::BenchSeries {
+        bail!(
+            "--cycles {n}: scenario {} is a single lift, not a bench series",
+            scenario.name
+        );
+    }
+    let loads = scenario.loads_kg.clone();
+    scenario.cycles = n;
+    scenario.loads_kg = (0..n).map(|i| loads[i % loads.len()]).collect();
+    Ok(scenario)
+}
+
+/// `--start` in ns since the Unix epoch (default: now, to the ms).
+fn start_ns(start: Option<f64>) -> Result<u64> {
+    Ok(match start {
+        // up to 1e10 s (year 2286): the frame times stay far from u64's 1.8e19 ns
+        Some(s) if s.is_finite() && (0.0..1e10).contains(&s) => (s * 1e6).round() as u64 * 1_000,
+        Some(s) => bail!("--start {s}: expected seconds since the Unix epoch, 0 .. 1e10"),
+        None => {
+            let now = std::time::SystemTime::now()
+                .duration_since(std::time::UNIX_EPOCH)
+                .map_or(0, |d| d.as_millis() as u64);
+            now * 1_000_000
+        }
+    })
+}
+
+/// Simulates, then sends the run's frames to the target.
+pub fn run(a: Args) -> Result<()> {
+    let files = a.stand.load()?;
+    let params = match &a.params {
+        Some(p) => Params::load(p).with_context(|| format!("parameters {}", p.display()))?,
+        None => Params::lv184a10().context("built-in parameters")?,
+    };
+    let scenario = match &a.scenario {
+        Some(p) => Scenario::load(p).with_context(|| format!("scenario {}", p.display()))?,
+        None => Scenario::bench_series().context("built-in scenario")?,
+    };
+    let scenario = with_cycles(scenario, a.cycles)?;
+    let accumulator = matches!(a.accumulator, OnOff::On);
+    let realtime = a.realtime || a.iface.is_some();
+    for (flag, v) in [("--noise-mpa", a.noise_mpa), ("--noise-deg", a.noise_deg)] {
+        if !(v.is_finite() && v >= 0.0) {
+            bail!("{flag} {v}: expected a standard deviation >= 0");
+        }
+    }
+    let mut options = VirtualStandOptions {
+        seed: a.seed,
+        start_ns: start_ns(a.start)?,
+        realtime,
+        iface: a.iface.clone().unwrap_or_else(|| a.iface_name.clone()),
+        dbc: files.dbc.clone(),
+        stand_toml: files.stand_text.clone(),
+        ..VirtualStandOptions::default()
+    };
+    for r in [Role::PPiston, Role::PRod, Role::PAccumulator, Role::PPump] {
+        options.noise.insert(r, a.noise_mpa);
+    }
+    options.noise.insert(Role::Phi, a.noise_deg.to_radians());
+    options.faults = a
+        .faults
+        .iter()
+        .map(|f| {
+            f.parse::<InjectedFault>()
+                .with_context(|| format!("--fault {f:?}"))
+        })
+        .collect::<Result<_>>()?;
+    // Open the interface before simulating, so that a missing one fails at once.
+    let target = match (&a.out, &a.candump, &a.iface) {
+        (Some(out), _, _) => Target::Recording(out.clone()),
+        (None, Some(path), _) => Target::Candump(path.clone()),
+        (None, None, Some(iface)) => Target::Bus(SocketCanSender::open(iface)?),
+        (None, None, None) => bail!("one of --out, --candump, --iface is required"),
+    };
+
+    let spinner = progress::bar("{spinner} {msg}");
+    spinner.set_message(format!(
+        "simulating {} ({} cycles, accumulator {})",
+        scenario.name,
+        scenario.cycles,
+        a.accumulator.as_str()
+    ));
+    spinner.enable_steady_tick(Duration::from_millis(100));
+    let t0 = Instant::now();
+    let run =
+        hydrobench_model::scenario::run(&params, &scenario, accumulator, SolverChoice::default())
+            .with_context(|| format!("simulating scenario {}", scenario.name))?;
+    spinner.finish_and_clear();
+    let sim_s = t0.elapsed().as_secs_f64();
+    let mut source = VirtualStand::new(&run.trace, &files.decoder, &options)
+        .context("setting up the virtual stand")?;
+    let stop = progress::stop_flag()?;
+    let bar = progress::bar("{bar:30} {pos}/{len} frames {msg}");
+    bar.set_length(source.total_frames());
+    let t1 = Instant::now();
+    let frames = match target {
+        Target::Recording(out) => {
+            let mut meta = run_meta(&files.stand, "virtual-stand", &a.notes);
+            meta.extend(virtual_stand::run_metadata(
+                &scenario,
+                accumulator,
+                &options,
+            ));
+            if let Some(p) = &a.params {
+                meta.insert("params".into(), p.display().to_string());
+            }
+            apply_meta_pairs(&mut meta, &a.notes.meta)?;
+            let mut sink = FileSink::create(
+                &out,
+                files.decoder.clone(),
+                &files.dbc,
+                &files.stand_text,
+                &meta,
+                // live (real time) runs sync every flush, as `record` does
+                SinkOptions {
+                    fsync: realtime,
+                    ..SinkOptions::default()
+                },
+                Rotation::default(),
+            )
+            .context("starting the recording")?;
+            let result = progress::into_recording(&mut source, &mut sink, &stop, &bar, realtime);
+            bar.finish_and_clear();
+            let (files_written, counters) = sink
+                .finish()
+                .with_context(|| format!("finishing {}", out.display()))?;
+            let outcome = result.with_context(|| format!("recording into {}", out.display()))?;
+            if outcome.stopped {
+                status!("interrupted: the file holds what was sent so far");
+            }
+            progress::report_written(&files_written, &counters);
+            outcome.frames
+        }
+        Target::Candump(path) => {
+            let writing = || format!("writing {}", path.display());
+            let file = std::fs::File::create(&path)
+                .with_context(|| format!("creating {}", path.display()))?;
+            let mut sink = CandumpSink::new(file);
+            let result = progress::into_sink(&mut source, &mut sink, &stop, &bar);
+            bar.finish_and_clear();
+            let finished = sink.finish();
+            let outcome = result.with_context(writing)?;
+            finished.with_context(writing)?;
+            status!("wrote {} frames to {}", outcome.frames, path.display());
+            outcome.frames
+        }
+        Target::Bus(mut sender) => {
+            let iface = &options.iface;
+            status!("sending onto {iface} in real time (Ctrl-C to stop)");
+            let outcome = progress::into_sink(&mut source, &mut sender, &stop, &bar)?;
+            bar.finish_and_clear();
+            status!("sent {} frames onto {iface}", outcome.frames);
+            outcome.frames
+        }
+    };
+    let dt = t1.elapsed().as_secs_f64();
+    status!(
+        "virtual stand: model {sim_s:.2} s, {frames} frames in {dt:.2} s ({:.0} frames/s)",
+        frames as f64 / dt.max(1e-9)
+    );
+    Ok(())
+}
