@@ -161,7 +161,7 @@ impl Decoder {
     /// Parses `dbc_text` and checks every role of `stand` against it (message and
     /// signal exist, the declared unit matches the DBC's).
     pub fn new(dbc_text: &str, stand: &StandConfig) -> Result<Decoder> {
-        let dbc = Dbc::try_from(dbc_text).map_err(|e| Error::Dbc(e.to_string()))?;
+        let dbc = Dbc::try_from(dbc_text)?;
         let mut messages = Vec::new();
         let mut by_key = HashMap::new();
         for m in &dbc.messages {

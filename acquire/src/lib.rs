@@ -67,9 +67,12 @@ pub enum Error {
     /// `stand.toml` is invalid or does not fit the DBC.
     #[error("stand.toml: {0}")]
     Stand(String),
-    /// The DBC could not be parsed or is inconsistent.
+    /// The DBC is inconsistent or does not fit what this crate decodes.
     #[error("DBC: {0}")]
     Dbc(String),
+    /// The DBC text does not parse (the parser's error says where).
+    #[error("DBC")]
+    DbcSyntax(#[from] can_dbc::DbcError),
     /// The MCAP library failed (its I/O errors hold the OS error, e.g. "No space left on
     /// device", in their source).
     #[error("MCAP")]
@@ -119,8 +122,8 @@ impl Error {
         }
     }
 
-    /// The kind of the I/O error at the root of this one, if there is one (a closed pipe
-    /// is [`std::io::ErrorKind::BrokenPipe`]).
+    /// The kind of the first I/O error in this error's chain, if there is one (a closed
+    /// pipe is [`std::io::ErrorKind::BrokenPipe`]).
     pub fn io_kind(&self) -> Option<std::io::ErrorKind> {
         let mut cause: Option<&(dyn std::error::Error + 'static)> = Some(self);
         while let Some(e) = cause {

@@ -182,7 +182,9 @@ fn bad_dbc_and_mismatched_unit_are_errors() {
         &stand,
     )
     .expect_err("bad DBC");
-    assert!(e.to_string().starts_with("DBC:"), "{e}");
+    // the parser's message is the error's source: the chain as the binaries print it
+    let e = format!("{:#}", anyhow::Error::from(e));
+    assert!(e.starts_with("DBC:"), "{e}");
     let dbc = hydrobench_acquire::STAND_DBC.replace(
         "(0.01,-180) [-180|462.55] \"deg\"",
         "(0.01,-180) [-180|462.55] \"rad\"",
