@@ -19,7 +19,6 @@ use hydrobench_acquire::stand::StandConfig;
 #[derive(Debug, Clone, Default)]
 pub struct SinkFixture {
     options: SinkOptions,
-    run: BTreeMap<String, String>,
     interfaces: Vec<String>,
 }
 
@@ -32,12 +31,6 @@ impl SinkFixture {
     /// Chunks closed every `ns` of frame time.
     pub fn with_flush_ns(mut self, ns: u64) -> Self {
         self.options.flush_ns = ns;
-        self
-    }
-
-    /// `key = value` in the `run` metadata.
-    pub fn with_run(mut self, key: &str, value: &str) -> Self {
-        self.run.insert(key.to_owned(), value.to_owned());
         self
     }
 
@@ -61,7 +54,7 @@ impl SinkFixture {
             decoder,
             hydrobench_acquire::STAND_DBC,
             hydrobench_acquire::STAND_TOML,
-            &self.run,
+            &BTreeMap::new(),
             self.options,
         )?;
         for name in &self.interfaces {
