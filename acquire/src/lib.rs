@@ -8,10 +8,12 @@
 //! - [`decode`]: the stand's DBC turns a frame into [`decode::Sample`]s in engineering
 //!   units, flagged when J1939 says error/not available or the value is out of range;
 //!   [`stand`] maps DBC signals to the trace roles (`p_piston`, `phi`, ...).
-//! - [`sink`]: writes raw frames, decoded signals, metadata and the stand files into
-//!   an MCAP file with chunks closed every 500 ms; [`reader`] reads it back (also
-//!   unfinished files), [`recover`] rewrites a damaged one as a valid indexed file.
-//! - [`pipeline`]: the one loop that moves a source's events into the sink.
+//! - [`sink`]: a [`sink::Sink`] takes the events: the MCAP sink writes raw frames,
+//!   decoded signals, metadata and the stand files into a file with chunks closed every
+//!   500 ms (others write a candump log or send onto a bus); [`reader`] reads a recording
+//!   back (also unfinished files, saying what is damaged), [`recover`] rewrites a damaged
+//!   one as a valid indexed file.
+//! - [`pipeline`]: the one loop that moves a source's events into a sink.
 //! - [`encode`]: the inverse of [`decode`] (value -> quantised raw -> payload).
 //! - [`candump`]: the `candump -l` text format, parsed and written byte-level.
 //!
@@ -49,7 +51,9 @@ pub const STAND_DBC: &str = include_str!("../../data/stand.dbc");
 /// The repository's `data/stand.toml`, embedded as the default role mapping.
 pub const STAND_TOML: &str = include_str!("../../data/stand.toml");
 
-/// Everything that can go wrong in this crate; messages carry the evidence.
+/// Everything that can go wrong in this crate; messages carry the evidence, and an error
+/// that has a cause (the OS error of a file or socket, the MCAP crate's error) carries it as
+/// its [`source`](std::error::Error::source): print the chain (`{:#}` of `anyhow`).
 #[derive(Debug, thiserror::Error)]
 pub enum Error {
     /// A candump line was rejected.
@@ -63,34 +67,76 @@ pub enum Error {
     /// `stand.toml` is invalid or does not fit the DBC.
     #[error("stand.toml: {0}")]
     Stand(String),
-    /// The DBC could not be parsed or is inconsistent.
+    /// The DBC is inconsistent or does not fit what this crate decodes.
     #[error("DBC: {0}")]
     Dbc(String),
-    /// The MCAP library failed.
-    #[error("MCAP: {}", chain(.0))]
+    /// The DBC text does not parse (the parser's error says where).
+    #[error("DBC")]
+    DbcSyntax(#[from] can_dbc::DbcError),
+    /// The MCAP library failed (its I/O errors hold the OS error, e.g. "No space left on
+    /// device", in their source).
+    #[error("MCAP")]
     Mcap(#[from] mcap::McapError),
     /// A recording is not what this crate writes, or is damaged beyond reading.
     #[error("recording: {0}")]
     Recording(String),
-    /// SocketCAN is unavailable or failed.
+    /// A fault to inject is not `ROLE:FROM..TO[:error|na]` (see
+    /// [`virtual_stand::InjectedFault`]).
+    #[error("{reason} (expected ROLE:FROM..TO[:error|na], e.g. p_piston:10..12:error)")]
+    FaultSpec {
+        /// What is wrong with it.
+        reason: String,
+    },
+    /// SocketCAN is unavailable or refused what was asked.
     #[error("SocketCAN: {0}")]
     SocketCan(String),
+    /// A SocketCAN call failed.
+    #[error("SocketCAN: {context}")]
+    SocketCanIo {
+        /// The interface and the call (`vcan0: SO_RXQ_OVFL`).
+        context: String,
+        /// The OS error.
+        #[source]
+        source: std::io::Error,
+    },
+    /// Opening, reading or writing a file (or a stream) failed.
+    #[error("{context}")]
+    File {
+        /// What was done to which file (`opening run.log`, `reading candump line 7`).
+        context: String,
+        /// The OS error.
+        #[source]
+        source: std::io::Error,
+    },
     /// An I/O error (the caller adds the path).
     #[error(transparent)]
     Io(#[from] std::io::Error),
 }
 
-/// An error and its sources on one line (the MCAP crate's I/O errors hide the OS
-/// error, e.g. "No space left on device", in their source).
-fn chain(e: &dyn std::error::Error) -> String {
-    let mut s = e.to_string();
-    let mut cur = e.source();
-    while let Some(c) = cur {
-        s.push_str(": ");
-        s.push_str(&c.to_string());
-        cur = c.source();
+impl Error {
+    /// `source` with what was done to which file (see [`Error::File`]).
+    pub(crate) fn file(context: impl Into<String>, source: std::io::Error) -> Error {
+        Error::File {
+            context: context.into(),
+            source,
+        }
     }
-    s
+
+    /// The kind of the first I/O error in this error's chain, if there is one (a closed
+    /// pipe is [`std::io::ErrorKind::BrokenPipe`]).
+    pub fn io_kind(&self) -> Option<std::io::ErrorKind> {
+        let mut cause: Option<&(dyn std::error::Error + 'static)> = Some(self);
+        while let Some(e) = cause {
+            if let Some(io) = e.downcast_ref::<std::io::Error>() {
+                return Some(io.kind());
+            }
+            if let Some(Error::Io(io)) = e.downcast_ref::<Error>() {
+                return Some(io.kind());
+            }
+            cause = e.source();
+        }
+        None
+    }
 }
 
 /// Result with this crate's [`Error`].

@@ -20,6 +20,7 @@ use socketcan::{CanFdSocket, Socket, SocketOptions};
 
 use super::{Source, SourceEvent};
 use crate::frame::{Frame, FrameKind};
+use crate::sink::Sink;
 use crate::{Error, Result};
 
 const CAN_EFF_FLAG: u32 = 0x8000_0000;
@@ -103,7 +104,10 @@ impl SocketCanSource {
             }
             let socket = CanFdSocket::open_iface(index).map_err(|e| no_can(name, &e))?;
             let fd = socket.as_raw_fd();
-            let ctx = |what: &str, e: io::Error| Error::SocketCan(format!("{name}: {what}: {e}"));
+            let ctx = |what: &str, source: io::Error| Error::SocketCanIo {
+                context: format!("{name}: {what}"),
+                source,
+            };
             socket
                 .set_error_filter_accept_all()
                 .map_err(|e| ctx("error filter", e))?;
@@ -304,7 +308,10 @@ impl Source for SocketCanSource {
                 if e.kind() == io::ErrorKind::Interrupted {
                     return Ok(Some(SourceEvent::Idle));
                 }
-                return Err(Error::SocketCan(format!("poll: {e}")));
+                return Err(Error::SocketCanIo {
+                    context: "poll".into(),
+                    source: e,
+                });
             }
             if r == 0 {
                 return Ok(Some(SourceEvent::Idle));
@@ -329,7 +336,8 @@ impl Source for SocketCanSource {
 }
 
 /// Sends frames onto one SocketCAN interface (the virtual stand as a fake bench:
-/// `hydrobench-acquire sim --iface vcan0`). Not a source: the binary connects it.
+/// `hydrobench-acquire sim --iface vcan0`). Not a source but a [`Sink`]: it lives here
+/// with the socket code, and [`crate::pipeline::pump`] connects it.
 pub struct SocketCanSender {
     socket: CanFdSocket,
     name: String,
@@ -400,14 +408,41 @@ impl SocketCanSender {
                     tries += 1;
                     std::thread::sleep(std::time::Duration::from_micros(200));
                 }
-                Err(e) => {
-                    return Err(Error::SocketCan(format!(
-                        "{}: sending 0x{:X}: {e}",
-                        self.name, frame.id
-                    )));
+                Err(source) => {
+                    return Err(Error::SocketCanIo {
+                        context: format!("{}: sending 0x{:X}", self.name, frame.id),
+                        source,
+                    });
                 }
             }
         }
+    }
+}
+
+/// Only the frames go onto the bus; the rest has no place there.
+impl Sink for SocketCanSender {
+    fn interface(&mut self, _iface: u16, _name: &str) -> Result<()> {
+        Ok(())
+    }
+
+    fn frame(&mut self, frame: &Frame) -> Result<()> {
+        self.send(frame)
+    }
+
+    fn drop_report(&mut self, _t_ns: u64, _iface: u16, _dropped: u32, _total: u32) -> Result<()> {
+        Ok(())
+    }
+
+    fn notice(&mut self, _t_ns: u64, _iface: u16, _message: &str) -> Result<()> {
+        Ok(())
+    }
+
+    fn bad_line(&mut self) -> Result<()> {
+        Ok(())
+    }
+
+    fn idle(&mut self) -> Result<()> {
+        Ok(())
     }
 }
 
