@@ -115,7 +115,7 @@ pub struct McapSink<W: Write + Seek> {
     /// Frames since the wall clock was last read (it is read every 32 frames).
     since_clock: u32,
     counters: Counters,
-    latest: [Option<f64>; 7],
+    latest: [Option<f64>; Role::COUNT],
 }
 
 impl<W: Write + Seek> McapSink<W> {
@@ -190,7 +190,7 @@ impl<W: Write + Seek> McapSink<W> {
             last_flush_wall: Instant::now(),
             since_clock: 0,
             counters: Counters::default(),
-            latest: [None; 7],
+            latest: [None; Role::COUNT],
         })
     }
 
@@ -251,9 +251,8 @@ impl<W: Write + Seek> McapSink<W> {
             self.counters.count_value(s.status);
             if s.status == SampleStatus::Valid
                 && let Some(r) = s.role
-                && let Some(i) = Role::ALL.iter().position(|x| *x == r)
             {
-                self.latest[i] = Some(s.value);
+                self.latest[r.index()] = Some(s.value);
             }
         }
         let sequence = self.next_seq();
@@ -361,10 +360,7 @@ impl<W: Write + Seek> McapSink<W> {
 
     /// The latest valid value of `role` (column unit), for live display.
     pub fn latest(&self, role: Role) -> Option<f64> {
-        Role::ALL
-            .iter()
-            .position(|r| *r == role)
-            .and_then(|i| self.latest[i])
+        self.latest[role.index()]
     }
 
     /// Writes the `acquisition` record and the summary, and returns the writer.
