@@ -111,6 +111,16 @@ pub enum Error {
         /// Boom angle [rad].
         phi_rad: f64,
     },
+    /// A run-metadata value that does not parse (`bench::RunMeta`).
+    #[error("run metadata {key} = {value:?}, expected {expected}")]
+    RunMeta {
+        /// The key.
+        key: &'static str,
+        /// The value found.
+        value: String,
+        /// What the key takes.
+        expected: &'static str,
+    },
     /// A fit that cannot be set up or run (unknown free parameter, missing column, failed
     /// simulation at the start point).
     #[error("fit: {0}")]

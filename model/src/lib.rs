@@ -67,6 +67,7 @@
 //! potential gained + losses + change of stored energy closes to solver accuracy.
 #![warn(missing_docs)]
 
+pub mod bench;
 pub mod closed_form;
 mod error;
 pub mod figures;

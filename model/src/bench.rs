@@ -1,0 +1,386 @@
+//! The vocabulary of a bench run, shared by every crate: the run-metadata keys, the typed
+//! run metadata, the accumulator setting, a series of runs and the seal-wear limit.
+//!
+//! A recording's `run` metadata is a string map (MCAP metadata). The keys are named once
+//! here ([`key`]); [`RunMeta::parse`] reads the ones the code interprets into types, with
+//! errors that name the key, the value and what was expected, and keeps the rest as text.
+//!
+//! ```
+//! use std::collections::BTreeMap;
+//! use hydrobench_model::bench::{key, Accumulator, RunMeta, Series};
+//!
+//! let mut map = BTreeMap::new();
+//! map.insert(key::ACCUMULATOR.to_owned(), "on".to_owned());
+//! map.insert(key::LOAD_KG.to_owned(), "572.5".to_owned());
+//! map.insert(key::STAND.to_owned(), "LV-184A-10".to_owned());
+//! let meta = RunMeta::parse(&map)?;
+//! assert_eq!(meta.accumulator, Some(Accumulator::On));
+//! assert_eq!(meta.load_kg, Some(572.5));
+//! assert_eq!(meta.extra[key::STAND], "LV-184A-10");
+//! assert_eq!(meta.to_map(), map);
+//!
+//! let series = Series::of(&map, &[key::ACCUMULATOR.to_owned()]);
+//! assert_eq!(series.to_string(), "accumulator=on");
+//! assert_eq!(series.accumulator(), Some(Accumulator::On));
+//! # Ok::<(), hydrobench_model::Error>(())
+//! ```
+
+use std::collections::BTreeMap;
+use std::fmt;
+
+use serde::{Serialize, Serializer};
+
+use crate::{Error, Result};
+
+/// The paper's seal-wear limit: a logarithmic decrement of the pressure oscillation after a
+/// stop at or below this value means worn seals (introduction, ref. \[1\]).
+pub const SEAL_WEAR_LOG_DECREMENT: f64 = 0.533;
+
+/// The keys of a recording's `run` metadata.
+pub mod key {
+    /// Whether the accumulator was connected: `on` or `off` ([`super::Accumulator`]).
+    pub const ACCUMULATOR: &str = "accumulator";
+    /// Who ran the bench.
+    pub const OPERATOR: &str = "operator";
+    /// Free text about the run.
+    pub const NOTES: &str = "notes";
+    /// The load on the boom \[kg\] (the mean of the cycles' loads for a series of loads).
+    pub const LOAD_KG: &str = "load_kg";
+    /// The load of each cycle \[kg\], comma-separated.
+    pub const LOADS_KG: &str = "loads_kg";
+    /// Oil temperature \[°C\].
+    pub const T_OIL_C: &str = "t_oil_c";
+    /// The stand's name (from stand.toml).
+    pub const STAND: &str = "stand";
+    /// Where the frames came from (`socketcan`, `candump`, `virtual-stand`, ...).
+    pub const SOURCE: &str = "source";
+    /// The program and version that wrote the file.
+    pub const TOOL: &str = "tool";
+    /// Wall-clock time at which the recorder started \[ns since the Unix epoch\]: when the
+    /// recording was made, not a time base of its frames.
+    pub const RECORDING_STARTED_UNIX_NS: &str = "started_unix_ns";
+    /// Log time of the trace's `t_s = 0` \[ns, the frames' clock\]; without it the trace
+    /// starts at the first frame. The virtual stand writes it (its frames start there).
+    pub const TRACE_ORIGIN_NS: &str = "start_ns";
+    /// The virtual stand's noise seed.
+    pub const SEED: &str = "seed";
+    /// The simulated scenario's name.
+    pub const SCENARIO: &str = "scenario";
+    /// The number of cycles the scenario runs.
+    pub const CYCLES: &str = "cycles";
+    /// The injected sensor faults (`role:from..to:error|na`, comma-separated).
+    pub const FAULTS: &str = "faults";
+    /// Prefix of the per-role sensor noise keys (`noise.<role>`, in the column unit).
+    pub const NOISE_PREFIX: &str = "noise.";
+}
+
+/// Whether the accumulator was connected during a run.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, PartialOrd, Ord, Hash, Serialize)]
+#[serde(rename_all = "lowercase")]
+pub enum Accumulator {
+    /// Disconnected (`off`).
+    Off,
+    /// Connected (`on`).
+    On,
+}
+
+impl Accumulator {
+    /// `On` for true.
+    pub fn from_connected(connected: bool) -> Accumulator {
+        if connected {
+            Accumulator::On
+        } else {
+            Accumulator::Off
+        }
+    }
+
+    /// True for `On`.
+    pub fn is_connected(self) -> bool {
+        self == Accumulator::On
+    }
+
+    /// The metadata value: `on` or `off`.
+    pub fn as_str(self) -> &'static str {
+        match self {
+            Accumulator::On => "on",
+            Accumulator::Off => "off",
+        }
+    }
+
+    /// The `accumulator` value of a run's metadata: `None` without the key, an error for a
+    /// value other than `on` or `off`.
+    pub fn from_metadata(metadata: &BTreeMap<String, String>) -> Result<Option<Accumulator>> {
+        metadata
+            .get(key::ACCUMULATOR)
+            .map(|v| v.parse())
+            .transpose()
+    }
+}
+
+impl fmt::Display for Accumulator {
+    fn fmt(&self, f: &mut fmt::Formatter<'_>) -> fmt::Result {
+        f.write_str(self.as_str())
+    }
+}
+
+impl std::str::FromStr for Accumulator {
+    type Err = Error;
+
+    /// `on` or `off`, exactly (the values the recorder writes).
+    fn from_str(s: &str) -> Result<Accumulator> {
+        match s {
+            "on" => Ok(Accumulator::On),
+            "off" => Ok(Accumulator::Off),
+            _ => Err(Error::RunMeta {
+                key: key::ACCUMULATOR,
+                value: s.to_owned(),
+                expected: "on or off",
+            }),
+        }
+    }
+}
+
+/// A run's metadata with the keys the code interprets typed; the others as text.
+#[derive(Debug, Clone, PartialEq, Default)]
+pub struct RunMeta {
+    /// [`key::OPERATOR`].
+    pub operator: Option<String>,
+    /// [`key::ACCUMULATOR`].
+    pub accumulator: Option<Accumulator>,
+    /// [`key::LOAD_KG`] \[kg\].
+    pub load_kg: Option<f64>,
+    /// [`key::NOTES`].
+    pub notes: Option<String>,
+    /// [`key::RECORDING_STARTED_UNIX_NS`]: when the recorder started (wall clock).
+    pub recording_started_unix_ns: Option<u64>,
+    /// [`key::TRACE_ORIGIN_NS`]: the frames' time of the trace's `t_s = 0`.
+    pub trace_origin_ns: Option<u64>,
+    /// Every other key, as written.
+    pub extra: BTreeMap<String, String>,
+}
+
+fn number<T: std::str::FromStr>(
+    key: &'static str,
+    value: &str,
+    expected: &'static str,
+) -> Result<T> {
+    value.parse().map_err(|_| Error::RunMeta {
+        key,
+        value: value.to_owned(),
+        expected,
+    })
+}
+
+impl RunMeta {
+    /// Reads a run's metadata map. Errors: a typed key whose value does not parse (named
+    /// with the value and what was expected).
+    pub fn parse(metadata: &BTreeMap<String, String>) -> Result<RunMeta> {
+        let mut meta = RunMeta {
+            accumulator: Accumulator::from_metadata(metadata)?,
+            ..RunMeta::default()
+        };
+        for (k, v) in metadata {
+            match k.as_str() {
+                key::ACCUMULATOR => {}
+                key::OPERATOR => meta.operator = Some(v.clone()),
+                key::NOTES => meta.notes = Some(v.clone()),
+                key::LOAD_KG => {
+                    let kg: f64 = number(key::LOAD_KG, v, "a mass in kg")?;
+                    if !(kg.is_finite() && kg >= 0.0) {
+                        return Err(Error::RunMeta {
+                            key: key::LOAD_KG,
+                            value: v.clone(),
+                            expected: "a mass in kg (finite, >= 0)",
+                        });
+                    }
+                    meta.load_kg = Some(kg);
+                }
+                key::RECORDING_STARTED_UNIX_NS => {
+                    meta.recording_started_unix_ns = Some(number(
+                        key::RECORDING_STARTED_UNIX_NS,
+                        v,
+                        "nanoseconds since the Unix epoch (an unsigned integer)",
+                    )?);
+                }
+                key::TRACE_ORIGIN_NS => {
+                    meta.trace_origin_ns = Some(number(
+                        key::TRACE_ORIGIN_NS,
+                        v,
+                        "a frame time in ns (an unsigned integer)",
+                    )?);
+                }
+                _ => {
+                    meta.extra.insert(k.clone(), v.clone());
+                }
+            }
+        }
+        Ok(meta)
+    }
+
+    /// The metadata map again (the keys that are set; numbers in Rust's shortest form, as
+    /// the recorder writes them).
+    pub fn to_map(&self) -> BTreeMap<String, String> {
+        let mut m = self.extra.clone();
+        let mut put = |k: &str, v: Option<String>| {
+            if let Some(v) = v {
+                m.insert(k.to_owned(), v);
+            }
+        };
+        put(key::OPERATOR, self.operator.clone());
+        put(key::ACCUMULATOR, self.accumulator.map(|a| a.to_string()));
+        put(key::LOAD_KG, self.load_kg.map(|v| v.to_string()));
+        put(key::NOTES, self.notes.clone());
+        put(
+            key::RECORDING_STARTED_UNIX_NS,
+            self.recording_started_unix_ns.map(|v| v.to_string()),
+        );
+        put(
+            key::TRACE_ORIGIN_NS,
+            self.trace_origin_ns.map(|v| v.to_string()),
+        );
+        m
+    }
+}
+
+/// A series of runs: the values of the metadata keys the runs are grouped by. Shown as
+/// `key=value,...` (`?` for a run without the key), or `all` when grouped by nothing.
+#[derive(Debug, Clone, PartialEq, Eq, Hash, Default)]
+pub struct Series {
+    keys: Vec<(String, Option<String>)>,
+}
+
+impl Series {
+    /// The series of a run with `metadata` when grouping by the keys `by`.
+    pub fn of(metadata: &BTreeMap<String, String>, by: &[String]) -> Series {
+        Series {
+            keys: by
+                .iter()
+                .map(|k| (k.clone(), metadata.get(k).cloned()))
+                .collect(),
+        }
+    }
+
+    /// The value of `key` in this series (`None` when not grouped by it or the runs lack it).
+    pub fn value(&self, key: &str) -> Option<&str> {
+        self.keys
+            .iter()
+            .find(|(k, _)| k == key)
+            .and_then(|(_, v)| v.as_deref())
+    }
+
+    /// The accumulator setting of this series, when grouped by it and its value is `on` or
+    /// `off`.
+    pub fn accumulator(&self) -> Option<Accumulator> {
+        self.value(key::ACCUMULATOR).and_then(|v| v.parse().ok())
+    }
+}
+
+impl fmt::Display for Series {
+    fn fmt(&self, f: &mut fmt::Formatter<'_>) -> fmt::Result {
+        if self.keys.is_empty() {
+            return f.write_str("all");
+        }
+        for (i, (k, v)) in self.keys.iter().enumerate() {
+            if i > 0 {
+                f.write_str(",")?;
+            }
+            write!(f, "{k}={}", v.as_deref().unwrap_or("?"))?;
+        }
+        Ok(())
+    }
+}
+
+/// As its text (`accumulator=on`).
+impl Serialize for Series {
+    fn serialize<S: Serializer>(&self, s: S) -> std::result::Result<S::Ok, S::Error> {
+        s.collect_str(self)
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    fn map(pairs: &[(&str, &str)]) -> BTreeMap<String, String> {
+        pairs
+            .iter()
+            .map(|(k, v)| ((*k).to_owned(), (*v).to_owned()))
+            .collect()
+    }
+
+    #[test]
+    fn run_meta_round_trips_the_recorders_metadata() -> Result<()> {
+        let m = map(&[
+            (key::ACCUMULATOR, "off"),
+            (key::OPERATOR, "Petrov"),
+            (key::NOTES, "seal replaced"),
+            (key::LOAD_KG, "250"),
+            (key::RECORDING_STARTED_UNIX_NS, "1700000000123456789"),
+            (key::TRACE_ORIGIN_NS, "1800000000000000000"),
+            (key::STAND, "LV-184A-10"),
+            ("noise.p_piston", "0.02"),
+        ]);
+        let meta = RunMeta::parse(&m)?;
+        assert_eq!(meta.accumulator, Some(Accumulator::Off));
+        assert_eq!(meta.operator.as_deref(), Some("Petrov"));
+        assert_eq!(meta.load_kg, Some(250.0));
+        assert_eq!(
+            meta.recording_started_unix_ns,
+            Some(1_700_000_000_123_456_789)
+        );
+        assert_eq!(meta.trace_origin_ns, Some(1_800_000_000_000_000_000));
+        assert_eq!(meta.extra.len(), 2);
+        assert_eq!(meta.to_map(), m);
+        Ok(())
+    }
+
+    #[test]
+    fn bad_values_name_the_key_the_value_and_what_was_expected() {
+        let cases = [
+            (
+                key::ACCUMULATOR,
+                "yes",
+                "run metadata accumulator = \"yes\", expected on or off",
+            ),
+            (
+                key::ACCUMULATOR,
+                "ON",
+                "accumulator = \"ON\", expected on or off",
+            ),
+            (
+                key::LOAD_KG,
+                "heavy",
+                "load_kg = \"heavy\", expected a mass in kg",
+            ),
+            (
+                key::LOAD_KG,
+                "-3",
+                "load_kg = \"-3\", expected a mass in kg (finite, >= 0)",
+            ),
+            (
+                key::TRACE_ORIGIN_NS,
+                "1.5e18",
+                "start_ns = \"1.5e18\", expected a frame time",
+            ),
+        ];
+        for (k, v, needle) in cases {
+            let err = RunMeta::parse(&map(&[(k, v)])).expect_err(v).to_string();
+            assert!(err.contains(needle), "{err}");
+        }
+    }
+
+    #[test]
+    fn series_text_is_the_key_value_list() {
+        let m = map(&[(key::ACCUMULATOR, "on"), (key::OPERATOR, "Ivanova")]);
+        assert_eq!(Series::of(&m, &[]).to_string(), "all");
+        let by = [key::ACCUMULATOR.to_owned(), key::LOAD_KG.to_owned()];
+        let s = Series::of(&m, &by);
+        assert_eq!(s.to_string(), "accumulator=on,load_kg=?");
+        assert_eq!(s.value(key::LOAD_KG), None);
+        assert_eq!(s.accumulator(), Some(Accumulator::On));
+        assert_eq!(
+            Series::of(&map(&[(key::ACCUMULATOR, "yes")]), &by).accumulator(),
+            None
+        );
+    }
+}
