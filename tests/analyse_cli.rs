@@ -2,6 +2,8 @@
 
 use std::process::Command;
 
+use hydrobench_model::bench::key;
+
 fn hydrobench(args: &[&str]) -> (String, String, bool) {
     let out = Command::new(env!("CARGO_BIN_EXE_hydrobench"))
         .args(args)
@@ -217,7 +219,7 @@ fn analyse_groups_a_folder_by_accumulator() -> Result<(), Box<dyn std::error::Er
         "analyse",
         folder,
         "--by",
-        "accumulator",
+        key::ACCUMULATOR,
         "--json",
         "--csv",
         csv_arg,

@@ -8,8 +8,10 @@ use std::path::{Path, PathBuf};
 use std::process::Command;
 
 use hydrobench_acquire::virtual_stand::{self, VirtualStandOptions};
+use hydrobench_model::bench::key;
 use hydrobench_model::params::Params;
 use hydrobench_model::scenario::{self, Scenario, SolverChoice};
+use hydrobench_model::trace::P_ACCUMULATOR_MPA;
 
 fn hydrobench() -> Command {
     Command::new(env!("CARGO_BIN_EXE_hydrobench"))
@@ -38,6 +40,26 @@ fn record_config(dir: &Path, cycles: usize, accumulator: bool) -> PathBuf {
     } else {
         "without.mcap"
     });
+    virtual_stand::record_run(&run.trace, &options, meta, &path, None).expect("records");
+    path
+}
+
+/// Records `cycles` cycles simulated with the accumulator, its pressure sensor stuck at
+/// the start value (so the data says "not connected"), while the run metadata says
+/// `accumulator = value`.
+fn record_claiming(dir: &Path, cycles: usize, value: &str) -> PathBuf {
+    let params = Params::lv184a10().expect("default parameters");
+    let mut bench = Scenario::bench_series().expect("bench scenario");
+    bench.cycles = cycles;
+    bench.loads_kg.truncate(cycles);
+    let mut run = scenario::run(&params, &bench, true, SolverChoice::default()).expect("simulates");
+    let pa = run.trace.column(P_ACCUMULATOR_MPA).expect("P_A")[0];
+    run.trace
+        .set_column(P_ACCUMULATOR_MPA, vec![pa; run.trace.len()]);
+    let options = VirtualStandOptions::default();
+    let mut meta = virtual_stand::run_metadata(&bench, true, &options);
+    meta.insert(key::ACCUMULATOR.to_owned(), value.to_owned());
+    let path = dir.join(format!("claims-{value}.mcap"));
     virtual_stand::record_run(&run.trace, &options, meta, &path, None).expect("records");
     path
 }
@@ -183,4 +205,66 @@ fn check_passes_without_the_accumulator_where_the_boom_swings_between_moves() {
         overall["rmse_mpa"].as_f64().expect("rmse") < 0.03,
         "{overall:#}"
     );
+}
+
+/// `check` decided the accumulator from `--accumulator` or the metadata and rejected a
+/// metadata value other than on/off; `report` took on/off from the metadata and anything
+/// else from the data, silently, and neither said when metadata and data disagree. One
+/// decision now: both take the metadata over the data and say so in one warning, and both
+/// reject the bad value.
+#[test]
+fn check_and_report_decide_the_accumulator_alike_when_metadata_and_data_disagree() {
+    let dir = tempfile::tempdir().expect("temp dir");
+    // The metadata says on; the stuck accumulator pressure says not connected.
+    let rec = record_claiming(dir.path(), 2, "on");
+    let warning = format!(
+        "warning: {}: accumulator on from the run metadata, but the accumulator pressure says not connected (P_A spans ",
+        rec.display()
+    );
+    let check = hydrobench()
+        .arg("check")
+        .arg(&rec)
+        .arg("--json")
+        .output()
+        .expect("runs");
+    let v: serde_json::Value = serde_json::from_slice(&check.stdout).expect("json");
+    let decision = &v["files"][0]["accumulator"];
+    assert_eq!(decision["accumulator"], "on", "{v:#}");
+    assert_eq!(decision["source"], "metadata", "{v:#}");
+    let check_err = String::from_utf8_lossy(&check.stderr);
+    assert!(check_err.contains(&warning), "{check_err}");
+    let report = hydrobench()
+        .arg("report")
+        .arg(&rec)
+        .arg("--out")
+        .arg(dir.path().join("report"))
+        .output()
+        .expect("runs");
+    let report_err = String::from_utf8_lossy(&report.stderr);
+    assert!(report.status.success(), "{report_err}");
+    assert!(report_err.contains(&warning), "{report_err}");
+    let line = |text: &str| {
+        text.lines()
+            .find(|l| l.starts_with(&warning))
+            .map(str::to_owned)
+    };
+    assert_eq!(line(&check_err), line(&report_err), "the same words");
+
+    // A value that is neither on nor off: both refuse the file, with the same message.
+    let bad = record_claiming(dir.path(), 1, "yes");
+    let needle = "run metadata accumulator = \"yes\", expected on or off";
+    let check = hydrobench().arg("check").arg(&bad).output().expect("runs");
+    let check_err = String::from_utf8_lossy(&check.stderr);
+    assert_eq!(check.status.code(), Some(2), "{check_err}");
+    assert!(check_err.contains(needle), "{check_err}");
+    let report = hydrobench()
+        .arg("report")
+        .arg(&bad)
+        .arg("--out")
+        .arg(dir.path().join("bad-report"))
+        .output()
+        .expect("runs");
+    let report_err = String::from_utf8_lossy(&report.stderr);
+    assert!(!report.status.success(), "{report_err}");
+    assert!(report_err.contains(needle), "{report_err}");
 }

@@ -8,6 +8,7 @@ use std::path::PathBuf;
 use std::process::Command;
 
 use hydrobench_acquire::virtual_stand::{self, VirtualStandOptions};
+use hydrobench_model::bench::key;
 use hydrobench_model::params::Params;
 use hydrobench_model::scenario::{self, Scenario, SolverChoice};
 
@@ -34,8 +35,8 @@ fn report_of_recordings_with_a_hostile_note_is_inert_in_chromium() {
             scenario::run(&params, &bench, accumulator, SolverChoice::default()).expect("simulate");
         let options = VirtualStandOptions::default();
         let mut meta = virtual_stand::run_metadata(&bench, accumulator, &options);
-        meta.insert("notes".into(), HOSTILE_NOTE.into());
-        meta.insert("operator".into(), "<b>bold</b> & \"quoted\"".into());
+        meta.insert(key::NOTES.into(), HOSTILE_NOTE.into());
+        meta.insert(key::OPERATOR.into(), "<b>bold</b> & \"quoted\"".into());
         let path = runs.join(format!("run-{accumulator}.mcap"));
         virtual_stand::record_run(&sim.trace, &options, meta, &path, None).expect("record");
     }

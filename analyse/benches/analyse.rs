@@ -12,6 +12,7 @@ use std::path::PathBuf;
 use criterion::{Criterion, criterion_group, criterion_main};
 use hydrobench_acquire::virtual_stand::{VirtualStandOptions, record_run};
 use hydrobench_analyse::analysis::{Options, analyse_runs};
+use hydrobench_model::bench::{Accumulator, key};
 
 #[path = "support/hour_trace.rs"]
 mod hour_trace;
@@ -20,7 +21,7 @@ fn bench(c: &mut Criterion) {
     let dir = tempfile::tempdir().expect("temp dir");
     let path: PathBuf = dir.path().join("hour.mcap");
     let mut meta = BTreeMap::new();
-    meta.insert("accumulator".to_owned(), "on".to_owned());
+    meta.insert(key::ACCUMULATOR.to_owned(), Accumulator::On.to_string());
     record_run(
         &hour_trace::trace(3600.0),
         &VirtualStandOptions::default(),
@@ -29,7 +30,7 @@ fn bench(c: &mut Criterion) {
         None,
     )
     .expect("recording the hour");
-    let opts = Options::new(vec!["accumulator".into()]).expect("built-in parameters");
+    let opts = Options::new(vec![key::ACCUMULATOR.into()]).expect("built-in parameters");
     let mut group = c.benchmark_group("analyse");
     group.sample_size(10);
     group.bench_function("one_hour_1khz_recording", |b| {

@@ -13,6 +13,7 @@ use std::path::PathBuf;
 use std::process::ExitCode;
 
 use hydrobench_acquire::virtual_stand::{VirtualStandOptions, record_run};
+use hydrobench_model::bench::{Accumulator, key};
 
 #[path = "../benches/support/hour_trace.rs"]
 mod hour_trace;
@@ -35,9 +36,9 @@ fn main() -> ExitCode {
         }
     };
     let mut meta = BTreeMap::new();
-    meta.insert("accumulator".to_owned(), "on".to_owned());
+    meta.insert(key::ACCUMULATOR.to_owned(), Accumulator::On.to_string());
     meta.insert(
-        "scenario".to_owned(),
+        key::SCENARIO.to_owned(),
         format!("bench_recording {seconds} s"),
     );
     match record_run(

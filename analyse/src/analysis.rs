@@ -5,12 +5,13 @@
 use std::collections::BTreeMap;
 use std::path::{Path, PathBuf};
 
+use hydrobench_model::bench::{Accumulator, Series, key};
 use hydrobench_model::params::Params;
 use hydrobench_model::trace::Trace;
 use polars::prelude::*;
 use serde::Serialize;
 
-use crate::cycles::{Cycle, CycleOptions, EnergyParams, cycles};
+use crate::cycles::{Cycle, CycleOptions, EnergyParams, Segment, cycles, segment};
 use crate::load::{Flagged, LoadOptions, LoadedRun, expand_paths, load_recording};
 use crate::stats::{Comparison, Descriptive, compare, descriptive};
 use crate::{Error, Result};
@@ -22,8 +23,8 @@ pub struct Options {
     pub cycles: CycleOptions,
     /// Loader options.
     pub load: LoadOptions,
-    /// Run-metadata keys whose values name a series (e.g. `["accumulator"]`); with none,
-    /// every run is one series called `all`.
+    /// Run-metadata keys whose values name a series (e.g. `[bench::key::ACCUMULATOR]`);
+    /// with none, every run is one series called `all`.
     pub by: Vec<String>,
     /// Model parameters for the energies (pump flow, accumulator P0, V0, K, geometry).
     pub params: Params,
@@ -46,8 +47,8 @@ impl Options {
 pub struct RunResult {
     /// Its file (or name for a simulated trace).
     pub name: String,
-    /// The series it belongs to (`key=value,...` of the `by` keys).
-    pub series: String,
+    /// The series it belongs to (the values of the `by` keys).
+    pub series: Series,
     /// The run metadata.
     pub metadata: BTreeMap<String, String>,
     /// Rows of the trace.
@@ -56,6 +57,10 @@ pub struct RunResult {
     pub flagged: BTreeMap<String, Flagged>,
     /// What was cut from an unfinished file.
     pub damage: Option<String>,
+    /// Its lift / lower / hold segments (with [`Options::cycles`]): the cycles, the
+    /// model replay and the figures all use these.
+    #[serde(skip)]
+    pub segments: Vec<Segment>,
     /// The cycles found.
     pub cycles: Vec<Cycle>,
 }
@@ -63,8 +68,8 @@ pub struct RunResult {
 /// Figures of one series.
 #[derive(Debug, Clone, Serialize)]
 pub struct SeriesResult {
-    /// Series name (`accumulator=on`, or `all`).
-    pub name: String,
+    /// The series (`accumulator=on`, or `all`).
+    pub name: Series,
     /// Runs in it.
     pub runs: usize,
     /// Cycles in it.
@@ -82,7 +87,8 @@ pub struct SeriesResult {
     pub mean_accumulator_delivered_kj: Option<f64>,
     /// Mean share of the lift's cylinder energy delivered by the accumulator.
     pub mean_accumulator_share: Option<f64>,
-    /// Cycles flagged for seal wear (log decrement <= 0.533).
+    /// Cycles flagged for seal wear (log decrement at or below
+    /// [`CycleOptions::seal_wear_decrement`], the paper's 0.533 by default).
     pub seal_wear_cycles: usize,
 }
 
@@ -90,9 +96,9 @@ pub struct SeriesResult {
 #[derive(Debug, Clone, Serialize)]
 pub struct WithWithout {
     /// The series without the accumulator.
-    pub without: String,
+    pub without: Series,
     /// The series with it.
-    pub with: String,
+    pub with: Series,
     /// Peaks without vs with: ratio of means, Welch, ANOVA.
     pub peaks: Comparison,
     /// Pump energy saved per lift, 1 - mean(with) / mean(without) [%].
@@ -107,21 +113,11 @@ pub struct Analysis {
     /// Per series, by name.
     pub series: Vec<SeriesResult>,
     /// Present when the series include `accumulator=off` and `accumulator=on` (alone or
-    /// with other keys equal).
+    /// with other keys; the first of each).
     pub comparison: Option<WithWithout>,
     /// Files that could not be analysed, with the error, which names the file too (the
     /// batch went on).
     pub failed: Vec<(String, String)>,
-}
-
-fn series_name(meta: &BTreeMap<String, String>, by: &[String]) -> String {
-    if by.is_empty() {
-        return "all".to_owned();
-    }
-    by.iter()
-        .map(|k| format!("{k}={}", meta.get(k).map_or("?", |v| v.as_str())))
-        .collect::<Vec<_>>()
-        .join(",")
 }
 
 /// Loads and analyses MCAP files and folders of them; a file that fails is listed in
@@ -154,14 +150,38 @@ pub fn analyse_runs_with_progress(
 
 fn analyse_file(path: &Path, opts: &Options, energy: &EnergyParams) -> Result<RunResult> {
     let run = load_recording(path, &opts.load)?;
+    run_result(
+        path.display().to_string(),
+        &run.trace,
+        run.metadata,
+        run.flagged,
+        run.damage,
+        opts,
+        energy,
+    )
+    .map_err(|e| Error::in_file(path, e))
+}
+
+/// One run's segments and cycles, once.
+fn run_result(
+    name: String,
+    trace: &Trace,
+    metadata: BTreeMap<String, String>,
+    flagged: BTreeMap<String, Flagged>,
+    damage: Option<String>,
+    opts: &Options,
+    energy: &EnergyParams,
+) -> Result<RunResult> {
+    let segments = segment(trace, &opts.cycles)?;
     Ok(RunResult {
-        name: path.display().to_string(),
-        series: series_name(&run.metadata, &opts.by),
-        rows: run.trace.len(),
-        cycles: cycles(&run.trace, &opts.cycles, energy).map_err(|e| Error::in_file(path, e))?,
-        metadata: run.metadata,
-        flagged: run.flagged,
-        damage: run.damage,
+        name,
+        series: Series::of(&metadata, &opts.by),
+        rows: trace.len(),
+        cycles: cycles(trace, &segments, &opts.cycles, energy)?,
+        segments,
+        metadata,
+        flagged,
+        damage,
     })
 }
 
@@ -171,15 +191,15 @@ pub fn analyse_loaded(loaded: &[LoadedRun], opts: &Options) -> Result<Analysis> 
     let runs = loaded
         .iter()
         .map(|run| {
-            Ok(RunResult {
-                name: run.path.display().to_string(),
-                series: series_name(&run.metadata, &opts.by),
-                rows: run.trace.len(),
-                cycles: cycles(&run.trace, &opts.cycles, &energy)?,
-                metadata: run.metadata.clone(),
-                flagged: run.flagged.clone(),
-                damage: run.damage.clone(),
-            })
+            run_result(
+                run.path.display().to_string(),
+                &run.trace,
+                run.metadata.clone(),
+                run.flagged.clone(),
+                run.damage.clone(),
+                opts,
+                &energy,
+            )
         })
         .collect::<Result<Vec<_>>>()?;
     summarise(runs, opts)
@@ -194,15 +214,15 @@ pub fn analyse_traces(
     let runs = traces
         .iter()
         .map(|(name, trace, meta)| {
-            Ok(RunResult {
-                name: name.clone(),
-                series: series_name(meta, &opts.by),
-                metadata: meta.clone(),
-                rows: trace.len(),
-                flagged: BTreeMap::new(),
-                damage: None,
-                cycles: cycles(trace, &opts.cycles, &energy)?,
-            })
+            run_result(
+                name.clone(),
+                trace,
+                meta.clone(),
+                BTreeMap::new(),
+                None,
+                opts,
+                &energy,
+            )
         })
         .collect::<Result<Vec<_>>>()?;
     summarise(runs, opts)
@@ -214,8 +234,9 @@ fn mean_of(v: impl Iterator<Item = f64>) -> Option<f64> {
 }
 
 fn summarise(runs: Vec<RunResult>, opts: &Options) -> Result<Analysis> {
-    let mut names: Vec<String> = runs.iter().map(|r| r.series.clone()).collect();
-    names.sort();
+    // In the order of their text, as the series were named before they were typed.
+    let mut names: Vec<Series> = runs.iter().map(|r| r.series.clone()).collect();
+    names.sort_by_cached_key(Series::to_string);
     names.dedup();
     let mut series = Vec::new();
     for name in &names {
@@ -257,15 +278,11 @@ fn with_without(
     series: &[SeriesResult],
     opts: &Options,
 ) -> Result<Option<WithWithout>> {
-    if !opts.by.iter().any(|k| k == "accumulator") {
+    if !opts.by.iter().any(|k| k == key::ACCUMULATOR) {
         return Ok(None);
     }
-    let find = |v: &str| {
-        series
-            .iter()
-            .find(|s| s.name.split(',').any(|kv| kv == format!("accumulator={v}")))
-    };
-    let (Some(off), Some(on)) = (find("off"), find("on")) else {
+    let find = |a: Accumulator| series.iter().find(|s| s.name.accumulator() == Some(a));
+    let (Some(off), Some(on)) = (find(Accumulator::Off), find(Accumulator::On)) else {
         return Ok(None);
     };
     let peaks = |s: &SeriesResult| -> Vec<f64> {
@@ -311,7 +328,7 @@ pub fn cycle_frame(a: &Analysis) -> Result<DataFrame> {
     };
     let cols = vec![
         text("run", &|r| r.name.clone()),
-        text("series", &|r| r.series.clone()),
+        text("series", &|r| r.series.to_string()),
         Column::new(
             "cycle".into(),
             all.iter().map(|(_, c)| c.cycle as u32).collect::<Vec<_>>(),

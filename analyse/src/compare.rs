@@ -3,10 +3,11 @@
 //!
 //! Both sides are [`Trace`]s of the shared schema: the recording (decoded by [`crate::load`])
 //! and a simulation of it (typically `hydrobench_model::fit::replay`, which simulates each
-//! cycle of [`replay_spans`] from its own initial state and valve command; any simulated
-//! trace works, it is resampled linearly onto the recorded times). [`compare_run`] does the
-//! whole path for one recording: spans, replay, comparison, aligned samples for figures. Compared is the
-//! piston-side pressure p (Table 1 and 2's quantity); the accumulator pressure adds an NRMSE.
+//! cycle of [`crate::replay::replay_spans`] from its own initial state and valve command;
+//! any simulated trace works, it is resampled linearly onto the recorded times).
+//! [`crate::replay`] does the whole path for one recording: accumulator decision, spans,
+//! replay, this comparison, aligned samples for figures. Compared is the piston-side
+//! pressure p (Table 1 and 2's quantity); the accumulator pressure adds an NRMSE.
 //!
 //! Per cycle and for all cycles pooled: Table 2 ([`crate::stats::regression`] of the model
 //! on the measurement: Multiple R, R^2, Pearson, Spearman), RMSE, NRMSE = RMSE / (max - min
@@ -36,13 +37,9 @@
 // `!(x >= limit)` is meant: a NaN statistic must fail a threshold.
 #![allow(clippy::neg_cmp_op_on_partial_ord)]
 
-use hydrobench_model::fit::{FitCycle, replay};
-use hydrobench_model::params::Params;
-use hydrobench_model::scenario::SolverChoice;
 use hydrobench_model::trace::{P_ACCUMULATOR_MPA, P_PISTON_MPA, Trace};
 use serde::Serialize;
 
-use crate::cycles::{CycleOptions, Phase, segment};
 use crate::stats::{Regression, regression};
 use crate::{Error, Result};
 
@@ -55,49 +52,6 @@ pub struct CycleSpan {
     pub t_start_s: f64,
     /// End \[s\] (exclusive).
     pub t_end_s: f64,
-}
-
-/// The cycles of a recording for a replay, from its lift / lower / hold segments
-/// ([`crate::cycles::segment`], which follows the valve command): a cycle is the motion
-/// phases from one that follows a lift (or the first) up to and including the next lift
-/// ("lower with load, then lift"), padded into the holds around it by a quarter of the
-/// hold (at most 0.5 s, which keeps the stop transient), so that it starts and ends with
-/// the boom at rest and the middle of the hold between cycles, where the bench exchanges
-/// the load and the boom settles on the new one, belongs to no cycle.
-pub fn replay_spans(trace: &Trace, opts: &CycleOptions) -> Result<Vec<CycleSpan>> {
-    let segs = segment(trace, opts)?;
-    let t = trace.t_s();
-    let (Some(&t_first), Some(&t_last)) = (t.first(), t.last()) else {
-        return Ok(Vec::new());
-    };
-    let hold = |k: usize| segs[k].t_end_s - segs[k].t_start_s;
-    let pad = |k: Option<usize>| k.map_or(0.0, |k| (0.25 * hold(k)).min(0.5));
-    let mut spans = Vec::new();
-    let mut start: Option<usize> = None;
-    for k in 0..segs.len() {
-        if segs[k].phase == Phase::Hold {
-            continue;
-        }
-        if start.is_none() {
-            start = Some(k);
-        }
-        if segs[k].phase == Phase::Lift {
-            let s = start.take().unwrap_or(k);
-            let before = s.checked_sub(1).filter(|&i| segs[i].phase == Phase::Hold);
-            let after = Some(k + 1).filter(|&i| i < segs.len() && segs[i].phase == Phase::Hold);
-            let t0 = (segs[s].t_start_s - pad(before)).max(t_first);
-            let t1 = match after {
-                Some(_) => segs[k].t_end_s + pad(after),
-                None => t_last + 1e-9,
-            };
-            spans.push(CycleSpan {
-                cycle: spans.len() + 1,
-                t_start_s: t0,
-                t_end_s: t1.min(t_last + 1e-9),
-            });
-        }
-    }
-    Ok(spans)
 }
 
 /// `column` of `simulated` linearly interpolated at `times` (NaN outside its time range or
@@ -280,9 +234,9 @@ fn agreement(p: &Pairs, what: &str) -> Result<Agreement> {
             found: p.meas.len(),
         });
     }
-    let table2 = regression(&p.meas, &p.model).map_err(|e| Error::Undefined {
-        statistic: "model vs experiment",
-        reason: format!("{what}: {e}"),
+    let table2 = regression(&p.meas, &p.model).map_err(|e| Error::Comparison {
+        stretch: what.to_owned(),
+        source: Box::new(e),
     })?;
     let (rmse_mpa, nrmse_p) = nrmse(&p.meas, &p.model);
     let accumulator_nrmse = (p.acc.len() >= 3).then(|| {
@@ -382,7 +336,6 @@ pub fn compare(
 #[cfg(test)]
 mod tests {
     use super::*;
-    use hydrobench_model::trace::VALVE_PCT;
 
     #[test]
     fn errors_by_hand() {
@@ -422,148 +375,4 @@ mod tests {
         assert!(r[0].is_nan() && r[5].is_nan());
         assert_eq!(&r[1..5], &[0.0, 2.5, 20.0, 30.0]);
     }
-
-    #[test]
-    fn spans_cover_lower_then_lift_and_skip_the_middle_of_the_holds() {
-        // 10 ms rows: hold 1 s, lower 2 s, hold 1 s, lift 2 s, hold 2 s, lower 2 s, hold 1 s,
-        // lift 2 s, hold 1 s (14 s). Segments end at their last row (0.01 s before the
-        // next), so holds last 0.99 s and 1.99 s and pad by 0.2475 s and 0.4975 s.
-        let plan = [
-            (1.0, 0.0),
-            (2.0, -100.0),
-            (1.0, 0.0),
-            (2.0, 100.0),
-            (2.0, 0.0),
-            (2.0, -100.0),
-            (1.0, 0.0),
-            (2.0, 100.0),
-            (1.0, 0.0),
-        ];
-        let mut valve = Vec::new();
-        for (d, v) in plan {
-            valve.extend(std::iter::repeat_n(v, (d * 100.0) as usize));
-        }
-        let t: Vec<f64> = (0..valve.len()).map(|i| i as f64 * 0.01).collect();
-        let mut tr = Trace::new(t);
-        tr.set_column(VALVE_PCT, valve);
-        let s = replay_spans(&tr, &CycleOptions::default()).expect("segments");
-        assert_eq!(s.len(), 2, "{s:?}");
-        let close = |a: f64, b: f64| (a - b).abs() < 0.015;
-        assert!(
-            close(s[0].t_start_s, 0.7525) && close(s[0].t_end_s, 6.4875),
-            "{s:?}"
-        );
-        assert!(
-            close(s[1].t_start_s, 7.5025) && close(s[1].t_end_s, 13.2375),
-            "{s:?}"
-        );
-    }
-}
-
-/// Whether a recording had the accumulator connected, from its own data: with it, the
-/// recuperation cylinder charges the accumulator while lowering and the lift discharges it,
-/// so P_A moves by far more than its noise; without it, the disconnected accumulator holds
-/// its pressure. `Some(true)` when P_A spans more than 0.5 MPa (25 x the stand's 0.02 MPa
-/// sensor noise), `Some(false)` below, `None` without the column.
-pub fn accumulator_connected(trace: &Trace) -> Option<bool> {
-    let pa = trace.column(P_ACCUMULATOR_MPA)?;
-    let (lo, hi) = pa
-        .iter()
-        .filter(|v| v.is_finite())
-        .fold((f64::INFINITY, f64::NEG_INFINITY), |(l, h), &v| {
-            (l.min(v), h.max(v))
-        });
-    (hi >= lo).then_some(hi - lo > 0.5)
-}
-
-/// Model vs experiment for one recording, with the aligned samples for figures.
-#[derive(Debug, Clone, PartialEq, Serialize)]
-pub struct RunComparison {
-    /// True when the recording (and so the replay) had the accumulator connected.
-    pub accumulator: bool,
-    /// The fitted load of each cycle \[kg\] (the replay fits it with the cycle's start
-    /// values and the valve delay; the parameters stay as given).
-    pub loads_kg: Vec<f64>,
-    /// The statistics per cycle and overall.
-    pub comparison: ModelComparison,
-    /// Times of the compared samples \[s\] (inside the cycles, both sides finite).
-    #[serde(skip)]
-    pub t_s: Vec<f64>,
-    /// Measured piston-side pressure at `t_s` \[MPa\].
-    #[serde(skip)]
-    pub measured_mpa: Vec<f64>,
-    /// Simulated piston-side pressure at `t_s` \[MPa\].
-    #[serde(skip)]
-    pub simulated_mpa: Vec<f64>,
-}
-
-/// The whole model-vs-experiment path for one recorded trace: cycles by
-/// [`replay_spans`], each replayed from its own state and valve command by
-/// `hydrobench_model::fit::replay` with `params` (loads, start values and the valve delay
-/// fitted), then
-/// [`compare`]. The accumulator configuration comes from [`accumulator_connected`] (an
-/// error when the trace has no accumulator column); use [`compare_run_with`] to give it.
-pub fn compare_run(
-    recorded: &Trace,
-    params: &Params,
-    cycles: &CycleOptions,
-) -> Result<RunComparison> {
-    let acc = accumulator_connected(recorded).ok_or_else(|| Error::MissingColumn {
-        name: P_ACCUMULATOR_MPA.to_owned(),
-        available: recorded.columns().map(|(n, _)| n.to_owned()).collect(),
-    })?;
-    compare_run_with(recorded, params, cycles, acc)
-}
-
-/// [`compare_run`] with the accumulator configuration given.
-pub fn compare_run_with(
-    recorded: &Trace,
-    params: &Params,
-    cycles: &CycleOptions,
-    accumulator: bool,
-) -> Result<RunComparison> {
-    let spans = replay_spans(recorded, cycles)?;
-    if spans.is_empty() {
-        return Err(Error::TooFew {
-            statistic: "model vs experiment (cycles: lower, then lift)",
-            needed: 1,
-            found: 0,
-        });
-    }
-    let fit_cycles = spans
-        .iter()
-        .map(|s| {
-            FitCycle::from_trace(
-                recorded,
-                s.t_start_s,
-                s.t_end_s,
-                accumulator,
-                &format!("cycle {}", s.cycle),
-            )
-        })
-        .collect::<std::result::Result<Vec<_>, _>>()?;
-    let rep = replay(params, &fit_cycles, SolverChoice::default())?;
-    let comparison = compare(recorded, &rep.trace, &spans)?;
-    let t = recorded.t_s();
-    let meas = recorded.column(P_PISTON_MPA).unwrap_or(&[]);
-    let model = resample(&rep.trace, P_PISTON_MPA, t)?;
-    let (mut t_s, mut measured_mpa, mut simulated_mpa) = (Vec::new(), Vec::new(), Vec::new());
-    for i in 0..t.len().min(meas.len()) {
-        let inside = spans
-            .iter()
-            .any(|s| t[i] >= s.t_start_s && t[i] < s.t_end_s);
-        if inside && meas[i].is_finite() && model[i].is_finite() {
-            t_s.push(t[i]);
-            measured_mpa.push(meas[i]);
-            simulated_mpa.push(model[i]);
-        }
-    }
-    Ok(RunComparison {
-        accumulator,
-        loads_kg: rep.loads_kg,
-        comparison,
-        t_s,
-        measured_mpa,
-        simulated_mpa,
-    })
 }

@@ -8,6 +8,11 @@
 //! Table 2, the with/without-accumulator comparison) -> [`analysis`] (a batch of runs in
 //! series) -> [`print`] (the paper's row names) and [`table`] (polars frames, CSV/Parquet).
 //!
+//! Model vs experiment for a recorded run is one path, [`replay`]: [`accumulator`] decides
+//! whether the accumulator was connected (flag, then run metadata, then data), the run's
+//! segments give the cycles the model replays, and [`compare`] computes Table 2, NRMSE and
+//! the peak errors. `hydrobench fit`, `check` and `report` all take it.
+//!
 //! ```
 //! use hydrobench_analyse::stats::descriptive;
 //!
@@ -20,20 +25,27 @@
 //! ```
 #![warn(missing_docs)]
 
+pub mod accumulator;
 pub mod analysis;
 pub mod compare;
 pub mod cycles;
 pub mod load;
 pub mod print;
+pub mod replay;
 pub mod stats;
 pub mod table;
 
 /// Everything that can go wrong in this crate; messages carry the evidence.
+///
+/// A variant either shows its cause in its own message or exposes it as the error's
+/// `source`, never both, so that an error chain (`{:#}`) says each cause once: the other
+/// crates' errors are shown (their messages already carry their causes), the causes this
+/// crate adds context to ([`Error::Comparison`], the statrs distributions) are sources.
 #[derive(Debug, thiserror::Error)]
 pub enum Error {
     /// A polars operation failed (reading, writing or converting a table).
     #[error("table: {0}")]
-    Polars(#[from] polars::error::PolarsError),
+    Polars(polars::error::PolarsError),
     /// Reading or writing a file failed.
     #[error(transparent)]
     Io(#[from] std::io::Error),
@@ -79,13 +91,65 @@ pub enum Error {
         /// Number of values given.
         found: usize,
     },
-    /// A model parameter file could not be read.
-    #[error("model: {0}")]
+    /// The model failed: a parameter file, a cycle it cannot start from, a replay.
+    #[error(transparent)]
     Model(#[from] hydrobench_model::Error),
-    /// Reading or decoding a recording failed (the acquire crate's message; the reader's
-    /// name the file).
+    /// Reading or decoding a recording failed (the acquire crate's error; the reader's
+    /// name the file). Shown, not a `source`: the acquire crate's MCAP messages carry
+    /// their causes and expose them as sources too, which a chain would print twice.
     #[error("{0}")]
-    Acquire(String),
+    Acquire(hydrobench_acquire::Error),
+    /// A run-metadata value that does not parse (the model crate's `bench` vocabulary).
+    #[error(transparent)]
+    RunMeta(hydrobench_model::Error),
+    /// Nothing says whether the accumulator was connected ([`accumulator::decide`]).
+    #[error(
+        "the recording does not say whether the accumulator was connected: no {key} run \
+         metadata and no {column} samples",
+        key = hydrobench_model::bench::key::ACCUMULATOR,
+        column = hydrobench_model::trace::P_ACCUMULATOR_MPA
+    )]
+    AccumulatorUnknown,
+    /// A recording without a cycle to replay ([`replay::replay_cycles`]).
+    #[error("no cycle (lower, then lift) found")]
+    NoCycle,
+    /// A cycle asked for that the recording does not have.
+    #[error("has {found} cycles, cycle {asked} was asked for")]
+    NoSuchCycle {
+        /// The 1-based cycle number asked for.
+        asked: usize,
+        /// The cycles the recording has.
+        found: usize,
+    },
+    /// Model vs experiment failed over one stretch (a cycle, or all cycles).
+    #[error("model vs experiment over {stretch}")]
+    Comparison {
+        /// "cycle 3", "all cycles".
+        stretch: String,
+        /// Why.
+        #[source]
+        source: Box<Error>,
+    },
+    /// A Student t distribution that statrs rejects.
+    #[error("Student t distribution with {degrees_of_freedom} degrees of freedom")]
+    StudentsT {
+        /// Its degrees of freedom.
+        degrees_of_freedom: f64,
+        /// statrs' reason.
+        #[source]
+        source: statrs::distribution::StudentsTError,
+    },
+    /// An F distribution that statrs rejects.
+    #[error("F distribution with degrees of freedom {df1}, {df2}")]
+    FisherSnedecor {
+        /// Numerator degrees of freedom.
+        df1: f64,
+        /// Denominator degrees of freedom.
+        df2: f64,
+        /// statrs' reason.
+        #[source]
+        source: statrs::distribution::FisherSnedecorError,
+    },
     /// An error in one file, named once (`error` is not a `source`: it is part of the message).
     #[error("{}: {error}", path.display())]
     InFile {
@@ -102,6 +166,18 @@ pub enum Error {
         /// Why, with the offending value.
         reason: String,
     },
+}
+
+impl From<polars::error::PolarsError> for Error {
+    fn from(e: polars::error::PolarsError) -> Error {
+        Error::Polars(e)
+    }
+}
+
+impl From<hydrobench_acquire::Error> for Error {
+    fn from(e: hydrobench_acquire::Error) -> Error {
+        Error::Acquire(e)
+    }
 }
 
 /// This crate's result type.

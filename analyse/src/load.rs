@@ -85,17 +85,18 @@ pub struct LoadedRun {
 /// samples of the role columns, not 88 bytes per frame.
 pub fn load_recording(path: &Path, opts: &LoadOptions) -> Result<LoadedRun> {
     let mut columns = Columns::default();
-    let mut decoder: Option<std::result::Result<Decoder, String>> = None;
+    let mut decoder: Option<hydrobench_acquire::Result<Decoder>> = None;
     // Frames read before both stand files were (none in the recorder's files, which attach
     // them first): decoded once the decoder exists.
     let mut early: Vec<Frame> = Vec::new();
+    // The reader's errors name the file; the others get its name here.
     let rec = Recording::open_with(path, &mut |rec, frame| {
         if decoder.is_none()
             && ["stand.dbc", "stand.toml"]
                 .iter()
                 .all(|n| rec.attachment(n).is_some())
         {
-            decoder = Some(rec.decoder().map_err(|e| e.to_string()));
+            decoder = Some(rec.decoder());
         }
         match &decoder {
             Some(Ok(d)) => {
@@ -108,12 +109,10 @@ pub fn load_recording(path: &Path, opts: &LoadOptions) -> Result<LoadedRun> {
             Some(Err(_)) => {}
             None => early.push(*frame),
         }
-    })
-    // The reader's errors name the file; the others get its name here.
-    .map_err(|e| Error::Acquire(e.to_string()))?;
+    })?;
     let decoder = match decoder {
         Some(d) => d,
-        None => rec.decoder().map_err(|e| e.to_string()),
+        None => rec.decoder(),
     }
     .map_err(|e| Error::in_file(path, Error::Acquire(e)))?;
     for f in &early {
@@ -128,7 +127,7 @@ pub fn load_recording(path: &Path, opts: &LoadOptions) -> Result<LoadedRun> {
 
 /// The trace of a recording already read (see the module docs).
 pub fn recording_to_trace(rec: &Recording, opts: &LoadOptions) -> Result<LoadedRun> {
-    let decoder = rec.decoder().map_err(|e| Error::Acquire(e.to_string()))?;
+    let decoder = rec.decoder()?;
     let mut columns = Columns::default();
     for frame in &rec.frames {
         columns.push(&decoder, frame);
@@ -236,7 +235,7 @@ impl Columns {
         };
         let base = samples.remove(base_col).unwrap_or_default();
         let t0 = metadata
-            .get("start_ns")
+            .get(hydrobench_model::bench::key::TRACE_ORIGIN_NS)
             .and_then(|s| s.parse::<u64>().ok())
             .or(self.first_ns)
             .unwrap_or(0);

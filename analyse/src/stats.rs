@@ -68,9 +68,9 @@ fn sum_sq_dev(x: &[f64], m: f64) -> f64 {
 }
 
 fn student_t(df: f64) -> Result<StudentsT> {
-    StudentsT::new(0.0, 1.0, df).map_err(|e| Error::Undefined {
-        statistic: "Student t distribution",
-        reason: format!("{e} (degrees of freedom {df})"),
+    StudentsT::new(0.0, 1.0, df).map_err(|source| Error::StudentsT {
+        degrees_of_freedom: df,
+        source,
     })
 }
 
@@ -81,9 +81,10 @@ fn t_p_two_sided(t: f64, df: f64) -> Result<f64> {
 
 /// Upper-tail p-value of an F statistic.
 fn f_p(f: f64, df1: f64, df2: f64) -> Result<f64> {
-    let dist = FisherSnedecor::new(df1, df2).map_err(|e| Error::Undefined {
-        statistic: "F distribution",
-        reason: format!("{e} (degrees of freedom {df1}, {df2})"),
+    let dist = FisherSnedecor::new(df1, df2).map_err(|source| Error::FisherSnedecor {
+        df1,
+        df2,
+        source,
     })?;
     Ok(dist.sf(f))
 }

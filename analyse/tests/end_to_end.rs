@@ -6,6 +6,7 @@ use std::collections::BTreeMap;
 
 use hydrobench_acquire::virtual_stand::{VirtualStandOptions, record_run, run_metadata};
 use hydrobench_analyse::analysis::{Options, analyse_runs};
+use hydrobench_model::bench::key;
 use hydrobench_model::params::Params;
 use hydrobench_model::scenario::{Scenario, SolverChoice, run};
 use hydrobench_model::trace::P_PISTON_MPA;
@@ -30,7 +31,7 @@ fn bench_series_through_mcap_gives_its_cycles_and_peaks() -> Result<(), Box<dyn 
     }
     let analysis = analyse_runs(
         &[dir.path().to_path_buf()],
-        &Options::new(vec!["accumulator".into()])?,
+        &Options::new(vec![key::ACCUMULATOR.into()])?,
     )?;
     assert!(analysis.failed.is_empty(), "{:?}", analysis.failed);
     assert_eq!(analysis.runs.len(), 2);
@@ -73,7 +74,7 @@ fn bench_series_through_mcap_gives_its_cycles_and_peaks() -> Result<(), Box<dyn 
         );
     }
     let cmp = analysis.comparison.expect("both series present");
-    assert_eq!(cmp.without, "accumulator=off");
+    assert_eq!(cmp.without.to_string(), "accumulator=off");
     assert!(cmp.peaks.ratio_of_means > 1.0, "{:?}", cmp.peaks);
     Ok(())
 }

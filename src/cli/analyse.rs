@@ -161,7 +161,7 @@ fn text(a: &Analysis, lang: Lang) -> String {
     let described: Vec<(String, hydrobench_analyse::stats::Descriptive)> = a
         .series
         .iter()
-        .filter_map(|s| s.table1.clone().map(|t| (s.name.clone(), t)))
+        .filter_map(|s| s.table1.clone().map(|t| (s.name.to_string(), t)))
         .collect();
     if !described.is_empty() {
         out.push_str(if ru {
@@ -221,7 +221,12 @@ fn text(a: &Analysis, lang: Lang) -> String {
             c.without,
             c.with
         ));
-        out.push_str(&comparison_text(&c.without, &c.with, &c.peaks, lang));
+        out.push_str(&comparison_text(
+            &c.without.to_string(),
+            &c.with.to_string(),
+            &c.peaks,
+            lang,
+        ));
         out.push_str(&format!(
             "{}: {} %\n",
             if ru {

@@ -1,7 +1,7 @@
 //! `hydrobench check`: the model against recordings, as a CI gate. Each recorded cycle is
-//! simulated from its own initial state and valve command (`hydrobench_model::fit::replay`)
-//! and compared with the measurement (`hydrobench_analyse::compare`): Table 2, NRMSE,
-//! peak-pressure and peak-time errors per cycle and overall. Exit 0 when every threshold
+//! simulated from its own initial state and valve command and compared with the
+//! measurement, by the path the report uses too (`hydrobench_analyse::replay`): Table 2,
+//! NRMSE, peak-pressure and peak-time errors per cycle and overall. Exit 0 when every threshold
 //! holds, 1 when one fails (each named), 2 on bad input (a bad file is reported and the
 //! others are still checked).
 
@@ -9,12 +9,12 @@ use std::path::PathBuf;
 use std::process::ExitCode;
 
 use anyhow::Context;
-use hydrobench_analyse::compare::{Agreement, ModelComparison, Thresholds, compare};
-use hydrobench_model::fit::replay;
-use hydrobench_model::scenario::SolverChoice;
+use hydrobench_analyse::compare::{Agreement, ModelComparison, Thresholds};
+use hydrobench_analyse::replay::{RunComparison, compare_run};
+use hydrobench_model::bench::Accumulator;
 use serde_json::json;
 
-use super::fit::{input_files, load_cycles};
+use super::fit::{accumulator_arg, input_files, load_cycles};
 use super::simulate::load_params;
 
 /// Arguments.
@@ -36,9 +36,9 @@ pub struct Args {
     #[arg(long, default_value_t = 0.1)]
     pub max_nrmse: f64,
     /// Accumulator connected (on) or not (off); default: the recording's `accumulator`
-    /// metadata.
-    #[arg(long, value_parser = ["on", "off"])]
-    pub accumulator: Option<String>,
+    /// metadata, else its accumulator pressure.
+    #[arg(long, value_parser = accumulator_arg())]
+    pub accumulator: Option<Accumulator>,
     /// Print the result as JSON on stdout.
     #[arg(long)]
     pub json: bool,
@@ -85,16 +85,21 @@ pub fn run(args: Args) -> anyhow::Result<ExitCode> {
     let mut failed = 0usize;
     let mut results = Vec::new();
     for path in &files {
-        let one = || -> anyhow::Result<(ModelComparison, Vec<f64>)> {
-            let rec = load_cycles(path, args.accumulator.as_deref(), None)?;
-            let rep = replay(&params, &rec.cycles, SolverChoice::default())
-                .with_context(|| format!("{}: simulating its cycles", path.display()))?;
-            let cmp = compare(&rec.trace, &rep.trace, &rec.spans)
-                .with_context(|| format!("{}: comparing", path.display()))?;
-            Ok((cmp, rep.loads_kg))
+        let one = || -> anyhow::Result<(RunComparison, serde_json::Value)> {
+            let (run, cycles) = load_cycles(path, args.accumulator, None)?;
+            let cmp = compare_run(&run.trace, &cycles, &params)
+                .with_context(|| format!("{}: model vs experiment", path.display()))?;
+            Ok((cmp, serde_json::to_value(&cycles.decision)?))
         };
         match one() {
-            Ok((cmp, loads)) => {
+            Ok((
+                RunComparison {
+                    comparison: cmp,
+                    loads_kg: loads,
+                    ..
+                },
+                decision,
+            )) => {
                 let failures = cmp.failures(&limits);
                 failed += failures.len();
                 if !args.json {
@@ -105,6 +110,7 @@ pub fn run(args: Args) -> anyhow::Result<ExitCode> {
                 }
                 results.push(json!({
                     "path": path.display().to_string(),
+                    "accumulator": decision,
                     "loads_kg": loads,
                     "comparison": cmp,
                     "failures": failures,

@@ -15,6 +15,7 @@ use std::time::Instant;
 
 use anyhow::Context;
 use hydrobench_acquire::virtual_stand::{self, VirtualStandOptions};
+use hydrobench_model::bench::{Accumulator, RunMeta};
 use hydrobench_model::params::Params;
 use hydrobench_model::scenario::{self, Scenario, SolverChoice};
 use indicatif::{ProgressBar, ProgressDrawTarget, ProgressStyle};
@@ -46,7 +47,7 @@ pub fn run(args: Args) -> anyhow::Result<ExitCode> {
 
     let mut recordings = Vec::new();
     for accumulator in [false, true] {
-        let label = if accumulator { "on" } else { "off" };
+        let label = Accumulator::from_connected(accumulator);
         let path = runs_dir.join(format!("bench-{label}.mcap"));
         eprintln!(
             "demo: simulating {} cycles with the accumulator {label}",
@@ -59,13 +60,14 @@ pub fn run(args: Args) -> anyhow::Result<ExitCode> {
             ..VirtualStandOptions::default()
         };
         let mut meta = virtual_stand::run_metadata(&scenario, accumulator, &options);
-        meta.insert("operator".into(), "hydrobench demo".into());
-        meta.insert(
-            "notes".into(),
-            format!(
+        let about = RunMeta {
+            operator: Some("hydrobench demo".into()),
+            notes: Some(format!(
                 "virtual stand, bench series, accumulator {label}; simulated with the built-in parameters"
-            ),
-        );
+            )),
+            ..RunMeta::default()
+        };
+        meta.extend(about.to_map());
         record(&sim.trace, &options, meta, &path)?;
         recordings.push(path);
     }

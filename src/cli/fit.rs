@@ -1,18 +1,21 @@
 //! `hydrobench fit`: fits free model parameters to recorded pressure traces
 //! (Levenberg-Marquardt, `hydrobench_model::fit`) and writes the fitted parameter file.
-//! Also home of what `check` shares with it: loading recordings into replayable cycles.
+//! Also home of what `check` shares with it: the command-line side of
+//! `hydrobench_analyse::replay` (a recording loaded, its warnings printed, cut into
+//! replayable cycles).
 
 use std::collections::BTreeSet;
 use std::path::{Path, PathBuf};
 use std::process::ExitCode;
 
 use anyhow::{Context, bail};
-use hydrobench_analyse::compare::{CycleSpan, accumulator_connected, replay_spans};
-use hydrobench_analyse::cycles::CycleOptions;
-use hydrobench_analyse::load::{LoadOptions, expand_paths, load_recording};
-use hydrobench_model::fit::{FitCycle, FitOptions, FitReport, fit};
+use hydrobench_analyse::Error;
+use hydrobench_analyse::cycles::{CycleOptions, segment};
+use hydrobench_analyse::load::{LoadOptions, LoadedRun, expand_paths, load_recording};
+use hydrobench_analyse::replay::{ReplayCycles, replay_cycles};
+use hydrobench_model::bench::Accumulator;
+use hydrobench_model::fit::{FitOptions, FitReport, fit};
 use hydrobench_model::params::Params;
-use hydrobench_model::trace::Trace;
 use indicatif::{ProgressBar, ProgressStyle};
 use serde_json::json;
 
@@ -35,9 +38,9 @@ pub struct Args {
     #[arg(long)]
     pub cycles: Option<String>,
     /// Accumulator connected (on) or not (off); default: the recording's `accumulator`
-    /// metadata.
-    #[arg(long, value_parser = ["on", "off"])]
-    pub accumulator: Option<String>,
+    /// metadata, else its accumulator pressure.
+    #[arg(long, value_parser = accumulator_arg())]
+    pub accumulator: Option<Accumulator>,
     /// Where to write the fitted parameter file (readable by simulate, report and check).
     #[arg(long)]
     pub out: PathBuf,
@@ -46,14 +49,41 @@ pub struct Args {
     pub json: bool,
 }
 
-/// One recording cut into replayable cycles.
-pub struct Recorded {
-    /// The decoded trace.
-    pub trace: Trace,
-    /// The spans of the cycles kept.
-    pub spans: Vec<CycleSpan>,
-    /// The cycles kept, ready to simulate.
-    pub cycles: Vec<FitCycle>,
+/// `--accumulator on|off` (clap lists the two values in the help and in its error).
+pub fn accumulator_arg() -> impl clap::builder::TypedValueParser<Value = Accumulator> {
+    use clap::builder::TypedValueParser;
+    clap::builder::PossibleValuesParser::new(["on", "off"]).try_map(|s| s.parse::<Accumulator>())
+}
+
+/// Loads one recording (printing its warnings) and cuts it into the cycles selected by
+/// `wanted` (all when None), with the accumulator setting of `accumulator`, else the
+/// recording's (`hydrobench_analyse::accumulator::decide`).
+pub fn load_cycles(
+    path: &Path,
+    accumulator: Option<Accumulator>,
+    wanted: Option<&BTreeSet<usize>>,
+) -> anyhow::Result<(LoadedRun, ReplayCycles)> {
+    // Its errors name the file.
+    let run = load_recording(path, &LoadOptions::default())?;
+    if let Some(damage) = &run.damage {
+        eprintln!("warning: {}: {damage}", path.display());
+    }
+    let segments = segment(&run.trace, &CycleOptions::default())
+        .with_context(|| format!("{}: finding the cycles", path.display()))?;
+    let cycles = replay_cycles(&run, &segments, accumulator, wanted).map_err(|e| {
+        // The flag that resolves it, for the errors one of ours resolves (they have no
+        // source to keep).
+        let hint = match &e {
+            Error::AccumulatorUnknown | Error::RunMeta(_) => "; pass --accumulator on|off",
+            Error::NoSuchCycle { .. } => " (--cycles)",
+            _ => return anyhow::Error::new(e).context(path.display().to_string()),
+        };
+        anyhow::anyhow!("{}: {e}{hint}", path.display())
+    })?;
+    if let Some(w) = &cycles.decision.warning {
+        eprintln!("warning: {}: {w}", path.display());
+    }
+    Ok((run, cycles))
 }
 
 /// Parses "1-3,5" into cycle numbers.
@@ -86,92 +116,6 @@ pub fn parse_cycles(text: &str) -> anyhow::Result<BTreeSet<usize>> {
         bail!("--cycles {text:?} names no cycle");
     }
     Ok(out)
-}
-
-/// Whether the accumulator was connected: `--accumulator`, else the `accumulator`
-/// metadata, else from the data (`compare::accumulator_connected`, with a warning).
-fn accumulator_of(
-    path: &Path,
-    flag: Option<&str>,
-    metadata: &std::collections::BTreeMap<String, String>,
-    trace: &Trace,
-) -> anyhow::Result<bool> {
-    match flag.or(metadata.get("accumulator").map(String::as_str)) {
-        Some("on") => Ok(true),
-        Some("off") => Ok(false),
-        Some(other) => bail!(
-            "{}: run metadata accumulator = {other:?}, expected on or off (or pass --accumulator)",
-            path.display()
-        ),
-        None => match accumulator_connected(trace) {
-            Some(on) => {
-                eprintln!(
-                    "warning: {}: no accumulator metadata; the accumulator pressure says it was {}",
-                    path.display(),
-                    if on { "connected" } else { "not connected" }
-                );
-                Ok(on)
-            }
-            None => bail!(
-                "{}: the recording does not say whether the accumulator was connected; pass --accumulator on|off",
-                path.display()
-            ),
-        },
-    }
-}
-
-/// Loads one recording and cuts it into the cycles selected by `wanted` (all when None).
-pub fn load_cycles(
-    path: &Path,
-    accumulator: Option<&str>,
-    wanted: Option<&BTreeSet<usize>>,
-) -> anyhow::Result<Recorded> {
-    // Its errors name the file.
-    let run = load_recording(path, &LoadOptions::default())?;
-    if let Some(damage) = &run.damage {
-        eprintln!("warning: {}: {damage}", path.display());
-    }
-    let acc = accumulator_of(path, accumulator, &run.metadata, &run.trace)?;
-    let all = replay_spans(&run.trace, &CycleOptions::default())
-        .with_context(|| format!("{}: finding the cycles", path.display()))?;
-    if all.is_empty() {
-        bail!("{}: no cycle (lower, then lift) found", path.display());
-    }
-    let spans: Vec<CycleSpan> = match wanted {
-        Some(w) => {
-            if let Some(missing) = w.iter().find(|c| **c > all.len()) {
-                bail!(
-                    "{}: has {} cycles, --cycles asks for cycle {missing}",
-                    path.display(),
-                    all.len()
-                );
-            }
-            all.into_iter().filter(|s| w.contains(&s.cycle)).collect()
-        }
-        None => all,
-    };
-    let name = path.file_name().map_or_else(
-        || path.display().to_string(),
-        |n| n.to_string_lossy().into_owned(),
-    );
-    let cycles = spans
-        .iter()
-        .map(|s| {
-            FitCycle::from_trace(
-                &run.trace,
-                s.t_start_s,
-                s.t_end_s,
-                acc,
-                &format!("{name} cycle {}", s.cycle),
-            )
-            .with_context(|| format!("{}: cycle {}", path.display(), s.cycle))
-        })
-        .collect::<anyhow::Result<Vec<_>>>()?;
-    Ok(Recorded {
-        trace: run.trace,
-        spans,
-        cycles,
-    })
 }
 
 /// The recordings named on the command line (folders expanded).
@@ -308,7 +252,7 @@ pub fn run(args: Args) -> anyhow::Result<ExitCode> {
     let mut cycles = Vec::new();
     let files = input_files(&args.inputs)?;
     for path in &files {
-        let rec = load_cycles(path, args.accumulator.as_deref(), wanted.as_ref())?;
+        let (_, rec) = load_cycles(path, args.accumulator, wanted.as_ref())?;
         cycles.extend(rec.cycles);
     }
     let bar = ProgressBar::new_spinner();

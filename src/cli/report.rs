@@ -9,11 +9,12 @@ use std::process::ExitCode;
 
 use anyhow::Context;
 use hydrobench_analyse::analysis::{self, Analysis, RunResult};
-use hydrobench_analyse::compare;
-use hydrobench_analyse::cycles::{self, Phase};
+use hydrobench_analyse::cycles::Phase;
 use hydrobench_analyse::load::{self, LoadedRun};
 use hydrobench_analyse::print;
+use hydrobench_analyse::replay::{self, RunComparison};
 use hydrobench_analyse::stats::Descriptive;
+use hydrobench_model::bench::{Accumulator, key};
 use hydrobench_model::figures as model_figures;
 use hydrobench_model::params::Params;
 use hydrobench_model::scenario::{self, Scenario, SolverChoice};
@@ -111,19 +112,22 @@ pub fn build(inputs: &[PathBuf], opts: &ReportOptions) -> anyhow::Result<Built> 
     );
     let aopts = analysis::Options {
         params: params.clone(),
-        ..analysis::Options::new(vec!["accumulator".into()]).context("analysis options")?
+        ..analysis::Options::new(vec![key::ACCUMULATOR.into()]).context("analysis options")?
     };
     let analysis = analysis::analyse_loaded(&loaded, &aopts).context("analysing")?;
-    let comparisons: Vec<compare::RunComparison> = loaded
+    let comparisons: Vec<RunComparison> = analysis
+        .runs
         .iter()
-        .map(|run| {
-            // The run metadata says how the stand was configured; the data decides otherwise.
-            match run.metadata.get("accumulator").map(String::as_str) {
-                Some("on") => compare::compare_run_with(&run.trace, &params, &aopts.cycles, true),
-                Some("off") => compare::compare_run_with(&run.trace, &params, &aopts.cycles, false),
-                _ => compare::compare_run(&run.trace, &params, &aopts.cycles),
+        .zip(&loaded)
+        .map(|(result, run)| {
+            let context = || format!("model vs experiment for {}", run.path.display());
+            // The same decision and cycles as `hydrobench check` (no flag here).
+            let cycles =
+                replay::replay_cycles(run, &result.segments, None, None).with_context(context)?;
+            if let Some(w) = &cycles.decision.warning {
+                eprintln!("warning: {}: {w}", run.path.display());
             }
-            .with_context(|| format!("model vs experiment for {}", run.path.display()))
+            replay::compare_run(&run.trace, &cycles, &params).with_context(context)
         })
         .collect::<anyhow::Result<_>>()?;
 
@@ -177,7 +181,6 @@ fn fill_runs(
     loaded: &[LoadedRun],
     lang: Lang,
 ) -> anyhow::Result<()> {
-    let copts = cycles::CycleOptions::default();
     for (run, data) in analysis.runs.iter().zip(loaded) {
         let series = series_label(run);
         report.runs.push(RunMeta {
@@ -218,8 +221,9 @@ fn fill_runs(
                 report.flags.push(flag);
             }
         }
-        let segments = cycles::segment(&data.trace, &copts)?;
-        let phases: Vec<hydrobench_reports::Phase> = segments
+        // The analysis' own segments (its options), not a second segmentation.
+        let phases: Vec<hydrobench_reports::Phase> = run
+            .segments
             .iter()
             .map(|s| hydrobench_reports::Phase {
                 t_start_s: s.t_start_s,
@@ -256,13 +260,13 @@ fn fill_series(
     relief_mpa: Option<f64>,
     lang: Lang,
 ) -> anyhow::Result<()> {
-    let find = |v: &str| {
+    let find = |a: Accumulator| {
         analysis
             .series
             .iter()
-            .find(|s| s.name == format!("accumulator={v}"))
+            .find(|s| s.name.accumulator() == Some(a))
     };
-    if let (Some(off), Some(on)) = (find("off"), find("on")) {
+    if let (Some(off), Some(on)) = (find(Accumulator::Off), find(Accumulator::On)) {
         if let (Some(a), Some(b)) = (&off.table1, &on.table1) {
             report.table1 = Some(Table1 {
                 without: stats_row(a),
@@ -314,7 +318,7 @@ fn fill_series(
 fn fill_comparison(
     report: &mut Report,
     loaded: &[LoadedRun],
-    comparisons: &[compare::RunComparison],
+    comparisons: &[RunComparison],
     lang: Lang,
 ) -> anyhow::Result<()> {
     let (mut measured, mut simulated) = (Vec::new(), Vec::new());
@@ -438,12 +442,13 @@ fn stats_row(d: &Descriptive) -> DescriptiveStats {
     }
 }
 
-/// "without" / "with" from the run's accumulator metadata, else the series name.
+/// "without" / "with" from the run's series (its accumulator metadata), else the series
+/// name.
 fn series_label(run: &RunResult) -> String {
-    match run.metadata.get("accumulator").map(String::as_str) {
-        Some("off") => "without".into(),
-        Some("on") => "with".into(),
-        _ => run.series.clone(),
+    match run.series.accumulator() {
+        Some(Accumulator::Off) => "without".into(),
+        Some(Accumulator::On) => "with".into(),
+        None => run.series.to_string(),
     }
 }
 
@@ -462,7 +467,7 @@ fn key_figures(analysis: &Analysis, report: &Report, lang: Lang) -> String {
     let series: Vec<(String, Descriptive)> = analysis
         .series
         .iter()
-        .filter_map(|s| s.table1.clone().map(|t| (s.name.clone(), t)))
+        .filter_map(|s| s.table1.clone().map(|t| (s.name.to_string(), t)))
         .collect();
     let mut out = print::table1_text(&series, plang);
     if let Some(r) = report.peak_ratio {

@@ -4,6 +4,7 @@ use std::path::{Path, PathBuf};
 use std::process::ExitCode;
 
 use anyhow::Context;
+use hydrobench_model::bench::Accumulator;
 use hydrobench_model::params::Params;
 use hydrobench_model::scenario::{self, Run, Scenario, SolverChoice};
 use serde_json::json;
@@ -18,8 +19,8 @@ pub struct Args {
     #[arg(long)]
     pub scenario: PathBuf,
     /// Run only with (on) or without (off) the accumulator; both when omitted.
-    #[arg(long, value_parser = ["on", "off"])]
-    pub accumulator: Option<String>,
+    #[arg(long, value_parser = super::fit::accumulator_arg())]
+    pub accumulator: Option<Accumulator>,
     /// Integrator: adaptive (Rosenbrock, default) or paper (the paper's explicit scheme).
     #[arg(long, default_value = "adaptive", value_parser = ["adaptive", "paper"])]
     pub solver: String,
@@ -89,10 +90,9 @@ fn run_cmd(args: Args) -> anyhow::Result<ExitCode> {
         "paper" => SolverChoice::Paper { h: args.step },
         _ => SolverChoice::Adaptive { rtol: args.rtol },
     };
-    let configs: Vec<bool> = match args.accumulator.as_deref() {
-        Some("on") => vec![true],
-        Some("off") => vec![false],
-        _ => vec![true, false],
+    let configs: Vec<bool> = match args.accumulator {
+        Some(a) => vec![a.is_connected()],
+        None => vec![true, false],
     };
     let mut report = serde_json::Map::new();
     let mut peaks = (None, None);

@@ -13,17 +13,25 @@
 //! **Cycle.** Cycle k is the k-th lift phase together with the lowering phases since the
 //! previous lift (a bench cycle is "lower with load, then lift"), and the stop window after
 //! the lift (up to [`CycleOptions::stop_window_s`], cut at the next phase).
+//!
+//! Segmentation ([`segment`]) and the energy constants ([`EnergyParams`]) are in their own
+//! files; the run's segments are computed once and passed to [`cycles`], so the analysis,
+//! the model replay and the report's figures see the same phases.
 
-use hydrobench_model::params::Params;
+mod energy;
+#[cfg(test)]
+mod fixture;
+mod segment;
+
+use hydrobench_model::bench::SEAL_WEAR_LOG_DECREMENT;
 use hydrobench_model::physics;
 use hydrobench_model::trace::{P_ACCUMULATOR_MPA, P_PISTON_MPA, PHI_RAD, T_S, Trace, VALVE_PCT};
 use serde::Serialize;
 
 use crate::{Error, Result};
 
-/// The paper's seal-wear limit: a logarithmic decrement of the pressure oscillation at or
-/// below this value means worn seals (introduction, ref. [1]).
-pub const SEAL_WEAR_DECREMENT: f64 = 0.533;
+pub use energy::EnergyParams;
+pub use segment::{Phase, Segment, boom_rate, segment};
 
 /// Thresholds of the cycle detection and the per-cycle measures; every one has a default.
 #[derive(Debug, Clone, PartialEq, Serialize)]
@@ -54,7 +62,8 @@ pub struct CycleOptions {
     /// Smallest oscillation amplitude counted as a peak for the log decrement [MPa]
     /// (default 0.05, above sensor noise).
     pub min_amplitude_mpa: f64,
-    /// Decrement at or below which a cycle is flagged as seal wear (default 0.533).
+    /// Decrement at or below which a cycle is flagged as seal wear (default
+    /// [`SEAL_WEAR_LOG_DECREMENT`], 0.533).
     pub seal_wear_decrement: f64,
 }
 
@@ -72,111 +81,8 @@ impl Default for CycleOptions {
             steady_from: 0.25,
             steady_to: 0.75,
             min_amplitude_mpa: 0.05,
-            seal_wear_decrement: SEAL_WEAR_DECREMENT,
+            seal_wear_decrement: SEAL_WEAR_LOG_DECREMENT,
         }
-    }
-}
-
-/// A phase of the boom's motion.
-#[derive(Debug, Clone, Copy, PartialEq, Eq, Serialize)]
-#[serde(rename_all = "snake_case")]
-pub enum Phase {
-    /// Boom rising (valve to lift).
-    Lift,
-    /// Boom lowering (valve to lower).
-    Lower,
-    /// Boom at rest.
-    Hold,
-}
-
-/// A stretch of rows [start, end) in one phase.
-#[derive(Debug, Clone, Copy, PartialEq, Serialize)]
-pub struct Segment {
-    /// The phase.
-    pub phase: Phase,
-    /// First row.
-    pub start: usize,
-    /// One past the last row.
-    pub end: usize,
-    /// Time of the first row [s].
-    pub t_start_s: f64,
-    /// Time of the last row [s].
-    pub t_end_s: f64,
-}
-
-/// The accumulator and pump constants the energy figures need (SI units).
-#[derive(Debug, Clone, Copy, PartialEq, Serialize)]
-pub struct EnergyParams {
-    /// Pump delivery q_n n_n [m^3/s] (eq. 1).
-    pub pump_flow_m3_s: f64,
-    /// Accumulator precharge P0 [Pa].
-    pub p0_pa: f64,
-    /// Accumulator gas volume at precharge V0 [m^3].
-    pub v0_m3: f64,
-    /// Polytropic exponent K.
-    pub k: f64,
-    /// Oil bulk modulus E_liq [Pa].
-    pub e_liq_pa: f64,
-    /// Boom cylinder piston area A [m^2].
-    pub piston_area_m2: f64,
-    /// Geometry of eq. (3): l [m], b1 [m], gamma [rad].
-    pub l_m: f64,
-    /// |O1D| [m].
-    pub b1_m: f64,
-    /// gamma [rad].
-    pub gamma_rad: f64,
-}
-
-impl EnergyParams {
-    /// The constants from a model parameter file.
-    pub fn from_params(p: &Params) -> EnergyParams {
-        EnergyParams {
-            pump_flow_m3_s: physics::pump_flow(p.q_n, p.n_n),
-            p0_pa: p.p0,
-            v0_m3: p.v0,
-            k: p.k,
-            e_liq_pa: p.e_liq,
-            piston_area_m2: physics::piston_area(p.d_c),
-            l_m: p.l,
-            b1_m: p.b1,
-            gamma_rad: p.gamma,
-        }
-    }
-
-    /// Energy stored in the accumulator at P_A relative to P0 [J]: the polytropic gas
-    /// (P_A V_gas - P0 V0)/(K - 1), V_gas = V0 (P0/P_A)^(1/K) (eq. 1), plus the compressed
-    /// oil ([`physics::accumulator_energy`]).
-    pub fn accumulator_energy_j(&self, p_a_pa: f64) -> f64 {
-        physics::accumulator_energy(p_a_pa, self.p0_pa, self.v0_m3, self.k, self.e_liq_pa)
-    }
-
-    /// Accumulator compliance C(P_A) = dV_oil/dP_A [m^3/Pa] (eq. 1, third line).
-    pub fn accumulator_compliance_m3_pa(&self, p_a_pa: f64) -> f64 {
-        physics::accumulator_compliance(p_a_pa, self.p0_pa, self.v0_m3, self.k, self.e_liq_pa)
-    }
-
-    /// Energy the accumulator delivered into the line over rows [a, b) [J]: the integral of
-    /// p Q_acc dt with Q_acc = -C(P_A) dP_A/dt (eq. 1, third line, with the recuperation
-    /// cylinder shut, as while lifting), summed over the sampled steps of P_A at their
-    /// midpoints. It is what the model integrates as its accumulator energy (p Q_acc): the
-    /// gas energy released less the throttle loss (P_A - p) Q_acc. Pressures in MPa.
-    pub fn accumulator_delivered_j(
-        &self,
-        p_mpa: &[f64],
-        pa_mpa: &[f64],
-        a: usize,
-        b: usize,
-    ) -> f64 {
-        (a + 1..b)
-            .map(|i| {
-                let (p0, p1, q0, q1) = (p_mpa[i - 1], p_mpa[i], pa_mpa[i - 1], pa_mpa[i]);
-                if [p0, p1, q0, q1].iter().any(|v| v.is_nan()) {
-                    return 0.0;
-                }
-                let c = self.accumulator_compliance_m3_pa(0.5 * (q0 + q1) * 1e6);
-                0.5 * (p0 + p1) * 1e6 * c * (q0 - q1) * 1e6
-            })
-            .sum()
     }
 }
 
@@ -212,7 +118,8 @@ pub struct Cycle {
     /// Logarithmic decrement of the pressure oscillation after the stop (see
     /// [`log_decrement`]; `None` with fewer than 2 swings above the minimum amplitude).
     pub log_decrement: Option<f64>,
-    /// True when the log decrement is at or below the seal-wear limit (0.533).
+    /// True when the log decrement is at or below [`CycleOptions::seal_wear_decrement`]
+    /// (the paper's 0.533 by default).
     pub seal_wear: bool,
     /// Pump energy while pumping in the lift, E = integral p q_n n_n u dt with u the valve
     /// opening (1 without a valve column) [kJ] (eq. 1's pump term times the line pressure).
@@ -242,136 +149,6 @@ fn column<'a>(trace: &'a Trace, name: &str) -> Result<&'a [f64]> {
         name: name.to_owned(),
         available: trace.columns().map(|(n, _)| n.to_owned()).collect(),
     })
-}
-
-/// Boom rate phi' [rad/s] by a centred difference over `window_s` (one-sided at the ends).
-pub fn boom_rate(t: &[f64], phi: &[f64], window_s: f64) -> Vec<f64> {
-    let n = t.len();
-    let half = window_s / 2.0;
-    let (mut lo, mut hi) = (0usize, 0usize);
-    (0..n)
-        .map(|i| {
-            while lo < i && t[lo] < t[i] - half {
-                lo += 1;
-            }
-            if hi < i {
-                hi = i;
-            }
-            while hi + 1 < n && t[hi + 1] <= t[i] + half {
-                hi += 1;
-            }
-            let (a, b) = if hi > lo {
-                (lo, hi)
-            } else {
-                (i.saturating_sub(1), (i + 1).min(n - 1))
-            };
-            let dt = t[b] - t[a];
-            if dt > 0.0 {
-                (phi[b] - phi[a]) / dt
-            } else {
-                0.0
-            }
-        })
-        .collect()
-}
-
-/// Phase of every row from a signal with hysteresis (NaN keeps the current phase).
-fn hysteresis(signal: &[f64], on: f64, off: f64) -> Vec<Phase> {
-    let mut phase = Phase::Hold;
-    signal
-        .iter()
-        .map(|&s| {
-            if s.is_nan() {
-                return phase;
-            }
-            phase = match phase {
-                Phase::Hold if s > on => Phase::Lift,
-                Phase::Hold if s < -on => Phase::Lower,
-                Phase::Lift if s < off => {
-                    if s < -on {
-                        Phase::Lower
-                    } else {
-                        Phase::Hold
-                    }
-                }
-                Phase::Lower if s > -off => {
-                    if s > on {
-                        Phase::Lift
-                    } else {
-                        Phase::Hold
-                    }
-                }
-                p => p,
-            };
-            phase
-        })
-        .collect()
-}
-
-fn runs(t: &[f64], phases: &[Phase]) -> Vec<Segment> {
-    let mut out: Vec<Segment> = Vec::new();
-    for (i, &p) in phases.iter().enumerate() {
-        match out.last_mut() {
-            Some(s) if s.phase == p => {
-                s.end = i + 1;
-                s.t_end_s = t[i];
-            }
-            _ => out.push(Segment {
-                phase: p,
-                start: i,
-                end: i + 1,
-                t_start_s: t[i],
-                t_end_s: t[i],
-            }),
-        }
-    }
-    out
-}
-
-fn merge(segments: Vec<Segment>) -> Vec<Segment> {
-    let mut out: Vec<Segment> = Vec::new();
-    for s in segments {
-        match out.last_mut() {
-            Some(last) if last.phase == s.phase => {
-                last.end = s.end;
-                last.t_end_s = s.t_end_s;
-            }
-            _ => out.push(s),
-        }
-    }
-    out
-}
-
-/// Lift / lower / hold segments of a trace (see the module docs for the rule).
-pub fn segment(trace: &Trace, opts: &CycleOptions) -> Result<Vec<Segment>> {
-    let t = trace.t_s();
-    if t.is_empty() {
-        return Ok(Vec::new());
-    }
-    let phases = match trace.column(VALVE_PCT).filter(|_| opts.use_valve) {
-        Some(valve) => hysteresis(valve, opts.valve_on_pct, opts.valve_off_pct),
-        None => {
-            let rate = boom_rate(t, column(trace, PHI_RAD)?, opts.rate_window_s);
-            hysteresis(&rate, opts.rate_on_rad_s, opts.rate_off_rad_s)
-        }
-    };
-    let duration = |s: &Segment| s.t_end_s - s.t_start_s;
-    let mut segs = runs(t, &phases);
-    for s in &mut segs {
-        if s.phase != Phase::Hold && duration(s) < opts.min_phase_s {
-            s.phase = Phase::Hold;
-        }
-    }
-    let mut segs = merge(segs);
-    for i in 1..segs.len().saturating_sub(1) {
-        if segs[i].phase == Phase::Hold
-            && segs[i - 1].phase == segs[i + 1].phase
-            && duration(&segs[i]) < opts.min_phase_s
-        {
-            segs[i].phase = segs[i - 1].phase;
-        }
-    }
-    Ok(merge(segs))
 }
 
 fn median(mut v: Vec<f64>) -> Option<f64> {
@@ -460,8 +237,14 @@ fn integrate(t: &[f64], a: usize, b: usize, f: impl Fn(usize) -> f64) -> f64 {
         .sum()
 }
 
-/// Segments and per-cycle quantities of a trace.
-pub fn cycles(trace: &Trace, opts: &CycleOptions, energy: &EnergyParams) -> Result<Vec<Cycle>> {
+/// The per-cycle quantities of a trace whose lift / lower / hold `segments` are given
+/// ([`segment`] of the same trace with the same `opts`).
+pub fn cycles(
+    trace: &Trace,
+    segments: &[Segment],
+    opts: &CycleOptions,
+    energy: &EnergyParams,
+) -> Result<Vec<Cycle>> {
     let t = trace.t_s();
     let phi = column(trace, PHI_RAD)?;
     let p = column(trace, P_PISTON_MPA)?;
@@ -480,7 +263,7 @@ pub fn cycles(trace: &Trace, opts: &CycleOptions, energy: &EnergyParams) -> Resu
             ),
         });
     }
-    let segs = segment(trace, opts)?;
+    let segs = segments;
     let rate = boom_rate(t, phi, opts.rate_window_s);
     let mut out = Vec::new();
     let mut prev_lift_end = 0usize;
@@ -582,70 +365,10 @@ pub fn cycles(trace: &Trace, opts: &CycleOptions, energy: &EnergyParams) -> Resu
 
 #[cfg(test)]
 mod tests {
+    use super::fixture::{bench_trace, cycles_of};
     use super::*;
 
     const DT: f64 = 0.001;
-
-    /// A synthetic bench run: `n` cycles of (lower 2 s, hold 1 s, lift 3 s, hold 3 s) at 1 kHz.
-    /// Lift: p = 10 MPa plus a 2 MPa start spike over 0.2 s; after the stop,
-    /// p = 8 + 1.5 exp(-delta t/T) cos(2 pi t/T), T = 0.25 s; hold at 8 MPa before.
-    /// phi falls 0.5 rad while lowering and rises 0.5 rad while lifting; valve -100/+100.
-    fn bench_trace(n: usize, delta: f64, with_valve: bool) -> Trace {
-        let period = 9.0;
-        let rows = (n as f64 * period / DT) as usize + 1000;
-        let t: Vec<f64> = (0..rows).map(|i| i as f64 * DT).collect();
-        let (mut phi, mut p, mut pa, mut valve) = (vec![], vec![], vec![], vec![]);
-        for &ti in &t {
-            let k = (ti / period).floor();
-            let c = ti - k * period;
-            let (f, pp, v, a) = if k as usize >= n {
-                (0.5, 8.0, 0.0, 10.0)
-            } else if c < 2.0 {
-                (0.5 - 0.25 * c, 3.0, -100.0, 10.0 + c)
-            } else if c < 3.0 {
-                (0.0, 8.0, 0.0, 12.0)
-            } else if c < 6.0 {
-                let s = c - 3.0;
-                let spike = if s < 0.2 {
-                    2.0 * (s / 0.2 * std::f64::consts::PI).sin()
-                } else {
-                    0.0
-                };
-                (s / 6.0, 10.0 + spike, 100.0, 12.0 - 2.0 * s / 3.0)
-            } else {
-                let s = c - 6.0;
-                let osc =
-                    1.5 * (-delta * s / 0.25).exp() * (2.0 * std::f64::consts::PI * s / 0.25).cos();
-                (0.5, 8.0 + osc, 0.0, 10.0)
-            };
-            phi.push(f);
-            p.push(pp);
-            valve.push(v);
-            pa.push(a);
-        }
-        let mut tr = Trace::new(t);
-        tr.set_column(PHI_RAD, phi);
-        tr.set_column(P_PISTON_MPA, p);
-        tr.set_column(P_ACCUMULATOR_MPA, pa);
-        if with_valve {
-            tr.set_column(VALVE_PCT, valve);
-        }
-        tr
-    }
-
-    fn energy() -> EnergyParams {
-        EnergyParams {
-            pump_flow_m3_s: 8e-4,
-            p0_pa: 8e6,
-            v0_m3: 0.01,
-            k: 1.41,
-            e_liq_pa: 1.6e9,
-            piston_area_m2: 0.0113,
-            l_m: 1.0,
-            b1_m: 0.7,
-            gamma_rad: 1.3963,
-        }
-    }
 
     #[test]
     fn valve_command_gives_one_cycle_per_lift() -> Result<()> {
@@ -659,7 +382,7 @@ mod tests {
                 Lower, Hold, Lift, Hold, Lower, Hold, Lift, Hold, Lower, Hold, Lift, Hold
             ]
         );
-        let c = cycles(&tr, &CycleOptions::default(), &energy())?;
+        let c = cycles_of(&tr, &CycleOptions::default())?;
         assert_eq!(c.len(), 3);
         for (k, cy) in c.iter().enumerate() {
             // Lift starts at 3 s into each 9 s cycle and lasts 3 s (rows are 1 ms apart).
@@ -681,16 +404,8 @@ mod tests {
 
     #[test]
     fn boom_rate_finds_the_same_cycles_without_a_valve_column() -> Result<()> {
-        let with = cycles(
-            &bench_trace(3, 0.4, true),
-            &CycleOptions::default(),
-            &energy(),
-        )?;
-        let without = cycles(
-            &bench_trace(3, 0.4, false),
-            &CycleOptions::default(),
-            &energy(),
-        )?;
+        let with = cycles_of(&bench_trace(3, 0.4, true), &CycleOptions::default())?;
+        let without = cycles_of(&bench_trace(3, 0.4, false), &CycleOptions::default())?;
         assert_eq!(without.len(), 3);
         for (a, b) in with.iter().zip(&without) {
             assert!(
@@ -706,11 +421,7 @@ mod tests {
     #[test]
     fn log_decrement_of_a_damped_oscillation_and_the_seal_wear_flag() -> Result<()> {
         for (delta, worn) in [(0.4, true), (0.8, false)] {
-            let c = cycles(
-                &bench_trace(1, delta, true),
-                &CycleOptions::default(),
-                &energy(),
-            )?;
+            let c = cycles_of(&bench_trace(1, delta, true), &CycleOptions::default())?;
             let d = c[0].log_decrement.expect("oscillation after the stop");
             assert!((d - delta).abs() < 0.02, "delta {delta}: found {d}");
             assert_eq!(c[0].seal_wear, worn);
@@ -756,7 +467,10 @@ mod tests {
                     .collect();
                 let d = log_decrement(&p, 0.05).expect("a ringing stop");
                 assert!((lo..=hi).contains(&d), "delta {delta}, seed {seed}: {d}");
-                assert_eq!(d <= SEAL_WEAR_DECREMENT, delta < SEAL_WEAR_DECREMENT);
+                assert_eq!(
+                    d <= SEAL_WEAR_LOG_DECREMENT,
+                    delta < SEAL_WEAR_LOG_DECREMENT
+                );
             }
             // a stop that settles without ringing has no decrement
             let p: Vec<f64> = s
@@ -773,80 +487,6 @@ mod tests {
     /// (10e6 * 3 + 2e6 * 0.2 * 2/pi) * 8e-4 = 24.2037 kJ.
     /// Accumulator returned: U(12 MPa) - U(10 MPa); stored: U(12 MPa) - U(10 MPa) too.
     #[test]
-    fn pump_and_accumulator_energy_by_hand() -> Result<()> {
-        let c = cycles(
-            &bench_trace(1, 0.4, true),
-            &CycleOptions::default(),
-            &energy(),
-        )?;
-        let expected = (10e6 * 3.0 + 2e6 * 0.2 * 2.0 / std::f64::consts::PI) * 8e-4 / 1e3;
-        assert!(
-            (c[0].pump_energy_kj - expected).abs() < 0.05,
-            "{} vs {expected}",
-            c[0].pump_energy_kj
-        );
-        let e = energy();
-        let du = (e.accumulator_energy_j(12e6) - e.accumulator_energy_j(10e6)) / 1e3;
-        // Gas part by hand: (P V - P0 V0)/(K-1), V = V0 (P0/P)^(1/K):
-        // 12 MPa: V = 0.01 * (8/12)^(1/1.41) = 0.0075032 m^3, U = (90038 - 80000)/0.41 = 24.48 kJ.
-        let gas = |p: f64| (p * 0.01 * (8e6 / p).powf(1.0 / 1.41) - 8e6 * 0.01) / 0.41;
-        assert!((du - (gas(12e6) - gas(10e6)) / 1e3).abs() < 0.2, "{du}");
-        let returned = c[0].accumulator_returned_kj.expect("column");
-        assert!((returned - du).abs() < 0.01 * du, "{returned} vs {du}");
-        let stored = c[0].accumulator_stored_kj.expect("a lowering");
-        assert!((stored - du).abs() < 0.01 * du, "{stored} vs {du}");
-        Ok(())
-    }
-
-    /// The energy the accumulator delivered, from the sampled pressures alone, against the
-    /// model's own integral of p Q_acc along its solution (the trace's `e_acc_kj`) over the
-    /// same lift rows: two independent computations of one quantity. On the bench series
-    /// (2 ms samples, rtol 1e-8) they agreed to 5 digits (11.8477 vs 11.8477 kJ, cycle 2,
-    /// when checked with numpy on `hydrobench simulate`'s CSV).
-    #[test]
-    fn delivered_accumulator_energy_is_the_models_integral() -> Result<()> {
-        use hydrobench_model::scenario::{self, Scenario, SolverChoice};
-        use hydrobench_model::trace::{E_ACC_KJ, E_CYL_KJ};
-        let params = Params::lv184a10()?;
-        let mut bench = Scenario::bench_series()?;
-        bench.cycles = 3;
-        bench.loads_kg.truncate(3);
-        let run = scenario::run(&params, &bench, true, SolverChoice::Adaptive { rtol: 1e-8 })?;
-        let trace = &run.trace;
-        let cs = cycles(
-            trace,
-            &CycleOptions::default(),
-            &EnergyParams::from_params(&params),
-        )?;
-        assert_eq!(cs.len(), 3);
-        let col = |name| trace.column(name).expect("a model trace column");
-        let (t, e_acc, e_cyl) = (col(T_S), col(E_ACC_KJ), col(E_CYL_KJ));
-        let row = |time: f64| t.iter().position(|&x| x == time).expect("a sample time");
-        for c in &cs {
-            let (a, b) = (row(c.t_lift_start_s), row(c.t_lift_end_s));
-            let model = e_acc[b] - e_acc[a];
-            let delivered = c.accumulator_delivered_kj.expect("P_A column");
-            assert!(
-                (delivered - model).abs() < 1e-3 * model,
-                "cycle {}: {delivered} kJ vs the model's {model} kJ",
-                c.cycle
-            );
-            // less than the gas gave: the throttle took its share
-            let returned = c.accumulator_returned_kj.expect("P_A column");
-            assert!(delivered < returned, "{delivered} vs {returned}");
-            // the share is the model's definition; the cylinder work differs only by the
-            // boom rate, a centred difference here
-            let share = c.accumulator_share.expect("share");
-            let model_share = model / (e_cyl[b] - e_cyl[a]);
-            assert!(
-                (share - model_share).abs() < 0.01,
-                "{share} vs {model_share}"
-            );
-        }
-        Ok(())
-    }
-
-    #[test]
     fn short_blips_are_hold() -> Result<()> {
         let t: Vec<f64> = (0..3000).map(|i| i as f64 * DT).collect();
         let valve: Vec<f64> = t
@@ -860,7 +500,7 @@ mod tests {
         let segs = segment(&tr, &CycleOptions::default())?;
         assert_eq!(segs.len(), 1);
         assert_eq!(segs[0].phase, Phase::Hold);
-        assert!(cycles(&tr, &CycleOptions::default(), &energy())?.is_empty());
+        assert!(cycles_of(&tr, &CycleOptions::default())?.is_empty());
         Ok(())
     }
 }
