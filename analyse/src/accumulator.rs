@@ -36,7 +36,7 @@ use serde::Serialize;
 
 use crate::{Error, Result};
 
-/// A span of P_A above this means the accumulator was connected [MPa]: 25 x the stand's
+/// A span of P_A above this means the accumulator was connected \[MPa\]: 25 x the stand's
 /// 0.02 MPa sensor noise. With the accumulator the recuperation cylinder charges it while
 /// lowering and the lift discharges it (MPa of swing); without it the disconnected
 /// accumulator holds its pressure.
@@ -47,7 +47,7 @@ pub const CONNECTED_SPAN_MPA: f64 = 0.5;
 pub struct PressureEvidence {
     /// Connected when the span exceeds [`CONNECTED_SPAN_MPA`].
     pub accumulator: Accumulator,
-    /// max - min of the finite P_A samples [MPa].
+    /// max - min of the finite P_A samples \[MPa\].
     pub span_mpa: f64,
 }
 

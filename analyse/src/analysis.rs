@@ -74,15 +74,15 @@ pub struct SeriesResult {
     pub runs: usize,
     /// Cycles in it.
     pub cycles: usize,
-    /// Table 1 of the per-cycle peak piston pressures [MPa] (`None` without cycles).
+    /// Table 1 of the per-cycle peak piston pressures \[MPa\] (`None` without cycles).
     pub table1: Option<Descriptive>,
-    /// Mean pump energy per lift [kJ].
+    /// Mean pump energy per lift \[kJ\].
     pub mean_pump_energy_kj: Option<f64>,
-    /// Mean accumulator energy stored per lowering [kJ].
+    /// Mean accumulator energy stored per lowering \[kJ\].
     pub mean_accumulator_stored_kj: Option<f64>,
-    /// Mean accumulator energy returned (released by the gas) per lift [kJ].
+    /// Mean accumulator energy returned (released by the gas) per lift \[kJ\].
     pub mean_accumulator_returned_kj: Option<f64>,
-    /// Mean accumulator energy delivered into the line per lift [kJ] (returned less the
+    /// Mean accumulator energy delivered into the line per lift \[kJ\] (returned less the
     /// throttle's loss).
     pub mean_accumulator_delivered_kj: Option<f64>,
     /// Mean share of the lift's cylinder energy delivered by the accumulator.
@@ -101,7 +101,7 @@ pub struct WithWithout {
     pub with: Series,
     /// Peaks without vs with: ratio of means, Welch, ANOVA.
     pub peaks: Comparison,
-    /// Pump energy saved per lift, 1 - mean(with) / mean(without) [%].
+    /// Pump energy saved per lift, 1 - mean(with) / mean(without) \[%\].
     pub pump_energy_saved_pct: Option<f64>,
 }
 

@@ -6,7 +6,7 @@
 //! too) -> [`cycles`] (lift / lower / hold, per-cycle peaks, decrement, energies) ->
 //! [`stats`] (Excel's Descriptive Statistics = Table 1, Excel's Regression + correlation =
 //! Table 2, the with/without-accumulator comparison) -> [`analysis`] (a batch of runs in
-//! series) -> [`print`] (the paper's row names) and [`table`] (polars frames, CSV/Parquet).
+//! series) -> [`mod@print`] (the paper's row names) and [`table`] (polars frames, CSV/Parquet).
 //!
 //! Model vs experiment for a recorded run is one path, [`replay`]: [`accumulator`] decides
 //! whether the accumulator was connected (flag, then run metadata, then data), the run's

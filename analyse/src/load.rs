@@ -32,7 +32,7 @@ use crate::{Error, Result};
 /// Options of the loader.
 #[derive(Debug, Clone, PartialEq, Serialize)]
 pub struct LoadOptions {
-    /// A held value older than this is not used (NaN instead) [s] (default 0.5).
+    /// A held value older than this is not used (NaN instead) \[s\] (default 0.5).
     pub stale_s: f64,
 }
 

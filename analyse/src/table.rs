@@ -2,7 +2,7 @@
 //!
 //! A file's format is chosen by its extension: `.csv` or `.parquet` (any other is an
 //! [`Error::Extension`]). Columns are `f64`; a trace's first column is
-//! [`T_S`](hydrobench_model::trace::T_S).
+//! [`T_S`].
 
 use std::fs::File;
 use std::path::Path;

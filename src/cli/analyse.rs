@@ -1,6 +1,9 @@
 //! `hydrobench analyse`: recordings -> cycles -> Table 1 per series, the with/without
 //! comparison and the energy figures.
 
+// The argument docs are the --help text, where `[s]` is a unit, not a link.
+#![allow(rustdoc::broken_intra_doc_links)]
+
 use std::path::PathBuf;
 use std::process::ExitCode;
 

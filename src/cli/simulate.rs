@@ -1,5 +1,8 @@
 //! `hydrobench simulate`: runs a scenario with the paper's model and writes the trace.
 
+// The argument docs are the --help text, where `[s]` is a unit, not a link.
+#![allow(rustdoc::broken_intra_doc_links)]
+
 use std::path::{Path, PathBuf};
 use std::process::ExitCode;
 

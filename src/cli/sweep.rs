@@ -1,5 +1,8 @@
 //! `hydrobench sweep`: the accumulator design chart, V0 x P0 x d_ak in parallel.
 
+// The argument docs are the --help text, where `[L]` is a unit, not a link.
+#![allow(rustdoc::broken_intra_doc_links)]
+
 use std::path::PathBuf;
 use std::process::ExitCode;
 

@@ -8,23 +8,23 @@ use serde::Serialize;
 /// The accumulator and pump constants the energy figures need (SI units).
 #[derive(Debug, Clone, Copy, PartialEq, Serialize)]
 pub struct EnergyParams {
-    /// Pump delivery q_n n_n [m^3/s] (eq. 1).
+    /// Pump delivery q_n n_n \[m^3/s\] (eq. 1).
     pub pump_flow_m3_s: f64,
-    /// Accumulator precharge P0 [Pa].
+    /// Accumulator precharge P0 \[Pa\].
     pub p0_pa: f64,
-    /// Accumulator gas volume at precharge V0 [m^3].
+    /// Accumulator gas volume at precharge V0 \[m^3\].
     pub v0_m3: f64,
     /// Polytropic exponent K.
     pub k: f64,
-    /// Oil bulk modulus E_liq [Pa].
+    /// Oil bulk modulus E_liq \[Pa\].
     pub e_liq_pa: f64,
-    /// Boom cylinder piston area A [m^2].
+    /// Boom cylinder piston area A \[m^2\].
     pub piston_area_m2: f64,
-    /// Geometry of eq. (3): l [m], b1 [m], gamma [rad].
+    /// Geometry of eq. (3): l \[m\], b1 \[m\], gamma \[rad\].
     pub l_m: f64,
-    /// |O1D| [m].
+    /// |O1D| \[m\].
     pub b1_m: f64,
-    /// gamma [rad].
+    /// gamma \[rad\].
     pub gamma_rad: f64,
 }
 
@@ -44,19 +44,19 @@ impl EnergyParams {
         }
     }
 
-    /// Energy stored in the accumulator at P_A relative to P0 [J]: the polytropic gas
+    /// Energy stored in the accumulator at P_A relative to P0 \[J\]: the polytropic gas
     /// (P_A V_gas - P0 V0)/(K - 1), V_gas = V0 (P0/P_A)^(1/K) (eq. 1), plus the compressed
     /// oil ([`physics::accumulator_energy`]).
     pub fn accumulator_energy_j(&self, p_a_pa: f64) -> f64 {
         physics::accumulator_energy(p_a_pa, self.p0_pa, self.v0_m3, self.k, self.e_liq_pa)
     }
 
-    /// Accumulator compliance C(P_A) = dV_oil/dP_A [m^3/Pa] (eq. 1, third line).
+    /// Accumulator compliance C(P_A) = dV_oil/dP_A \[m^3/Pa\] (eq. 1, third line).
     pub fn accumulator_compliance_m3_pa(&self, p_a_pa: f64) -> f64 {
         physics::accumulator_compliance(p_a_pa, self.p0_pa, self.v0_m3, self.k, self.e_liq_pa)
     }
 
-    /// Energy the accumulator delivered into the line over rows [a, b) [J]: the integral of
+    /// Energy the accumulator delivered into the line over rows [a, b) \[J\]: the integral of
     /// p Q_acc dt with Q_acc = -C(P_A) dP_A/dt (eq. 1, third line, with the recuperation
     /// cylinder shut, as while lifting), summed over the sampled steps of P_A at their
     /// midpoints. It is what the model integrates as its accumulator energy (p Q_acc): the

@@ -38,28 +38,28 @@ pub use segment::{Phase, Segment, boom_rate, segment};
 pub struct CycleOptions {
     /// Follow `valve_pct` when the trace has it (default true); else the boom rate.
     pub use_valve: bool,
-    /// Valve command that starts a lift (above +on) or a lowering (below -on) [%] (default 10).
+    /// Valve command that starts a lift (above +on) or a lowering (below -on) \[%\] (default 10).
     pub valve_on_pct: f64,
-    /// Valve command under which (in magnitude) the phase ends [%] (default 5).
+    /// Valve command under which (in magnitude) the phase ends \[%\] (default 5).
     pub valve_off_pct: f64,
-    /// Boom rate that starts a lift (above +on) or a lowering (below -on) [rad/s]
+    /// Boom rate that starts a lift (above +on) or a lowering (below -on) \[rad/s\]
     /// (default 0.02).
     pub rate_on_rad_s: f64,
-    /// Boom rate under which (in magnitude) the phase ends [rad/s] (default 0.008).
+    /// Boom rate under which (in magnitude) the phase ends \[rad/s\] (default 0.008).
     pub rate_off_rad_s: f64,
-    /// Window of the centred difference that gives the boom rate [s] (default 0.1).
+    /// Window of the centred difference that gives the boom rate \[s\] (default 0.1).
     pub rate_window_s: f64,
-    /// Shortest lift or lower phase; shorter ones are hold [s] (default 0.5).
+    /// Shortest lift or lower phase; shorter ones are hold \[s\] (default 0.5).
     pub min_phase_s: f64,
     /// Window after a lift's end in which the stop transient (peak, oscillation) is
-    /// measured [s] (default 2).
+    /// measured \[s\] (default 2).
     pub stop_window_s: f64,
     /// The steady lift pressure is the median of p over this middle fraction of the lift
     /// (default 0.25..0.75).
     pub steady_from: f64,
     /// End of the steady fraction (default 0.75).
     pub steady_to: f64,
-    /// Smallest oscillation amplitude counted as a peak for the log decrement [MPa]
+    /// Smallest oscillation amplitude counted as a peak for the log decrement \[MPa\]
     /// (default 0.05, above sensor noise).
     pub min_amplitude_mpa: f64,
     /// Decrement at or below which a cycle is flagged as seal wear (default
@@ -91,28 +91,28 @@ impl Default for CycleOptions {
 pub struct Cycle {
     /// 1-based cycle number within the run.
     pub cycle: usize,
-    /// Start of the lift [s].
+    /// Start of the lift \[s\].
     pub t_lift_start_s: f64,
-    /// End of the lift [s].
+    /// End of the lift \[s\].
     pub t_lift_end_s: f64,
-    /// Lift duration [s].
+    /// Lift duration \[s\].
     pub lift_duration_s: f64,
-    /// Angle swept by the lift, max - min of phi over the lift [rad].
+    /// Angle swept by the lift, max - min of phi over the lift \[rad\].
     pub angle_range_rad: f64,
-    /// Peak piston-side pressure over the lift and its stop window [MPa] (Table 1's quantity).
+    /// Peak piston-side pressure over the lift and its stop window \[MPa\] (Table 1's quantity).
     pub peak_piston_mpa: f64,
-    /// When the peak occurred [s].
+    /// When the peak occurred \[s\].
     pub t_peak_s: f64,
-    /// Steady lift pressure: median of p over the middle of the lift [MPa].
+    /// Steady lift pressure: median of p over the middle of the lift \[MPa\].
     pub steady_lift_mpa: f64,
-    /// Peak - steady lift pressure [MPa].
+    /// Peak - steady lift pressure \[MPa\].
     pub overshoot_mpa: f64,
-    /// Overshoot relative to the steady lift pressure [%].
+    /// Overshoot relative to the steady lift pressure \[%\].
     pub overshoot_pct: f64,
     /// 10 %-90 % rise time of p from its value at the lift start to the steady lift
-    /// pressure [s] (`None` when p does not rise, or never reaches 90 %).
+    /// pressure \[s\] (`None` when p does not rise, or never reaches 90 %).
     pub rise_time_s: Option<f64>,
-    /// Peak accumulator pressure over the lowering and the lift [MPa] (`None` without the
+    /// Peak accumulator pressure over the lowering and the lift \[MPa\] (`None` without the
     /// column).
     pub peak_accumulator_mpa: Option<f64>,
     /// Logarithmic decrement of the pressure oscillation after the stop (see
@@ -122,20 +122,20 @@ pub struct Cycle {
     /// (the paper's 0.533 by default).
     pub seal_wear: bool,
     /// Pump energy while pumping in the lift, E = integral p q_n n_n u dt with u the valve
-    /// opening (1 without a valve column) [kJ] (eq. 1's pump term times the line pressure).
+    /// opening (1 without a valve column) \[kJ\] (eq. 1's pump term times the line pressure).
     pub pump_energy_kj: f64,
     /// Hydraulic energy delivered to the boom cylinder in the lift,
-    /// integral p A r(phi) phi' dt (eq. 1, 3) [kJ].
+    /// integral p A r(phi) phi' dt (eq. 1, 3) \[kJ\].
     pub cylinder_energy_kj: f64,
     /// Energy stored in the accumulator while lowering, U(P_A at the end of lowering) -
     /// U(P_A at its start), U the polytropic energy of [`EnergyParams::accumulator_energy_j`]
-    /// [kJ] (`None` without the column or without a lowering).
+    /// \[kJ\] (`None` without the column or without a lowering).
     pub accumulator_stored_kj: Option<f64>,
     /// Energy the accumulator released while lifting, U(P_A at the lift start) - U(P_A at
-    /// its end) [kJ] (`None` without the column).
+    /// its end) \[kJ\] (`None` without the column).
     pub accumulator_returned_kj: Option<f64>,
     /// Energy the accumulator delivered into the line while lifting, the integral of
-    /// p Q_acc dt ([`EnergyParams::accumulator_delivered_j`]) [kJ]: `returned` less the
+    /// p Q_acc dt ([`EnergyParams::accumulator_delivered_j`]) \[kJ\]: `returned` less the
     /// throttle's loss (`None` without the column).
     pub accumulator_delivered_kj: Option<f64>,
     /// Share of the lift's cylinder energy that came from the accumulator,

@@ -27,13 +27,13 @@ pub struct Segment {
     pub start: usize,
     /// One past the last row.
     pub end: usize,
-    /// Time of the first row [s].
+    /// Time of the first row \[s\].
     pub t_start_s: f64,
-    /// Time of the last row [s].
+    /// Time of the last row \[s\].
     pub t_end_s: f64,
 }
 
-/// Boom rate phi' [rad/s] by a centred difference over `window_s` (one-sided at the ends).
+/// Boom rate phi' \[rad/s\] by a centred difference over `window_s` (one-sided at the ends).
 pub fn boom_rate(t: &[f64], phi: &[f64], window_s: f64) -> Vec<f64> {
     let n = t.len();
     let half = window_s / 2.0;
