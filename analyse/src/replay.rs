@@ -31,29 +31,31 @@ use crate::{Error, Result};
 /// the boom at rest and the middle of the hold between cycles, where the bench exchanges
 /// the load and the boom settles on the new one, belongs to no cycle.
 pub fn replay_spans(trace: &Trace, segments: &[Segment]) -> Vec<CycleSpan> {
-    let segs = segments;
     let t = trace.t_s();
     let (Some(&t_first), Some(&t_last)) = (t.first(), t.last()) else {
         return Vec::new();
     };
-    let hold = |k: usize| segs[k].t_end_s - segs[k].t_start_s;
+    let hold = |k: usize| segments[k].t_end_s - segments[k].t_start_s;
     let pad = |k: Option<usize>| k.map_or(0.0, |k| (0.25 * hold(k)).min(0.5));
     let mut spans = Vec::new();
     let mut start: Option<usize> = None;
-    for k in 0..segs.len() {
-        if segs[k].phase == Phase::Hold {
+    for k in 0..segments.len() {
+        if segments[k].phase == Phase::Hold {
             continue;
         }
         if start.is_none() {
             start = Some(k);
         }
-        if segs[k].phase == Phase::Lift {
+        if segments[k].phase == Phase::Lift {
             let s = start.take().unwrap_or(k);
-            let before = s.checked_sub(1).filter(|&i| segs[i].phase == Phase::Hold);
-            let after = Some(k + 1).filter(|&i| i < segs.len() && segs[i].phase == Phase::Hold);
-            let t0 = (segs[s].t_start_s - pad(before)).max(t_first);
+            let before = s
+                .checked_sub(1)
+                .filter(|&i| segments[i].phase == Phase::Hold);
+            let after =
+                Some(k + 1).filter(|&i| i < segments.len() && segments[i].phase == Phase::Hold);
+            let t0 = (segments[s].t_start_s - pad(before)).max(t_first);
             let t1 = match after {
-                Some(_) => segs[k].t_end_s + pad(after),
+                Some(_) => segments[k].t_end_s + pad(after),
                 None => t_last + 1e-9,
             };
             spans.push(CycleSpan {

@@ -263,17 +263,16 @@ pub fn cycles(
             ),
         });
     }
-    let segs = segments;
     let rate = boom_rate(t, phi, opts.rate_window_s);
     let mut out = Vec::new();
     let mut prev_lift_end = 0usize;
-    for (si, s) in segs.iter().enumerate() {
+    for (si, s) in segments.iter().enumerate() {
         if s.phase != Phase::Lift {
             continue;
         }
         let (a, b) = (s.start, s.end);
         // Stop window: after the lift, up to stop_window_s, cut where the next lift/lower starts.
-        let next_move = segs[si + 1..]
+        let next_move = segments[si + 1..]
             .iter()
             .find(|n| n.phase != Phase::Hold)
             .map_or(t.len(), |n| n.start);
@@ -315,7 +314,7 @@ pub fn cycles(
             let arm = physics::moment_arm(energy.l_m, energy.b1_m, energy.gamma_rad, phi[i]);
             p[i] * 1e6 * physics::cylinder_flow(energy.piston_area_m2, arm, rate[i])
         });
-        let lowering: Vec<&Segment> = segs[..si]
+        let lowering: Vec<&Segment> = segments[..si]
             .iter()
             .filter(|x| x.phase == Phase::Lower && x.start >= prev_lift_end)
             .collect();
