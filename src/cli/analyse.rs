@@ -1,6 +1,9 @@
 //! `hydrobench analyse`: recordings -> cycles -> Table 1 per series, the with/without
 //! comparison and the energy figures.
 
+// The argument docs are the --help text, where `[s]` is a unit, not a link.
+#![allow(rustdoc::broken_intra_doc_links)]
+
 use std::io::{self, Write};
 use std::path::PathBuf;
 use std::process::ExitCode;
@@ -168,7 +171,7 @@ fn text(out: &mut impl Write, a: &Analysis, lang: Lang) -> io::Result<()> {
     let described: Vec<(String, hydrobench_analyse::stats::Descriptive)> = a
         .series
         .iter()
-        .filter_map(|s| s.table1.clone().map(|t| (s.name.clone(), t)))
+        .filter_map(|s| s.table1.clone().map(|t| (s.name.to_string(), t)))
         .collect();
     if !described.is_empty() {
         writeln!(out, "\n{}", l.table1_heading)?;
@@ -197,7 +200,13 @@ fn text(out: &mut impl Write, a: &Analysis, lang: Lang) -> io::Result<()> {
     }
     if let Some(c) = &a.comparison {
         writeln!(out, "\n{}: {} / {}", l.peaks_compared, c.without, c.with)?;
-        print::comparison(out, &c.without, &c.with, &c.peaks, lang)?;
+        print::comparison(
+            out,
+            &c.without.to_string(),
+            &c.with.to_string(),
+            &c.peaks,
+            lang,
+        )?;
         writeln!(
             out,
             "{}: {} %",
