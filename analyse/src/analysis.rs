@@ -14,7 +14,7 @@ use serde::Serialize;
 use crate::cycles::{Cycle, CycleOptions, EnergyParams, Segment, cycles, segment};
 use crate::load::{Flagged, LoadOptions, LoadedRun, expand_paths, load_recording};
 use crate::stats::{Comparison, Descriptive, compare, descriptive};
-use crate::{Error, Result};
+use crate::{Error, Result, with_causes};
 
 /// Options of [`analyse_runs`] and [`analyse_traces`].
 #[derive(Debug, Clone)]
@@ -139,7 +139,7 @@ pub fn analyse_runs_with_progress(
     for (i, f) in files.iter().enumerate() {
         match analyse_file(f, opts, &energy) {
             Ok(r) => runs.push(r),
-            Err(e) => failed.push((f.display().to_string(), e.to_string())),
+            Err(e) => failed.push((f.display().to_string(), with_causes(&e))),
         }
         progress(i + 1, files.len());
     }

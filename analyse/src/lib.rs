@@ -39,7 +39,7 @@ pub mod table;
 ///
 /// A variant either shows its cause in its own message or exposes it as the error's
 /// `source`, never both, so that an error chain (`{:#}`) says each cause once: the other
-/// crates' errors are shown (their messages already carry their causes), the causes this
+/// crates' errors are forwarded (transparent: their own causes are their sources), the causes this
 /// crate adds context to ([`Error::Comparison`], the statrs distributions) are sources.
 #[derive(Debug, thiserror::Error)]
 pub enum Error {
@@ -95,9 +95,9 @@ pub enum Error {
     #[error(transparent)]
     Model(#[from] hydrobench_model::Error),
     /// Reading or decoding a recording failed (the acquire crate's error; the reader's
-    /// name the file). Shown, not a `source`: the acquire crate's MCAP messages carry
-    /// their causes and expose them as sources too, which a chain would print twice.
-    #[error("{0}")]
+    /// name the file). Transparent: the acquire crate's errors expose their causes (the OS
+    /// error, the mcap crate's) as sources, so the chain says each cause once.
+    #[error(transparent)]
     Acquire(hydrobench_acquire::Error),
     /// A run-metadata value that does not parse (the model crate's `bench` vocabulary).
     #[error(transparent)]
@@ -150,8 +150,9 @@ pub enum Error {
         #[source]
         source: statrs::distribution::FisherSnedecorError,
     },
-    /// An error in one file, named once (`error` is not a `source`: it is part of the message).
-    #[error("{}: {error}", path.display())]
+    /// An error in one file, named once (`error` is not a `source`: it is part of the message,
+    /// with its own chain of causes, so that a batch's per-file line says everything).
+    #[error("{}: {}", path.display(), with_causes(error.as_ref()))]
     InFile {
         /// The file.
         path: std::path::PathBuf,
@@ -178,6 +179,18 @@ impl From<hydrobench_acquire::Error> for Error {
     fn from(e: hydrobench_acquire::Error) -> Error {
         Error::Acquire(e)
     }
+}
+
+/// `error` followed by each of its causes, `: `-separated.
+pub(crate) fn with_causes(error: &dyn std::error::Error) -> String {
+    let mut text = error.to_string();
+    let mut cause = error.source();
+    while let Some(c) = cause {
+        text.push_str(": ");
+        text.push_str(&c.to_string());
+        cause = c.source();
+    }
+    text
 }
 
 /// This crate's result type.

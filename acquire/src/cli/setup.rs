@@ -8,22 +8,12 @@ use anyhow::{Context, Result, bail};
 use hydrobench_acquire::decode::Decoder;
 use hydrobench_acquire::sink::{FileSink, Rotation, SinkOptions};
 use hydrobench_acquire::stand::StandConfig;
+use hydrobench_model::bench::{Accumulator, key};
 
-/// `--accumulator on|off`.
-#[derive(Clone, Copy, clap::ValueEnum)]
-pub enum OnOff {
-    On,
-    Off,
-}
-
-impl OnOff {
-    /// The run metadata value.
-    pub fn as_str(self) -> &'static str {
-        match self {
-            OnOff::On => "on",
-            OnOff::Off => "off",
-        }
-    }
+/// `--accumulator on|off`, parsed into the run vocabulary's [`Accumulator`].
+pub fn accumulator_arg() -> impl clap::builder::TypedValueParser<Value = Accumulator> {
+    use clap::builder::TypedValueParser;
+    clap::builder::PossibleValuesParser::new(["on", "off"]).try_map(|s| s.parse::<Accumulator>())
 }
 
 /// The stand description.
@@ -62,8 +52,8 @@ pub struct RunArgs {
     #[command(flatten)]
     pub notes: NoteArgs,
     /// Accumulator configuration of the run.
-    #[arg(long, value_enum)]
-    pub accumulator: Option<OnOff>,
+    #[arg(long, value_parser = accumulator_arg())]
+    pub accumulator: Option<Accumulator>,
     /// Load on the boom [kg].
     #[arg(long)]
     pub load_kg: Option<f64>,
@@ -121,21 +111,24 @@ impl StandArgs {
 /// The `run` metadata every command writes: stand, source, tool, start, operator, notes.
 pub fn run_meta(stand: &StandConfig, source: &str, notes: &NoteArgs) -> BTreeMap<String, String> {
     let mut meta = BTreeMap::new();
-    meta.insert("stand".to_owned(), stand.name.clone());
-    meta.insert("source".to_owned(), source.to_owned());
+    meta.insert(key::STAND.to_owned(), stand.name.clone());
+    meta.insert(key::SOURCE.to_owned(), source.to_owned());
     meta.insert(
-        "tool".to_owned(),
+        key::TOOL.to_owned(),
         concat!("hydrobench-acquire ", env!("CARGO_PKG_VERSION")).to_owned(),
     );
     let started = std::time::SystemTime::now()
         .duration_since(std::time::UNIX_EPOCH)
         .map_or(0, |d| d.as_nanos());
-    meta.insert("started_unix_ns".to_owned(), started.to_string());
+    meta.insert(
+        key::RECORDING_STARTED_UNIX_NS.to_owned(),
+        started.to_string(),
+    );
     if let Some(v) = &notes.operator {
-        meta.insert("operator".to_owned(), v.clone());
+        meta.insert(key::OPERATOR.to_owned(), v.clone());
     }
     if let Some(v) = &notes.notes {
-        meta.insert("notes".to_owned(), v.clone());
+        meta.insert(key::NOTES.to_owned(), v.clone());
     }
     meta
 }
@@ -192,13 +185,13 @@ impl RunArgs {
         let files = self.stand.load()?;
         let mut meta = run_meta(&files.stand, source, &self.notes);
         if let Some(a) = self.accumulator {
-            meta.insert("accumulator".to_owned(), a.as_str().to_owned());
+            meta.insert(key::ACCUMULATOR.to_owned(), a.as_str().to_owned());
         }
         if let Some(v) = self.load_kg {
-            meta.insert("load_kg".to_owned(), v.to_string());
+            meta.insert(key::LOAD_KG.to_owned(), v.to_string());
         }
         if let Some(v) = self.t_oil_c {
-            meta.insert("t_oil_c".to_owned(), v.to_string());
+            meta.insert(key::T_OIL_C.to_owned(), v.to_string());
         }
         apply_meta_pairs(&mut meta, &self.notes.meta)?;
         if self.flush_ms == 0 {

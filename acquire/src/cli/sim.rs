@@ -12,19 +12,20 @@ use hydrobench_acquire::source::socketcan::SocketCanSender;
 use hydrobench_acquire::source::{VirtualStand, VirtualStandOptions};
 use hydrobench_acquire::stand::Role;
 use hydrobench_acquire::virtual_stand::{self, InjectedFault};
+use hydrobench_model::bench::Accumulator;
 use hydrobench_model::params::Params;
 use hydrobench_model::scenario::{Kind, Scenario, SolverChoice};
 
 use super::progress;
-use super::setup::{NoteArgs, OnOff, StandArgs, apply_meta_pairs, run_meta};
+use super::setup::{NoteArgs, StandArgs, accumulator_arg, apply_meta_pairs, run_meta};
 
 /// Arguments.
 #[derive(clap::Args)]
 #[command(group(ArgGroup::new("target").required(true).args(["out", "candump", "iface"])))]
 pub struct Args {
     /// Run the stand with or without the energy-recovering accumulator.
-    #[arg(long, value_enum, default_value = "on")]
-    accumulator: OnOff,
+    #[arg(long, value_parser = accumulator_arg(), default_value = "on")]
+    accumulator: Accumulator,
     /// Number of bench cycles (default: the scenario's; loads repeat when more).
     #[arg(long)]
     cycles: Option<usize>,
@@ -126,7 +127,7 @@ pub fn run(a: Args) -> Result<()> {
         None => Scenario::bench_series().context("built-in scenario")?,
     };
     let scenario = with_cycles(scenario, a.cycles)?;
-    let accumulator = matches!(a.accumulator, OnOff::On);
+    let accumulator = a.accumulator == Accumulator::On;
     let realtime = a.realtime || a.iface.is_some();
     for (flag, v) in [("--noise-mpa", a.noise_mpa), ("--noise-deg", a.noise_deg)] {
         if !(v.is_finite() && v >= 0.0) {

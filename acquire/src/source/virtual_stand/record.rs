@@ -5,6 +5,7 @@ use std::collections::BTreeMap;
 use std::path::Path;
 use std::sync::atomic::AtomicBool;
 
+use hydrobench_model::bench::{Accumulator, key};
 use hydrobench_model::scenario::Scenario;
 use hydrobench_model::trace::Trace;
 
@@ -26,28 +27,31 @@ pub fn run_metadata(
     options: &VirtualStandOptions,
 ) -> BTreeMap<String, String> {
     let mut m = BTreeMap::new();
-    m.insert("source".into(), "virtual-stand".into());
+    m.insert(key::SOURCE.into(), "virtual-stand".into());
     m.insert(
-        "accumulator".into(),
-        if accumulator { "on" } else { "off" }.into(),
+        key::ACCUMULATOR.into(),
+        Accumulator::from_connected(accumulator).as_str().into(),
     );
-    m.insert("seed".into(), options.seed.to_string());
-    m.insert("scenario".into(), scenario.name.clone());
-    m.insert("cycles".into(), scenario.cycles.to_string());
+    m.insert(key::SEED.into(), options.seed.to_string());
+    m.insert(key::SCENARIO.into(), scenario.name.clone());
+    m.insert(key::CYCLES.into(), scenario.cycles.to_string());
     if !scenario.loads_kg.is_empty() {
         let mean = scenario.loads_kg.iter().sum::<f64>() / scenario.loads_kg.len() as f64;
-        m.insert("load_kg".into(), mean.to_string());
+        m.insert(key::LOAD_KG.into(), mean.to_string());
         let list: Vec<String> = scenario.loads_kg.iter().map(|l| l.to_string()).collect();
-        m.insert("loads_kg".into(), list.join(","));
+        m.insert(key::LOADS_KG.into(), list.join(","));
     }
-    m.insert("t_oil_c".into(), scenario.t_oil_c.to_string());
-    m.insert("start_ns".into(), options.start_ns.to_string());
+    m.insert(key::T_OIL_C.into(), scenario.t_oil_c.to_string());
+    m.insert(key::TRACE_ORIGIN_NS.into(), options.start_ns.to_string());
     for (r, sigma) in &options.noise {
-        m.insert(format!("noise.{}", r.key()), sigma.to_string());
+        m.insert(
+            format!("{}{}", key::NOISE_PREFIX, r.key()),
+            sigma.to_string(),
+        );
     }
     if !options.faults.is_empty() {
         let list: Vec<String> = options.faults.iter().map(ToString::to_string).collect();
-        m.insert("faults".into(), list.join(","));
+        m.insert(key::FAULTS.into(), list.join(","));
     }
     m
 }
@@ -71,13 +75,13 @@ pub fn record_run(
     let mut source = VirtualStand::new(trace, &decoder, options)?;
     let total = source.total_frames();
     let mut meta = metadata;
-    meta.entry("source".into())
+    meta.entry(key::SOURCE.into())
         .or_insert_with(|| "virtual-stand".into());
-    meta.entry("seed".into())
+    meta.entry(key::SEED.into())
         .or_insert_with(|| options.seed.to_string());
-    meta.entry("stand".into())
+    meta.entry(key::STAND.into())
         .or_insert_with(|| stand.name.clone());
-    meta.entry("tool".into())
+    meta.entry(key::TOOL.into())
         .or_insert_with(|| concat!("hydrobench-acquire ", env!("CARGO_PKG_VERSION")).to_owned());
     let mut sink = FileSink::create(
         out,
