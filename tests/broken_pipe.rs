@@ -37,17 +37,18 @@ fn close_after(mut child: Child, lines: usize) -> (Option<i32>, String) {
 
 #[test]
 fn table1_into_a_reader_that_closes_after_the_first_line_exits_0_quietly() {
-    let (code, stderr) = close_after(table1(), 1);
-    assert!(!stderr.contains("panicked"), "{stderr}");
-    assert_eq!(code, Some(0), "{stderr}");
-    assert!(stderr.is_empty(), "a closed pipe is not an error: {stderr}");
+    assert_quiet_exit_0(close_after(table1(), 1));
 }
 
 /// The reader is gone before the first line is written (`| head -0`, a pager quit at once):
 /// every write fails, deterministically. The old code panicked here.
 #[test]
 fn table1_into_a_reader_that_is_already_gone_exits_0_quietly() {
-    let (code, stderr) = close_after(table1(), 0);
+    assert_quiet_exit_0(close_after(table1(), 0));
+}
+
+/// Exit 0, no panic, nothing on stderr: a closed pipe is not an error.
+fn assert_quiet_exit_0((code, stderr): (Option<i32>, String)) {
     assert!(!stderr.contains("panicked"), "{stderr}");
     assert_eq!(code, Some(0), "{stderr}");
     assert!(stderr.is_empty(), "a closed pipe is not an error: {stderr}");

@@ -17,27 +17,20 @@ use hydrobench_acquire::source::{
     CandumpSource, Source, SourceEvent, VirtualStand, VirtualStandOptions,
 };
 use hydrobench_acquire::stand::StandConfig;
-use hydrobench_model::params::Params;
-use hydrobench_model::scenario::{Scenario, SolverChoice, run};
+
+#[path = "support/one_cycle.rs"]
+mod one_cycle;
+use one_cycle::one_cycle;
 
 fn bench(c: &mut Criterion) {
-    let mut scenario = Scenario::bench_series().expect("bench-series");
-    scenario.cycles = 1;
-    scenario.loads_kg.truncate(1);
-    let sim = run(
-        &Params::lv184a10().expect("parameters"),
-        &scenario,
-        true,
-        SolverChoice::default(),
-    )
-    .expect("runs");
+    let (_, trace) = one_cycle();
     let options = VirtualStandOptions {
         start_ns: 1_700_000_000_000_000_000,
         ..VirtualStandOptions::default()
     };
     let stand = StandConfig::from_toml_str(hydrobench_acquire::STAND_TOML).expect("stand");
     let decoder = Decoder::new(hydrobench_acquire::STAND_DBC, &stand).expect("dbc");
-    let mut src = VirtualStand::new(&sim.trace, &decoder, &options).expect("stand");
+    let mut src = VirtualStand::new(&trace, &decoder, &options).expect("stand");
     let mut log = Vec::new();
     let mut frames = 0u64;
     while let Some(e) = src.next_event().expect("event") {

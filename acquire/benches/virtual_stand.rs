@@ -7,24 +7,17 @@ use hydrobench_acquire::decode::Decoder;
 use hydrobench_acquire::source::{Source, VirtualStand, VirtualStandOptions};
 use hydrobench_acquire::stand::StandConfig;
 use hydrobench_acquire::virtual_stand::{record_run, run_metadata};
-use hydrobench_model::params::Params;
-use hydrobench_model::scenario::{Scenario, SolverChoice, run};
+
+#[path = "support/one_cycle.rs"]
+mod one_cycle;
+use one_cycle::one_cycle;
 
 fn bench(c: &mut Criterion) {
-    let mut scenario = Scenario::bench_series().expect("bench-series");
-    scenario.cycles = 1;
-    scenario.loads_kg.truncate(1);
-    let sim = run(
-        &Params::lv184a10().expect("parameters"),
-        &scenario,
-        true,
-        SolverChoice::default(),
-    )
-    .expect("runs");
+    let (scenario, trace) = one_cycle();
     let options = VirtualStandOptions::default();
     let stand = StandConfig::from_toml_str(hydrobench_acquire::STAND_TOML).expect("stand");
     let decoder = Decoder::new(hydrobench_acquire::STAND_DBC, &stand).expect("dbc");
-    let frames = VirtualStand::new(&sim.trace, &decoder, &options)
+    let frames = VirtualStand::new(&trace, &decoder, &options)
         .expect("stand")
         .total_frames();
     let mut g = c.benchmark_group("virtual_stand_one_cycle");
@@ -32,7 +25,7 @@ fn bench(c: &mut Criterion) {
     g.sample_size(10);
     g.bench_function("frames", |b| {
         b.iter(|| {
-            let mut src = VirtualStand::new(&sim.trace, &decoder, &options).expect("stand");
+            let mut src = VirtualStand::new(&trace, &decoder, &options).expect("stand");
             let mut n = 0u64;
             while let Some(_e) = src.next_event().expect("event") {
                 n += 1;
@@ -45,7 +38,7 @@ fn bench(c: &mut Criterion) {
     g.bench_function("frames_to_mcap", |b| {
         b.iter(|| {
             record_run(
-                &sim.trace,
+                &trace,
                 &options,
                 run_metadata(&scenario, true, &options),
                 &out,

@@ -6,7 +6,6 @@
 //! others are still checked).
 
 use std::io::Write;
-use std::path::PathBuf;
 use std::process::ExitCode;
 
 use anyhow::Context;
@@ -15,18 +14,16 @@ use hydrobench_analyse::replay::{RunComparison, compare_run};
 use hydrobench_model::bench::Accumulator;
 use serde_json::json;
 
+use super::args::{ParamsFile, Recordings};
 use super::fit::{accumulator_arg, input_files, load_cycles};
-use super::simulate::load_params;
 
 /// Arguments.
 #[derive(clap::Args)]
 pub struct Args {
-    /// Recordings (.mcap) or folders of recordings.
-    #[arg(required = true)]
-    pub inputs: Vec<PathBuf>,
-    /// Parameter file (default: the built-in data/params/lv184a10.toml).
-    #[arg(long)]
-    pub params: Option<PathBuf>,
+    #[command(flatten)]
+    pub recordings: Recordings,
+    #[command(flatten)]
+    pub params: ParamsFile,
     /// Smallest R^2 (model vs measured piston-side pressure) of every cycle and overall.
     #[arg(long, default_value_t = 0.9)]
     pub min_r2: f64,
@@ -81,13 +78,13 @@ fn print_comparison(
 
 /// Runs the command.
 pub fn run(args: Args, out: &mut impl Write) -> anyhow::Result<ExitCode> {
-    let params = load_params(args.params.as_deref())?;
+    let params = args.params.load()?;
     let limits = Thresholds {
         min_r2: args.min_r2,
         max_peak_error_pct: args.max_peak_error_pct,
         max_nrmse: args.max_nrmse,
     };
-    let files = input_files(&args.inputs)?;
+    let files = input_files(&args.recordings.inputs)?;
     let mut bad_input = false;
     let mut failed = 0usize;
     let mut results = Vec::new();

@@ -20,17 +20,16 @@ use hydrobench_model::params::Params;
 use indicatif::{ProgressBar, ProgressStyle};
 use serde_json::json;
 
-use super::simulate::load_params;
+use super::args::{ParamsFile, Recordings};
 
 /// Arguments.
 #[derive(clap::Args)]
 pub struct Args {
-    /// Recordings (.mcap) or folders of recordings.
-    #[arg(required = true)]
-    pub inputs: Vec<PathBuf>,
-    /// Parameter file to start from (default: the built-in data/params/lv184a10.toml).
-    #[arg(long)]
-    pub params: Option<PathBuf>,
+    #[command(flatten)]
+    pub recordings: Recordings,
+    /// The parameters the fit starts from.
+    #[command(flatten)]
+    pub params: ParamsFile,
     /// Free parameters, comma-separated keys of the parameter file (case does not matter):
     /// e.g. E_red,d_ak,c_visc. The others stay fixed.
     #[arg(long, required = true, value_delimiter = ',')]
@@ -250,7 +249,7 @@ fn print_report(out: &mut impl Write, r: &FitReport, written: &Path) -> std::io:
 
 /// Runs the command.
 pub fn run(args: Args, out: &mut impl Write) -> anyhow::Result<ExitCode> {
-    let params = load_params(args.params.as_deref())?;
+    let params = args.params.load()?;
     let free: Vec<String> = args
         .free
         .iter()
@@ -258,7 +257,7 @@ pub fn run(args: Args, out: &mut impl Write) -> anyhow::Result<ExitCode> {
         .collect::<anyhow::Result<_>>()?;
     let wanted = args.cycles.as_deref().map(parse_cycles).transpose()?;
     let mut cycles = Vec::new();
-    let files = input_files(&args.inputs)?;
+    let files = input_files(&args.recordings.inputs)?;
     for path in &files {
         let (_, rec) = load_cycles(path, args.accumulator, wanted.as_ref())?;
         cycles.extend(rec.cycles);

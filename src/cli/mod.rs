@@ -2,6 +2,7 @@
 //! given (stdout, locked once in `main`). `print` writes the tables several commands print.
 
 pub mod analyse;
+pub mod args;
 pub mod check;
 pub mod demo;
 pub mod fit;

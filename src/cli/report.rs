@@ -26,12 +26,13 @@ use hydrobench_reports::{
     RunMeta, RunPlot, SealWear, Software, SweepPoint, Table1, Table2, Xy, figures, labels,
 };
 
+use super::args::Recordings;
+
 /// Arguments.
 #[derive(clap::Args)]
 pub struct Args {
-    /// MCAP recordings or folders of them.
-    #[arg(required = true)]
-    pub inputs: Vec<PathBuf>,
+    #[command(flatten)]
+    pub recordings: Recordings,
     /// Output folder for index.html, summary.json and the PNG figures.
     #[arg(long)]
     pub out: PathBuf,
@@ -71,7 +72,7 @@ pub fn run(args: Args, out: &mut impl Write) -> anyhow::Result<ExitCode> {
         params: args.params,
         out: args.out,
     };
-    let built = build(&args.inputs, &opts)?;
+    let built = build(&args.recordings.inputs, &opts)?;
     out.write_all(&built.text)?;
     writeln!(out, "report: {}", built.index.display())?;
     for (_, why) in &built.failed {
@@ -87,7 +88,10 @@ pub fn run(args: Args, out: &mut impl Write) -> anyhow::Result<ExitCode> {
 /// Loads, analyses and compares the recordings and writes the report into `opts.out`.
 pub fn build(inputs: &[PathBuf], opts: &ReportOptions) -> anyhow::Result<Built> {
     let lang = opts.lang;
-    let params = super::simulate::load_params(opts.params.as_deref())?;
+    let params = super::args::ParamsFile {
+        params: opts.params.clone(),
+    }
+    .load()?;
     let files = load::expand_paths(inputs).context("listing the inputs")?;
     let mut loaded = Vec::new();
     let mut failed = Vec::new();

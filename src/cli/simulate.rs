@@ -9,19 +9,16 @@ use std::process::ExitCode;
 
 use anyhow::Context;
 use hydrobench_model::bench::Accumulator;
-use hydrobench_model::params::Params;
-use hydrobench_model::scenario::{self, Run, Scenario, SolverChoice};
+use hydrobench_model::scenario::{self, Run, SolverChoice};
 use serde_json::json;
+
+use super::args::ModelFiles;
 
 /// Arguments.
 #[derive(clap::Args)]
 pub struct Args {
-    /// Parameter file (default: the built-in data/params/lv184a10.toml).
-    #[arg(long)]
-    pub params: Option<PathBuf>,
-    /// Scenario file (e.g. data/scenarios/paper-lift.toml or bench-series.toml).
-    #[arg(long)]
-    pub scenario: PathBuf,
+    #[command(flatten)]
+    pub model: ModelFiles,
     /// Run only with (on) or without (off) the accumulator; both when omitted.
     #[arg(long, value_parser = super::fit::accumulator_arg())]
     pub accumulator: Option<Accumulator>,
@@ -41,14 +38,6 @@ pub struct Args {
     /// Print a JSON summary on stdout.
     #[arg(long)]
     pub json: bool,
-}
-
-/// Loads the parameters (built-in default when `path` is None).
-pub fn load_params(path: Option<&Path>) -> anyhow::Result<Params> {
-    match path {
-        Some(p) => Params::load(p).with_context(|| format!("parameters {}", p.display())),
-        None => Params::lv184a10().context("built-in parameters"),
-    }
 }
 
 /// Writes named columns to .csv or .parquet (by extension) through the analyse crate's
@@ -87,9 +76,7 @@ fn summary_json(r: &Run, path: &Path) -> serde_json::Value {
 
 /// Runs the command.
 pub fn run(args: Args, out: &mut impl Write) -> anyhow::Result<ExitCode> {
-    let params = load_params(args.params.as_deref())?;
-    let scenario = Scenario::load(&args.scenario)
-        .with_context(|| format!("scenario {}", args.scenario.display()))?;
+    let (params, scenario) = args.model.load()?;
     let solver = match args.solver.as_str() {
         "paper" => SolverChoice::Paper { h: args.step },
         _ => SolverChoice::Adaptive { rtol: args.rtol },

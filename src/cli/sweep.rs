@@ -6,21 +6,18 @@
 use std::path::PathBuf;
 use std::process::ExitCode;
 
-use anyhow::{Context, bail};
-use hydrobench_model::scenario::{Scenario, SolverChoice};
+use anyhow::bail;
+use hydrobench_model::scenario::SolverChoice;
 use hydrobench_model::sweep::{SweepGrid, sweep};
 
-use super::simulate::{load_params, write_columns};
+use super::args::ModelFiles;
+use super::simulate::write_columns;
 
 /// Arguments.
 #[derive(clap::Args)]
 pub struct Args {
-    /// Parameter file (default: the built-in data/params/lv184a10.toml).
-    #[arg(long)]
-    pub params: Option<PathBuf>,
-    /// Scenario run at every point (bench-series gives stored and returned energy).
-    #[arg(long)]
-    pub scenario: PathBuf,
+    #[command(flatten)]
+    pub model: ModelFiles,
     /// Accumulator volumes [L], comma-separated.
     #[arg(long, value_delimiter = ',', default_values_t = [4.0, 6.0, 8.0, 10.0, 12.0])]
     pub v0_l: Vec<f64>,
@@ -40,9 +37,7 @@ pub struct Args {
 
 /// Runs the command.
 pub fn run(args: Args) -> anyhow::Result<ExitCode> {
-    let params = load_params(args.params.as_deref())?;
-    let scenario = Scenario::load(&args.scenario)
-        .with_context(|| format!("scenario {}", args.scenario.display()))?;
+    let (params, scenario) = args.model.load()?;
     let grid = SweepGrid {
         v0_m3: args.v0_l.iter().map(|v| v * 1e-3).collect(),
         p0_pa: args.p0_mpa.iter().map(|v| v * 1e6).collect(),

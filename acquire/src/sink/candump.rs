@@ -93,18 +93,6 @@ impl<W: Write> Sink for CandumpSink<W> {
         write_line(&mut self.buf, &line);
         self.write_due()
     }
-
-    fn notice(&mut self, _t_ns: u64, _iface: u16, _message: &str) -> Result<()> {
-        Ok(())
-    }
-
-    fn bad_line(&mut self) -> Result<()> {
-        Ok(())
-    }
-
-    fn idle(&mut self) -> Result<()> {
-        Ok(())
-    }
 }
 
 #[cfg(test)]

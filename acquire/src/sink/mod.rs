@@ -54,7 +54,7 @@ pub use self::wire::{
 
 /// Where the pipeline puts a source's events, one method per kind of event. A sink
 /// that has no place for a kind (a candump log for notices, a bus for drop reports)
-/// accepts it and leaves it out.
+/// accepts it and leaves it out: the provided methods do that.
 pub trait Sink {
     /// Frames with interface index `iface` come from `name` (announced before the first
     /// of them; indexes count from 0 in the order announced).
@@ -62,13 +62,23 @@ pub trait Sink {
     /// A frame.
     fn frame(&mut self, frame: &Frame) -> Result<()>;
     /// The kernel dropped `dropped` frames on `iface` (`total` so far on that socket).
-    fn drop_report(&mut self, t_ns: u64, iface: u16, dropped: u32, total: u32) -> Result<()>;
+    fn drop_report(&mut self, t_ns: u64, iface: u16, dropped: u32, total: u32) -> Result<()> {
+        let _ = (t_ns, iface, dropped, total);
+        Ok(())
+    }
     /// Something worth logging that is not a frame (e.g. an interface went down).
-    fn notice(&mut self, t_ns: u64, iface: u16, message: &str) -> Result<()>;
+    fn notice(&mut self, t_ns: u64, iface: u16, message: &str) -> Result<()> {
+        let _ = (t_ns, iface, message);
+        Ok(())
+    }
     /// A malformed input line was skipped.
-    fn bad_line(&mut self) -> Result<()>;
+    fn bad_line(&mut self) -> Result<()> {
+        Ok(())
+    }
     /// Nothing arrived for a while: a chance to write out what is due.
-    fn idle(&mut self) -> Result<()>;
+    fn idle(&mut self) -> Result<()> {
+        Ok(())
+    }
 }
 
 /// How often chunks are closed, how they are compressed.

@@ -56,6 +56,20 @@ pub struct SocketCanSource {
     idle_ms: i32,
 }
 
+/// A CAN FD socket bound to the interface `name`, with errors that say what to do.
+fn open_by_name(name: &str) -> Result<CanFdSocket> {
+    let cname = CString::new(name)
+        .map_err(|_| Error::SocketCan(format!("interface name {name:?} contains a NUL byte")))?;
+    // SAFETY: cname is a valid NUL-terminated string.
+    let index = unsafe { libc::if_nametoindex(cname.as_ptr()) };
+    if index == 0 {
+        return Err(Error::SocketCan(format!(
+            "unknown interface {name}: no such network interface (see `ip link`; for a virtual bus: ip link add dev {name} type vcan)"
+        )));
+    }
+    CanFdSocket::open_iface(index).map_err(|e| no_can(name, &e))
+}
+
 fn no_can(name: &str, e: &io::Error) -> Error {
     Error::SocketCan(format!(
         "cannot open a CAN socket for {name}: {e}. This kernel has no SocketCAN support loaded: \
@@ -92,17 +106,7 @@ impl SocketCanSource {
         let mut ifaces = Vec::new();
         let mut pending = VecDeque::new();
         for (i, name) in names.iter().enumerate() {
-            let cname = CString::new(name.as_str()).map_err(|_| {
-                Error::SocketCan(format!("interface name {name:?} contains a NUL byte"))
-            })?;
-            // SAFETY: cname is a valid NUL-terminated string.
-            let index = unsafe { libc::if_nametoindex(cname.as_ptr()) };
-            if index == 0 {
-                return Err(Error::SocketCan(format!(
-                    "unknown interface {name}: no such network interface (see `ip link`; for a virtual bus: ip link add dev {name} type vcan)"
-                )));
-            }
-            let socket = CanFdSocket::open_iface(index).map_err(|e| no_can(name, &e))?;
+            let socket = open_by_name(name)?;
             let fd = socket.as_raw_fd();
             let ctx = |what: &str, source: io::Error| Error::SocketCanIo {
                 context: format!("{name}: {what}"),
@@ -346,17 +350,7 @@ pub struct SocketCanSender {
 impl SocketCanSender {
     /// Opens `name` for sending (CAN FD enabled). Errors as [`SocketCanSource::open`].
     pub fn open(name: &str) -> Result<SocketCanSender> {
-        let cname = CString::new(name).map_err(|_| {
-            Error::SocketCan(format!("interface name {name:?} contains a NUL byte"))
-        })?;
-        // SAFETY: cname is a valid NUL-terminated string.
-        let index = unsafe { libc::if_nametoindex(cname.as_ptr()) };
-        if index == 0 {
-            return Err(Error::SocketCan(format!(
-                "unknown interface {name}: no such network interface (see `ip link`; for a virtual bus: ip link add dev {name} type vcan)"
-            )));
-        }
-        let socket = CanFdSocket::open_iface(index).map_err(|e| no_can(name, &e))?;
+        let socket = open_by_name(name)?;
         Ok(SocketCanSender {
             socket,
             name: name.to_owned(),
@@ -427,22 +421,6 @@ impl Sink for SocketCanSender {
 
     fn frame(&mut self, frame: &Frame) -> Result<()> {
         self.send(frame)
-    }
-
-    fn drop_report(&mut self, _t_ns: u64, _iface: u16, _dropped: u32, _total: u32) -> Result<()> {
-        Ok(())
-    }
-
-    fn notice(&mut self, _t_ns: u64, _iface: u16, _message: &str) -> Result<()> {
-        Ok(())
-    }
-
-    fn bad_line(&mut self) -> Result<()> {
-        Ok(())
-    }
-
-    fn idle(&mut self) -> Result<()> {
-        Ok(())
     }
 }
 

@@ -8,27 +8,39 @@ use crate::{Lang, Result};
 /// The paper's Fig. 3: sin β of the boom cylinder against the boom angle φ \[rad\] (eq. 3).
 pub fn sin_beta_vs_phi(phi_rad: &[f64], sin_beta: &[f64], lang: Lang) -> Result<Vec<u8>> {
     let tx = &labels(lang).figures;
-    let chart = LineChart {
-        what: "sin β vs φ",
-        title: tx.fig3_title.to_owned(),
-        x_desc: tx.phi_rad,
-        y_desc: tx.sin_beta,
-        lines: vec![Line::new(Xy::new(phi_rad, sin_beta), "sin β", BLUE)],
-        legend: None,
-        ..LineChart::default()
-    };
-    chart.render(SIZE, lang)
+    let line = Line::new(Xy::new(phi_rad, sin_beta), "sin β", BLUE);
+    one_line(
+        "sin β vs φ",
+        tx.fig3_title,
+        tx.phi_rad,
+        tx.sin_beta,
+        line,
+        lang,
+    )
 }
 
 /// The paper's Fig. 4: boom angle φ \[rad\] over time \[s\].
 pub fn phi_vs_time(t_s: &[f64], phi_rad: &[f64], lang: Lang) -> Result<Vec<u8>> {
     let tx = &labels(lang).figures;
+    let line = Line::new(Xy::new(t_s, phi_rad), "φ", BLUE);
+    one_line("φ(t)", tx.fig4_title, tx.time_s, tx.phi_rad, line, lang)
+}
+
+/// A chart of one line without a legend (Figs. 3 and 4).
+fn one_line(
+    what: &'static str,
+    title: &str,
+    x_desc: &'static str,
+    y_desc: &'static str,
+    line: Line<'_>,
+    lang: Lang,
+) -> Result<Vec<u8>> {
     let chart = LineChart {
-        what: "φ(t)",
-        title: tx.fig4_title.to_owned(),
-        x_desc: tx.time_s,
-        y_desc: tx.phi_rad,
-        lines: vec![Line::new(Xy::new(t_s, phi_rad), "φ", BLUE)],
+        what,
+        title: title.to_owned(),
+        x_desc,
+        y_desc,
+        lines: vec![line],
         legend: None,
         ..LineChart::default()
     };
