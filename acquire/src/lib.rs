@@ -43,6 +43,7 @@ pub mod recover;
 pub mod sink;
 pub mod source;
 pub mod stand;
+pub mod twin;
 
 pub use source::virtual_stand;
 
@@ -108,6 +109,18 @@ pub enum Error {
         #[source]
         source: std::io::Error,
     },
+    /// The stand twin's parameters, condition or run are wrong (`file` names the file or
+    /// the option).
+    #[error("{file}: {reason}")]
+    Twin {
+        /// The file or option.
+        file: String,
+        /// What is wrong.
+        reason: String,
+    },
+    /// The paper's model failed (a virtual stand running the model as its plant).
+    #[error(transparent)]
+    Model(#[from] hydrobench_model::Error),
     /// An I/O error (the caller adds the path).
     #[error(transparent)]
     Io(#[from] std::io::Error),

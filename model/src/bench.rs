@@ -70,6 +70,14 @@ pub mod key {
     pub const CYCLES: &str = "cycles";
     /// The injected sensor faults (`role:from..to:error|na`, comma-separated).
     pub const FAULTS: &str = "faults";
+    /// The virtual stand's plant: `twin` (the stand twin) or `model` (the paper's model).
+    pub const PLANT: &str = "plant";
+    /// The simulated stand's condition (`healthy`, `worn-seals=0.8`, `gas-leak=0.35`, ...).
+    pub const CONDITION: &str = "condition";
+    /// The stand twin's parameter file.
+    pub const TWIN: &str = "twin";
+    /// Oil temperature at the end of a simulated run \[°C\] (the twin heats its oil).
+    pub const T_OIL_END_C: &str = "t_oil_end_c";
     /// Prefix of the per-role sensor noise keys (`noise.<role>`, in the column unit).
     pub const NOISE_PREFIX: &str = "noise.";
 }

@@ -224,6 +224,18 @@ impl Params {
         &self.entries
     }
 
+    /// Widens the bounds of `key` so that they hold `value` (a plant set outside its design
+    /// range on purpose, e.g. a stand twin with a fault). Errors on an unknown key.
+    pub fn widen_bounds(&mut self, key: &str, value: f64) -> Result<()> {
+        let entry = self.entries.get_mut(key).ok_or_else(|| Error::UnknownKey {
+            key: key.to_owned(),
+            known: SPECS.iter().map(|s| s.0).collect::<Vec<_>>().join(", "),
+        })?;
+        entry.min = entry.min.min(value);
+        entry.max = entry.max.max(value);
+        Ok(())
+    }
+
     /// Marks `key` as calibrated and replaces its `source` (a fit records where its value
     /// came from). Errors on an unknown key.
     pub fn annotate(&mut self, key: &str, source: String) -> Result<()> {

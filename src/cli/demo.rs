@@ -1,12 +1,15 @@
 //! `hydrobench demo`: the main job from end to end on the built-in virtual stand.
 //!
-//! 1. The model runs the bench series (11 cycles of lower-with-load then lift) without and
-//!    with the accumulator.
+//! 1. The stand twin (acquire's `twin`: the paper's model plus seal friction, valve
+//!    dynamics, entrained air, oil temperature, transducer lag and pump ripple) runs the
+//!    bench series (11 cycles of lower-with-load then lift) without and with the
+//!    accumulator, in the condition `--condition` asks for (healthy by default).
 //! 2. The virtual stand turns each simulated run into the CAN frames the stand would send
 //!    (DBC-encoded, sensor noise, quantisation) and records them through the same
 //!    decode -> MCAP path as a live recording (`runs/bench-off.mcap`, `runs/bench-on.mcap`).
-//! 3. The recordings are analysed, compared with the model and reported exactly as
-//!    `hydrobench report runs/` would do it.
+//! 3. The recordings are analysed, compared with the paper's model (fitted per cycle) and
+//!    reported exactly as `hydrobench report runs/` would do it: model vs experiment is the
+//!    paper's model against a plant it does not contain.
 
 use std::collections::BTreeMap;
 use std::io::Write;
@@ -15,10 +18,11 @@ use std::process::ExitCode;
 use std::time::Instant;
 
 use anyhow::Context;
+use hydrobench_acquire::twin::TwinArgs;
 use hydrobench_acquire::virtual_stand::{self, VirtualStandOptions};
 use hydrobench_model::bench::{Accumulator, RunMeta};
 use hydrobench_model::params::Params;
-use hydrobench_model::scenario::{self, Scenario, SolverChoice};
+use hydrobench_model::scenario::Scenario;
 use hydrobench_reports::Lang;
 use indicatif::{ProgressBar, ProgressDrawTarget, ProgressStyle};
 
@@ -33,9 +37,12 @@ pub struct Args {
     /// Language of the report and the printed tables.
     #[arg(long, default_value = "en", ignore_case = true, value_parser = super::lang_parser())]
     pub lang: Lang,
-    /// Seed of the virtual stand's sensor noise.
+    /// Seed of the virtual stand's sensor noise and the twin's operator.
     #[arg(long, default_value_t = 1)]
     pub seed: u64,
+    /// The plant, the twin's file and the stand's condition.
+    #[command(flatten)]
+    pub plant: TwinArgs,
 }
 
 /// Runs the demo.
@@ -52,24 +59,32 @@ pub fn run(args: Args, out: &mut impl Write) -> anyhow::Result<ExitCode> {
         let label = Accumulator::from_connected(accumulator);
         let path = runs_dir.join(format!("bench-{label}.mcap"));
         eprintln!(
-            "demo: simulating {} cycles with the accumulator {label}",
-            scenario.cycles
+            "demo: simulating {} cycles on the {} ({}) with the accumulator {label}",
+            scenario.cycles,
+            args.plant.plant.as_str(),
+            args.plant.condition
         );
-        let sim = scenario::run(&params, &scenario, accumulator, SolverChoice::default())
+        let seed = args.seed + u64::from(accumulator);
+        let sim = args
+            .plant
+            .simulate(&params, &scenario, accumulator, seed)
             .with_context(|| format!("simulating the bench series, accumulator {label}"))?;
         let options = VirtualStandOptions {
-            seed: args.seed + u64::from(accumulator),
+            seed,
             ..VirtualStandOptions::default()
         };
         let mut meta = virtual_stand::run_metadata(&scenario, accumulator, &options);
         let about = RunMeta {
             operator: Some("hydrobench demo".into()),
             notes: Some(format!(
-                "virtual stand, bench series, accumulator {label}; simulated with the built-in parameters"
+                "virtual stand, bench series, accumulator {label}; plant: {} ({}), design data: the built-in parameters",
+                args.plant.plant.as_str(),
+                args.plant.condition
             )),
             ..RunMeta::default()
         };
         meta.extend(about.to_map());
+        meta.extend(sim.metadata.clone());
         record(&sim.trace, &options, meta, &path)?;
         recordings.push(path);
     }

@@ -1,6 +1,6 @@
-//! `hydrobench-acquire sim`: the virtual stand. The model simulates the bench series, the
-//! stand sends the frames a real stand would send into an MCAP file, a candump log, or
-//! onto a SocketCAN interface in real time.
+//! `hydrobench-acquire sim`: the virtual stand. The stand twin (or, with `--plant model`, the
+//! paper's model) simulates the bench series, the stand sends the frames a real stand would
+//! send into an MCAP file, a candump log, or onto a SocketCAN interface in real time.
 
 use std::path::PathBuf;
 use std::time::{Duration, Instant};
@@ -11,10 +11,11 @@ use hydrobench_acquire::sink::{CandumpSink, FileSink, Rotation, SinkOptions};
 use hydrobench_acquire::source::socketcan::SocketCanSender;
 use hydrobench_acquire::source::{VirtualStand, VirtualStandOptions};
 use hydrobench_acquire::stand::Role;
+use hydrobench_acquire::twin::TwinArgs;
 use hydrobench_acquire::virtual_stand::{self, InjectedFault};
 use hydrobench_model::bench::Accumulator;
 use hydrobench_model::params::Params;
-use hydrobench_model::scenario::{Kind, Scenario, SolverChoice};
+use hydrobench_model::scenario::{Kind, Scenario};
 
 use super::progress;
 use super::setup::{NoteArgs, StandArgs, accumulator_arg, apply_meta_pairs, run_meta};
@@ -29,9 +30,11 @@ pub struct Args {
     /// Number of bench cycles (default: the scenario's; loads repeat when more).
     #[arg(long)]
     cycles: Option<usize>,
-    /// Seed of the sensor noise.
+    /// Seed of the sensor noise and of the twin's operator.
     #[arg(long, default_value_t = 1)]
     seed: u64,
+    #[command(flatten)]
+    plant: TwinArgs,
     /// Model parameter file (default: data/params/lv184a10.toml, built in).
     #[arg(long)]
     params: Option<PathBuf>,
@@ -165,16 +168,19 @@ pub fn run(a: Args) -> Result<()> {
 
     let spinner = progress::bar("{spinner} {msg}");
     spinner.set_message(format!(
-        "simulating {} ({} cycles, accumulator {})",
+        "simulating {} on the {} ({} cycles, accumulator {}, {})",
         scenario.name,
+        a.plant.plant.as_str(),
         scenario.cycles,
-        a.accumulator.as_str()
+        a.accumulator.as_str(),
+        a.plant.condition
     ));
     spinner.enable_steady_tick(Duration::from_millis(100));
     let t0 = Instant::now();
-    let run =
-        hydrobench_model::scenario::run(&params, &scenario, accumulator, SolverChoice::default())
-            .with_context(|| format!("simulating scenario {}", scenario.name))?;
+    let run = a
+        .plant
+        .simulate(&params, &scenario, accumulator, a.seed)
+        .with_context(|| format!("simulating scenario {}", scenario.name))?;
     spinner.finish_and_clear();
     let sim_s = t0.elapsed().as_secs_f64();
     let mut source = VirtualStand::new(&run.trace, &files.decoder, &options)
@@ -191,6 +197,7 @@ pub fn run(a: Args) -> Result<()> {
                 accumulator,
                 &options,
             ));
+            meta.extend(run.metadata.clone());
             if let Some(p) = &a.params {
                 meta.insert("params".into(), p.display().to_string());
             }

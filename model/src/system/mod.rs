@@ -308,13 +308,13 @@ impl Dynamics {
 
 /// Smooth 0 -> 1 factor that stops the discharge as P_A falls to P0: the accumulator is
 /// empty at P0 (eq. 1's gas law holds only for P_A >= P0).
-fn empty_factor(pa: f64, p0: f64, band: f64) -> f64 {
+pub fn empty_factor(pa: f64, p0: f64, band: f64) -> f64 {
     let x = ((pa - p0) / band).clamp(0.0, 1.0);
     x * x * (3.0 - 2.0 * x)
 }
 
 /// C1 ramp: 0 below 0, x^2/(2 band) up to band, x - band/2 above (relief valve opening).
-fn soft_ramp(x: f64, band: f64) -> f64 {
+pub fn soft_ramp(x: f64, band: f64) -> f64 {
     if x <= 0.0 {
         0.0
     } else if x < band {

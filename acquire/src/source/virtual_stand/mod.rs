@@ -136,13 +136,13 @@ impl Default for VirtualStandOptions {
 
 /// SplitMix64 (Steele, Lea, Flood 2014) with Box-Muller normal deviates.
 #[derive(Debug, Clone)]
-struct Rng {
+pub(crate) struct Rng {
     state: u64,
     spare: Option<f64>,
 }
 
 impl Rng {
-    fn new(seed: u64) -> Rng {
+    pub(crate) fn new(seed: u64) -> Rng {
         Rng {
             state: seed,
             spare: None,
@@ -163,7 +163,7 @@ impl Rng {
     }
 
     /// Standard normal deviate.
-    fn normal(&mut self) -> f64 {
+    pub(crate) fn normal(&mut self) -> f64 {
         if let Some(z) = self.spare.take() {
             return z;
         }
