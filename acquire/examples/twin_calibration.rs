@@ -64,6 +64,21 @@ fn main() -> Result<(), Box<dyn std::error::Error>> {
         let p = run.trace.column(trace::P_PISTON_MPA).ok_or("p")?;
         let cyc = run.trace.column(trace::CYCLE).ok_or("cycle")?;
         let u = run.trace.column(trace::VALVE_PCT).ok_or("valve")?;
+        if let Ok(path) = std::env::var("HB_DUMP") {
+            let mut out = String::from("t,p,pa,pp,u,phi\n");
+            let (pa, pp, phi) = (
+                run.trace.column(trace::P_ACCUMULATOR_MPA).ok_or("pa")?,
+                run.trace.column(trace::P_PUMP_MPA).ok_or("pp")?,
+                run.trace.column(trace::PHI_RAD).ok_or("phi")?,
+            );
+            for i in 0..t.len() {
+                out += &format!(
+                    "{},{},{},{},{},{}\n",
+                    t[i], p[i], pa[i], pp[i], u[i], phi[i]
+                );
+            }
+            std::fs::write(format!("{path}-{}.csv", u8::from(accumulator)), out)?;
+        }
         let mut peaks = Vec::new();
         let mut decs = Vec::new();
         let pa = run.trace.column(trace::P_ACCUMULATOR_MPA).ok_or("pa")?;

@@ -412,3 +412,98 @@ fn a_role_missing_from_the_trace_is_sent_as_not_available() -> Res {
     assert!(err.to_string().contains("no column valve_pct"), "{err}");
     Ok(())
 }
+
+#[test]
+fn sim_runs_the_twin_by_default_and_writes_its_condition_into_the_run_metadata() -> Res {
+    let dir = tempfile::tempdir()?;
+    let out = dir.path().join("worn.mcap");
+    let o = common::bin()
+        .args([
+            "sim",
+            "--cycles",
+            "1",
+            "--accumulator",
+            "off",
+            "--condition",
+            "worn-seals=0.6",
+            "--out",
+        ])
+        .arg(&out)
+        .output()?;
+    assert!(o.status.success(), "{}", String::from_utf8_lossy(&o.stderr));
+    let rec = Recording::open(&out)?;
+    let m = &rec.metadata["run"];
+    assert_eq!(m.get("plant").map(String::as_str), Some("twin"));
+    assert_eq!(
+        m.get("condition").map(String::as_str),
+        Some("worn-seals=0.6")
+    );
+    assert!(
+        m.get("twin")
+            .is_some_and(|t| t.contains("lv184a10-stand.toml")),
+        "{m:?}"
+    );
+    // The oil warms over the cycle (the twin's thermal state), written as the end temperature.
+    let end: f64 = m.get("t_oil_end_c").ok_or("t_oil_end_c")?.parse()?;
+    assert!(end > 40.0 && end < 45.0, "{end}");
+    Ok(())
+}
+
+#[test]
+fn an_unknown_condition_lists_the_known_ones_and_a_bad_twin_file_names_its_key() -> Res {
+    let o = common::bin()
+        .args([
+            "sim",
+            "--cycles",
+            "1",
+            "--condition",
+            "rusty-pump",
+            "--candump",
+            "/dev/null",
+        ])
+        .output()?;
+    let err = String::from_utf8_lossy(&o.stderr);
+    assert_eq!(o.status.code(), Some(2), "{err}");
+    assert!(err.contains("unknown condition `rusty-pump`"), "{err}");
+    assert!(
+        err.contains("healthy, worn-seals, gas-leak, internal-leak, clogged-damper"),
+        "{err}"
+    );
+
+    let dir = tempfile::tempdir()?;
+    let file = dir.path().join("twin.toml");
+    let text = hydrobench_acquire::twin::LV184A10_STAND_TOML
+        .replace("F_c0 = { value = 3000.0,", "F_c0 = { value = 9000.0,");
+    std::fs::write(&file, text)?;
+    let o = common::bin()
+        .args(["sim", "--cycles", "1", "--candump", "/dev/null", "--twin"])
+        .arg(&file)
+        .output()?;
+    let err = String::from_utf8_lossy(&o.stderr);
+    assert_eq!(o.status.code(), Some(2), "{err}");
+    assert!(
+        err.contains("twin.toml") && err.contains("`F_c0` = 9000 N is outside its range"),
+        "{err}"
+    );
+
+    let o = common::bin()
+        .args([
+            "sim",
+            "--cycles",
+            "1",
+            "--candump",
+            "/dev/null",
+            "--plant",
+            "model",
+            "--condition",
+            "gas-leak",
+        ])
+        .output()?;
+    let err = String::from_utf8_lossy(&o.stderr);
+    assert_eq!(o.status.code(), Some(2), "{err}");
+    assert!(
+        err.contains("--condition and --twin need the twin"),
+        "{err}"
+    );
+    Ok(())
+}

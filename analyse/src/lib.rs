@@ -32,6 +32,7 @@ pub mod compare;
 pub mod cycles;
 pub mod load;
 pub mod replay;
+pub mod residuals;
 pub mod stats;
 pub mod table;
 

@@ -84,6 +84,42 @@ pub struct Table2 {
     pub intercept: f64,
 }
 
+/// A phase of the bench cycle in [`ResidualRow`] (as `hydrobench_analyse::residuals::Phase`).
+#[derive(Debug, Clone, Copy, PartialEq, Eq, serde::Serialize, serde::Deserialize)]
+#[serde(rename_all = "snake_case")]
+pub enum ResidualPhase {
+    /// The valve open to lift.
+    Lift,
+    /// The first 2 s after a lift's valve closed.
+    Ringing,
+    /// The valve open to lower.
+    Lowering,
+    /// The valve closed, outside the ringing.
+    Hold,
+}
+
+impl ResidualPhase {
+    /// The position in the label tables ([`crate::i18n`]'s `phases`, `phase_causes`).
+    pub fn index(self) -> usize {
+        self as usize
+    }
+}
+
+/// Where model and experiment differ: the residuals (model - experiment) of one phase.
+#[derive(Debug, Clone, Copy, PartialEq, serde::Serialize, serde::Deserialize)]
+pub struct ResidualRow {
+    /// The phase.
+    pub phase: ResidualPhase,
+    /// Samples in it.
+    pub samples: usize,
+    /// RMS residual \[MPa\].
+    pub rms_mpa: f64,
+    /// Mean residual, model - experiment \[MPa\].
+    pub mean_mpa: f64,
+    /// Its share of the total squared residual.
+    pub share: f64,
+}
+
 /// Energies of one cycle \[J\].
 #[derive(Debug, Clone, Copy, PartialEq, serde::Serialize, serde::Deserialize)]
 pub struct CycleEnergy {
@@ -247,6 +283,8 @@ pub struct Report {
     pub table1: Option<Table1>,
     /// Table 2, when model and experiment were compared.
     pub table2: Option<Table2>,
+    /// Where model and experiment differ, by phase (empty without a comparison).
+    pub residuals: Vec<ResidualRow>,
     /// Mean peak without / mean peak with the accumulator (paper: 1.5-1.6).
     pub peak_ratio: Option<f64>,
     /// Energy delivered into the line by the accumulator / hydraulic work of the lift

@@ -1,7 +1,8 @@
 //! `summary.json`: the report's numbers for machines (and for the demo's end-to-end test).
 //!
 //! Keys: `table1` (`without`, `with`: the [`DescriptiveStats`](crate::DescriptiveStats)
-//! field names), `table2` ([`Table2`](crate::Table2) field names or null), `peak_ratio`,
+//! field names), `table2` ([`Table2`](crate::Table2) field names or null), `residuals`
+//! (`{phase, samples, rms_mpa, mean_mpa, share}` per phase of the cycle), `peak_ratio`,
 //! `accumulator_energy_share` (numbers or null), `cycles` (per-cycle rows
 //! `{series, run, cycle, peak_mpa}`), `energy` (`{cycle, lift_j, stored_j, returned_j, delivered_j}`),
 //! `flags`, `inputs` (`{path, bytes, sha256}`), `software`, `lang`.
@@ -18,6 +19,7 @@ pub fn summary_json(report: &Report) -> Result<Value> {
         "lang": report.lang,
         "table1": serde_json::to_value(&report.table1)?,
         "table2": serde_json::to_value(&report.table2)?,
+        "residuals": serde_json::to_value(&report.residuals)?,
         "peak_ratio": report.peak_ratio,
         "accumulator_energy_share": report.accumulator_energy_share,
         "cycles": serde_json::to_value(&report.cycles)?,

@@ -7,9 +7,11 @@
 //! 2. The virtual stand turns each simulated run into the CAN frames the stand would send
 //!    (DBC-encoded, sensor noise, quantisation) and records them through the same
 //!    decode -> MCAP path as a live recording (`runs/bench-off.mcap`, `runs/bench-on.mcap`).
-//! 3. The recordings are analysed, compared with the paper's model (fitted per cycle) and
-//!    reported exactly as `hydrobench report runs/` would do it: model vs experiment is the
-//!    paper's model against a plant it does not contain.
+//! 3. The paper's model is fitted to the first cycles of both recordings (`hydrobench fit
+//!    --free c_visc,E_red --cycles 1-4`, written to `fitted-params.toml`).
+//! 4. The recordings are analysed, compared with the fitted model and reported exactly as
+//!    `hydrobench report runs/ --params fitted-params.toml` would do it: model vs experiment
+//!    is the paper's model against a plant it does not contain.
 
 use std::collections::BTreeMap;
 use std::io::Write;
@@ -44,6 +46,13 @@ pub struct Args {
     #[command(flatten)]
     pub plant: TwinArgs,
 }
+
+/// The model parameters the demo fits before the report: the paper's model has one viscous
+/// damping and one reduced bulk modulus where the twin has seal friction, a spool and
+/// entrained air (docs/twin.md, "Model vs experiment").
+const FIT_FREE: [&str; 2] = ["c_visc", "E_red"];
+/// The cycles of each run the fit uses (the report compares all of them).
+const FIT_CYCLES: &str = "1-4";
 
 /// Runs the demo.
 pub fn run(args: Args, out: &mut impl Write) -> anyhow::Result<ExitCode> {
@@ -89,9 +98,30 @@ pub fn run(args: Args, out: &mut impl Write) -> anyhow::Result<ExitCode> {
         recordings.push(path);
     }
 
+    // The paper's model against the twin's recordings, as a user of the bench would do it:
+    // fit the model's damping and line stiffness (what the paper's equations lump the twin's
+    // friction, spool and air into) to a few cycles of each run, then report with the fit.
+    let fitted = args.out.join("fitted-params.toml");
+    writeln!(
+        out,
+        "demo: fitting the paper's model to cycles {FIT_CYCLES} of each run (free: {})",
+        FIT_FREE.join(", ")
+    )?;
+    let fit_args = super::fit::Args {
+        recordings: super::args::Recordings {
+            inputs: recordings.clone(),
+        },
+        params: super::args::ParamsFile { params: None },
+        free: FIT_FREE.iter().map(|s| (*s).to_owned()).collect(),
+        cycles: Some(FIT_CYCLES.to_owned()),
+        accumulator: None,
+        out: fitted.clone(),
+        json: false,
+    };
+    super::fit::run(fit_args, out).context("fitting the paper's model to the demo's runs")?;
     let opts = ReportOptions {
         lang: args.lang,
-        params: None,
+        params: Some(fitted),
         out: args.out.clone(),
     };
     let summary = report::build(&recordings, &opts)?;

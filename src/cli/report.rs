@@ -13,6 +13,7 @@ use hydrobench_analyse::analysis::{self, Analysis, RunResult};
 use hydrobench_analyse::cycles::Phase;
 use hydrobench_analyse::load::{self, LoadedRun};
 use hydrobench_analyse::replay::{self, RunComparison};
+use hydrobench_analyse::residuals;
 use hydrobench_analyse::stats::Descriptive;
 use hydrobench_model::bench::{Accumulator, key};
 use hydrobench_model::figures as model_figures;
@@ -23,7 +24,8 @@ use hydrobench_model::trace::P_PISTON_MPA;
 use hydrobench_reports::number::fixed;
 use hydrobench_reports::{
     CycleEnergy, CycleRow, DescriptiveStats, Figure, Flag, InputFile, Lang, PhaseKind, Report,
-    RunMeta, RunPlot, SealWear, Software, SweepPoint, Table1, Table2, Xy, figures, labels,
+    ResidualPhase, ResidualRow, RunMeta, RunPlot, SealWear, Software, SweepPoint, Table1, Table2,
+    Xy, figures, labels,
 };
 
 use super::args::Recordings;
@@ -366,6 +368,35 @@ fn fill_comparison(
         slope: r.slope,
         intercept: r.intercept,
     });
+    let mut sums = residuals::Residuals::default();
+    for (run, c) in loaded.iter().zip(comparisons) {
+        sums.add(&residuals::by_phase(
+            &run.trace,
+            &c.t_s,
+            &c.measured_mpa,
+            &c.simulated_mpa,
+        ));
+    }
+    report.residuals = residuals::Phase::ALL
+        .iter()
+        .zip([
+            ResidualPhase::Lift,
+            ResidualPhase::Ringing,
+            ResidualPhase::Lowering,
+            ResidualPhase::Hold,
+        ])
+        .filter(|(p, _)| sums.get(**p).n > 0)
+        .map(|(&p, phase)| {
+            let s = sums.get(p);
+            ResidualRow {
+                phase,
+                samples: s.n,
+                rms_mpa: s.rms(),
+                mean_mpa: s.mean(),
+                share: sums.share(p),
+            }
+        })
+        .collect();
     if let (Some(run), Some(c)) = (loaded.last(), comparisons.last()) {
         let png = figures::model_vs_experiment(
             Xy::new(&c.t_s, &c.simulated_mpa),

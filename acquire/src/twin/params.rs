@@ -85,6 +85,7 @@ twin_params! {
     valve_wn, "valve_wn", "rad/s", "Natural frequency of the directional valve's spool [rad/s].";
     valve_zeta, "valve_zeta", "1", "Damping ratio of the spool [1].";
     valve_deadband, "valve_deadband", "1", "Spool overlap: the fraction of the spool stroke that opens nothing [1].";
+    ramp_factor, "ramp_factor", "1", "Operator: mean valve ramp time over the scenario's ramp_s (a person on a lever is faster or slower than the test plan) [1].";
     ramp_sd, "ramp_sd", "1", "Operator: relative standard deviation of the valve ramp time from cycle to cycle [1].";
     opening_sd, "opening_sd", "1", "Operator: standard deviation of the valve opening (fraction of full stroke, below full) [1].";
     air_fraction, "air_fraction", "1", "Entrained free air in the line, volume fraction at atmospheric pressure [1].";
@@ -182,6 +183,7 @@ impl TwinParams {
             ("C_oil", params.c_oil),
             ("pump_efficiency", params.pump_efficiency),
             ("pump_pistons", params.pump_pistons),
+            ("ramp_factor", params.ramp_factor),
         ];
         if let Some((key, v)) = positive.iter().find(|(_, v)| *v <= 0.0) {
             return Err(bad(format!("`{key}` = {v} must be positive")));

@@ -186,11 +186,11 @@ impl Driver {
     }
 }
 
-/// The operator's ramp time and opening for one move: the scenario's ramp scaled by
-/// 1 + ramp_sd z (kept within [0.4, 2] x), the opening 1 - opening_sd |z| (at least 0.5).
-fn operator(rng: &mut Rng, ramp_s: f64, full: f64, ramp_sd: f64, opening_sd: f64) -> (f64, f64) {
-    let ramp = ramp_s * (1.0 + ramp_sd * rng.normal()).clamp(0.4, 2.0);
-    let opening = full * (1.0 - opening_sd * rng.normal().abs()).max(0.5);
+/// The operator's ramp time and opening for one move: the scenario's ramp times ramp_factor
+/// times 1 + ramp_sd z (kept within [0.4, 2]), the opening 1 - opening_sd |z| (at least 0.5).
+fn operator(rng: &mut Rng, ramp_s: f64, full: f64, tw: &super::TwinParams) -> (f64, f64) {
+    let ramp = ramp_s * tw.ramp_factor * (1.0 + tw.ramp_sd * rng.normal()).clamp(0.4, 2.0);
+    let opening = full * (1.0 - tw.opening_sd * rng.normal().abs()).max(0.5);
     (ramp, opening)
 }
 
@@ -281,17 +281,11 @@ pub fn simulate(
         d.dwell(scenario.dwell_s)?;
         d.plant.load = LoadRamp::constant(mass);
         if scenario.kind == Kind::BenchSeries {
-            let (ramp, open) = operator(
-                &mut rng,
-                scenario.ramp_s,
-                lower_u,
-                tw.ramp_sd,
-                tw.opening_sd,
-            );
+            let (ramp, open) = operator(&mut rng, scenario.ramp_s, lower_u, &tw);
             d.mov(-open, ramp, scenario.phi_bottom_rad)?;
             d.dwell(scenario.dwell_s)?;
         }
-        let (ramp, open) = operator(&mut rng, scenario.ramp_s, lift_u, tw.ramp_sd, tw.opening_sd);
+        let (ramp, open) = operator(&mut rng, scenario.ramp_s, lift_u, &tw);
         d.mov(open, ramp, scenario.phi_top_rad)?;
         let rest = match scenario.kind {
             Kind::Lift => (scenario.t_end_s - d.t).max(scenario.dwell_s),

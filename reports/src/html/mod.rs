@@ -84,6 +84,7 @@ pub fn render(report: &Report) -> String {
     }
     if let Some(t2) = &report.table2 {
         sections::table2(&mut h, t2, lang);
+        sections::residuals(&mut h, &report.residuals, lang);
     }
     if !report.cycles.is_empty() {
         sections::peaks(&mut h, report);

@@ -105,6 +105,51 @@ pub(super) fn table1(h: &mut String, t1: &Table1, lang: Lang) {
     h.push_str("</table>\n");
 }
 
+/// Where model and experiment differ: the residuals by phase, and the phase with the largest
+/// share with what the paper's model lacks there.
+pub(super) fn residuals(h: &mut String, rows: &[crate::ResidualRow], lang: Lang) {
+    if rows.is_empty() {
+        return;
+    }
+    let l = &labels(lang).report;
+    let _ = writeln!(
+        h,
+        "<h3 id=\"residuals\">{}</h3>\n<table id=\"residuals-table\">\n<caption>{}</caption>\n<tr>{}</tr>",
+        l.residuals_heading,
+        l.residuals_caption,
+        l.residuals_columns
+            .iter()
+            .map(|c| format!("<th>{c}</th>"))
+            .collect::<String>()
+    );
+    for r in rows {
+        let _ = writeln!(
+            h,
+            "<tr><th>{}</th><td class=\"num\">{}</td><td class=\"num\">{}</td><td class=\"num\">{}</td><td class=\"num\">{} %</td></tr>",
+            l.phases[r.phase.index()],
+            r.samples,
+            fixed(lang, r.rms_mpa, 3),
+            fixed(lang, r.mean_mpa, 3),
+            fixed(lang, 100.0 * r.share, 1)
+        );
+    }
+    h.push_str("</table>\n");
+    if let Some(top) = rows
+        .iter()
+        .filter(|r| r.share.is_finite())
+        .max_by(|a, b| a.share.total_cmp(&b.share))
+    {
+        let _ = writeln!(
+            h,
+            "<p id=\"residuals-cause\">{} {} ({} %): {}.</p>",
+            l.residuals_largest,
+            l.phases[top.phase.index()],
+            fixed(lang, 100.0 * top.share, 1),
+            l.phase_causes[top.phase.index()]
+        );
+    }
+}
+
 /// The paper's Table 2 (model vs experiment).
 pub(super) fn table2(h: &mut String, t2: &Table2, lang: Lang) {
     let all = labels(lang);

@@ -183,6 +183,15 @@ pub struct ReportLabels {
     /// The paper's Table 2 rows: Multiple R, R², Spearman, Pearson.
     pub table2_rows: [&'static str; 4],
     pub f_stat: &'static str,
+    /// Where model and experiment differ: heading, caption, column heads (phase, samples,
+    /// RMS, mean, share), the phases (lift, ringing, lowering, hold), what the paper's
+    /// model lacks in each, and the sentence's start ("Most of the squared residual lies in").
+    pub residuals_heading: &'static str,
+    pub residuals_caption: &'static str,
+    pub residuals_columns: [&'static str; 5],
+    pub phases: [&'static str; 4],
+    pub phase_causes: [&'static str; 4],
+    pub residuals_largest: &'static str,
     pub peaks_heading: &'static str,
     pub peak_mpa: &'static str,
     pub energy_heading: &'static str,
