@@ -19,7 +19,11 @@ fn main() -> Result<(), Box<dyn std::error::Error>> {
     let condition: Condition = args.get(1).map_or(Ok(Condition::Healthy), |c| c.parse())?;
     let seed: u64 = args.get(2).map_or(Ok(1), |s| s.parse())?;
     let mut params = Params::lv184a10()?;
-    let mut scenario = Scenario::bench_series()?;
+    let mut scenario = if std::env::var("HB_PAPER_LIFT").is_ok() {
+        Scenario::paper_lift()?
+    } else {
+        Scenario::bench_series()?
+    };
     // Calibration trials: HB_SET="V0=0.02,P0=8.8e6" (design data), HB_SCENARIO="ramp_s=0.4".
     for kv in std::env::var("HB_SET")
         .unwrap_or_default()

@@ -158,6 +158,29 @@ fn summary_json_has_the_documented_keys_and_numbers() {
     assert_eq!(v["cycles"][11]["peak_mpa"], 8.742);
     assert_eq!(v["energy"][0]["lift_j"], 60_500.0);
     assert_eq!(v["lang"], "ru");
+    assert_eq!(v["residuals"][0]["phase"], "lift");
+    assert_eq!(v["residuals"][1]["samples"], 100);
+}
+
+#[test]
+fn residuals_by_phase_name_the_largest_and_what_the_model_lacks_there() {
+    let dir = tempfile::tempdir().expect("tempdir");
+    for (lang, phase, share) in [(Lang::En, "lift", "69.2 %"), (Lang::Ru, "подъём", "69,2 %")]
+    {
+        let h = html::render(&common::sample_report(lang, &fixture_input(dir.path())));
+        assert!(h.contains("id=\"residuals-table\""), "{lang:?}");
+        // 225 / 325 of the squared residual lies in the lift, 100 / 325 = 30.8 % in the ringing.
+        let cause = h
+            .split("<p id=\"residuals-cause\">")
+            .nth(1)
+            .and_then(|s| s.split("</p>").next())
+            .expect("the sentence");
+        assert!(cause.contains(phase) && cause.contains(share), "{cause}");
+        assert!(
+            h.contains(if lang == Lang::En { "30.8 %" } else { "30,8 %" }),
+            "{lang:?}"
+        );
+    }
 }
 
 #[test]

@@ -1,7 +1,9 @@
 //! Fixtures built in code: a synthetic bench run and the report inputs of Table 1.
 #![allow(dead_code)]
 
-use hydrobench_reports::{CycleEnergy, DescriptiveStats, Peak, Phase, PhaseKind, SweepPoint};
+use hydrobench_reports::{
+    CycleEnergy, DescriptiveStats, Peak, Phase, PhaseKind, ResidualPhase, ResidualRow, SweepPoint,
+};
 
 /// The 11 + 11 peaks of `tests/data/table1-peaks.csv` [MPa]: (without, with).
 pub fn table1_peaks() -> (Vec<f64>, Vec<f64>) {
@@ -258,6 +260,24 @@ pub fn sample_report(
         ],
         table1: Some(table1()),
         table2: Some(table2()),
+        // Residuals by phase: 0.5^2 * 900 + 1.0^2 * 100 = 325 MPa^2 of squared residual, the
+        // lift's 225 of it (69.2 %).
+        residuals: vec![
+            ResidualRow {
+                phase: ResidualPhase::Lift,
+                samples: 900,
+                rms_mpa: 0.5,
+                mean_mpa: -0.1,
+                share: 225.0 / 325.0,
+            },
+            ResidualRow {
+                phase: ResidualPhase::Ringing,
+                samples: 100,
+                rms_mpa: 1.0,
+                mean_mpa: 0.2,
+                share: 100.0 / 325.0,
+            },
+        ],
         peak_ratio: Some(17.933 / 10.460363636363637),
         accumulator_energy_share: Some(0.3),
         cycles,
