@@ -14,6 +14,8 @@
 //!   back (also unfinished files, saying what is damaged), [`recover`] rewrites a damaged
 //!   one as a valid indexed file.
 //! - [`pipeline`]: the one loop that moves a source's events into a sink.
+//! - [`live`]: watching a recording while it is written: the Foxglove WebSocket protocol
+//!   and a live page on one port, fed by the MCAP sink through a [`sink::Tap`].
 //! - [`encode`]: the inverse of [`decode`] (value -> quantised raw -> payload).
 //! - [`candump`]: the `candump -l` text format, parsed and written byte-level.
 //!
@@ -37,6 +39,7 @@ pub mod candump;
 pub mod decode;
 pub mod encode;
 pub mod frame;
+pub mod live;
 pub mod pipeline;
 pub mod reader;
 pub mod recover;
@@ -111,6 +114,18 @@ pub enum Error {
     /// An I/O error (the caller adds the path).
     #[error(transparent)]
     Io(#[from] std::io::Error),
+    /// A `--live` address is not `PORT` or `ADDR:PORT`.
+    #[error("{0}")]
+    Live(String),
+    /// The live server could not listen (port in use, address not on this machine).
+    #[error("{context}")]
+    LiveIo {
+        /// The address and what was done.
+        context: String,
+        /// The OS error.
+        #[source]
+        source: std::io::Error,
+    },
 }
 
 impl Error {

@@ -49,9 +49,10 @@ RAW_LAYOUT = (
 
 EVENTS_SCHEMA = (
     '{"type":"object","title":"hydrobench event","properties":{"kind":{"type":"string",'
-    '"enum":["drop","notice"]},"message":{"type":"string"},"iface":{"type":"string"},'
+    '"enum":["drop","notice","mark"]},"message":{"type":"string"},"text":{"type":"string"},'
+    '"source":{"type":"string"},"iface":{"type":"string"},'
     '"iface_index":{"type":"integer"},"dropped":{"type":"integer"},"total":{"type":"integer"}},'
-    '"required":["kind","iface","iface_index"]}'
+    '"required":["kind"]}'
 )
 
 # role key -> (trace column, column unit), as acquire/src/stand.rs

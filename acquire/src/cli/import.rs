@@ -24,7 +24,7 @@ pub fn run(a: Args) -> Result<()> {
     let mut source = CandumpSource::open(&a.input, a.skip_bad)?;
     let stop = progress::stop_flag()?;
     let out = &a.run.out;
-    let mut sink = a.run.create_sink(&format!("candump:{}", a.input), false)?;
+    let (mut sink, hub) = a.run.create_sink(&format!("candump:{}", a.input), false)?;
     let total = if a.input == "-" {
         0
     } else {
@@ -32,7 +32,8 @@ pub fn run(a: Args) -> Result<()> {
     };
     let bar = progress::bar("{bar:30} {bytes}/{total_bytes} {msg}");
     bar.set_length(total);
-    let result = progress::into_recording(&mut source, &mut sink, &stop, &bar, false);
+    let result =
+        progress::into_recording(&mut source, &mut sink, &stop, &bar, false, hub.as_deref());
     bar.finish_and_clear();
     let outcome = match result {
         Ok(outcome) => outcome,

@@ -6,6 +6,7 @@ use std::sync::Arc;
 use std::sync::atomic::AtomicBool;
 
 use anyhow::{Context, Result};
+use hydrobench_acquire::live::Hub;
 use hydrobench_acquire::pipeline::{self, Outcome, Report};
 use hydrobench_acquire::sink::{Counters, FileSink, Sink};
 use hydrobench_acquire::source::Source;
@@ -36,13 +37,15 @@ pub fn stop_flag() -> Result<Arc<AtomicBool>> {
 }
 
 /// [`pipeline::pump`] into a recording, with frames, rate, drops and error frames on `bar`;
-/// when `live`, also the latest pressures and a warning per kernel drop.
+/// when `live`, also the latest pressures and a warning per kernel drop; with a `hub`
+/// (`--live`), the same figures for the live page.
 pub fn into_recording(
     source: &mut dyn Source,
     sink: &mut FileSink,
     stop: &AtomicBool,
     bar: &ProgressBar,
     live: bool,
+    hub: Option<&Hub>,
 ) -> Result<Outcome> {
     let outcome = pipeline::pump(source, sink, stop, &mut |r| match r {
         Report::Progress {
@@ -52,6 +55,9 @@ pub fn into_recording(
             sink,
         } => {
             let c = sink.counters();
+            if let Some(hub) = hub {
+                hub.publish_status(frames, rate, c);
+            }
             let drops: u64 = c.map_or(0, |c| c.kernel_drops.iter().sum());
             let errs = c.map_or(0, |c| c.error_frames);
             let mut msg =

@@ -30,7 +30,7 @@ pub fn run(a: Args) -> Result<()> {
     )?;
     let stop = progress::stop_flag()?;
     let out = &a.run.out;
-    let mut sink = a
+    let (mut sink, hub) = a
         .run
         .create_sink(&format!("socketcan:{}", a.ifaces.join(",")), true)?;
     status!(
@@ -39,7 +39,8 @@ pub fn run(a: Args) -> Result<()> {
         out.display()
     );
     let bar = progress::bar("{spinner} {elapsed_precise} {msg}");
-    let result = progress::into_recording(&mut source, &mut sink, &stop, &bar, true);
+    let result =
+        progress::into_recording(&mut source, &mut sink, &stop, &bar, true, hub.as_deref());
     bar.finish_and_clear();
     let (files, counters) = sink
         .finish()

@@ -3,9 +3,11 @@
 
 use std::collections::BTreeMap;
 use std::path::PathBuf;
+use std::sync::Arc;
 
 use anyhow::{Context, Result, bail};
 use hydrobench_acquire::decode::Decoder;
+use hydrobench_acquire::live::{self, Hub, LiveTap, Server, SignalView};
 use hydrobench_acquire::sink::{FileSink, Rotation, SinkOptions};
 use hydrobench_acquire::stand::StandConfig;
 use hydrobench_model::bench::{Accumulator, key};
@@ -41,6 +43,82 @@ pub struct NoteArgs {
     pub meta: Vec<String>,
 }
 
+/// Watching the run live (`--live`).
+#[derive(clap::Args)]
+pub struct LiveArgs {
+    /// Serve the run live on this port (PORT alone: 127.0.0.1): the Foxglove WebSocket
+    /// protocol (ws://ADDR:PORT, for Foxglove and Lichtblick) and a live page
+    /// (http://ADDR:PORT/).
+    #[arg(long, value_name = "[ADDR:]PORT")]
+    pub live: Option<String>,
+    /// The token the live page's "mark" needs (default: a random one, printed at start).
+    #[arg(long, requires = "live")]
+    pub live_token: Option<String>,
+}
+
+/// 16 hex digits from the OS's random source (the time, should it be unreadable).
+fn random_token() -> String {
+    use std::io::Read;
+    let mut b = [0u8; 8];
+    let read = std::fs::File::open("/dev/urandom").and_then(|mut f| f.read_exact(&mut b));
+    if read.is_err() {
+        let t = std::time::SystemTime::now()
+            .duration_since(std::time::UNIX_EPOCH)
+            .map_or(0, |d| d.as_nanos() as u64);
+        b = (t ^ u64::from(std::process::id()) << 32).to_le_bytes();
+    }
+    b.iter().map(|x| format!("{x:02x}")).collect()
+}
+
+/// A live port bound (`--live`), not yet serving.
+pub struct Live {
+    server: Server,
+    token: String,
+}
+
+impl LiveArgs {
+    /// Binds the live port when `--live` is given (before anything is simulated or
+    /// created, so that a bad address or a port in use fails at once).
+    pub fn open(&self) -> Result<Option<Live>> {
+        let Some(text) = &self.live else {
+            return Ok(None);
+        };
+        let addr = live::parse_addr(text)?;
+        let token = self.live_token.clone().unwrap_or_else(random_token);
+        if token.is_empty() || !token.bytes().all(|b| b.is_ascii_alphanumeric()) {
+            bail!("--live-token {token:?}: expected letters and digits only");
+        }
+        Ok(Some(Live {
+            server: Server::bind(addr)?,
+            token,
+        }))
+    }
+}
+
+impl Live {
+    /// Serves the run of `sink` (metadata `run`), after printing where to look; the hub
+    /// (for the status figures).
+    pub fn start(
+        self,
+        sink: &mut FileSink,
+        run: &BTreeMap<String, String>,
+        decoder: &Decoder,
+    ) -> Result<Arc<Hub>> {
+        let Live { server, token } = self;
+        let hub = Hub::new(run.clone(), SignalView::of(decoder), token.clone());
+        sink.set_tap(Box::new(LiveTap::new(Arc::clone(&hub))))?;
+        let addr = server.addr();
+        server.serve(Arc::clone(&hub))?;
+        if !addr.ip().is_loopback() {
+            status!(
+                "warning: --live {addr} accepts connections from other machines: anyone who reaches it sees the run (marks need the token)"
+            );
+        }
+        status!("live: http://{addr}/?token={token} (Foxglove/Lichtblick: ws://{addr})");
+        Ok(hub)
+    }
+}
+
 /// The output file and run metadata of `record` and `import`.
 #[derive(clap::Args)]
 pub struct RunArgs {
@@ -69,6 +147,8 @@ pub struct RunArgs {
     /// Start a new file after this much time (seconds, or with s/m/h suffix).
     #[arg(long)]
     pub rotate_duration: Option<String>,
+    #[command(flatten)]
+    pub live: LiveArgs,
 }
 
 /// The DBC and stand texts (files or the built-in ones), parsed.
@@ -180,8 +260,9 @@ fn parse_duration_ns(text: &str) -> Result<u64> {
 
 impl RunArgs {
     /// Starts the recording of `source` (the `source` metadata value); `fsync` syncs every
-    /// chunk flush to the disk (live recordings).
-    pub fn create_sink(&self, source: &str, fsync: bool) -> Result<FileSink> {
+    /// chunk flush to the disk (live recordings). With `--live`, also the live server.
+    pub fn create_sink(&self, source: &str, fsync: bool) -> Result<(FileSink, Option<Arc<Hub>>)> {
+        let live = self.live.open()?;
         let files = self.stand.load()?;
         let mut meta = run_meta(&files.stand, source, &self.notes);
         if let Some(a) = self.accumulator {
@@ -210,9 +291,9 @@ impl RunArgs {
                 .map(parse_duration_ns)
                 .transpose()?,
         };
-        FileSink::create(
+        let mut sink = FileSink::create(
             &self.out,
-            files.decoder,
+            files.decoder.clone(),
             &files.dbc,
             &files.stand_text,
             &meta,
@@ -220,6 +301,10 @@ impl RunArgs {
             rotation,
         )
         // The sink's errors name the file it creates (with --rotate-* not `out`).
-        .context("starting the recording")
+        .context("starting the recording")?;
+        let hub = live
+            .map(|l| l.start(&mut sink, &meta, &files.decoder))
+            .transpose()?;
+        Ok((sink, hub))
     }
 }

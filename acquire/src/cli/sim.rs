@@ -17,7 +17,7 @@ use hydrobench_model::params::Params;
 use hydrobench_model::scenario::{Kind, Scenario, SolverChoice};
 
 use super::progress;
-use super::setup::{NoteArgs, StandArgs, accumulator_arg, apply_meta_pairs, run_meta};
+use super::setup::{LiveArgs, NoteArgs, StandArgs, accumulator_arg, apply_meta_pairs, run_meta};
 
 /// Arguments.
 #[derive(clap::Args)]
@@ -71,6 +71,8 @@ pub struct Args {
     stand: StandArgs,
     #[command(flatten)]
     notes: NoteArgs,
+    #[command(flatten)]
+    live: LiveArgs,
 }
 
 /// Where the frames go.
@@ -129,6 +131,12 @@ pub fn run(a: Args) -> Result<()> {
     let scenario = with_cycles(scenario, a.cycles)?;
     let accumulator = a.accumulator == Accumulator::On;
     let realtime = a.realtime || a.iface.is_some();
+    if a.live.live.is_some() && !(realtime && a.out.is_some()) {
+        bail!(
+            "--live needs --out and --realtime: it shows a recording while it is written, in real time"
+        );
+    }
+    let live = a.live.open()?;
     for (flag, v) in [("--noise-mpa", a.noise_mpa), ("--noise-deg", a.noise_deg)] {
         if !(v.is_finite() && v >= 0.0) {
             bail!("{flag} {v}: expected a standard deviation >= 0");
@@ -209,7 +217,17 @@ pub fn run(a: Args) -> Result<()> {
                 Rotation::default(),
             )
             .context("starting the recording")?;
-            let result = progress::into_recording(&mut source, &mut sink, &stop, &bar, realtime);
+            let hub = live
+                .map(|l| l.start(&mut sink, &meta, &files.decoder))
+                .transpose()?;
+            let result = progress::into_recording(
+                &mut source,
+                &mut sink,
+                &stop,
+                &bar,
+                realtime,
+                hub.as_deref(),
+            );
             bar.finish_and_clear();
             let (files_written, counters) = sink
                 .finish()

@@ -16,8 +16,19 @@
 //! with every CRC the crate writes (chunk data, attachments, data section, summary).
 //! Schemas and channels go into the open chunk (a chunk is opened for them), as the
 //! crate does, so that a reader of a truncated file meets them before their messages.
+//!
+//! Compression and writing run on a writer thread: [`McapWriter`] (the caller's side)
+//! appends records to the open chunk, and a closed chunk goes through a bounded queue
+//! ([`QUEUE_JOBS`] jobs) to the thread that owns the file ([`Out`]), so that a slow
+//! compression or disk moment never delays the receive loop until the queue is full
+//! (then it waits: nothing is dropped). The jobs keep the file's record order; a write
+//! error stops the thread and is returned by the next call.
 
 use std::io::Write;
+use std::sync::atomic::{AtomicBool, AtomicUsize, Ordering};
+use std::sync::mpsc::{Receiver, SyncSender, TryRecvError, sync_channel};
+use std::sync::{Arc, Mutex};
+use std::thread::JoinHandle;
 
 use mcap::MAGIC;
 use mcap::records::op;
@@ -67,6 +78,10 @@ fn end_record(b: &mut [u8], at: usize) {
     b[at..at + 8].copy_from_slice(&len.to_le_bytes());
 }
 
+/// Jobs the writer thread's queue holds at most: 16 closed chunks (each at most the chunk
+/// size, 4 MiB in the sink, in practice 500 ms of traffic: ~50 kB at 1 kHz).
+pub(crate) const QUEUE_JOBS: usize = 16;
+
 struct AttachmentIndex {
     offset: u64,
     length: u64,
@@ -77,26 +92,84 @@ struct AttachmentIndex {
     media_type: String,
 }
 
-/// Writes one MCAP file: zstd chunks, message indexes, the full summary section.
-pub(crate) struct McapWriter<W: Write> {
-    /// `None` after [`McapWriter::into_inner`].
-    out: Option<W>,
+/// What the caller's side hands to the writer thread, in file order.
+enum Job {
+    /// A closed chunk: its records, (first, last) log time, per channel id - 1 the
+    /// (log time, offset in the chunk) of its messages.
+    Chunk {
+        records: Vec<u8>,
+        bounds: (u64, u64),
+        entries: Vec<Vec<(u64, u64)>>,
+    },
+    /// A Metadata record, serialized, and its name for the index.
+    Metadata { record: Vec<u8>, name: String },
+    /// An Attachment record, serialized, and its index entry (offset filled in there).
+    Attachment {
+        record: Vec<u8>,
+        index: AttachmentIndex,
+    },
+    /// Flush the file (a `SyncFile` syncs it to the disk).
+    Flush,
+    /// DataEnd, the summary and the footer, then the thread ends.
+    Finish(Summary),
+}
+
+/// What the summary needs from the caller's side.
+struct Summary {
+    schemas: Vec<Vec<u8>>,
+    channels: Vec<Vec<u8>>,
+    counts: Vec<u64>,
+    bounds: Option<(u64, u64)>,
+}
+
+/// The writer thread's side: the file, its position and CRC, the compressor and the
+/// summary's indexes.
+struct Out<W: Write> {
+    out: W,
     /// Bytes written to `out`.
     pos: u64,
     /// CRC of the data section so far (magic up to the DataEnd record).
     data_crc: crc32fast::Hasher,
-    /// A write failed: the file is cut, nothing more is written.
-    failed: bool,
-    finished: bool,
     zstd: zstd::bulk::Compressor<'static>,
+    compressed: Vec<u8>,
+    scratch: Vec<u8>,
+    /// The summary's ChunkIndex records, serialized as each chunk closes (~160 bytes per
+    /// chunk: the only state that grows with the recording, as the format requires).
+    chunk_indexes: Vec<u8>,
+    chunk_count: u32,
+    attachment_indexes: Vec<AttachmentIndex>,
+    metadata_indexes: Vec<(u64, u64, String)>,
+}
+
+/// What both sides share: the queue's depth, its high-water mark and the first error.
+#[derive(Default)]
+struct Shared {
+    in_flight: AtomicUsize,
+    failed: AtomicBool,
+    error: Mutex<Option<Error>>,
+}
+
+/// The writer thread and the two queues (jobs to it, emptied chunk buffers back).
+struct Worker<W: Write> {
+    jobs: SyncSender<Job>,
+    spares: Receiver<Vec<u8>>,
+    thread: JoinHandle<Out<W>>,
+}
+
+/// Writes one MCAP file: zstd chunks, message indexes, the full summary section.
+pub(crate) struct McapWriter<W: Write + Send + 'static> {
+    /// `None` after finish or a failure (then `out` holds the file).
+    worker: Option<Worker<W>>,
+    /// The file after the worker ended; `None` after [`McapWriter::into_inner`].
+    out: Option<W>,
+    shared: Arc<Shared>,
+    /// The deepest the job queue was.
+    high_water: usize,
+    finished: bool,
     /// Close a chunk before a message when its records exceed this many bytes.
     chunk_size: usize,
     /// Uncompressed records of the open chunk (`None`: no chunk is open).
     chunk: Option<Vec<u8>>,
-    /// Reused buffers: the next chunk's records, compressed data, record scratch.
-    spare: Vec<u8>,
-    compressed: Vec<u8>,
-    scratch: Vec<u8>,
     chunk_bounds: Option<(u64, u64)>,
     /// Per channel id: (log time, offset in the chunk) of this chunk's messages.
     chunk_entries: Vec<Vec<(u64, u64)>>,
@@ -106,35 +179,19 @@ pub(crate) struct McapWriter<W: Write> {
     /// Messages per channel id.
     counts: Vec<u64>,
     bounds: Option<(u64, u64)>,
-    /// The summary's ChunkIndex records, serialized as each chunk closes (~160 bytes per
-    /// chunk: the only state that grows with the recording, as the format requires).
-    chunk_indexes: Vec<u8>,
-    chunk_count: u32,
-    attachment_indexes: Vec<AttachmentIndex>,
-    metadata_indexes: Vec<(u64, u64, String)>,
 }
 
-impl<W: Write> McapWriter<W> {
-    /// Writes the magic and the Header record (profile "", `library`).
+impl<W: Write + Send + 'static> McapWriter<W> {
+    /// Writes the magic and the Header record (profile "", `library`), starts the writer
+    /// thread.
     pub(crate) fn new(out: W, library: &str, zstd_level: i32, chunk_size: usize) -> Result<Self> {
-        let mut w = McapWriter {
-            out: Some(out),
+        let mut o = Out {
+            out,
             pos: 0,
             data_crc: crc32fast::Hasher::new(),
-            failed: false,
-            finished: false,
             zstd: zstd::bulk::Compressor::new(zstd_level)?,
-            chunk_size,
-            chunk: None,
-            spare: Vec::new(),
             compressed: Vec::new(),
             scratch: Vec::new(),
-            chunk_bounds: None,
-            chunk_entries: Vec::new(),
-            schemas: Vec::new(),
-            channels: Vec::new(),
-            counts: Vec::new(),
-            bounds: None,
             chunk_indexes: Vec::new(),
             chunk_count: 0,
             attachment_indexes: Vec::new(),
@@ -145,32 +202,85 @@ impl<W: Write> McapWriter<W> {
         put_str(&mut b, "")?;
         put_str(&mut b, library)?;
         end_record(&mut b, at);
-        w.emit(&b)?;
-        Ok(w)
+        o.emit(&b)?;
+        let shared = Arc::new(Shared::default());
+        let (jobs, queue) = sync_channel(QUEUE_JOBS);
+        let (give_back, spares) = sync_channel(QUEUE_JOBS);
+        let thread = {
+            let shared = Arc::clone(&shared);
+            std::thread::Builder::new()
+                .name("mcap-writer".into())
+                .spawn(move || o.run(&queue, &give_back, &shared))
+                .map_err(|e| Error::file("starting the MCAP writer thread", e))?
+        };
+        Ok(McapWriter {
+            worker: Some(Worker {
+                jobs,
+                spares,
+                thread,
+            }),
+            out: None,
+            shared,
+            high_water: 0,
+            finished: false,
+            chunk_size,
+            chunk: None,
+            chunk_bounds: None,
+            chunk_entries: Vec::new(),
+            schemas: Vec::new(),
+            channels: Vec::new(),
+            counts: Vec::new(),
+            bounds: None,
+        })
     }
 
-    /// Writes `bytes` to the file (data section: counted into its CRC).
-    fn emit(&mut self, bytes: &[u8]) -> Result<()> {
-        if self.failed || self.finished {
-            return Err(Error::Recording(
-                "the MCAP file was closed by an earlier error or finish".into(),
-            ));
+    /// The deepest the writer thread's job queue was (of [`QUEUE_JOBS`]).
+    pub(crate) fn queue_high_water(&self) -> usize {
+        self.high_water
+    }
+
+    /// The writer thread's error, once (later calls say the file is closed).
+    fn take_error(&mut self) -> Error {
+        self.stop_worker();
+        self.shared
+            .error
+            .lock()
+            .ok()
+            .and_then(|mut e| e.take())
+            .unwrap_or_else(|| {
+                Error::Recording("the MCAP file was closed by an earlier error or finish".into())
+            })
+    }
+
+    /// Joins the writer thread (it has ended or ends when its queue closes).
+    fn stop_worker(&mut self) {
+        if let Some(w) = self.worker.take() {
+            drop(w.jobs);
+            if let Ok(out) = w.thread.join() {
+                self.out = Some(out.out);
+            }
         }
-        let Some(out) = self.out.as_mut() else {
-            return Err(Error::Recording("the MCAP writer was taken apart".into()));
+    }
+
+    /// Queues `job` for the writer thread (waits while the queue is full).
+    fn send(&mut self, job: Job) -> Result<()> {
+        if self.finished || self.shared.failed.load(Ordering::Acquire) {
+            return Err(self.take_error());
+        }
+        let Some(w) = self.worker.as_ref() else {
+            return Err(self.take_error());
         };
-        if let Err(e) = out.write_all(bytes) {
-            self.failed = true;
-            return Err(e.into());
+        let depth = self.shared.in_flight.fetch_add(1, Ordering::AcqRel) + 1;
+        self.high_water = self.high_water.max(depth);
+        if w.jobs.send(job).is_err() {
+            return Err(self.take_error());
         }
-        self.data_crc.update(bytes);
-        self.pos += bytes.len() as u64;
         Ok(())
     }
 
     fn open_chunk(&mut self) -> &mut Vec<u8> {
-        let spare = &mut self.spare;
-        self.chunk.get_or_insert_with(|| std::mem::take(spare))
+        let worker = &self.worker;
+        self.chunk.get_or_insert_with(|| spare(worker))
     }
 
     /// Adds a schema (ids count from 1), written into the open chunk.
@@ -221,14 +331,14 @@ impl<W: Write> McapWriter<W> {
     }
 
     /// Writes a message whose data `fill` appends to the buffer it is given (so that JSON
-    /// is formatted straight into the chunk).
+    /// is formatted straight into the chunk); returns that data.
     pub(crate) fn write_message_with(
         &mut self,
         channel_id: u16,
         sequence: u32,
         log_time: u64,
         fill: impl FnOnce(&mut Vec<u8>),
-    ) -> Result<()> {
+    ) -> Result<&[u8]> {
         let ch = usize::from(channel_id);
         if ch == 0 || ch > self.channels.len() {
             return Err(Error::Recording(format!(
@@ -251,8 +361,8 @@ impl<W: Write> McapWriter<W> {
             None => (log_time, log_time),
             Some((a, b)) => (a.min(log_time), b.max(log_time)),
         });
-        let spare = &mut self.spare;
-        let chunk = self.chunk.get_or_insert_with(|| std::mem::take(spare));
+        let worker = &self.worker;
+        let chunk = self.chunk.get_or_insert_with(|| spare(worker));
         let start = chunk.len();
         self.chunk_entries[ch - 1].push((log_time, start as u64));
         chunk.push(op::MESSAGE);
@@ -261,9 +371,10 @@ impl<W: Write> McapWriter<W> {
         put_u32(chunk, sequence);
         put_u64(chunk, log_time);
         put_u64(chunk, log_time);
+        let data = chunk.len();
         fill(chunk);
         end_record(chunk, start + 1);
-        Ok(())
+        Ok(&chunk[data..])
     }
 
     /// Writes a message with the given data.
@@ -276,31 +387,212 @@ impl<W: Write> McapWriter<W> {
     ) -> Result<()> {
         self.write_message_with(channel_id, sequence, log_time, |b| {
             b.extend_from_slice(data)
+        })?;
+        Ok(())
+    }
+
+    /// Hands the open chunk and its message indexes to the writer thread.
+    fn close_chunk(&mut self) -> Result<()> {
+        let Some(records) = self.chunk.take() else {
+            return Ok(());
+        };
+        let bounds = self.chunk_bounds.take().unwrap_or((0, 0));
+        let entries = self
+            .chunk_entries
+            .iter_mut()
+            .map(|e| {
+                let cap = e.capacity();
+                std::mem::replace(e, Vec::with_capacity(cap))
+            })
+            .collect();
+        self.send(Job::Chunk {
+            records,
+            bounds,
+            entries,
         })
     }
 
-    /// Compresses and writes the open chunk and its message indexes.
-    fn close_chunk(&mut self) -> Result<()> {
-        let Some(mut chunk) = self.chunk.take() else {
-            return Ok(());
-        };
-        let result = self.write_chunk(&chunk);
-        chunk.clear();
-        self.spare = chunk;
-        self.chunk_bounds = None;
-        for e in &mut self.chunk_entries {
-            e.clear();
-        }
-        result
+    /// Closes the open chunk, then writes a Metadata record.
+    pub(crate) fn write_metadata(
+        &mut self,
+        name: &str,
+        metadata: &std::collections::BTreeMap<String, String>,
+    ) -> Result<()> {
+        self.close_chunk()?;
+        let mut b = Vec::new();
+        let at = begin_record(&mut b, op::METADATA);
+        put_str(&mut b, name)?;
+        put_str_map(&mut b, metadata)?;
+        end_record(&mut b, at);
+        self.send(Job::Metadata {
+            record: b,
+            name: name.to_owned(),
+        })
     }
 
-    fn write_chunk(&mut self, chunk: &[u8]) -> Result<()> {
+    /// Closes the open chunk, then writes an Attachment record (with its CRC).
+    pub(crate) fn attach(
+        &mut self,
+        log_time: u64,
+        create_time: u64,
+        name: &str,
+        media_type: &str,
+        data: &[u8],
+    ) -> Result<()> {
+        self.close_chunk()?;
+        let mut b = Vec::new();
+        let at = begin_record(&mut b, op::ATTACHMENT);
+        put_u64(&mut b, log_time);
+        put_u64(&mut b, create_time);
+        put_str(&mut b, name)?;
+        put_str(&mut b, media_type)?;
+        put_u64(&mut b, data.len() as u64);
+        b.extend_from_slice(data);
+        // the CRC covers the record's fields from log_time to the data
+        let crc = crc32fast::hash(&b[at + 8..]);
+        put_u32(&mut b, crc);
+        end_record(&mut b, at);
+        let index = AttachmentIndex {
+            offset: 0,
+            length: b.len() as u64,
+            log_time,
+            create_time,
+            data_size: data.len() as u64,
+            name: name.to_owned(),
+            media_type: media_type.to_owned(),
+        };
+        self.send(Job::Attachment { record: b, index })
+    }
+
+    /// Closes the open chunk and has the writer thread flush the file.
+    pub(crate) fn flush(&mut self) -> Result<()> {
+        self.close_chunk()?;
+        self.send(Job::Flush)
+    }
+
+    /// Closes the open chunk; the writer thread writes DataEnd, the summary section and
+    /// the footer, and ends (this waits for it).
+    pub(crate) fn finish(&mut self) -> Result<()> {
+        if self.finished {
+            return Ok(());
+        }
+        self.close_chunk()?;
+        let summary = Summary {
+            schemas: std::mem::take(&mut self.schemas),
+            channels: std::mem::take(&mut self.channels),
+            counts: std::mem::take(&mut self.counts),
+            bounds: self.bounds,
+        };
+        self.send(Job::Finish(summary))?;
+        self.finished = true;
+        self.stop_worker();
+        if self.shared.failed.load(Ordering::Acquire) {
+            return Err(self.take_error());
+        }
+        Ok(())
+    }
+
+    /// The file (finish it first, or it is cut after the last closed chunk).
+    pub(crate) fn into_inner(mut self) -> Result<W> {
+        self.stop_worker();
+        self.out
+            .take()
+            .ok_or_else(|| Error::Recording("the MCAP writer was taken apart".into()))
+    }
+}
+
+/// An emptied chunk buffer back from the writer thread, or a new one.
+fn spare<W: Write>(worker: &Option<Worker<W>>) -> Vec<u8> {
+    match worker.as_ref().map(|w| w.spares.try_recv()) {
+        Some(Ok(b)) => b,
+        Some(Err(TryRecvError::Empty | TryRecvError::Disconnected)) | None => Vec::new(),
+    }
+}
+
+impl<W: Write + Send + 'static> Drop for McapWriter<W> {
+    /// Finishes the file, as the `mcap` crate's writer does when dropped (nothing is
+    /// written after a failed write).
+    fn drop(&mut self) {
+        if self.worker.is_some() && !self.shared.failed.load(Ordering::Acquire) {
+            let _ = self.finish();
+        }
+        self.stop_worker();
+    }
+}
+
+impl<W: Write> Out<W> {
+    /// The writer thread: runs the jobs in order until Finish, the queue closes, or a
+    /// write fails (the error goes to `shared`, nothing more is written).
+    fn run(
+        mut self,
+        jobs: &Receiver<Job>,
+        give_back: &SyncSender<Vec<u8>>,
+        shared: &Shared,
+    ) -> Self {
+        while let Ok(job) = jobs.recv() {
+            let last = matches!(job, Job::Finish(_));
+            let result = match job {
+                Job::Chunk {
+                    mut records,
+                    bounds,
+                    entries,
+                } => {
+                    let r = self.write_chunk(&records, bounds, &entries);
+                    records.clear();
+                    // the caller takes it back when it opens a chunk; none wanted: dropped
+                    let _ = give_back.try_send(records);
+                    r
+                }
+                Job::Metadata { record, name } => {
+                    let offset = self.pos;
+                    self.emit(&record).map(|()| {
+                        self.metadata_indexes
+                            .push((offset, record.len() as u64, name));
+                    })
+                }
+                Job::Attachment { record, mut index } => {
+                    index.offset = self.pos;
+                    self.emit(&record)
+                        .map(|()| self.attachment_indexes.push(index))
+                }
+                Job::Flush => self.out.flush().map_err(Error::from),
+                Job::Finish(summary) => self.finish(&summary),
+            };
+            shared.in_flight.fetch_sub(1, Ordering::AcqRel);
+            if let Err(e) = result {
+                if let Ok(mut slot) = shared.error.lock() {
+                    *slot = Some(e);
+                }
+                shared.failed.store(true, Ordering::Release);
+                break;
+            }
+            if last {
+                break;
+            }
+        }
+        self
+    }
+
+    /// Writes `bytes` to the file (data section: counted into its CRC).
+    fn emit(&mut self, bytes: &[u8]) -> Result<()> {
+        self.out.write_all(bytes)?;
+        self.data_crc.update(bytes);
+        self.pos += bytes.len() as u64;
+        Ok(())
+    }
+
+    /// Compresses and writes a chunk and its message indexes.
+    fn write_chunk(
+        &mut self,
+        chunk: &[u8],
+        (start, end): (u64, u64),
+        chunk_entries: &[Vec<(u64, u64)>],
+    ) -> Result<()> {
         let uncompressed_crc = crc32fast::hash(chunk);
         self.compressed.clear();
         self.compressed
             .reserve(zstd::zstd_safe::compress_bound(chunk.len()));
         self.zstd.compress_to_buffer(chunk, &mut self.compressed)?;
-        let (start, end) = self.chunk_bounds.unwrap_or((0, 0));
         let offset = self.pos;
         let mut b = std::mem::take(&mut self.scratch);
         b.clear();
@@ -324,11 +616,11 @@ impl<W: Write> McapWriter<W> {
         put_u64(s, end);
         put_u64(s, offset);
         put_u64(s, length);
-        let used = self.chunk_entries.iter().filter(|e| !e.is_empty()).count();
+        let used = chunk_entries.iter().filter(|e| !e.is_empty()).count();
         put_len32(s, used * 10)?;
         b.clear();
         let index_start = self.pos;
-        for (k, entries) in self.chunk_entries.iter().enumerate() {
+        for (k, entries) in chunk_entries.iter().enumerate() {
             if entries.is_empty() {
                 continue;
             }
@@ -355,79 +647,8 @@ impl<W: Write> McapWriter<W> {
         result
     }
 
-    /// Closes the open chunk, then writes a Metadata record.
-    pub(crate) fn write_metadata(
-        &mut self,
-        name: &str,
-        metadata: &std::collections::BTreeMap<String, String>,
-    ) -> Result<()> {
-        self.close_chunk()?;
-        let mut b = Vec::new();
-        let at = begin_record(&mut b, op::METADATA);
-        put_str(&mut b, name)?;
-        put_str_map(&mut b, metadata)?;
-        end_record(&mut b, at);
-        let offset = self.pos;
-        self.emit(&b)?;
-        self.metadata_indexes
-            .push((offset, b.len() as u64, name.to_owned()));
-        Ok(())
-    }
-
-    /// Closes the open chunk, then writes an Attachment record (with its CRC).
-    pub(crate) fn attach(
-        &mut self,
-        log_time: u64,
-        create_time: u64,
-        name: &str,
-        media_type: &str,
-        data: &[u8],
-    ) -> Result<()> {
-        self.close_chunk()?;
-        let mut b = Vec::new();
-        let at = begin_record(&mut b, op::ATTACHMENT);
-        put_u64(&mut b, log_time);
-        put_u64(&mut b, create_time);
-        put_str(&mut b, name)?;
-        put_str(&mut b, media_type)?;
-        put_u64(&mut b, data.len() as u64);
-        b.extend_from_slice(data);
-        // the CRC covers the record's fields from log_time to the data
-        let crc = crc32fast::hash(&b[at + 8..]);
-        put_u32(&mut b, crc);
-        end_record(&mut b, at);
-        let offset = self.pos;
-        self.emit(&b)?;
-        self.attachment_indexes.push(AttachmentIndex {
-            offset,
-            length: b.len() as u64,
-            log_time,
-            create_time,
-            data_size: data.len() as u64,
-            name: name.to_owned(),
-            media_type: media_type.to_owned(),
-        });
-        Ok(())
-    }
-
-    /// Closes the open chunk and flushes the file.
-    pub(crate) fn flush(&mut self) -> Result<()> {
-        self.close_chunk()?;
-        if let Some(out) = self.out.as_mut()
-            && let Err(e) = out.flush()
-        {
-            self.failed = true;
-            return Err(e.into());
-        }
-        Ok(())
-    }
-
-    /// Closes the open chunk, writes DataEnd, the summary section and the footer.
-    pub(crate) fn finish(&mut self) -> Result<()> {
-        if self.finished {
-            return Ok(());
-        }
-        self.close_chunk()?;
+    /// Writes DataEnd, the summary section and the footer, and flushes.
+    fn finish(&mut self, sum: &Summary) -> Result<()> {
         let mut b = Vec::new();
         let at = begin_record(&mut b, op::DATA_END);
         put_u32(&mut b, self.data_crc.clone().finalize());
@@ -440,7 +661,7 @@ impl<W: Write> McapWriter<W> {
         let mut crc = crc32fast::Hasher::new();
         let mut groups: Vec<(u8, u64, u64)> = Vec::new();
         let mut s = Vec::new();
-        for (opcode, records) in [(op::SCHEMA, &self.schemas), (op::CHANNEL, &self.channels)] {
+        for (opcode, records) in [(op::SCHEMA, &sum.schemas), (op::CHANNEL, &sum.channels)] {
             let from = s.len();
             for r in records {
                 s.extend_from_slice(r);
@@ -451,18 +672,18 @@ impl<W: Write> McapWriter<W> {
         }
         let from = s.len();
         let at = begin_record(&mut s, op::STATISTICS);
-        put_u64(&mut s, self.counts.iter().sum());
-        put_u16(&mut s, self.schemas.len() as u16);
-        put_u32(&mut s, self.channels.len() as u32);
+        put_u64(&mut s, sum.counts.iter().sum());
+        put_u16(&mut s, sum.schemas.len() as u16);
+        put_u32(&mut s, sum.channels.len() as u32);
         put_u32(&mut s, self.attachment_indexes.len() as u32);
         put_u32(&mut s, self.metadata_indexes.len() as u32);
         put_u32(&mut s, self.chunk_count);
-        let (first, last) = self.bounds.unwrap_or((0, 0));
+        let (first, last) = sum.bounds.unwrap_or((0, 0));
         put_u64(&mut s, first);
         put_u64(&mut s, last);
-        let with_messages = self.counts.iter().filter(|n| **n > 0).count();
+        let with_messages = sum.counts.iter().filter(|n| **n > 0).count();
         put_len32(&mut s, with_messages * 10)?;
-        for (k, n) in self.counts.iter().enumerate().filter(|(_, n)| **n > 0) {
+        for (k, n) in sum.counts.iter().enumerate().filter(|(_, n)| **n > 0) {
             put_u16(&mut s, (k + 1) as u16);
             put_u64(&mut s, *n);
         }
@@ -535,31 +756,8 @@ impl<W: Write> McapWriter<W> {
         put_u32(&mut s, crc.finalize());
         s.extend_from_slice(MAGIC);
         self.emit(&s)?;
-        self.finished = true;
-        if let Some(out) = self.out.as_mut()
-            && let Err(e) = out.flush()
-        {
-            self.failed = true;
-            return Err(e.into());
-        }
+        self.out.flush()?;
         Ok(())
-    }
-
-    /// The file (finish it first, or it is cut after the last closed chunk).
-    pub(crate) fn into_inner(mut self) -> Result<W> {
-        self.out
-            .take()
-            .ok_or_else(|| Error::Recording("the MCAP writer was taken apart".into()))
-    }
-}
-
-impl<W: Write> Drop for McapWriter<W> {
-    /// Finishes the file, as the `mcap` crate's writer does when dropped (nothing is
-    /// written after a failed write).
-    fn drop(&mut self) {
-        if self.out.is_some() && !self.failed {
-            let _ = self.finish();
-        }
     }
 }
 

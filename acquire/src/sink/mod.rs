@@ -10,7 +10,7 @@
 //! |--------------------|--------------------------|-------------------------------------------|
 //! | `/can/<iface>`     | `hydrobench-can-frame`   | one raw frame per message, layout below   |
 //! | `/decoded/<Msg>`   | `json` + `jsonschema`    | one object per frame: `{"Sig": value|null, "invalid": {"Sig": "error"}}` |
-//! | `/events`          | `json` + `jsonschema`    | kernel drop reports `{"kind":"drop",...}` |
+//! | `/events`          | `json` + `jsonschema`    | kernel drop reports `{"kind":"drop",...}`, notices, operator marks `{"kind":"mark","text":...}` |
 //!
 //! Raw frame layout ([`RAW_LAYOUT`], little-endian): `u32 id` (11/29 bits, no flags),
 //! `u8 flags` (bit 0 extended, 1 remote, 2 FD, 3 BRS, 4 ESI, 5 error frame, 6 FDF),
@@ -81,6 +81,38 @@ pub trait Sink {
     }
 }
 
+/// A channel of a recording as a live viewer needs it (the Foxglove WebSocket protocol's
+/// `advertise` carries these fields).
+#[derive(Debug, Clone, PartialEq, Eq)]
+pub struct ChannelInfo {
+    /// The MCAP channel id (also the live channel id).
+    pub id: u16,
+    /// `/decoded/PressuresBoom`, `/can/can0`, `/events`.
+    pub topic: String,
+    /// Message encoding (`json`, [`RAW_ENCODING`]).
+    pub encoding: String,
+    /// Schema name.
+    pub schema_name: String,
+    /// Schema encoding (`jsonschema`, or the raw layout's encoding).
+    pub schema_encoding: String,
+    /// The schema's text.
+    pub schema: String,
+}
+
+/// Listens to a recording's messages as they are written, the bytes the file gets (the
+/// live view, [`crate::live`]). The sink asks [`Tap::wants`] before each message, so that
+/// a channel nobody watches costs one atomic load.
+pub trait Tap {
+    /// A channel of the recording (all of them, before their first message).
+    fn channel(&mut self, channel: &ChannelInfo);
+    /// Whether a viewer listens on `channel` now.
+    fn wants(&self, channel: u16) -> bool;
+    /// A message as written into the file.
+    fn message(&mut self, channel: u16, log_time: u64, data: &[u8]);
+    /// Operator marks to write on `/events` (asked every 64 frames and when idle).
+    fn take_marks(&mut self) -> Vec<String>;
+}
+
 /// How often chunks are closed, how they are compressed.
 #[derive(Debug, Clone, Copy, PartialEq)]
 pub struct SinkOptions {
@@ -106,7 +138,8 @@ impl Default for SinkOptions {
 }
 
 /// Writes one MCAP recording. Create with [`McapSink::new`], feed frames, [`McapSink::finish`].
-pub struct McapSink<W: Write + Seek> {
+/// Chunks are compressed and written on a writer thread (see `mcap_writer`).
+pub struct McapSink<W: Write + Seek + Send + 'static> {
     writer: McapWriter<W>,
     decoder: Decoder,
     opts: SinkOptions,
@@ -126,9 +159,16 @@ pub struct McapSink<W: Write + Seek> {
     since_clock: u32,
     counters: Counters,
     latest: [Option<f64>; Role::COUNT],
+    /// Every channel, for a tap set later.
+    channel_infos: Vec<ChannelInfo>,
+    tap: Option<Box<dyn Tap>>,
+    /// Frames since the tap was last asked for marks.
+    since_marks: u32,
+    /// Time of the latest frame \[ns\] (a mark's time).
+    last_t_ns: Option<u64>,
 }
 
-impl<W: Write + Seek> McapSink<W> {
+impl<W: Write + Seek + Send + 'static> McapSink<W> {
     /// Starts a recording: writes the `run` metadata and the `stand.dbc`/`stand.toml`
     /// attachments, and one decoded channel per DBC message.
     pub fn new(
@@ -157,22 +197,42 @@ impl<W: Write + Seek> McapSink<W> {
         }
         let raw_schema = writer.add_schema(RAW_SCHEMA_NAME, RAW_ENCODING, RAW_LAYOUT.as_bytes())?;
         let mut decoded_channels = Vec::new();
+        let mut channel_infos = Vec::new();
+        let mut json_channel = |writer: &mut McapWriter<W>,
+                                topic: String,
+                                schema_name: &str,
+                                schema: &str,
+                                meta: &BTreeMap<String, String>|
+         -> Result<u16> {
+            let sid = writer.add_schema(schema_name, "jsonschema", schema.as_bytes())?;
+            let id = writer.add_channel(sid, &topic, "json", meta)?;
+            channel_infos.push(ChannelInfo {
+                id,
+                topic,
+                encoding: "json".into(),
+                schema_name: schema_name.into(),
+                schema_encoding: "jsonschema".into(),
+                schema: schema.into(),
+            });
+            Ok(id)
+        };
         for m in decoder.messages() {
             let (schema, meta) = wire::decoded_channel(m);
-            let sid = writer.add_schema(&m.name, "jsonschema", schema.as_bytes())?;
-            decoded_channels.push(writer.add_channel(
-                sid,
-                &format!("{DECODED_TOPIC_PREFIX}{}", m.name),
-                "json",
+            decoded_channels.push(json_channel(
+                &mut writer,
+                format!("{DECODED_TOPIC_PREFIX}{}", m.name),
+                &m.name,
+                &schema,
                 &meta,
             )?);
         }
-        let sid = writer.add_schema(
+        let events_channel = json_channel(
+            &mut writer,
+            EVENTS_TOPIC.into(),
             wire::EVENTS_SCHEMA_NAME,
-            "jsonschema",
-            wire::EVENTS_SCHEMA.as_bytes(),
+            wire::EVENTS_SCHEMA,
+            &BTreeMap::new(),
         )?;
-        let events_channel = writer.add_channel(sid, EVENTS_TOPIC, "json", &BTreeMap::new())?;
         let first_slot: Vec<usize> = decoder
             .messages()
             .iter()
@@ -201,7 +261,44 @@ impl<W: Write + Seek> McapSink<W> {
             since_clock: 0,
             counters: Counters::default(),
             latest: [None; Role::COUNT],
+            channel_infos,
+            tap: None,
+            since_marks: 0,
+            last_t_ns: None,
         })
+    }
+
+    /// Sends every message written from now on to `tap` too (its channels first).
+    pub fn set_tap(&mut self, mut tap: Box<dyn Tap>) {
+        for c in &self.channel_infos {
+            tap.channel(c);
+        }
+        self.tap = Some(tap);
+    }
+
+    /// The tap, taken out (for the next file of a rotation).
+    pub fn take_tap(&mut self) -> Option<Box<dyn Tap>> {
+        self.tap.take()
+    }
+
+    /// Writes the marks the tap holds on `/events`.
+    fn write_marks(&mut self) -> Result<()> {
+        let Some(tap) = self.tap.as_mut() else {
+            return Ok(());
+        };
+        let marks = tap.take_marks();
+        for text in marks {
+            let t_ns = self.last_t_ns.unwrap_or_else(|| {
+                std::time::SystemTime::now()
+                    .duration_since(std::time::UNIX_EPOCH)
+                    .map_or(0, |d| d.as_nanos() as u64)
+            });
+            self.write_event(
+                t_ns,
+                &serde_json::json!({"kind": "mark", "text": text, "source": "live"}),
+            )?;
+        }
+        Ok(())
     }
 
     /// Registers the next interface (index = number of interfaces so far).
@@ -220,6 +317,18 @@ impl<W: Write + Seek> McapSink<W> {
         self.interfaces.push(name.to_owned());
         self.raw_channels.push(ch);
         self.counters.add_interface();
+        let info = ChannelInfo {
+            id: ch,
+            topic: format!("{RAW_TOPIC_PREFIX}{name}"),
+            encoding: RAW_ENCODING.into(),
+            schema_name: RAW_SCHEMA_NAME.into(),
+            schema_encoding: RAW_ENCODING.into(),
+            schema: RAW_LAYOUT.into(),
+        };
+        if let Some(tap) = self.tap.as_mut() {
+            tap.channel(&info);
+        }
+        self.channel_infos.push(info);
         Ok(index)
     }
 
@@ -244,9 +353,23 @@ impl<W: Write + Seek> McapSink<W> {
             )));
         };
         self.maybe_flush(frame.t_ns)?;
+        self.last_t_ns = Some(frame.t_ns);
+        if self.tap.is_some() {
+            self.since_marks += 1;
+            if self.since_marks >= 64 {
+                self.since_marks = 0;
+                self.write_marks()?;
+            }
+        }
         let sequence = self.next_seq();
-        self.writer
+        let data = self
+            .writer
             .write_message_with(channel_id, sequence, frame.t_ns, |b| encode_raw(frame, b))?;
+        if let Some(tap) = self.tap.as_mut()
+            && tap.wants(channel_id)
+        {
+            tap.message(channel_id, frame.t_ns, data);
+        }
         let key = self.counters.count_frame(frame);
         if matches!(frame.kind, FrameKind::Error | FrameKind::Remote) {
             return Ok(());
@@ -269,12 +392,18 @@ impl<W: Write + Seek> McapSink<W> {
         let signals = &self.decoder.messages()[usize::from(msg)].signals;
         let (samples, numbers) = (&self.samples, &mut self.numbers);
         let first_slot = self.first_slot[usize::from(msg)];
-        self.writer.write_message_with(
-            self.decoded_channels[usize::from(msg)],
-            sequence,
-            frame.t_ns,
-            |b| decoded_json(b, samples, signals, numbers, first_slot),
-        )
+        let channel_id = self.decoded_channels[usize::from(msg)];
+        let data = self
+            .writer
+            .write_message_with(channel_id, sequence, frame.t_ns, |b| {
+                decoded_json(b, samples, signals, numbers, first_slot)
+            })?;
+        if let Some(tap) = self.tap.as_mut()
+            && tap.wants(channel_id)
+        {
+            tap.message(channel_id, frame.t_ns, data);
+        }
+        Ok(())
     }
 
     /// Records a kernel drop report for interface `iface`.
@@ -311,12 +440,15 @@ impl<W: Write + Seek> McapSink<W> {
     /// One JSON message on `/events` (serde_json escapes interface names and messages).
     fn write_event(&mut self, t_ns: u64, event: &serde_json::Value) -> Result<()> {
         let sequence = self.next_seq();
-        self.writer.write_message(
-            self.events_channel,
-            sequence,
-            t_ns,
-            event.to_string().as_bytes(),
-        )
+        let text = event.to_string();
+        self.writer
+            .write_message(self.events_channel, sequence, t_ns, text.as_bytes())?;
+        if let Some(tap) = self.tap.as_mut()
+            && tap.wants(self.events_channel)
+        {
+            tap.message(self.events_channel, t_ns, text.as_bytes());
+        }
+        Ok(())
     }
 
     /// Counts an input line that was skipped as malformed.
@@ -326,6 +458,7 @@ impl<W: Write + Seek> McapSink<W> {
 
     /// Closes the open chunk if `flush_ns` of wall time passed (call when idle).
     pub fn tick(&mut self) -> Result<()> {
+        self.write_marks()?;
         if self.last_flush_wall.elapsed() >= Duration::from_nanos(self.opts.flush_ns) {
             self.flush()?;
         }
@@ -373,16 +506,27 @@ impl<W: Write + Seek> McapSink<W> {
         self.latest[role.index()]
     }
 
-    /// Writes the `acquisition` record and the summary, and returns the writer.
+    /// Writes the `acquisition` record (the counters, and `writer_queue_high_water`: the
+    /// deepest the writer thread's queue of closed chunks was, of
+    /// `writer_queue_capacity`) and the summary, and returns the writer.
     pub fn finish(mut self) -> Result<W> {
-        let meta = self.counters.to_metadata(&self.interfaces);
+        self.write_marks()?;
+        let mut meta = self.counters.to_metadata(&self.interfaces);
+        meta.insert(
+            "writer_queue_high_water".into(),
+            self.writer.queue_high_water().to_string(),
+        );
+        meta.insert(
+            "writer_queue_capacity".into(),
+            mcap_writer::QUEUE_JOBS.to_string(),
+        );
         self.writer.write_metadata("acquisition", &meta)?;
         self.writer.finish()?;
         self.writer.into_inner()
     }
 }
 
-impl<W: Write + Seek> Sink for McapSink<W> {
+impl<W: Write + Seek + Send + 'static> Sink for McapSink<W> {
     /// Registers the interface; its index must be the next one.
     fn interface(&mut self, iface: u16, name: &str) -> Result<()> {
         let got = self.add_interface(name)?;

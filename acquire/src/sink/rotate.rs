@@ -8,7 +8,7 @@ use std::path::{Path, PathBuf};
 use std::sync::Arc;
 use std::sync::atomic::{AtomicU64, Ordering};
 
-use super::{Counters, McapSink, Sink, SinkOptions};
+use super::{Counters, McapSink, Sink, SinkOptions, Tap};
 use crate::decode::Decoder;
 use crate::frame::Frame;
 use crate::stand::Role;
@@ -186,6 +186,12 @@ impl FileSink {
             .ok_or_else(|| Error::Recording("sink used after an error closed it".into()))
     }
 
+    /// Sends every message written from now on to `tap` too (across rotations).
+    pub fn set_tap(&mut self, tap: Box<dyn Tap>) -> Result<()> {
+        self.sink()?.set_tap(tap);
+        Ok(())
+    }
+
     /// Counters of the current file.
     pub fn counters(&self) -> Option<&Counters> {
         self.sink.as_ref().map(|s| s.counters())
@@ -229,8 +235,12 @@ impl Sink for FileSink {
         let rotate_size = self.rotation.size_bytes.is_some_and(|b| size >= b);
         if rotate_time || rotate_size {
             let interfaces = self.sink()?.interfaces().to_vec();
+            let tap = self.sink()?.take_tap();
             self.close_current()?;
             self.open_next(&interfaces)?;
+            if let Some(tap) = tap {
+                self.sink()?.set_tap(tap);
+            }
             self.file_start_ns = Some(frame.t_ns);
         }
         self.sink()?.write_frame(frame)

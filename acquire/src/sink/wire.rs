@@ -26,7 +26,7 @@ pub const EVENTS_TOPIC: &str = "/events";
 /// Schema name of the event channel.
 pub(super) const EVENTS_SCHEMA_NAME: &str = "hydrobench.Event";
 /// JSON schema of the event channel.
-pub(super) const EVENTS_SCHEMA: &str = r#"{"type":"object","title":"hydrobench event","properties":{"kind":{"type":"string","enum":["drop","notice"]},"message":{"type":"string"},"iface":{"type":"string"},"iface_index":{"type":"integer"},"dropped":{"type":"integer"},"total":{"type":"integer"}},"required":["kind","iface","iface_index"]}"#;
+pub(super) const EVENTS_SCHEMA: &str = r#"{"type":"object","title":"hydrobench event","properties":{"kind":{"type":"string","enum":["drop","notice","mark"]},"message":{"type":"string"},"text":{"type":"string"},"source":{"type":"string"},"iface":{"type":"string"},"iface_index":{"type":"integer"},"dropped":{"type":"integer"},"total":{"type":"integer"}},"required":["kind"]}"#;
 
 /// Encodes a frame in the raw layout (without timestamp and interface).
 pub fn encode_raw(frame: &Frame, out: &mut Vec<u8>) {

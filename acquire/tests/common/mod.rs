@@ -46,7 +46,10 @@ impl SinkFixture {
     }
 
     /// The sink writing into `w`.
-    pub fn build_on<W: Write + Seek>(self, w: W) -> Result<McapSink<W>, hydrobench_acquire::Error> {
+    pub fn build_on<W: Write + Seek + Send + 'static>(
+        self,
+        w: W,
+    ) -> Result<McapSink<W>, hydrobench_acquire::Error> {
         let stand = StandConfig::from_toml_str(hydrobench_acquire::STAND_TOML)?;
         let decoder = Decoder::new(hydrobench_acquire::STAND_DBC, &stand)?;
         let mut sink = McapSink::new(
