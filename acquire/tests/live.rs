@@ -26,6 +26,8 @@ type TestResult = Result<(), Box<dyn std::error::Error>>;
 /// The run's fixed start and seed: the same frames in the realtime run and in the log.
 const START: &str = "1700000000";
 const SEED: &str = "7";
+/// Bench cycles of the run: 3 x 11.4 s, longer than any test watches (they stop it).
+const CYCLES: &str = "3";
 
 /// The Foxglove-protocol client: connects with the subprotocol, sends the hostile
 /// messages of docs/bad-input.md first, subscribes to `/decoded/PressuresBoom` and
@@ -128,7 +130,7 @@ impl LiveRun {
                 "sim",
                 "--realtime",
                 "--cycles",
-                "1",
+                CYCLES,
                 "--start",
                 START,
                 "--seed",
@@ -400,7 +402,7 @@ fn live_page_serves_and_mark_lands_in_the_file() -> TestResult {
 fn reference_frames(dir: &Path) -> Result<Vec<Frame>, Box<dyn std::error::Error>> {
     let log = dir.join("ref.log");
     let st = common::bin()
-        .args(["sim", "--cycles", "1", "--start", START, "--seed", SEED])
+        .args(["sim", "--cycles", CYCLES, "--start", START, "--seed", SEED])
         .arg("--candump")
         .arg(&log)
         .output()?;
@@ -508,5 +510,112 @@ fn bad_live_addresses_fail_clearly() -> TestResult {
     let err = String::from_utf8_lossy(&o.stderr);
     assert_eq!(o.status.code(), Some(2), "{err}");
     assert!(err.contains("--live needs --out and --realtime"), "{err}");
+    Ok(())
+}
+
+/// Opens the live page in Debian's headless Chromium (Selenium + chromedriver, as the
+/// report's browser test): reads the values and the frame count, again 3 s later,
+/// presses "mark" with a text; prints JSON. Argument 3, if given, saves a screenshot.
+const BROWSER: &str = r#"
+import json, os, sys, tempfile, time
+from selenium import webdriver
+from selenium.webdriver.chrome.service import Service
+from selenium.webdriver.common.by import By
+os.environ.setdefault("SE_OFFLINE", "true")
+url, text = sys.argv[1], sys.argv[2]
+chromium = os.environ.get("HYDROBENCH_CHROMIUM", "/usr/bin/chromium")
+driver_path = os.environ.get("HYDROBENCH_CHROMEDRIVER", "/usr/bin/chromedriver")
+READ = """return {values: Array.from(document.querySelectorAll('.tile .value')).map(e => e.textContent),
+  health: Array.from(document.querySelectorAll('#health tr')).map(r => r.textContent),
+  conn: document.getElementById('conn').textContent};"""
+with tempfile.TemporaryDirectory(prefix="hb-live-") as profile:
+    opts = webdriver.ChromeOptions()
+    opts.binary_location = chromium
+    for arg in ("--headless", "--no-sandbox", "--disable-gpu", "--no-first-run",
+                "--disable-background-networking", "--disable-component-update",
+                "--disable-dev-shm-usage", "--window-size=1400,900", f"--user-data-dir={profile}"):
+        opts.add_argument(arg)
+    d = webdriver.Chrome(service=Service(executable_path=driver_path), options=opts)
+    try:
+        d.get(url)
+        time.sleep(1.5)
+        first = d.execute_script(READ)
+        time.sleep(3)
+        second = d.execute_script(READ)
+        if len(sys.argv) > 3:
+            d.save_screenshot(sys.argv[3])
+        d.find_element(By.ID, "marktext").send_keys(text)
+        d.find_element(By.ID, "mark").click()
+        time.sleep(1)
+        log = d.find_element(By.ID, "marklog").text
+    finally:
+        d.quit()
+print(json.dumps({"first": first, "second": second, "marklog": log}))
+"#;
+
+#[test]
+fn live_page_in_chromium_shows_changing_values_and_marks() -> TestResult {
+    let dir = tempfile::tempdir()?;
+    let out = dir.path().join("run.mcap");
+    let run = LiveRun::start(&out, &[])?;
+    let url = format!("http://{}/?token={}", run.addr, run.token);
+    let shot = std::env::var("HYDROBENCH_LIVE_SCREENSHOT").unwrap_or_default();
+    let mut args = vec![url.as_str(), "operator: load changed"];
+    if !shot.is_empty() {
+        args.push(&shot);
+    }
+    let seen: Value = serde_json::from_str(&python(BROWSER, &args)?)?;
+    std::thread::sleep(Duration::from_millis(500));
+    run.stop()?;
+    assert_eq!(seen["second"]["conn"], "connected", "{seen}");
+    let values = |k: &str| -> Vec<String> {
+        seen[k]["values"]
+            .as_array()
+            .map(|v| {
+                v.iter()
+                    .filter_map(|x| x.as_str().map(str::to_owned))
+                    .collect()
+            })
+            .unwrap_or_default()
+    };
+    let (a, b) = (values("first"), values("second"));
+    assert_eq!(
+        a.len(),
+        5,
+        "five tiles (four pressures, boom angle): {seen}"
+    );
+    assert!(
+        a.iter().all(|v| v.parse::<f64>().is_ok()),
+        "numbers shown: {a:?}"
+    );
+    assert_ne!(a, b, "the values did not change in 3 s");
+    let frames = |k: &str| -> Option<u64> {
+        seen[k]["health"]
+            .as_array()?
+            .iter()
+            .find_map(|r| r.as_str()?.strip_prefix("frames")?.trim().parse().ok())
+    };
+    let (f1, f2) = (
+        frames("first").ok_or("frames")?,
+        frames("second").ok_or("frames")?,
+    );
+    // 3 s at the stand's ~2,200 frames/s
+    assert!(f2 > f1 + 5000, "frames {f1} -> {f2}");
+    assert!(
+        seen["marklog"]
+            .as_str()
+            .unwrap_or("")
+            .starts_with("marked:"),
+        "{seen}"
+    );
+    let file: Value = serde_json::from_str(&python(FILE, &[out.to_str().ok_or("utf8")?, "-"])?)?;
+    let marks: Vec<&Value> = file["events"]
+        .as_array()
+        .ok_or("events")?
+        .iter()
+        .filter(|e| e["kind"] == "mark")
+        .collect();
+    assert_eq!(marks.len(), 1, "{:?}", file["events"]);
+    assert_eq!(marks[0]["text"], "operator: load changed");
     Ok(())
 }

@@ -32,6 +32,10 @@ const MAX_WRITE_BUFFER: usize = 1 << 20;
 /// Subscriptions one viewer may hold (the stand has ~10 channels): bounds the work a
 /// viewer can cause on the recorder's thread.
 pub(super) const MAX_SUBSCRIPTIONS: usize = 64;
+/// A viewer's messages are sent in batches at most this often: a strip chart needs no
+/// lower latency, and one write per batch instead of per message keeps a subscribed
+/// viewer's cost to a few system calls per second.
+const BATCH: Duration = Duration::from_millis(20);
 /// Opcode of a Message Data frame.
 const MESSAGE_DATA: u8 = 0x01;
 
@@ -83,6 +87,7 @@ pub(super) fn run(mut stream: TcpStream, req: &Request, hub: &Arc<Hub>) {
         viewer: &viewer,
         reported_drops: 0,
         last_report: Instant::now(),
+        last_batch: Instant::now(),
     };
     session.serve();
     hub.remove_viewer(&viewer);
@@ -94,6 +99,7 @@ struct Session<'a> {
     viewer: &'a Arc<Viewer>,
     reported_drops: u64,
     last_report: Instant,
+    last_batch: Instant,
 }
 
 /// How a step of the session ended.
@@ -274,6 +280,10 @@ impl Session<'_> {
             }
             Err(_) => return Flow::End,
         }
+        if let Some(wait) = BATCH.checked_sub(self.last_batch.elapsed()) {
+            std::thread::sleep(wait);
+        }
+        self.last_batch = Instant::now();
         let (items, channels, dropped) = {
             let mut q = lock(&self.viewer.queue);
             if q.items.is_empty() && q.new_channels.is_empty() {
@@ -301,7 +311,6 @@ impl Session<'_> {
                 return Flow::End;
             }
         }
-        let mut buf = Vec::new();
         let mut lost = 0u64;
         for Item::Data {
             sub,
@@ -309,13 +318,12 @@ impl Session<'_> {
             data,
         } in items
         {
-            buf.clear();
-            buf.reserve(13 + data.len());
+            let mut buf = Vec::with_capacity(13 + data.len());
             buf.push(MESSAGE_DATA);
             buf.extend_from_slice(&sub.to_le_bytes());
             buf.extend_from_slice(&log_time.to_le_bytes());
             buf.extend_from_slice(&data);
-            match self.ws.write(Message::binary(buf.clone())) {
+            match self.ws.write(Message::binary(buf)) {
                 Ok(()) => {}
                 Err(tungstenite::Error::Io(e)) if e.kind() == std::io::ErrorKind::WouldBlock => {}
                 Err(tungstenite::Error::WriteBufferFull(_)) => lost += 1,
