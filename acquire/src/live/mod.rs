@@ -419,3 +419,57 @@ fn serve(stream: TcpStream, hub: &Arc<Hub>) {
         http::respond(stream, &req, hub);
     }
 }
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn a_port_alone_binds_loopback_only() {
+        let a = parse_addr("8765").expect("port");
+        assert_eq!(a, SocketAddr::from(([127, 0, 0, 1], 8765)));
+        let a = parse_addr("0.0.0.0:9000").expect("addr");
+        assert!(!a.ip().is_loopback());
+        assert_eq!(parse_addr("[::1]:5").expect("v6").port(), 5);
+        for bad in ["", "localhost:port", "70000", "1.2.3:4"] {
+            let e = parse_addr(bad).expect_err(bad).to_string();
+            assert!(e.contains("expected PORT or ADDR:PORT"), "{bad}: {e}");
+        }
+    }
+
+    #[test]
+    fn a_full_viewer_queue_drops_its_oldest_messages_and_counts_them() {
+        let hub = Hub::new(BTreeMap::new(), Vec::new(), "t".into());
+        hub.add_channel(&ChannelInfo {
+            id: 1,
+            topic: "/decoded/X".into(),
+            encoding: "json".into(),
+            schema_name: "X".into(),
+            schema_encoding: "jsonschema".into(),
+            schema: "{}".into(),
+        });
+        let v = hub.add_viewer();
+        assert!(!hub.wants(1));
+        hub.subscribe(&v, 7, 1);
+        assert!(hub.wants(1));
+        let n = CLIENT_QUEUE as u64 + 10;
+        for t in 0..n {
+            hub.publish(1, t, b"{}");
+        }
+        {
+            let q = lock(&v.queue);
+            assert_eq!(q.items.len(), CLIENT_QUEUE);
+            assert_eq!(q.dropped, 10);
+            let Some(Item::Data { log_time, sub, .. }) = q.items.front() else {
+                panic!("empty queue");
+            };
+            assert_eq!((*log_time, *sub), (10, 7), "the oldest 10 went");
+        }
+        assert!(hub.unsubscribe(&v, 7));
+        assert!(!hub.wants(1));
+        assert!(lock(&v.queue).items.is_empty());
+        assert!(!hub.unsubscribe(&v, 7));
+        hub.remove_viewer(&v);
+        assert!(lock(&hub.viewers).is_empty());
+    }
+}

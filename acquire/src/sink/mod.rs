@@ -102,7 +102,7 @@ pub struct ChannelInfo {
 /// Listens to a recording's messages as they are written, the bytes the file gets (the
 /// live view, [`crate::live`]). The sink asks [`Tap::wants`] before each message, so that
 /// a channel nobody watches costs one atomic load.
-pub trait Tap {
+pub trait Tap: Send {
     /// A channel of the recording (all of them, before their first message).
     fn channel(&mut self, channel: &ChannelInfo);
     /// Whether a viewer listens on `channel` now.
