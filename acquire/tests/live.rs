@@ -619,3 +619,45 @@ fn live_page_in_chromium_shows_changing_values_and_marks() -> TestResult {
     assert_eq!(marks[0]["text"], "operator: load changed");
     Ok(())
 }
+
+#[test]
+fn a_thousand_idle_connections_cost_the_file_no_frame() -> TestResult {
+    let dir = tempfile::tempdir()?;
+    let reference = reference_frames(dir.path())?;
+    let out = dir.path().join("run.mcap");
+    let run = LiveRun::start(&out, &[])?;
+    // 1000 connections that send nothing: 64 are served (and time out after 5 s), the
+    // rest get 503 at once
+    let mut idle = Vec::new();
+    for _ in 0..1000 {
+        match TcpStream::connect(&run.addr) {
+            Ok(s) => idle.push(s),
+            Err(e) => return Err(format!("connect {}: {e}", idle.len()).into()),
+        }
+    }
+    // refused: a 503, or (when the request arrives after the refusal closed the socket)
+    // a reset
+    match http(&run.addr, "GET", "/status", "") {
+        Ok((code, body)) => {
+            assert_eq!(code, 503, "{body}");
+            assert!(body.contains("too many live connections"), "{body}");
+        }
+        Err(e) => assert!(e.to_string().contains("reset"), "{e}"),
+    }
+    std::thread::sleep(Duration::from_secs(2));
+    drop(idle);
+    // the served ones end at their 5 s read timeout at the latest
+    std::thread::sleep(Duration::from_secs(6));
+    let (code, status) = http(&run.addr, "GET", "/status", "")?;
+    assert_eq!(code, 200, "{status}");
+    run.stop()?;
+    let rec = read_recording(&std::fs::read(&out)?)?;
+    assert_eq!(rec.damage, None);
+    let n = rec.frames.len();
+    assert!(n > 8 * 2000, "{n} frames in ~9 s");
+    assert!(
+        rec.frames[..] == reference[..n],
+        "the file is not the reference run's prefix"
+    );
+    Ok(())
+}

@@ -93,8 +93,15 @@ pub(super) fn read_request(stream: &mut TcpStream) -> Option<Request> {
     })
 }
 
-/// Writes a complete response and closes the connection.
+/// Writes a complete response and closes the connection (after reading what the client
+/// still sends, see [`write_response`]).
 pub(super) fn send(stream: &mut TcpStream, status: &str, content_type: &str, body: &[u8]) {
+    write_response(stream, status, content_type, body);
+    drain(stream);
+}
+
+/// Writes a complete response.
+fn write_response(stream: &mut TcpStream, status: &str, content_type: &str, body: &[u8]) {
     let head = format!(
         "HTTP/1.1 {status}\r\nContent-Type: {content_type}\r\nContent-Length: {}\r\nCache-Control: no-store\r\nConnection: close\r\n\r\n",
         body.len()
@@ -102,6 +109,10 @@ pub(super) fn send(stream: &mut TcpStream, status: &str, content_type: &str, bod
     let _ = stream.write_all(head.as_bytes());
     let _ = stream.write_all(body);
     let _ = stream.flush();
+}
+
+/// Ends our side and reads what is left of the request (64 KiB, 200 ms at most).
+fn drain(stream: &mut TcpStream) {
     // Closing with unread request bytes (a refused body) resets the connection and the
     // client may lose the answer: end our side, then read what is left (64 KiB, 200 ms).
     let _ = stream.shutdown(std::net::Shutdown::Write);
@@ -119,7 +130,13 @@ pub(super) fn send(stream: &mut TcpStream, status: &str, content_type: &str, bod
 /// Over [`super::MAX_CONNECTIONS`]: 503 and close, without reading the request.
 pub(super) fn refuse(mut stream: TcpStream) {
     let _ = stream.set_write_timeout(Some(std::time::Duration::from_millis(100)));
-    send(
+    // no waiting drain (the accept thread must not wait on a client): what has arrived is
+    // read so that closing does not reset the connection before the answer is read
+    let _ = stream.set_nonblocking(true);
+    let mut sink = [0u8; 4096];
+    while matches!(stream.read(&mut sink), Ok(n) if n > 0) {}
+    let _ = stream.set_nonblocking(false);
+    write_response(
         &mut stream,
         "503 Service Unavailable",
         "text/plain",
