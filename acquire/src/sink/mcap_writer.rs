@@ -170,6 +170,8 @@ pub(crate) struct McapWriter<W: Write + Send + 'static> {
     chunk_size: usize,
     /// Uncompressed records of the open chunk (`None`: no chunk is open).
     chunk: Option<Vec<u8>>,
+    /// The largest chunk so far \[bytes\] (a new chunk buffer's capacity).
+    chunk_capacity: usize,
     chunk_bounds: Option<(u64, u64)>,
     /// Per channel id: (log time, offset in the chunk) of this chunk's messages.
     chunk_entries: Vec<Vec<(u64, u64)>>,
@@ -225,6 +227,7 @@ impl<W: Write + Send + 'static> McapWriter<W> {
             finished: false,
             chunk_size,
             chunk: None,
+            chunk_capacity: 0,
             chunk_bounds: None,
             chunk_entries: Vec::new(),
             schemas: Vec::new(),
@@ -279,8 +282,8 @@ impl<W: Write + Send + 'static> McapWriter<W> {
     }
 
     fn open_chunk(&mut self) -> &mut Vec<u8> {
-        let worker = &self.worker;
-        self.chunk.get_or_insert_with(|| spare(worker))
+        let (worker, cap) = (&self.worker, self.chunk_capacity);
+        self.chunk.get_or_insert_with(|| spare(worker, cap))
     }
 
     /// Adds a schema (ids count from 1), written into the open chunk.
@@ -361,8 +364,8 @@ impl<W: Write + Send + 'static> McapWriter<W> {
             None => (log_time, log_time),
             Some((a, b)) => (a.min(log_time), b.max(log_time)),
         });
-        let worker = &self.worker;
-        let chunk = self.chunk.get_or_insert_with(|| spare(worker));
+        let (worker, cap) = (&self.worker, self.chunk_capacity);
+        let chunk = self.chunk.get_or_insert_with(|| spare(worker, cap));
         let start = chunk.len();
         self.chunk_entries[ch - 1].push((log_time, start as u64));
         chunk.push(op::MESSAGE);
@@ -396,6 +399,7 @@ impl<W: Write + Send + 'static> McapWriter<W> {
         let Some(records) = self.chunk.take() else {
             return Ok(());
         };
+        self.chunk_capacity = self.chunk_capacity.max(records.len());
         let bounds = self.chunk_bounds.take().unwrap_or((0, 0));
         let entries = self
             .chunk_entries
@@ -501,11 +505,14 @@ impl<W: Write + Send + 'static> McapWriter<W> {
     }
 }
 
-/// An emptied chunk buffer back from the writer thread, or a new one.
-fn spare<W: Write>(worker: &Option<Worker<W>>) -> Vec<u8> {
+/// An emptied chunk buffer back from the writer thread, or a new one of `capacity`
+/// (the largest chunk so far: no regrowing while the writer still holds the others).
+fn spare<W: Write>(worker: &Option<Worker<W>>, capacity: usize) -> Vec<u8> {
     match worker.as_ref().map(|w| w.spares.try_recv()) {
         Some(Ok(b)) => b,
-        Some(Err(TryRecvError::Empty | TryRecvError::Disconnected)) | None => Vec::new(),
+        Some(Err(TryRecvError::Empty | TryRecvError::Disconnected)) | None => {
+            Vec::with_capacity(capacity)
+        }
     }
 }
 
