@@ -1,4 +1,5 @@
-//! `stand.toml`: which DBC signal feeds each trace role, its unit and valid range.
+//! `stand.toml`: which DBC signal feeds each trace role, its unit and valid range, and
+//! which messages follow J1939 conventions when the DBC does not say so.
 
 use std::collections::BTreeMap;
 
@@ -35,6 +36,9 @@ pub struct StandConfig {
     pub description: String,
     /// One entry per configured role, in [`Role::ALL`] order.
     pub roles: Vec<RoleMap>,
+    /// DBC messages that follow J1939 conventions although the DBC does not say so
+    /// (`[j1939] messages = [...]`): their markers are read, and a 29-bit one matches by PGN.
+    pub j1939: Vec<String>,
 }
 
 #[derive(Deserialize)]
@@ -43,6 +47,14 @@ struct RawStand {
     stand: RawInfo,
     #[serde(default)]
     roles: BTreeMap<String, RawRole>,
+    #[serde(default)]
+    j1939: RawJ1939,
+}
+
+#[derive(Deserialize, Default)]
+#[serde(deny_unknown_fields)]
+struct RawJ1939 {
+    messages: Vec<String>,
 }
 
 #[derive(Deserialize)]
@@ -103,6 +115,7 @@ impl StandConfig {
             name: raw.stand.name,
             description: raw.stand.description,
             roles,
+            j1939: raw.j1939.messages,
         })
     }
 

@@ -496,8 +496,12 @@ fn a_bit_flip_in_a_chunk_is_reported_with_the_chunk_offset() -> TestResult {
     readers(
         dir.path(),
         "flip.mcap",
-        0,
-        &["flip.mcap", &chunk_at, "corrupt"],
+        2,
+        &[
+            "no message of flip.mcap could be read",
+            &chunk_at,
+            "corrupt",
+        ],
     )
 }
 
@@ -721,12 +725,56 @@ fn dbc_file_missing_is_named() -> TestResult {
 }
 
 #[test]
+fn dbc_standard_id_above_7ff_names_the_line() -> TestResult {
+    // 0x18FEEE00 without bit 31 (Vector's extended flag): refused, not truncated to 0x600
+    let got = import_with(
+        "id.dbc",
+        &stand_dbc_with(
+            "BO_ 2566843904 ET1_OilCooler",
+            "BO_ 419360256 ET1_OilCooler",
+        ),
+        "--dbc",
+    )?;
+    expect(
+        got,
+        2,
+        &[
+            "DBC id.dbc",
+            "line 37: BO_ 419360256 ET1_OilCooler: standard id 0x18FEEE00 above 0x7FF",
+            "bit 31 set (0x98FEEE00 = 2566843904)",
+        ],
+    );
+    Ok(())
+}
+
+#[test]
+fn dbc_in_cp1252_is_read_and_an_undefined_byte_named() -> TestResult {
+    // Vector's encoding: "\xB0" is the degree sign; 0x81 is undefined in Windows-1252
+    let mut cp = hydrobench_acquire::STAND_DBC.as_bytes().to_vec();
+    let at = cp
+        .windows(6)
+        .position(|w| w == b"Boom-a")
+        .ok_or("comment")?;
+    cp.insert(at, 0xB0);
+    let (code, err) = import_with("cp.dbc", &cp, "--dbc")?;
+    assert_eq!(code, 0, "{err}");
+    cp.insert(at, 0x81);
+    let got = import_with("cp.dbc", &cp, "--dbc")?;
+    expect(
+        got,
+        2,
+        &["DBC cp.dbc", "byte 0x81 is neither UTF-8 nor Windows-1252"],
+    );
+    Ok(())
+}
+
+#[test]
 fn dbc_that_is_not_text_is_named() -> TestResult {
     let got = import_with("png.dbc", b"\x89PNG\r\n\x1a\n\0\0", "--dbc")?;
     expect(
         got,
         2,
-        &["reading png.dbc", "stream did not contain valid UTF-8"],
+        &["DBC png.dbc", "line 3: byte 0x00 (NUL): not a text file"],
     );
     Ok(())
 }

@@ -1,6 +1,6 @@
 //! Decoding of the stand's DBC against payloads computed by hand (arithmetic in comments).
 
-use hydrobench_acquire::decode::{Decoder, Sample, SampleStatus};
+use hydrobench_acquire::decode::{DbcEncoding, Decoder, Sample, SampleStatus, dbc_text};
 use hydrobench_acquire::frame::Frame;
 use hydrobench_acquire::stand::{Role, StandConfig};
 
@@ -191,4 +191,76 @@ fn bad_dbc_and_mismatched_unit_are_errors() {
     );
     let e = Decoder::new(&dbc, &stand).expect_err("unit mismatch");
     assert!(e.to_string().contains("stand.toml says \"deg\""), "{e}");
+}
+
+#[test]
+fn stand_oil_temperature_matches_by_pgn_from_any_source() {
+    // stand.toml lists ET1_OilCooler under [j1939]: PGN 65262 (0xFEEE) at priority 3 from
+    // source address 0x42 is the same message; the sender is reported with it
+    let d = decoder();
+    let frame = Frame::data(5, 0, 0x0CFE_EE42, &[0, 0, 0x20, 0x25, 0, 0, 0, 0]);
+    // T_Oil 16|16@1+ (0.03125,-273): raw 0x2520 = 9504 -> 297 - 273 = 24 degC
+    let v = decode(&d, &frame);
+    assert!(close(get(&v, "T_Oil").0, 24.0));
+    let index = d.message_index(frame.id, true).expect("ET1 by PGN");
+    assert_eq!(d.source_address(index, &frame), Some(0x42));
+    // a standard-id message is matched exactly and has no source address
+    let boom = Frame::data(5, 0, 0x101, &[0; 8]);
+    assert_eq!(
+        d.source_address(d.message_index(0x101, false).expect("0x101"), &boom),
+        None
+    );
+}
+
+#[test]
+fn address_claim_is_recognised_on_a_j1939_dbc() {
+    // J1939-81 Address Claimed: PGN 60928 = 0xEE00 (PDU1, destination 0xFF global), source
+    // 0x80; NAME little-endian in bytes 0..8
+    let d = decoder();
+    let frame = Frame::data(5, 0, 0x18EE_FF80, &[1, 2, 3, 4, 5, 6, 7, 0x80]);
+    let claim = d.address_claim(&frame).expect("address claim");
+    assert_eq!(claim.source_address, 0x80);
+    assert_eq!(claim.name, 0x8007_0605_0403_0201);
+    // not on a DBC without J1939 messages
+    let stand = StandConfig::from_toml_str("[stand]\nname = \"x\"\n").expect("stand");
+    let plain = Decoder::new("BO_ 1 M: 8 X\n SG_ S : 0|8@1+ (1,0) [0|1] \"\" Y\n", &stand)
+        .expect("plain DBC");
+    assert_eq!(plain.address_claim(&frame), None);
+}
+
+#[test]
+fn standard_id_above_0x7ff_is_refused_naming_the_line() {
+    // 0x10630001 = 274923521 without bit 31: can-dbc would keep 16 bits (id 0x0001)
+    let stand = StandConfig::from_toml_str("[stand]\nname = \"x\"\n").expect("stand");
+    let text = "VERSION \"\"\n\nBO_ 1 Ok: 8 X\n SG_ S : 0|8@1+ (1,0) [0|1] \"\" Y\n\nBO_ 274923521 Vendor: 8 X\n SG_ T : 0|8@1+ (1,0) [0|1] \"\" Y\n";
+    let e = Decoder::new(text, &stand)
+        .expect_err("id above 0x7FF")
+        .to_string();
+    assert!(
+        e.contains("line 6") && e.contains("0x10630001") && e.contains("bit 31"),
+        "{e}"
+    );
+    // with bit 31 (2422407169 = 0x90630001) it is the 29-bit id 0x10630001
+    let d = Decoder::new(&text.replace("274923521", "2422407169"), &stand).expect("29-bit");
+    assert_eq!(d.message_index(0x1063_0001, true), Some(1));
+    assert_eq!(d.message_index(0x001, false), Some(0));
+}
+
+#[test]
+fn dbc_text_reads_utf8_and_cp1252() {
+    // cp1252 0xB0 = U+00B0 DEGREE SIGN, 0x80 = U+20AC EURO SIGN; 0x81 is undefined
+    let cp = b"CM_ \"\xb0/s \x80\";\n";
+    assert_eq!(
+        dbc_text(cp, DbcEncoding::Auto).expect("cp1252"),
+        "CM_ \"\u{b0}/s \u{20ac}\";\n"
+    );
+    let utf8 = "CM_ \"\u{b0}/s\";\n";
+    assert_eq!(
+        dbc_text(utf8.as_bytes(), DbcEncoding::Auto).expect("utf-8"),
+        utf8
+    );
+    let e = dbc_text(b"x\ny\n\x81", DbcEncoding::Cp1252).expect_err("0x81");
+    assert!(e.to_string().contains("line 3"), "{e}");
+    let e = dbc_text(cp, DbcEncoding::Utf8).expect_err("not UTF-8");
+    assert!(e.to_string().contains("line 1"), "{e}");
 }

@@ -106,7 +106,7 @@ fn bench_series_through_the_virtual_stand_gives_the_trace_back() -> Res {
     assert_eq!(per_id(0x140, false), count(5, 1_000_000));
     assert_eq!(counters.frames(), rec.frames.len() as u64);
     // nothing flagged: no marker, nothing out of range
-    assert_eq!(counters.values[1..], [0, 0, 0]);
+    assert_eq!(counters.values[1..], [0, 0, 0, 0]);
 
     let m = &rec.metadata["run"];
     for (k, v) in [

@@ -4,7 +4,7 @@
 use std::path::PathBuf;
 use std::sync::atomic::AtomicBool;
 
-use anyhow::{Context, Result};
+use anyhow::{Context, Result, bail};
 use hydrobench_acquire::pipeline;
 use hydrobench_acquire::reader::Recording;
 use hydrobench_acquire::sink::CandumpSink;
@@ -20,7 +20,8 @@ pub struct Args {
     candump: PathBuf,
 }
 
-/// Writes the log; a damaged recording is exported as far as it reads, with a warning.
+/// Writes the log; a damaged recording is exported as far as it reads, with a warning
+/// (an error when not one message could be read).
 pub fn run(a: Args) -> Result<()> {
     let rec = Recording::open(&a.input)?;
     if let Some(d) = &rec.damage {
@@ -41,5 +42,10 @@ pub fn run(a: Args) -> Result<()> {
     let frames = sink.frames();
     sink.finish().with_context(writing)?;
     status!("wrote {frames} frames to {}", a.candump.display());
+    if rec.message_count == 0
+        && let Some(d) = rec.damage.as_ref().filter(|d| d.chunk_fault().is_some())
+    {
+        bail!("no message of {} could be read: {d}", a.input.display());
+    }
     Ok(())
 }

@@ -6,7 +6,7 @@ use std::fmt::Write as _;
 use std::io::Write as _;
 use std::path::PathBuf;
 
-use anyhow::{Context, Result};
+use anyhow::{Context, Result, bail};
 use hydrobench_acquire::reader::Recording;
 
 /// Arguments.
@@ -30,7 +30,13 @@ pub fn run(a: Args) -> Result<()> {
     let mut out = std::io::stdout().lock();
     out.write_all(text.as_bytes())
         .and_then(|()| out.flush())
-        .context("writing to stdout")
+        .context("writing to stdout")?;
+    if rec.message_count == 0
+        && let Some(d) = rec.damage.as_ref().filter(|d| d.chunk_fault().is_some())
+    {
+        bail!("no message of {} could be read: {d}", a.input.display());
+    }
+    Ok(())
 }
 
 /// First and last frame time \[ns\].

@@ -95,7 +95,7 @@ pub fn into_sink<S: Sink>(
 pub fn report_written(files: &[PathBuf], counters: &Counters) {
     let names: Vec<String> = files.iter().map(|p| p.display().to_string()).collect();
     status!(
-        "wrote {}: {} frames, {} kernel drops, {} error frames ({} bus-off), {} unknown-id frames, values: {} valid, {} error, {} not available, {} out of range",
+        "wrote {}: {} frames, {} kernel drops, {} error frames ({} bus-off), {} unknown-id frames, values: {} valid, {} error, {} not available, {} out of range, {} unknown mux",
         names.join(", "),
         counters.frames(),
         counters.kernel_drops.iter().sum::<u64>(),
@@ -105,6 +105,7 @@ pub fn report_written(files: &[PathBuf], counters: &Counters) {
         counters.values[0],
         counters.values[1],
         counters.values[2],
-        counters.values[3]
+        counters.values[3],
+        counters.values[4]
     );
 }

@@ -46,6 +46,11 @@ pub fn run(a: Args) -> Result<()> {
             .as_ref()
             .map_or_else(|| "none".to_owned(), ToString::to_string)
     );
+    if report.messages == 0
+        && let Some(d) = report.damage.as_ref().filter(|d| d.chunk_fault().is_some())
+    {
+        bail!("no message of {} could be read: {d}", a.input.display());
+    }
     Ok(())
 }
 

@@ -5,7 +5,7 @@ use std::collections::BTreeMap;
 use std::path::PathBuf;
 
 use anyhow::{Context, Result, bail};
-use hydrobench_acquire::decode::Decoder;
+use hydrobench_acquire::decode::{DbcEncoding, Decoder, dbc_text};
 use hydrobench_acquire::sink::{FileSink, Rotation, SinkOptions};
 use hydrobench_acquire::stand::StandConfig;
 use hydrobench_model::bench::{Accumulator, key};
@@ -25,6 +25,10 @@ pub struct StandArgs {
     /// Stand role mapping (default: the repository's data/stand.toml, built in).
     #[arg(long)]
     pub stand: Option<PathBuf>,
+    /// Text encoding of the DBC file: auto (UTF-8 if valid, else Windows-1252), utf-8 or
+    /// cp1252. The recording keeps the DBC as UTF-8.
+    #[arg(long, default_value = "auto")]
+    pub dbc_encoding: DbcEncoding,
 }
 
 /// Who ran the test, free text and extra keys for the `run` metadata.
@@ -93,7 +97,14 @@ impl StandArgs {
             p.as_ref()
                 .map_or("(built in)".into(), |p| p.display().to_string())
         };
-        let dbc = read_text(&self.dbc, hydrobench_acquire::STAND_DBC)?;
+        let dbc = match &self.dbc {
+            Some(p) => {
+                let bytes = std::fs::read(p).with_context(|| format!("reading {}", p.display()))?;
+                dbc_text(&bytes, self.dbc_encoding)
+                    .with_context(|| format!("DBC {}", p.display()))?
+            }
+            None => hydrobench_acquire::STAND_DBC.to_owned(),
+        };
         let stand_text = read_text(&self.stand, hydrobench_acquire::STAND_TOML)?;
         let stand = StandConfig::from_toml_str(&stand_text)
             .with_context(|| format!("stand file {}", name(&self.stand)))?;

@@ -23,6 +23,16 @@ impl Damage {
     ) -> Option<Damage> {
         (structure.is_some() || content.is_some()).then_some(Damage { structure, content })
     }
+
+    /// Why a chunk could not be unpacked (corrupt, or a compression this reader does not
+    /// know), when that is the damage: a file that holds data no message of which could be
+    /// read makes `info`, `export` and `recover` fail.
+    pub fn chunk_fault(&self) -> Option<&ChunkFault> {
+        match &self.structure {
+            Some(StructureDamage::BadChunk { fault, .. }) => Some(fault),
+            _ => None,
+        }
+    }
 }
 
 impl fmt::Display for Damage {
@@ -199,7 +209,7 @@ impl fmt::Display for StructureDamage {
 #[derive(Debug, Clone, PartialEq, Eq)]
 #[non_exhaustive]
 pub enum ChunkFault {
-    /// A compression other than none and zstd.
+    /// A compression other than none, zstd and lz4.
     Compression(String),
     /// zstd refused the data (its message).
     Decompress(String),
@@ -217,7 +227,10 @@ pub enum ChunkFault {
 impl fmt::Display for ChunkFault {
     fn fmt(&self, f: &mut fmt::Formatter<'_>) -> fmt::Result {
         match self {
-            ChunkFault::Compression(c) => write!(f, "compression \"{c}\" is not supported"),
+            ChunkFault::Compression(c) => write!(
+                f,
+                "compression \"{c}\" is not supported by this reader (none, zstd and lz4 are); the chunk is not read, not damaged"
+            ),
             ChunkFault::Decompress(e) => f.write_str(e),
             ChunkFault::Size { got, header } => {
                 write!(f, "decompresses to {got} bytes, the header says {header}")

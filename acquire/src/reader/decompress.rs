@@ -1,4 +1,4 @@
-//! Chunk decompression: one reused zstd context, CRC check, and for large files a second
+//! Chunk decompression (zstd and lz4, the specification's two): one reused zstd context, CRC check, and for large files a second
 //! thread that unpacks the chunks ahead of the record walk.
 
 use std::path::Path;
@@ -39,6 +39,7 @@ impl Unpacker {
                 out.extend_from_slice(data);
             }
             "zstd" => unzstd(data, header.uncompressed_size, &mut self.zstd, out)?,
+            "lz4" => unlz4(data, header.uncompressed_size, out)?,
             other => return Err(ChunkFault::Compression(other.to_owned())),
         }
         if header.uncompressed_crc != 0 && crc32fast::hash(out) != header.uncompressed_crc {
@@ -79,6 +80,26 @@ fn unzstd(
         .take(size)
         .read_to_end(out)
         .map_err(|e| ChunkFault::Decompress(e.to_string()))?;
+    if out.len() as u64 != size {
+        return Err(ChunkFault::Size {
+            got: out.len() as u64,
+            header: size,
+        });
+    }
+    Ok(())
+}
+
+/// Decompresses an lz4 chunk (the LZ4 frame format, as the MCAP specification says) that
+/// claims `size` bytes into `out` (cleared first); like [`unzstd`], memory grows with the
+/// data actually decompressed.
+fn unlz4(data: &[u8], size: u64, out: &mut Vec<u8>) -> std::result::Result<(), ChunkFault> {
+    use std::io::Read;
+    out.clear();
+    out.reserve(usize::try_from(size.min(ONE_CALL_MAX_BYTES)).unwrap_or(0));
+    lz4_flex::frame::FrameDecoder::new(data)
+        .take(size)
+        .read_to_end(out)
+        .map_err(|e| ChunkFault::Decompress(format!("lz4: {e}")))?;
     if out.len() as u64 != size {
         return Err(ChunkFault::Size {
             got: out.len() as u64,

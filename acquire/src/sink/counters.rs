@@ -24,8 +24,9 @@ pub struct Counters {
     pub unknown_id_frames: u64,
     /// The unknown ids (id | extended << 31).
     pub unknown_ids: BTreeSet<u32>,
-    /// Decoded values per status: valid, error, not available, out of range.
-    pub values: [u64; 4],
+    /// Decoded values per status, in [`SampleStatus::ALL`] order: valid, error, not
+    /// available, out of range, unknown mux.
+    pub values: [u64; 5],
     /// Input lines skipped as malformed (`--skip-bad`).
     pub bad_lines: u64,
     /// First and last frame timestamp \[ns\].
@@ -36,12 +37,7 @@ pub struct Counters {
 const ERROR_KEY: u32 = 1 << 30;
 
 /// The statuses in the order of [`Counters::values`].
-const STATUSES: [SampleStatus; 4] = [
-    SampleStatus::Valid,
-    SampleStatus::Error,
-    SampleStatus::NotAvailable,
-    SampleStatus::OutOfRange,
-];
+const STATUSES: [SampleStatus; 5] = SampleStatus::ALL;
 
 /// A counter key as candump writes the id (`ERR<class bits>` for error frames).
 pub(super) fn id_text(key: u32) -> String {
@@ -104,6 +100,7 @@ impl Counters {
             SampleStatus::Error => 1,
             SampleStatus::NotAvailable => 2,
             SampleStatus::OutOfRange => 3,
+            SampleStatus::UnknownMux => 4,
         };
         self.values[i] += 1;
     }
@@ -128,8 +125,8 @@ impl Counters {
         self.remote_frames += c.remote_frames;
         self.unknown_id_frames += c.unknown_id_frames;
         self.unknown_ids.extend(c.unknown_ids.iter().copied());
-        for i in 0..4 {
-            self.values[i] += c.values[i];
+        for (v, n) in self.values.iter_mut().zip(c.values) {
+            *v += n;
         }
         self.bad_lines += c.bad_lines;
         self.span_ns = match (self.span_ns, c.span_ns) {

@@ -1,6 +1,8 @@
 //! The JSON text of a decoded message, written straight into the chunk (float formatting
 //! was 11 % of an import: see [`NumberText`]).
 
+use std::io::Write as _;
+
 use crate::decode::{Sample, SampleStatus, SignalInfo};
 
 /// The JSON text of decoded values: ryu's shortest round-trip text (valid JSON because
@@ -68,12 +70,16 @@ impl NumberText {
     }
 }
 
-/// Appends the decoded message of one frame: `{"Sig":value,...}` with `null` for a
-/// signal that is not a measurement, then `"invalid":{"Sig":"why"}` when there is one.
+/// Appends the decoded message of one frame: `{"Sig":value,...}`, then
+/// `"source_address":N` for a J1939 message, then `"invalid":{"Sig":"why"}` when a
+/// value is not a measurement. A J1939 marker or a failed extraction writes `null`; a
+/// value outside its range or an unknown multiplexor value is written as read (a plot
+/// shows it) and named in `invalid` (the analysis refuses it: it decodes the raw frames).
 pub(super) fn decoded_json(
     b: &mut Vec<u8>,
     samples: &[Sample],
     signals: &[SignalInfo],
+    source_address: Option<u8>,
     numbers: &mut NumberText,
     first_slot: usize,
 ) {
@@ -84,12 +90,19 @@ pub(super) fn decoded_json(
         }
         b.push(b'"');
         b.extend_from_slice(signals[usize::from(s.signal)].name.as_bytes());
-        if s.status == SampleStatus::Valid {
+        if s.status == SampleStatus::Valid || s.status.keeps_value() {
             b.extend_from_slice(b"\":");
             numbers.push(b, first_slot + usize::from(s.signal), s.raw, s.value);
         } else {
             b.extend_from_slice(b"\":null");
         }
+    }
+    if let Some(sa) = source_address {
+        if !samples.is_empty() {
+            b.push(b',');
+        }
+        // a Vec never fails to take bytes
+        let _ = write!(b, "\"source_address\":{sa}");
     }
     if samples.iter().any(|s| s.status != SampleStatus::Valid) {
         b.extend_from_slice(b",\"invalid\":{");

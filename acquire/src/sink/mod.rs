@@ -253,7 +253,14 @@ impl<W: Write + Seek> McapSink<W> {
         }
         self.samples.clear();
         let samples = &mut self.samples;
-        let Some(msg) = self.decoder.decode(frame, &mut |s| samples.push(s)) else {
+        let msg = self.decoder.decode(frame, &mut |s| samples.push(s));
+        if let Some(claim) = self.decoder.address_claim(frame) {
+            self.write_event(
+                frame.t_ns,
+                &serde_json::json!({"kind": "address_claim", "iface_index": frame.iface, "source_address": claim.source_address, "name": format!("{:016X}", claim.name)}),
+            )?;
+        }
+        let Some(msg) = msg else {
             self.counters.count_unknown(key);
             return Ok(());
         };
@@ -269,11 +276,12 @@ impl<W: Write + Seek> McapSink<W> {
         let signals = &self.decoder.messages()[usize::from(msg)].signals;
         let (samples, numbers) = (&self.samples, &mut self.numbers);
         let first_slot = self.first_slot[usize::from(msg)];
+        let source_address = self.decoder.source_address(msg, frame);
         self.writer.write_message_with(
             self.decoded_channels[usize::from(msg)],
             sequence,
             frame.t_ns,
-            |b| decoded_json(b, samples, signals, numbers, first_slot),
+            |b| decoded_json(b, samples, signals, source_address, numbers, first_slot),
         )
     }
 

@@ -110,8 +110,13 @@ pub(super) fn decoded_channel(m: &MessageInfo) -> (String, BTreeMap<String, Stri
             meta.insert(format!("mux.{}", s.name), v.to_string());
         }
     }
+    if m.j1939 && m.extended {
+        // matched by PGN: the sender of each frame (Decoder::source_address)
+        props.push_str(r#","source_address":{"type":"integer","description":"J1939 source address of the frame"}"#);
+        meta.insert("j1939_pgn".to_owned(), crate::decode::pgn(m.id).to_string());
+    }
     let schema = format!(
-        r#"{{"type":"object","title":"{}","properties":{{{props},"invalid":{{"type":"object","description":"signals whose value is not a measurement, with why","additionalProperties":{{"type":"string","enum":["error","not_available","out_of_range"]}}}}}}}}"#,
+        r#"{{"type":"object","title":"{}","properties":{{{props},"invalid":{{"type":"object","description":"signals whose value is not a measurement, with why","additionalProperties":{{"type":"string","enum":["error","not_available","out_of_range","unknown_mux"]}}}}}}}}"#,
         m.name
     );
     (schema, meta)
