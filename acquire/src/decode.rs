@@ -478,8 +478,12 @@ fn contains(ranges: &[(u64, u64)], v: u64) -> bool {
     ranges.iter().any(|&(lo, hi)| lo <= v && v <= hi)
 }
 
-/// Each signal's multiplexor and values, as cantools' DBC loader assigns them.
-fn multiplexing(dbc: &Dbc, m: &can_dbc::Message) -> Result<Vec<(Option<usize>, Vec<(u64, u64)>)>> {
+/// Inclusive ranges of raw multiplexor values.
+type Ranges = Vec<(u64, u64)>;
+
+/// Each signal's multiplexor (index) and the values that select it, as cantools' DBC
+/// loader assigns them.
+fn multiplexing(dbc: &Dbc, m: &can_dbc::Message) -> Result<Vec<(Option<usize>, Ranges)>> {
     let where_ = |s: &str| {
         format!(
             "signal {}.{s} (id 0x{:X})",
@@ -499,7 +503,7 @@ fn multiplexing(dbc: &Dbc, m: &can_dbc::Message) -> Result<Vec<(Option<usize>, V
         .collect();
     let single = (muxes.len() == 1).then(|| muxes[0]);
     // SG_MUL_VAL_: signal -> (multiplexor name, ranges); a later line for a signal wins
-    let mut extended: HashMap<&str, (&str, Vec<(u64, u64)>)> = HashMap::new();
+    let mut extended: HashMap<&str, (&str, Ranges)> = HashMap::new();
     for e in dbc
         .extended_multiplex
         .iter()
@@ -694,7 +698,7 @@ impl Decoder {
             let mux_order = mux_order(&name, id, &mut signals)?;
             let index = u16::try_from(messages.len())
                 .map_err(|_| Error::Dbc("more than 65535 messages".into()))?;
-            let j1939 = is_j1939(&dbc, m.id) || stand.j1939.iter().any(|n| *n == name);
+            let j1939 = is_j1939(&dbc, m.id) || stand.j1939.contains(&name);
             let previous = if j1939 && extended {
                 let pgn = pgn(id);
                 by_pgn.entry(ANY_SOURCE | pgn).or_insert(index);
@@ -871,6 +875,13 @@ impl Decoder {
         let index = self.message_index(frame.id, frame.extended)?;
         let msg = &self.messages[usize::from(index)];
         let len = frame.len.min(64);
+        if msg.mux_order.is_empty() {
+            // no multiplexor: every signal is present (the stand's messages but one)
+            for (i, s) in msg.signals.iter().enumerate() {
+                f(sample(frame, len, index, msg.j1939, i, s));
+            }
+            return Some(index);
+        }
         // the raw value of each decoded multiplexor, by slot (None: not decoded)
         let mut switch = [None::<u64>; MAX_MULTIPLEXORS];
         let selected = |s: &SignalInfo, switch: &[Option<u64>; MAX_MULTIPLEXORS]| match s.mux_parent
@@ -887,42 +898,44 @@ impl Decoder {
             }
         }
         for (i, s) in msg.signals.iter().enumerate() {
-            if !selected(s, &switch) {
-                continue;
+            if selected(s, &switch) {
+                f(sample(frame, len, index, msg.j1939, i, s));
             }
-            let sample = match extract(&frame.data, len, s.start_bit, s.size, s.big_endian) {
-                Some(raw) => {
-                    let value = physical(s, raw);
-                    let mut status = status(s, msg.j1939, raw, value);
-                    if !s.defined.is_empty()
-                        && status != SampleStatus::Error
-                        && !contains(&s.defined, raw)
-                    {
-                        status = SampleStatus::UnknownMux;
-                    }
-                    Sample {
-                        t_ns: frame.t_ns,
-                        message: index,
-                        signal: i as u16,
-                        role: s.role,
-                        value,
-                        raw,
-                        status,
-                    }
-                }
-                None => Sample {
-                    t_ns: frame.t_ns,
-                    message: index,
-                    signal: i as u16,
-                    role: s.role,
-                    value: f64::NAN,
-                    raw: 0,
-                    status: SampleStatus::Error,
-                },
-            };
-            f(sample);
         }
         Some(index)
+    }
+}
+
+/// The sample of signal `i` (`s`) of message `index` in `frame`.
+#[inline(always)]
+fn sample(frame: &Frame, len: u8, index: u16, j1939: bool, i: usize, s: &SignalInfo) -> Sample {
+    match extract(&frame.data, len, s.start_bit, s.size, s.big_endian) {
+        Some(raw) => {
+            let value = physical(s, raw);
+            let mut status = status(s, j1939, raw, value);
+            if !s.defined.is_empty() && status != SampleStatus::Error && !contains(&s.defined, raw)
+            {
+                status = SampleStatus::UnknownMux;
+            }
+            Sample {
+                t_ns: frame.t_ns,
+                message: index,
+                signal: i as u16,
+                role: s.role,
+                value,
+                raw,
+                status,
+            }
+        }
+        None => Sample {
+            t_ns: frame.t_ns,
+            message: index,
+            signal: i as u16,
+            role: s.role,
+            value: f64::NAN,
+            raw: 0,
+            status: SampleStatus::Error,
+        },
     }
 }
 

@@ -5,8 +5,9 @@
 //! - [`source`]: a [`source::Source`] yields timestamped [`frame::Frame`]s (candump
 //!   logs, SocketCAN, the [`virtual_stand`] that turns a model trace into the frames a
 //!   real stand sends) and events such as kernel drops.
-//! - [`decode`]: the stand's DBC turns a frame into [`decode::Sample`]s in engineering
-//!   units, flagged when J1939 says error/not available or the value is out of range;
+//! - [`decode`]: the stand's DBC (or a foreign one, decoded as cantools decodes it) turns
+//!   a frame into [`decode::Sample`]s in engineering units, flagged when a J1939 message
+//!   says error/not available, the value is out of range or a multiplexor value unknown;
 //!   [`stand`] maps DBC signals to the trace roles (`p_piston`, `phi`, ...).
 //! - [`sink`]: a [`sink::Sink`] takes the events: the MCAP sink writes raw frames,
 //!   decoded signals, metadata and the stand files into a file with chunks closed every

@@ -10,32 +10,8 @@ use std::path::Path;
 
 use hydrobench_acquire::reader::Recording;
 
-/// Rewrites argv[1] into argv[2] with the Python writer, lz4 chunks of 16 KiB.
-const REWRITE_LZ4: &str = r#"
-import sys
-from mcap.reader import make_reader
-from mcap.writer import CompressionType, Writer
-with open(sys.argv[1], "rb") as f, open(sys.argv[2], "wb") as o:
-    r = make_reader(f)
-    summary = r.get_summary()
-    w = Writer(o, chunk_size=16 * 1024, compression=CompressionType.LZ4)
-    w.start(profile=r.get_header().profile, library="python mcap lz4 twin")
-    schemas = {i: w.register_schema(s.name, s.encoding, s.data) for i, s in summary.schemas.items()}
-    channels = {
-        i: w.register_channel(c.topic, c.message_encoding, schemas.get(c.schema_id, 0), dict(c.metadata))
-        for i, c in summary.channels.items()
-    }
-    for m in r.iter_metadata():
-        w.add_metadata(m.name, dict(m.metadata))
-    for a in r.iter_attachments():
-        w.add_attachment(a.create_time, a.log_time, a.name, a.media_type, a.data)
-    n = 0
-    for _, channel, m in r.iter_messages(log_time_order=False):
-        w.add_message(channels[channel.id], m.log_time, m.data, m.publish_time, m.sequence)
-        n += 1
-    w.finish()
-    print(n)
-"#;
+/// The lz4 twin writer (the official Python writer), shared with the analysis test.
+const REWRITE_LZ4: &str = concat!(env!("CARGO_MANIFEST_DIR"), "/tests/mcap_lz4_twin.py");
 
 fn path(p: &Path) -> &str {
     p.to_str().expect("utf-8 path")
@@ -65,7 +41,7 @@ fn twins(dir: &Path) -> (std::path::PathBuf, std::path::PathBuf, u64) {
     assert!(o.status.success(), "{}", String::from_utf8_lossy(&o.stderr));
     let lz4 = dir.join("lz4.mcap");
     let o = std::process::Command::new(common::python())
-        .args(["-c", REWRITE_LZ4, path(&zstd), path(&lz4)])
+        .args([REWRITE_LZ4, path(&zstd), path(&lz4)])
         .output()
         .expect("python");
     assert!(o.status.success(), "{}", String::from_utf8_lossy(&o.stderr));

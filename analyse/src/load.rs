@@ -164,7 +164,8 @@ impl Columns {
                     self.valid[col] += 1;
                     s.value
                 }
-                SampleStatus::Error => {
+                // a role on a multiplexor whose value selects no layout: no measurement
+                SampleStatus::Error | SampleStatus::UnknownMux => {
                     self.flagged[col].error += 1;
                     f64::NAN
                 }

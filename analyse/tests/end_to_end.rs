@@ -135,3 +135,57 @@ fn flagged_samples_are_counted_and_a_cut_file_is_reported() -> Result<(), Box<dy
     assert!(part.trace.len() < run.trace.len());
     Ok(())
 }
+
+/// The workspace venv's Python (tests/run creates it), or `HYDROBENCH_PYTHON`.
+fn python() -> std::path::PathBuf {
+    std::env::var_os("HYDROBENCH_PYTHON").map_or_else(
+        || std::path::PathBuf::from(concat!(env!("CARGO_MANIFEST_DIR"), "/../.venv/bin/python")),
+        std::path::PathBuf::from,
+    )
+}
+
+#[test]
+fn lz4_twin_of_a_stand_recording_analyses_the_same() -> Result<(), Box<dyn std::error::Error>> {
+    // one accumulator run recorded by the virtual stand (zstd chunks), rewritten chunk for
+    // chunk with lz4 by the official Python writer (acquire/tests/mcap_lz4_twin.py)
+    let params = Params::lv184a10()?;
+    let scenario = Scenario::bench_series()?;
+    let options = VirtualStandOptions::default();
+    let sim = run(&params, &scenario, true, SolverChoice::default())?;
+    let (zstd, lz4) = (tempfile::tempdir()?, tempfile::tempdir()?);
+    let original = zstd.path().join("run.mcap");
+    record_run(
+        &sim.trace,
+        &options,
+        run_metadata(&scenario, true, &options),
+        &original,
+        None,
+    )?;
+    let twin = lz4.path().join("run.mcap");
+    let o = std::process::Command::new(python())
+        .arg(concat!(
+            env!("CARGO_MANIFEST_DIR"),
+            "/../acquire/tests/mcap_lz4_twin.py"
+        ))
+        .args([&original, &twin])
+        .output()?;
+    assert!(o.status.success(), "{}", String::from_utf8_lossy(&o.stderr));
+    assert!(std::fs::read(&twin)?.windows(3).any(|w| w == b"lz4"));
+    let opts = Options::new(vec![key::ACCUMULATOR.into()])?;
+    let a = analyse_runs(&[zstd.path().to_path_buf()], &opts)?;
+    let b = analyse_runs(&[lz4.path().to_path_buf()], &opts)?;
+    assert!(
+        a.failed.is_empty() && b.failed.is_empty(),
+        "{:?} {:?}",
+        a.failed,
+        b.failed
+    );
+    let (a, b) = (&a.runs[0], &b.runs[0]);
+    assert_eq!(b.damage, None);
+    assert!(!a.cycles.is_empty());
+    // every per-cycle figure, the flags and the samples used, to the last bit
+    assert_eq!(a.rows, b.rows);
+    assert_eq!(format!("{:?}", a.cycles), format!("{:?}", b.cycles));
+    assert_eq!(format!("{:?}", a.flagged), format!("{:?}", b.flagged));
+    Ok(())
+}

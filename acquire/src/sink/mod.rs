@@ -254,7 +254,9 @@ impl<W: Write + Seek> McapSink<W> {
         self.samples.clear();
         let samples = &mut self.samples;
         let msg = self.decoder.decode(frame, &mut |s| samples.push(s));
-        if let Some(claim) = self.decoder.address_claim(frame) {
+        if frame.extended
+            && let Some(claim) = self.decoder.address_claim(frame)
+        {
             self.write_event(
                 frame.t_ns,
                 &serde_json::json!({"kind": "address_claim", "iface_index": frame.iface, "source_address": claim.source_address, "name": format!("{:016X}", claim.name)}),
