@@ -376,7 +376,16 @@ impl<W: Write + Seek + Send + 'static> McapSink<W> {
         }
         self.samples.clear();
         let samples = &mut self.samples;
-        let Some(msg) = self.decoder.decode(frame, &mut |s| samples.push(s)) else {
+        let msg = self.decoder.decode(frame, &mut |s| samples.push(s));
+        if frame.extended
+            && let Some(claim) = self.decoder.address_claim(frame)
+        {
+            self.write_event(
+                frame.t_ns,
+                &serde_json::json!({"kind": "address_claim", "iface_index": frame.iface, "source_address": claim.source_address, "name": format!("{:016X}", claim.name)}),
+            )?;
+        }
+        let Some(msg) = msg else {
             self.counters.count_unknown(key);
             return Ok(());
         };
@@ -392,11 +401,12 @@ impl<W: Write + Seek + Send + 'static> McapSink<W> {
         let signals = &self.decoder.messages()[usize::from(msg)].signals;
         let (samples, numbers) = (&self.samples, &mut self.numbers);
         let first_slot = self.first_slot[usize::from(msg)];
+        let source_address = self.decoder.source_address(msg, frame);
         let channel_id = self.decoded_channels[usize::from(msg)];
         let data = self
             .writer
             .write_message_with(channel_id, sequence, frame.t_ns, |b| {
-                decoded_json(b, samples, signals, numbers, first_slot)
+                decoded_json(b, samples, signals, source_address, numbers, first_slot)
             })?;
         if let Some(tap) = self.tap.as_mut()
             && tap.wants(channel_id)
