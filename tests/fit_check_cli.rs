@@ -268,3 +268,45 @@ fn check_and_report_decide_the_accumulator_alike_when_metadata_and_data_disagree
     assert!(!report.status.success(), "{report_err}");
     assert!(report_err.contains(needle), "{report_err}");
 }
+
+/// A model that cannot replay a run (a 0.10 m bore: the boom leaves the cylinder's stroke)
+/// costs the report its model vs experiment for that run, not the report: Table 1, the
+/// figures and the flags are written, the missing comparison is a warning (stderr and a
+/// flag), and the exit code is 0.
+#[test]
+fn report_keeps_what_needs_no_model_when_the_model_cannot_replay_a_run() {
+    let dir = tempfile::tempdir().expect("temp dir");
+    let rec = record(dir.path(), 2);
+    let params = params_with(dir.path(), "d_c", 0.10);
+    let out = dir.path().join("report");
+    let o = hydrobench()
+        .arg("report")
+        .arg(&rec)
+        .arg("--params")
+        .arg(&params)
+        .arg("--out")
+        .arg(&out)
+        .output()
+        .expect("runs");
+    let err = String::from_utf8_lossy(&o.stderr);
+    assert!(o.status.success(), "{err}");
+    assert!(err.contains("model vs experiment left out"), "{err}");
+    assert!(err.contains("out of stroke"), "{err}");
+    let summary: serde_json::Value =
+        serde_json::from_slice(&std::fs::read(out.join("summary.json")).expect("summary"))
+            .expect("json");
+    assert_eq!(summary["table2"], serde_json::Value::Null, "{summary:#}");
+    assert_eq!(summary["cycles"].as_array().map(Vec::len), Some(2));
+    let flag = summary["flags"]
+        .as_array()
+        .expect("flags")
+        .iter()
+        .find(|f| {
+            f["quantity"]
+                .as_str()
+                .is_some_and(|q| q.starts_with("Model vs experiment"))
+        })
+        .expect("a flag for the missing comparison");
+    assert_eq!(flag["status"], "warning");
+    assert!(std::fs::metadata(out.join("index.html")).is_ok_and(|m| m.len() > 1000));
+}

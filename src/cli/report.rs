@@ -23,9 +23,9 @@ use hydrobench_model::sweep::{self, SweepGrid};
 use hydrobench_model::trace::P_PISTON_MPA;
 use hydrobench_reports::number::fixed;
 use hydrobench_reports::{
-    CycleEnergy, CycleRow, DescriptiveStats, Figure, Flag, InputFile, Lang, PhaseKind, Report,
-    ResidualPhase, ResidualRow, RunMeta, RunPlot, SealWear, Software, SweepPoint, Table1, Table2,
-    Xy, figures, labels,
+    CycleEnergy, CycleRow, DescriptiveStats, Figure, Flag, FlagStatus, InputFile, Lang, PhaseKind,
+    Report, ResidualPhase, ResidualRow, RunMeta, RunPlot, SealWear, Software, SweepPoint, Table1,
+    Table2, Xy, figures, labels,
 };
 
 use super::args::Recordings;
@@ -122,7 +122,11 @@ pub fn build(inputs: &[PathBuf], opts: &ReportOptions) -> anyhow::Result<Built> 
         ..analysis::Options::new(vec![key::ACCUMULATOR.into()]).context("analysis options")?
     };
     let analysis = analysis::analyse_loaded(&loaded, &aopts).context("analysing")?;
-    let comparisons: Vec<RunComparison> = analysis
+    // A run the model cannot replay (it leaves the cylinder's stroke, say) loses its model vs
+    // experiment, not the report: its Table 1 row, energies and figures need no model. A run
+    // whose metadata cannot be read (bad input) still stops the report.
+    let mut missing = Vec::new();
+    let comparisons: Vec<Option<RunComparison>> = analysis
         .runs
         .iter()
         .zip(&loaded)
@@ -134,7 +138,18 @@ pub fn build(inputs: &[PathBuf], opts: &ReportOptions) -> anyhow::Result<Built> 
             if let Some(w) = &cycles.decision.warning {
                 eprintln!("warning: {}: {w}", run.path.display());
             }
-            replay::compare_run(&run.trace, &cycles, &params).with_context(context)
+            Ok(match replay::compare_run(&run.trace, &cycles, &params) {
+                Ok(c) => Some(c),
+                Err(e) => {
+                    let reason = format!("{:#}", anyhow::Error::new(e));
+                    eprintln!(
+                        "warning: {}: model vs experiment left out: {reason}",
+                        run.path.display()
+                    );
+                    missing.push((run.path.clone(), reason));
+                    None
+                }
+            })
         })
         .collect::<anyhow::Result<_>>()?;
 
@@ -168,7 +183,27 @@ pub fn build(inputs: &[PathBuf], opts: &ReportOptions) -> anyhow::Result<Built> 
         params.get("p_relief").map(|p| p / 1e6),
         lang,
     )?;
-    fill_comparison(&mut report, &loaded, &comparisons, lang)?;
+    for (path, reason) in &missing {
+        let tx = &labels(lang).flags;
+        report.flags.push(Flag {
+            status: FlagStatus::Warning,
+            quantity: format!(
+                "{}: {}",
+                tx.comparison,
+                path.file_name()
+                    .map_or_else(String::new, |n| n.to_string_lossy().into_owned())
+            ),
+            value: labels(lang).report.not_available.to_owned(),
+            limit: String::new(),
+            message: format!("{}: {reason}", tx.comparison_missing),
+        });
+    }
+    let compared: Vec<(&LoadedRun, &RunComparison)> = loaded
+        .iter()
+        .zip(&comparisons)
+        .filter_map(|(run, c)| c.as_ref().map(|c| (run, c)))
+        .collect();
+    fill_comparison(&mut report, &compared, lang)?;
     fill_model_figures(&mut report, &params, lang)?;
 
     std::fs::create_dir_all(&opts.out)
@@ -341,12 +376,11 @@ fn fill_series(
 /// Model vs experiment: Table 2 over all runs, an overlay and a scatter.
 fn fill_comparison(
     report: &mut Report,
-    loaded: &[LoadedRun],
-    comparisons: &[RunComparison],
+    compared: &[(&LoadedRun, &RunComparison)],
     lang: Lang,
 ) -> anyhow::Result<()> {
     let (mut measured, mut simulated) = (Vec::new(), Vec::new());
-    for c in comparisons {
+    for (_, c) in compared {
         measured.extend_from_slice(&c.measured_mpa);
         simulated.extend_from_slice(&c.simulated_mpa);
     }
@@ -369,7 +403,7 @@ fn fill_comparison(
         intercept: r.intercept,
     });
     let mut sums = residuals::Residuals::default();
-    for (run, c) in loaded.iter().zip(comparisons) {
+    for (run, c) in compared {
         sums.add(&residuals::by_phase(
             &run.trace,
             &c.t_s,
@@ -397,7 +431,7 @@ fn fill_comparison(
             }
         })
         .collect();
-    if let (Some(run), Some(c)) = (loaded.last(), comparisons.last()) {
+    if let Some((run, c)) = compared.last() {
         let png = figures::model_vs_experiment(
             Xy::new(&c.t_s, &c.simulated_mpa),
             Xy::new(&c.t_s, &c.measured_mpa),

@@ -223,6 +223,8 @@ pub(super) static LABELS: Labels = Labels {
     },
     flags: FlagLabels {
         decrement: "Logarithmic decrement of pressure oscillations",
+        comparison: "Model vs experiment",
+        comparison_missing: "left out of Table 2: the model could not replay this run",
         seals_worn: "at or below the repair limit: seals worn, repair the cylinder",
         seals_ok: "above the repair limit: seals in order",
         peak: "Maximum peak pressure",

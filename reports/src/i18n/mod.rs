@@ -245,6 +245,9 @@ pub struct CaptionLabels {
 #[allow(missing_docs)]
 pub struct FlagLabels {
     pub decrement: &'static str,
+    /// Model vs experiment left out for a run (the replay failed): quantity and message.
+    pub comparison: &'static str,
+    pub comparison_missing: &'static str,
     pub seals_worn: &'static str,
     pub seals_ok: &'static str,
     pub peak: &'static str,
