@@ -6,6 +6,7 @@
 //! `cargo run --release -p hydrobench-acquire --example twin_calibration -- [TWIN.toml] [CONDITION] [SEED]`
 
 use hydrobench_acquire::twin::{self, Condition, TwinParams};
+use hydrobench_model::bench::log_decrement;
 use hydrobench_model::params::Params;
 use hydrobench_model::scenario::Scenario;
 use hydrobench_model::trace;
@@ -189,46 +190,4 @@ fn excel(x: &[f64]) -> (f64, f64, f64, f64) {
     let ku = n * (n + 1.0) / ((n - 1.0) * (n - 2.0) * (n - 3.0)) * z4
         - 3.0 * (n - 1.0).powi(2) / ((n - 2.0) * (n - 3.0));
     (m, sd, sk, ku)
-}
-
-/// The analysis' estimator (analyse::cycles::log_decrement): swings between turning points
-/// with hysteresis 2 x min_amplitude, ln(first / last) / (count - 1) from the largest.
-fn log_decrement(p: &[f64], min_amplitude: f64) -> Option<f64> {
-    let h = 2.0 * min_amplitude;
-    let mut swings = Vec::new();
-    let (mut hi, mut lo) = (f64::NEG_INFINITY, f64::INFINITY);
-    let mut last_max: Option<f64> = None;
-    let mut rising: Option<bool> = None;
-    for &x in p {
-        hi = hi.max(x);
-        lo = lo.min(x);
-        match rising {
-            None if x > lo + h => (rising, hi) = (Some(true), x),
-            None if x < hi - h => (rising, lo) = (Some(false), x),
-            Some(true) if x < hi - h => {
-                last_max = Some(hi);
-                (rising, lo) = (Some(false), x);
-            }
-            Some(false) if x > lo + h => {
-                if let Some(m) = last_max.take() {
-                    swings.push(m - lo);
-                }
-                (rising, hi) = (Some(true), x);
-            }
-            _ => {}
-        }
-    }
-    let first = swings
-        .iter()
-        .enumerate()
-        .fold(
-            (0, f64::NEG_INFINITY),
-            |a, (i, &s)| if s > a.1 { (i, s) } else { a },
-        )
-        .0;
-    let kept = &swings[first.min(swings.len())..];
-    if kept.len() < 2 {
-        return None;
-    }
-    Some((kept[0] / kept[kept.len() - 1]).ln() / (kept.len() - 1) as f64)
 }

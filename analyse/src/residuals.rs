@@ -27,9 +27,9 @@
 use hydrobench_model::trace::{Trace, VALVE_PCT};
 use serde::Serialize;
 
-/// How long after a lift's stop the samples count as ringing [s].
+/// How long after a lift's stop the samples count as ringing \[s\].
 pub const RINGING_S: f64 = 2.0;
-/// Valve commands within this of zero [%] count as closed.
+/// Valve commands within this of zero \[%\] count as closed.
 const CLOSED_PCT: f64 = 1.0;
 
 /// A phase of the bench cycle.
@@ -56,19 +56,19 @@ impl Phase {
 pub struct PhaseSums {
     /// Samples.
     pub n: usize,
-    /// Sum of (model - experiment) [MPa].
+    /// Sum of (model - experiment) \[MPa\].
     pub sum: f64,
-    /// Sum of (model - experiment)^2 [MPa^2].
+    /// Sum of (model - experiment)^2 \[MPa^2\].
     pub sum_sq: f64,
 }
 
 impl PhaseSums {
-    /// Root mean square residual [MPa] (NaN without samples).
+    /// Root mean square residual \[MPa\] (NaN without samples).
     pub fn rms(&self) -> f64 {
         (self.sum_sq / self.n as f64).sqrt()
     }
 
-    /// Mean residual, model - experiment [MPa] (NaN without samples).
+    /// Mean residual, model - experiment \[MPa\] (NaN without samples).
     pub fn mean(&self) -> f64 {
         self.sum / self.n as f64
     }

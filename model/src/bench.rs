@@ -36,6 +36,63 @@ use crate::{Error, Result};
 /// stop at or below this value means worn seals (introduction, ref. \[1\]).
 pub const SEAL_WEAR_LOG_DECREMENT: f64 = 0.533;
 
+/// Logarithmic decrement of the oscillation of `p` after a stop (the measure the seal-wear
+/// limit [`SEAL_WEAR_LOG_DECREMENT`] applies to; `analyse::cycles` calls it per cycle, the
+/// stand twin's tests and calibration too):
+/// delta = ln(H_1 / H_m) / (m - 1) over the successive peak-to-peak swings H_k (a maximum
+/// minus the next minimum), starting at the largest swing. Peak-to-peak swings make it
+/// independent of the settled level; for a damped oscillation they shrink by exp(delta) per
+/// period, as the amplitudes do.
+///
+/// The turning points have a hysteresis of 2 x `min_amplitude`: a maximum counts once `p`
+/// has fallen that far below it, a minimum once `p` has risen that far above it. Sensor
+/// noise (0.02 MPa on the bench, the default threshold 0.1 MPa) then makes no turning
+/// points: taking every local extremum of 1 kHz samples, as this did, let noise end the
+/// swing run early or make swings of a stop that does not ring at all. NaN samples are
+/// skipped; the level before the first turn (the lift's end) is no maximum.
+pub fn log_decrement(p: &[f64], min_amplitude: f64) -> Option<f64> {
+    let h = 2.0 * min_amplitude;
+    let mut swings = Vec::new();
+    let (mut hi, mut lo) = (f64::NEG_INFINITY, f64::INFINITY);
+    let mut last_max: Option<f64> = None;
+    // None before the first turn, then whether p is rising (tracking `hi`) or falling (`lo`)
+    let mut rising: Option<bool> = None;
+    for &x in p.iter().filter(|x| !x.is_nan()) {
+        hi = hi.max(x);
+        lo = lo.min(x);
+        match rising {
+            None if x > lo + h => (rising, hi) = (Some(true), x),
+            None if x < hi - h => (rising, lo) = (Some(false), x),
+            Some(true) if x < hi - h => {
+                last_max = Some(hi);
+                (rising, lo) = (Some(false), x);
+            }
+            Some(false) if x > lo + h => {
+                if let Some(m) = last_max.take() {
+                    swings.push(m - lo);
+                }
+                (rising, hi) = (Some(true), x);
+            }
+            _ => {}
+        }
+    }
+    // The largest swing, the first of equal ones.
+    let first = swings
+        .iter()
+        .enumerate()
+        .fold(None, |best: Option<(usize, f64)>, (i, &x)| match best {
+            Some((_, b)) if b >= x => best,
+            _ => Some((i, x)),
+        })?
+        .0;
+    let kept = &swings[first..];
+    if kept.len() < 2 {
+        return None;
+    }
+    let m = kept.len();
+    Some((kept[0] / kept[m - 1]).ln() / (m - 1) as f64)
+}
+
 /// The keys of a recording's `run` metadata.
 pub mod key {
     /// Whether the accumulator was connected: `on` or `off` ([`super::Accumulator`]).

@@ -43,7 +43,7 @@ pub const CLIENT_QUEUE: usize = 4096;
 pub const MAX_CONNECTIONS: usize = 64;
 /// Channel ids that can be streamed (the recording's ids count from 1; the stand has ~10).
 const MAX_CHANNEL_ID: usize = 1024;
-/// Longest operator mark text [bytes].
+/// Longest operator mark text \[bytes\].
 pub const MAX_MARK_BYTES: usize = 1024;
 
 /// One signal of the stand as the page shows it.

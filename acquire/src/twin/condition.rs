@@ -204,7 +204,10 @@ mod tests {
                 severity: 0.8
             })
         );
-        let e = "rusty-pump".parse::<Condition>().unwrap_err().to_string();
+        let e = "rusty-pump"
+            .parse::<Condition>()
+            .expect_err("unknown condition")
+            .to_string();
         assert!(e.contains("unknown condition `rusty-pump`"), "{e}");
         assert!(
             e.contains("healthy, worn-seals, gas-leak, internal-leak, clogged-damper"),

@@ -233,7 +233,7 @@ mod tests {
             .filter(|l| !l.starts_with("sensor_tau "))
             .collect::<Vec<_>>()
             .join("\n");
-        let e = TwinParams::from_toml_str(&missing, "my-twin.toml").unwrap_err();
+        let e = TwinParams::from_toml_str(&missing, "my-twin.toml").expect_err("refused");
         let m = e.to_string();
         assert!(
             m.contains("my-twin.toml") && m.contains("missing key `sensor_tau`"),
@@ -244,7 +244,7 @@ mod tests {
             "{text}\nF_cx = {{ value = 1.0, unit = \"N\", min = 0.0, max = 2.0, source = \"\" }}\n"
         );
         let m = TwinParams::from_toml_str(&unknown, "my-twin.toml")
-            .unwrap_err()
+            .expect_err("refused")
             .to_string();
         assert!(
             m.contains("my-twin.toml") && m.contains("unknown key `F_cx`"),
@@ -265,7 +265,7 @@ mod tests {
             .collect::<Vec<_>>()
             .join("\n");
         let m = TwinParams::from_toml_str(&out, "my-twin.toml")
-            .unwrap_err()
+            .expect_err("refused")
             .to_string();
         assert!(
             m.contains("my-twin.toml") && m.contains("`sensor_tau` = 0.5 s is outside its range"),
@@ -274,7 +274,7 @@ mod tests {
 
         let unit = text.replace("unit = \"N s/m\"", "unit = \"kN s/m\"");
         let m = TwinParams::from_toml_str(&unit, "t.toml")
-            .unwrap_err()
+            .expect_err("refused")
             .to_string();
         assert!(m.contains("`b_visc` must be given in N s/m"), "{m}");
     }

@@ -19,35 +19,35 @@ use super::params::TwinParams;
 
 /// Number of states.
 pub const N: usize = 7;
-/// Boom angle [rad].
+/// Boom angle \[rad\].
 pub const PHI: usize = 0;
-/// Boom angular speed [rad/s].
+/// Boom angular speed \[rad/s\].
 pub const OMEGA: usize = 1;
-/// Piston-side line pressure [Pa].
+/// Piston-side line pressure \[Pa\].
 pub const P: usize = 2;
-/// Accumulator pressure [Pa].
+/// Accumulator pressure \[Pa\].
 pub const PA: usize = 3;
 /// Spool position, -1 (full lowering) .. +1 (full lift).
 pub const X_SPOOL: usize = 4;
-/// Spool speed [1/s].
+/// Spool speed \[1/s\].
 pub const V_SPOOL: usize = 5;
-/// Oil temperature [degC].
+/// Oil temperature \[degC\].
 pub const T_OIL: usize = 6;
 
-/// Atmospheric pressure [Pa]: the line's pressures are gauge, the air's law absolute.
+/// Atmospheric pressure \[Pa\]: the line's pressures are gauge, the air's law absolute.
 const P_ATM: f64 = 101_325.0;
 
-/// A load exchanged smoothly from `m0` to `m1` kg over [t0, t1] (the crane sets the bundle
+/// A load exchanged smoothly from `m0` to `m1` kg over \[t0, t1\] (the crane sets the bundle
 /// down and picks the next one while the boom is held).
 #[derive(Debug, Clone, Copy, PartialEq)]
 pub struct LoadRamp {
-    /// Start [s].
+    /// Start \[s\].
     pub t0: f64,
-    /// End [s].
+    /// End \[s\].
     pub t1: f64,
-    /// Mass before [kg].
+    /// Mass before \[kg\].
     pub m0: f64,
-    /// Mass after [kg].
+    /// Mass after \[kg\].
     pub m1: f64,
 }
 
@@ -62,7 +62,7 @@ impl LoadRamp {
         }
     }
 
-    /// The mass at `t` [kg] (C1 smooth step).
+    /// The mass at `t` \[kg\] (C1 smooth step).
     pub fn at(&self, t: f64) -> f64 {
         if self.t1 <= self.t0 {
             return self.m1;
@@ -77,17 +77,17 @@ impl LoadRamp {
 pub struct Outputs {
     /// Effective valve opening after the overlap, -1..1.
     pub opening: f64,
-    /// Pump flow into the line [m^3/s].
+    /// Pump flow into the line \[m^3/s\].
     pub q_pump: f64,
-    /// Pump outlet pressure [Pa].
+    /// Pump outlet pressure \[Pa\].
     pub p_pump: f64,
-    /// Seal friction force on the rod [N] (opposes the rod speed).
+    /// Seal friction force on the rod \[N\] (opposes the rod speed).
     pub friction: f64,
-    /// Rod speed [m/s].
+    /// Rod speed \[m/s\].
     pub v_rod: f64,
-    /// Line compliance V/E_eff [m^3/Pa].
+    /// Line compliance V/E_eff \[m^3/Pa\].
     pub compliance: f64,
-    /// Power that heats the oil [W].
+    /// Power that heats the oil \[W\].
     pub heat: f64,
 }
 
@@ -126,12 +126,12 @@ impl Plant {
         }
     }
 
-    /// Boom cylinder piston area [m^2].
+    /// Boom cylinder piston area \[m^2\].
     pub fn area(&self) -> f64 {
         self.area
     }
 
-    /// Gravity moment amplitude [N m] and inertia [kg m^2] with `mass_kg` at the reach L.
+    /// Gravity moment amplitude \[N m\] and inertia \[kg m^2\] with `mass_kg` at the reach L.
     pub fn gravity_and_inertia(&self, mass_kg: f64) -> (f64, f64) {
         let p = &self.params;
         let m_g = gravity_moment(
@@ -146,7 +146,7 @@ impl Plant {
         (m_g, j)
     }
 
-    /// Line pressure holding the boom at rest at `phi` with `mass_kg` [Pa].
+    /// Line pressure holding the boom at rest at `phi` with `mass_kg` \[Pa\].
     pub fn holding_pressure(&self, phi: f64, mass_kg: f64) -> f64 {
         let p = &self.params;
         let (m_g, _) = self.gravity_and_inertia(mass_kg);
@@ -154,7 +154,7 @@ impl Plant {
         m_g * (phi - p.alpha).cos() / (self.area * p.l * sin_beta)
     }
 
-    /// Oil bulk modulus at `t_c` degC [Pa].
+    /// Oil bulk modulus at `t_c` degC \[Pa\].
     pub fn e_liq(&self, t_c: f64) -> f64 {
         self.params.e_liq * (1.0 - self.twin.e_temp_coef * (t_c - self.twin.t_ref)).max(0.2)
     }
@@ -164,7 +164,7 @@ impl Plant {
         (-self.twin.visc_temp_coef * (t_c - self.twin.t_ref)).exp()
     }
 
-    /// Line compliance V_sum / E_eff(p, T) [m^3/Pa]: oil, hoses and entrained air, whose
+    /// Line compliance V_sum / E_eff(p, T) \[m^3/Pa\]: oil, hoses and entrained air, whose
     /// volume x V (p_atm / p_abs)^(1/kappa) gives dV/dp = x V p_atm^(1/kappa) / (kappa
     /// p_abs^(1 + 1/kappa)).
     pub fn line_compliance(&self, p: f64, t_c: f64) -> f64 {
@@ -175,7 +175,7 @@ impl Plant {
         self.params.v_sum * (1.0 / self.e_liq(t_c) + 1.0 / tw.e_hose + air)
     }
 
-    /// Seal friction force [N] at rod speed `v` [m/s] and piston pressure `p` [Pa]: Coulomb
+    /// Seal friction force \[N\] at rod speed `v` \[m/s\] and piston pressure `p` \[Pa\]: Coulomb
     /// F_c = F_c0 + f_cp p with a Stribeck breakaway (static F_s = ratio F_c, decaying over
     /// v_stribeck), through zero as tanh(v / v_smooth), plus the viscous film b(T) v.
     pub fn seal_friction(&self, v: f64, p: f64, t_c: f64) -> f64 {

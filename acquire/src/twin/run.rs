@@ -12,7 +12,7 @@ use super::plant::{LoadRamp, N, OMEGA, P, PA, PHI, Plant, T_OIL, V_SPOOL, X_SPOO
 use crate::source::virtual_stand::Rng;
 use crate::{Error, Result};
 
-/// Output grid of the twin [s]: the pressures' 1 kHz message rate.
+/// Output grid of the twin \[s\]: the pressures' 1 kHz message rate.
 pub const OUTPUT_DT_S: f64 = 1e-3;
 const MPA: f64 = 1e6;
 
@@ -21,13 +21,13 @@ const MPA: f64 = 1e6;
 pub struct TwinCycle {
     /// 1-based cycle number.
     pub cycle: usize,
-    /// Load of the cycle [kg].
+    /// Load of the cycle \[kg\].
     pub load_kg: f64,
-    /// The operator's valve ramp of the lift [s].
+    /// The operator's valve ramp of the lift \[s\].
     pub lift_ramp_s: f64,
     /// The operator's valve opening of the lift, fraction of full stroke.
     pub lift_opening: f64,
-    /// Highest piston-side pressure of the cycle [MPa] (before the transducer).
+    /// Highest piston-side pressure of the cycle \[MPa\] (before the transducer).
     pub peak_mpa: f64,
 }
 
@@ -38,7 +38,7 @@ pub struct TwinRun {
     pub trace: Trace,
     /// Per cycle.
     pub cycles: Vec<TwinCycle>,
-    /// Oil temperature at the start and the end [degC].
+    /// Oil temperature at the start and the end \[degC\].
     pub t_oil_c: (f64, f64),
     /// Solver counters.
     pub stats: SolverStats,
@@ -68,7 +68,7 @@ struct Samples {
     u: Vec<f64>,
     t_oil: Vec<f64>,
     cycle: Vec<f64>,
-    /// Amplitude of the pump's pressure ripple in the line [Pa].
+    /// Amplitude of the pump's pressure ripple in the line \[Pa\].
     ripple: Vec<f64>,
     current_cycle: f64,
     peak: f64,
@@ -187,7 +187,7 @@ impl Driver {
 }
 
 /// The operator's ramp time and opening for one move: the scenario's ramp times ramp_factor
-/// times 1 + ramp_sd z (kept within [0.4, 2]), the opening 1 - opening_sd |z| (at least 0.5).
+/// times 1 + ramp_sd z (kept within \[0.4, 2\]), the opening 1 - opening_sd |z| (at least 0.5).
 fn operator(rng: &mut Rng, ramp_s: f64, full: f64, tw: &super::TwinParams) -> (f64, f64) {
     let ramp = ramp_s * tw.ramp_factor * (1.0 + tw.ramp_sd * rng.normal()).clamp(0.4, 2.0);
     let opening = full * (1.0 - tw.opening_sd * rng.normal().abs()).max(0.5);
@@ -352,7 +352,7 @@ fn transducers(s: Samples, plant: &Plant) -> Trace {
 }
 
 /// `x` sampled at `t` through tau y' + y = x, exact for x linear between samples, starting
-/// settled at x[0].
+/// settled at x\[0\].
 pub fn first_order_lag(t: &[f64], x: &[f64], tau: f64) -> Vec<f64> {
     let mut y = Vec::with_capacity(x.len());
     let Some(&x0) = x.first() else { return y };

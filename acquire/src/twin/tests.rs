@@ -1,5 +1,6 @@
 //! What each effect of the twin does, pinned against hand calculations.
 
+use hydrobench_model::bench::log_decrement;
 use hydrobench_model::params::Params;
 use hydrobench_model::scenario::Scenario;
 use hydrobench_model::trace;
@@ -23,9 +24,9 @@ fn short_series() -> Scenario {
     s
 }
 
-/// The analysis' estimator of the log decrement (analyse::cycles::log_decrement, hysteresis
-/// 0.2 MPa) on the 2 s after the lift's valve closed in cycle `c`, and the mean period of
-/// the ringing there [s] (time between successive maxima).
+/// The log decrement (the analysis' estimator, `model::bench::log_decrement`, hysteresis
+/// 0.2 MPa) of the 2 s after the lift's valve closed in cycle `c`, and the mean period of the
+/// ringing there \[s\] (time between successive maxima, with the same hysteresis).
 fn ringing(run: &TwinRun, c: usize) -> (f64, f64) {
     let t = run.trace.t_s();
     let p = run.trace.column(trace::P_PISTON_MPA).expect("p");
@@ -36,44 +37,26 @@ fn ringing(run: &TwinRun, c: usize) -> (f64, f64) {
         .find(|&i| cyc[i] == c as f64 && u[i] > 0.0)
         .expect("a lift");
     let w = &p[stop..(stop + 2000).min(p.len())];
+    let dec = log_decrement(w, 0.1).unwrap_or(f64::NAN);
     let h = 0.2;
     let (mut hi, mut lo, mut rising) = (f64::NEG_INFINITY, f64::INFINITY, None::<bool>);
-    let (mut swings, mut maxima, mut last_max) = (Vec::new(), Vec::new(), None);
+    let (mut maxima, mut at) = (Vec::new(), 0usize);
     for (k, &x) in w.iter().enumerate() {
         if x > hi {
-            hi = x;
-            if rising == Some(true) {
-                last_max = Some((hi, k));
-            }
+            (hi, at) = (x, k);
         }
         lo = lo.min(x);
         match rising {
-            None if x > lo + h => (rising, hi, last_max) = (Some(true), x, Some((x, k))),
+            None if x > lo + h => (rising, hi, at) = (Some(true), x, k),
             None if x < hi - h => (rising, lo) = (Some(false), x),
             Some(true) if x < hi - h => {
-                if let Some((_, k)) = last_max {
-                    maxima.push(k);
-                }
+                maxima.push(at);
                 (rising, lo) = (Some(false), x);
             }
-            Some(false) if x > lo + h => {
-                if let Some((m, _)) = last_max {
-                    swings.push(m - lo);
-                }
-                (rising, hi, last_max) = (Some(true), x, Some((x, k)));
-            }
+            Some(false) if x > lo + h => (rising, hi, at) = (Some(true), x, k),
             _ => {}
         }
     }
-    let first = (0..swings.len())
-        .max_by(|&a, &b| swings[a].total_cmp(&swings[b]))
-        .unwrap_or(0);
-    let kept = &swings[first.min(swings.len())..];
-    let dec = if kept.len() >= 2 {
-        (kept[0] / kept[kept.len() - 1]).ln() / (kept.len() - 1) as f64
-    } else {
-        f64::NAN
-    };
     let period = if maxima.len() >= 2 {
         (maxima[maxima.len() - 1] - maxima[0]) as f64 * OUTPUT_DT_S / (maxima.len() - 1) as f64
     } else {

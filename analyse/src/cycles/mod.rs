@@ -176,52 +176,7 @@ fn argmax(v: &[f64]) -> Option<(usize, f64)> {
         })
 }
 
-/// Logarithmic decrement of the oscillation of `p` after a stop:
-/// delta = ln(H_1 / H_m) / (m - 1) over the successive peak-to-peak swings H_k (a maximum
-/// minus the next minimum), starting at the largest swing. Peak-to-peak swings make it
-/// independent of the settled level; for a damped oscillation they shrink by exp(delta) per
-/// period, as the amplitudes do.
-///
-/// The turning points have a hysteresis of 2 x `min_amplitude`: a maximum counts once `p`
-/// has fallen that far below it, a minimum once `p` has risen that far above it. Sensor
-/// noise (0.02 MPa on the bench, the default threshold 0.1 MPa) then makes no turning
-/// points: taking every local extremum of 1 kHz samples, as this did, let noise end the
-/// swing run early or make swings of a stop that does not ring at all. NaN samples are
-/// skipped; the level before the first turn (the lift's end) is no maximum.
-pub fn log_decrement(p: &[f64], min_amplitude: f64) -> Option<f64> {
-    let h = 2.0 * min_amplitude;
-    let mut swings = Vec::new();
-    let (mut hi, mut lo) = (f64::NEG_INFINITY, f64::INFINITY);
-    let mut last_max: Option<f64> = None;
-    // None before the first turn, then whether p is rising (tracking `hi`) or falling (`lo`)
-    let mut rising: Option<bool> = None;
-    for &x in p.iter().filter(|x| !x.is_nan()) {
-        hi = hi.max(x);
-        lo = lo.min(x);
-        match rising {
-            None if x > lo + h => (rising, hi) = (Some(true), x),
-            None if x < hi - h => (rising, lo) = (Some(false), x),
-            Some(true) if x < hi - h => {
-                last_max = Some(hi);
-                (rising, lo) = (Some(false), x);
-            }
-            Some(false) if x > lo + h => {
-                if let Some(m) = last_max.take() {
-                    swings.push(m - lo);
-                }
-                (rising, hi) = (Some(true), x);
-            }
-            _ => {}
-        }
-    }
-    let (first, _) = argmax(&swings)?;
-    let kept = &swings[first..];
-    if kept.len() < 2 {
-        return None;
-    }
-    let m = kept.len();
-    Some((kept[0] / kept[m - 1]).ln() / (m - 1) as f64)
-}
+pub use hydrobench_model::bench::log_decrement;
 
 /// Trapezoidal integral of f(i) over rows [a, b) on the time base `t`.
 fn integrate(t: &[f64], a: usize, b: usize, f: impl Fn(usize) -> f64) -> f64 {
