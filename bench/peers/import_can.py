@@ -75,8 +75,14 @@ TO_COLUMN = {
     ("%", "%"): 1.0,
     ("degC", "degC"): 1.0,
 }
-VALID, ERROR, NOT_AVAILABLE, OUT_OF_RANGE = 0, 1, 2, 3
-STATUS = ["valid", "error", "not_available", "out_of_range"]
+VALID, ERROR, NOT_AVAILABLE, OUT_OF_RANGE, UNKNOWN_MUX = 0, 1, 2, 3, 4
+STATUS = ["valid", "error", "not_available", "out_of_range", "unknown_mux"]
+
+
+def pgn(frame_id: int) -> int:
+    """J1939-21 parameter group number of a 29-bit id (PDU1: destination masked)."""
+    p = frame_id >> 8 & 0x3FFFF
+    return p & ~0xFF if (p >> 8 & 0xFF) < 240 else p
 
 
 def id_text(key: int) -> str:
@@ -90,7 +96,7 @@ def id_text(key: int) -> str:
 class SignalPlan:
     """What the sink's decoder knows of one signal (acquire/src/decode.rs)."""
 
-    def __init__(self, sig, role):
+    def __init__(self, sig, role, j1939):
         self.name = sig.name
         self.sig = sig
         self.role = role
@@ -107,7 +113,9 @@ class SignalPlan:
             self.unit = unit
             lo, hi = sig.minimum, sig.maximum
             self.valid = (lo, hi) if lo is not None and hi is not None and lo < hi else None
-        self.markers = not sig.is_signed and sig.length in (2, 8, 16, 24, 32)
+        # J1939 markers only on J1939 messages (stand.toml [j1939] messages, or the DBC's
+        # J1939 attributes, which stand.dbc does not use)
+        self.markers = j1939 and not sig.is_signed and sig.length in (2, 8, 16, 24, 32)
         self.shift = sig.length - 8
         lo_hi = self.valid
         if lo_hi is not None:
@@ -143,6 +151,7 @@ def main() -> int:
         stand_text = f.read()
     stand = tomllib.loads(stand_text)
     db = cantools.database.load_string(dbc_text, database_format="dbc", strict=False)
+    j1939_messages = set(stand.get("j1939", {}).get("messages", []))
     roles = {}
     for key, r in stand.get("roles", {}).items():
         roles[(r["message"], r["signal"])] = dict(r, key=key)
@@ -180,9 +189,10 @@ def main() -> int:
         plans = []
         props = []
         meta = {"can_id": id_text(m.frame_id | (int(m.is_extended_frame) << 31))}
+        j1939 = m.name in j1939_messages
         for s in sorted(m.signals, key=lambda s: file_order.get((m.name, s.name), 0)):
             role = roles.get((m.name, s.name))
-            p = SignalPlan(s, role)
+            p = SignalPlan(s, role, j1939)
             plans.append(p)
             desc = f"[{p.unit.replace(chr(34), chr(39))}]"
             if role is not None:
@@ -193,16 +203,21 @@ def main() -> int:
                 meta[f"role.{s.name}"] = role["key"]
             if p.mux_ids:
                 meta[f"mux.{s.name}"] = str(p.mux_ids[0])
+        with_sa = j1939 and m.is_extended_frame
+        if with_sa:
+            # matched by PGN: each frame's sender goes with its values
+            props.append('"source_address":{"type":"integer","description":"J1939 source address of the frame"}')
+            meta["j1939_pgn"] = str(pgn(m.frame_id))
         schema = (
             f'{{"type":"object","title":"{m.name}","properties":{{{",".join(props)},'
             '"invalid":{"type":"object","description":"signals whose value is not a '
             'measurement, with why","additionalProperties":{"type":"string","enum":'
-            '["error","not_available","out_of_range"]}}}}'
+            '["error","not_available","out_of_range","unknown_mux"]}}}}'
         )
         sid = w.register_schema(m.name, "jsonschema", schema.encode())
         cid = w.register_channel(f"/decoded/{m.name}", "json", sid, meta)
         switch_name = next((s.name for s in m.signals if s.is_multiplexer), None)
-        by_key[(m.frame_id, m.is_extended_frame)] = (m, cid, plans, switch_name)
+        by_key[(m.frame_id, m.is_extended_frame)] = (m, cid, plans, switch_name, with_sa)
     ev_sid = w.register_schema("hydrobench.Event", "jsonschema", EVENTS_SCHEMA.encode())
     w.register_channel("/events", "json", ev_sid, {})
 
@@ -210,7 +225,7 @@ def main() -> int:
     raw_channel: list[int] = []
     frames_per_iface: list[int] = []
     frames_per_id: dict[tuple[int, int], int] = {}
-    values = [0, 0, 0, 0]
+    values = [0] * len(STATUS)
     error_frames = bus_off = remote_frames = unknown_frames = 0
     unknown_ids: set[int] = set()
     first = last = None
@@ -272,7 +287,7 @@ def main() -> int:
             unknown_frames += 1
             unknown_ids.add(key)
             continue
-        m, cid, plans, switch_name = entry
+        m, cid, plans, switch_name, with_sa = entry
         raws = m.decode(data, decode_choices=False, scaling=False, allow_truncated=True)
         switch = raws.get(switch_name) if switch_name else None
         obj = {}
@@ -292,9 +307,15 @@ def main() -> int:
             values[st] += 1
             if st == VALID:
                 obj[p.name] = value
+            elif st == OUT_OF_RANGE:
+                # kept as read (a plot shows it), named in `invalid` (the analysis refuses it)
+                obj[p.name] = value
+                invalid[p.name] = STATUS[st]
             else:
                 obj[p.name] = None
                 invalid[p.name] = STATUS[st]
+        if with_sa:
+            obj["source_address"] = msg.arbitration_id & 0xFF
         if invalid:
             obj["invalid"] = invalid
         seq += 1

@@ -192,6 +192,11 @@ def check(ctx: Context, outs: dict[str, Path]) -> list[str]:
             return {}
 
         ma, mb = acquisition(ra), acquisition(rb)
+        # the writer thread's queue (capacity, high-water mark) is hydrobench's machinery,
+        # not an answer: the peer has none
+        for m in (ma, mb):
+            for k in [k for k in m if k.startswith("writer_queue_")]:
+                del m[k]
         for k in sorted(set(ma) | set(mb)):
             if ma.get(k) != mb.get(k):
                 problems.append(f"acquisition counter {k}: {ma.get(k)} vs {mb.get(k)}")
