@@ -8,7 +8,7 @@ use hydrobench_model::solver::{Event, Rosenbrock, SolverStats, Step};
 use hydrobench_model::system::Valve;
 use hydrobench_model::trace::{self, Trace};
 
-use super::plant::{LoadRamp, N, OMEGA, P, PA, PHI, Plant, T_OIL, V_SPOOL, X_SPOOL};
+use super::plant::{LoadRamp, N, OMEGA, P, PA, PHI, Plant, T_OIL};
 use crate::source::virtual_stand::Rng;
 use crate::{Error, Result};
 
@@ -254,7 +254,6 @@ pub fn simulate(
         },
     };
     let mut rng = Rng::new(seed ^ 0x7417_5eed);
-    let tw = twin.clone();
     let (lift_u, lower_u) = (
         scenario.valve_lift_pct / 100.0,
         scenario.valve_lower_pct / 100.0,
@@ -281,11 +280,11 @@ pub fn simulate(
         d.dwell(scenario.dwell_s)?;
         d.plant.load = LoadRamp::constant(mass);
         if scenario.kind == Kind::BenchSeries {
-            let (ramp, open) = operator(&mut rng, scenario.ramp_s, lower_u, &tw);
+            let (ramp, open) = operator(&mut rng, scenario.ramp_s, lower_u, twin);
             d.mov(-open, ramp, scenario.phi_bottom_rad)?;
             d.dwell(scenario.dwell_s)?;
         }
-        let (ramp, open) = operator(&mut rng, scenario.ramp_s, lift_u, &tw);
+        let (ramp, open) = operator(&mut rng, scenario.ramp_s, lift_u, twin);
         d.mov(open, ramp, scenario.phi_top_rad)?;
         let rest = match scenario.kind {
             Kind::Lift => (scenario.t_end_s - d.t).max(scenario.dwell_s),
@@ -301,7 +300,6 @@ pub fn simulate(
         });
     }
     let t_oil_c = (scenario.t_oil_c, d.y[T_OIL]);
-    let _ = (X_SPOOL, V_SPOOL);
     let stats = d.stats;
     Ok(TwinRun {
         trace: transducers(d.rec, &d.plant),
