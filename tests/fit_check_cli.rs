@@ -269,15 +269,43 @@ fn check_and_report_decide_the_accumulator_alike_when_metadata_and_data_disagree
     assert!(report_err.contains(needle), "{report_err}");
 }
 
-/// A model that cannot replay a run (a 0.10 m bore: the boom leaves the cylinder's stroke)
-/// costs the report its model vs experiment for that run, not the report: Table 1, the
-/// figures and the flags are written, the missing comparison is a warning (stderr and a
-/// flag), and the exit code is 0.
+/// A cylinder bore of 0.10 m instead of 0.12 m drives the boom into its end stops: the
+/// model rests there (no error) and fits the data badly, which a gate reports as failed
+/// thresholds (exit 1), each named, not as bad input.
+#[test]
+fn check_with_a_wrong_bore_fails_its_thresholds_instead_of_refusing_the_input() {
+    let dir = tempfile::tempdir().expect("temp dir");
+    let rec = record(dir.path(), 2);
+    let params = params_with(dir.path(), "d_c", 0.10);
+    // The threshold: R^2 0.948 (the fitted loads absorb part of the bore, R^2 0.935).
+    let o = hydrobench()
+        .arg("check")
+        .arg(&rec)
+        .arg("--params")
+        .arg(&params)
+        .args(["--min-r2", "0.948"])
+        .output()
+        .expect("runs");
+    let stdout = String::from_utf8_lossy(&o.stdout);
+    let stderr = String::from_utf8_lossy(&o.stderr);
+    assert_eq!(o.status.code(), Some(1), "{stdout}{stderr}");
+    assert!(stdout.contains("FAIL"), "{stdout}");
+    assert!(
+        stdout.contains("R^2") || stdout.contains("peak") || stdout.contains("NRMSE"),
+        "the failing thresholds are named: {stdout}"
+    );
+    assert!(stdout.contains("check failed"), "{stdout}");
+}
+
+/// A model that cannot replay a run (a precharge P0 of 15 MPa above the recorded
+/// accumulator pressure: the gas law has no state to start from) costs the report its model
+/// vs experiment for that run, not the report: Table 1, the figures and the flags are
+/// written, the missing comparison is a warning (stderr and a flag), and the exit code is 0.
 #[test]
 fn report_keeps_what_needs_no_model_when_the_model_cannot_replay_a_run() {
     let dir = tempfile::tempdir().expect("temp dir");
     let rec = record(dir.path(), 2);
-    let params = params_with(dir.path(), "d_c", 0.10);
+    let params = params_with(dir.path(), "P0", 1.5e7);
     let out = dir.path().join("report");
     let o = hydrobench()
         .arg("report")
@@ -291,7 +319,7 @@ fn report_keeps_what_needs_no_model_when_the_model_cannot_replay_a_run() {
     let err = String::from_utf8_lossy(&o.stderr);
     assert!(o.status.success(), "{err}");
     assert!(err.contains("model vs experiment left out"), "{err}");
-    assert!(err.contains("out of stroke"), "{err}");
+    assert!(err.contains("below the precharge"), "{err}");
     let summary: serde_json::Value =
         serde_json::from_slice(&std::fs::read(out.join("summary.json")).expect("summary"))
             .expect("json");

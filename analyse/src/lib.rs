@@ -14,6 +14,9 @@
 //! segments give the cycles the model replays, and [`compare`] computes Table 2, NRMSE and
 //! the peak errors. `hydrobench fit`, `check` and `report` all take it.
 //!
+//! The stand's condition (seals, leakage, precharge, damper), each with a verdict and its
+//! evidence, and the baseline a drift gate compares against: [`diagnose`].
+//!
 //! ```
 //! use hydrobench_analyse::stats::descriptive;
 //!
@@ -30,6 +33,7 @@ pub mod accumulator;
 pub mod analysis;
 pub mod compare;
 pub mod cycles;
+pub mod diagnose;
 pub mod load;
 pub mod replay;
 pub mod residuals;
@@ -122,6 +126,18 @@ pub enum Error {
         /// The cycles the recording has.
         found: usize,
     },
+    /// A recording or baseline that `diagnose` cannot judge (the message says what is
+    /// missing or which baseline does not match).
+    #[error("diagnose: {0}")]
+    Diagnose(String),
+    /// Reading a named file failed.
+    #[error("{path}: {source}")]
+    File {
+        /// The file.
+        path: String,
+        /// The OS error.
+        source: std::io::Error,
+    },
     /// Model vs experiment failed over one stretch (a cycle, or all cycles).
     #[error("model vs experiment over {stretch}")]
     Comparison {
@@ -168,6 +184,19 @@ pub enum Error {
         /// Why, with the offending value.
         reason: String,
     },
+}
+
+impl Error {
+    /// True when the model failed on valid input (`hydrobench_model::Error::is_model_failure`:
+    /// a simulation that diverged or left the physical state space), also inside a
+    /// comparison: a check counts these as failures of the model, not as bad input.
+    pub fn is_model_failure(&self) -> bool {
+        match self {
+            Error::Model(e) => e.is_model_failure(),
+            Error::Comparison { source, .. } => source.is_model_failure(),
+            _ => false,
+        }
+    }
 }
 
 impl From<polars::error::PolarsError> for Error {

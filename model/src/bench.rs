@@ -51,27 +51,49 @@ pub const SEAL_WEAR_LOG_DECREMENT: f64 = 0.533;
 /// swing run early or make swings of a stop that does not ring at all. NaN samples are
 /// skipped; the level before the first turn (the lift's end) is no maximum.
 pub fn log_decrement(p: &[f64], min_amplitude: f64) -> Option<f64> {
+    ringing(p, min_amplitude).map(|r| r.log_decrement)
+}
+
+/// The ringing of `p` after a stop: [`log_decrement`] with the swings it used and their
+/// period.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct Ringing {
+    /// delta = ln(H_1 / H_m) / (m - 1) ([`log_decrement`]).
+    pub log_decrement: f64,
+    /// Number of swings m it spans.
+    pub swings: usize,
+    /// Mean distance between the maxima of those swings, in samples (multiply by the
+    /// sample interval for the oscillation period).
+    pub period_samples: f64,
+}
+
+/// [`log_decrement`] with the swings and the period of the maxima it used.
+pub fn ringing(p: &[f64], min_amplitude: f64) -> Option<Ringing> {
     let h = 2.0 * min_amplitude;
-    let mut swings = Vec::new();
+    // (swing, index of its maximum)
+    let mut swings: Vec<(f64, usize)> = Vec::new();
     let (mut hi, mut lo) = (f64::NEG_INFINITY, f64::INFINITY);
-    let mut last_max: Option<f64> = None;
+    let mut i_hi = 0usize;
+    let mut last_max: Option<(f64, usize)> = None;
     // None before the first turn, then whether p is rising (tracking `hi`) or falling (`lo`)
     let mut rising: Option<bool> = None;
-    for &x in p.iter().filter(|x| !x.is_nan()) {
-        hi = hi.max(x);
+    for (i, &x) in p.iter().enumerate().filter(|(_, x)| !x.is_nan()) {
+        if x > hi {
+            (hi, i_hi) = (x, i);
+        }
         lo = lo.min(x);
         match rising {
-            None if x > lo + h => (rising, hi) = (Some(true), x),
+            None if x > lo + h => (rising, hi, i_hi) = (Some(true), x, i),
             None if x < hi - h => (rising, lo) = (Some(false), x),
             Some(true) if x < hi - h => {
-                last_max = Some(hi);
+                last_max = Some((hi, i_hi));
                 (rising, lo) = (Some(false), x);
             }
             Some(false) if x > lo + h => {
-                if let Some(m) = last_max.take() {
-                    swings.push(m - lo);
+                if let Some((m, at)) = last_max.take() {
+                    swings.push((m - lo, at));
                 }
-                (rising, hi) = (Some(true), x);
+                (rising, hi, i_hi) = (Some(true), x, i);
             }
             _ => {}
         }
@@ -80,17 +102,24 @@ pub fn log_decrement(p: &[f64], min_amplitude: f64) -> Option<f64> {
     let first = swings
         .iter()
         .enumerate()
-        .fold(None, |best: Option<(usize, f64)>, (i, &x)| match best {
-            Some((_, b)) if b >= x => best,
-            _ => Some((i, x)),
-        })?
+        .fold(
+            None,
+            |best: Option<(usize, f64)>, (i, &(x, _))| match best {
+                Some((_, b)) if b >= x => best,
+                _ => Some((i, x)),
+            },
+        )?
         .0;
     let kept = &swings[first..];
     if kept.len() < 2 {
         return None;
     }
     let m = kept.len();
-    Some((kept[0] / kept[m - 1]).ln() / (m - 1) as f64)
+    Some(Ringing {
+        log_decrement: (kept[0].0 / kept[m - 1].0).ln() / (m - 1) as f64,
+        swings: m,
+        period_samples: (kept[m - 1].1 - kept[0].1) as f64 / (m - 1) as f64,
+    })
 }
 
 /// The keys of a recording's `run` metadata.
@@ -371,6 +400,26 @@ mod tests {
             .iter()
             .map(|(k, v)| ((*k).to_owned(), (*v).to_owned()))
             .collect()
+    }
+
+    #[test]
+    fn ringing_gives_the_decrement_and_the_period_of_a_damped_oscillation() {
+        // p = 10 + 2 e^(-delta t / T) cos(2 pi t / T), T = 0.35 s at 1 kHz, delta = 0.6:
+        // swings shrink by e^0.6 per period, maxima 350 samples apart.
+        let (period, delta) = (0.35, 0.6);
+        let p: Vec<f64> = (0..3000)
+            .map(|i| {
+                let t = i as f64 * 1e-3;
+                10.0 + 2.0
+                    * (-delta * t / period).exp()
+                    * (std::f64::consts::TAU * t / period).cos()
+            })
+            .collect();
+        let r = ringing(&p, 0.05).expect("rings");
+        assert!((r.log_decrement - delta).abs() < 0.01, "{r:?}");
+        assert!((r.period_samples - 350.0).abs() < 2.0, "{r:?}");
+        assert!(r.swings >= 5, "{r:?}");
+        assert_eq!(log_decrement(&p, 0.05), Some(r.log_decrement));
     }
 
     #[test]

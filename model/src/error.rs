@@ -96,9 +96,11 @@ pub enum Error {
         /// The angle reached \[rad\].
         phi_rad: f64,
     },
-    /// The boom cylinder left its stroke (the scenario asks for more motion than it has).
+    /// The simulation left the physical state space: the boom cylinder went more than
+    /// [`crate::scenario::STOP_OVERTRAVEL_M`] past an end stop (the stops' contact holds a
+    /// physical parameter set well within it).
     #[error(
-        "boom cylinder out of stroke at t = {t_s:.3} s: length {s_m:.4} m outside [{min_m}, {max_m}] m (phi = {phi_rad:.4} rad)"
+        "the model left its physical state space at t = {t_s:.3} s: boom cylinder length {s_m:.4} m, more than 0.01 m past its end stops [{min_m}, {max_m}] m (phi = {phi_rad:.4} rad)"
     )]
     OutOfStroke {
         /// Time \[s\].
@@ -151,6 +153,21 @@ pub enum Error {
         /// The cause (part of the message, so not a `source` to be printed again).
         cause: std::io::Error,
     },
+}
+
+impl Error {
+    /// True when the model failed on valid input: a simulation that diverged, that the
+    /// adaptive solver could not carry on, that left the physical state space, or a fit that
+    /// stopped on such failures. A check reports these as a failure of the model against
+    /// the data (exit 1), not as bad input.
+    pub fn is_model_failure(&self) -> bool {
+        match self {
+            Error::Diverged { .. } | Error::SolverFailed { .. } | Error::OutOfStroke { .. } => true,
+            Error::FitCycle { source, .. } => source.is_model_failure(),
+            Error::FitStopped { .. } => true,
+            _ => false,
+        }
+    }
 }
 
 /// This crate's result type.

@@ -236,6 +236,32 @@ impl Params {
         Ok(())
     }
 
+    /// Narrows the bounds of `key` to their intersection with [`min`, `max`] (a fit that
+    /// knows more than the file, e.g. a precharge below the lowest accumulator pressure
+    /// recorded), moving its value inside them. Errors on an unknown key or an empty range.
+    pub fn narrow_bounds(&mut self, key: &str, min: f64, max: f64) -> Result<()> {
+        let entry = self.entries.get(key).ok_or_else(|| Error::UnknownKey {
+            key: key.to_owned(),
+            known: SPECS.iter().map(|s| s.0).collect::<Vec<_>>().join(", "),
+        })?;
+        let (lo, hi) = (entry.min.max(min), entry.max.min(max));
+        if lo.partial_cmp(&hi) != Some(std::cmp::Ordering::Less) {
+            return Err(bad(
+                key,
+                entry.value,
+                format!(
+                    "bounds [{}, {}] and [{min}, {max}] do not overlap",
+                    entry.min, entry.max
+                ),
+            ));
+        }
+        let value = entry.value.clamp(lo, hi);
+        if let Some(entry) = self.entries.get_mut(key) {
+            (entry.min, entry.max) = (lo, hi);
+        }
+        self.set(key, value)
+    }
+
     /// Marks `key` as calibrated and replaces its `source` (a fit records where its value
     /// came from). Errors on an unknown key.
     pub fn annotate(&mut self, key: &str, source: String) -> Result<()> {

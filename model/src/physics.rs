@@ -30,6 +30,20 @@ pub fn cylinder_length_and_sin_beta(l: f64, b1: f64, gamma: f64, phi: f64) -> (f
     (s, b1 * sin / s)
 }
 
+/// The boom angles \[rad\] at which the cylinder reaches `s_min` and `s_max` (its end
+/// stops): eq. (3) solved for phi, cos(gamma + phi) = (l^2 + b1^2 - s^2) / (2 l b1). The
+/// length grows with phi (ds/dphi = r > 0 while gamma + phi lies in (0, pi)), so the stroke
+/// holds exactly for phi between the two.
+pub fn stroke_angles(l: f64, b1: f64, gamma: f64, s_min: f64, s_max: f64) -> (f64, f64) {
+    let angle = |s: f64| {
+        ((l * l + b1 * b1 - s * s) / (2.0 * l * b1))
+            .clamp(-1.0, 1.0)
+            .acos()
+            - gamma
+    };
+    (angle(s_min), angle(s_max))
+}
+
 /// Moment arm of the cylinder force about O1: r(phi) = l sin(beta) \[m\] (eq. 1, 3).
 /// It equals ds/dphi, so the cylinder's volume flow is A r(phi) phi'.
 pub fn moment_arm(l: f64, b1: f64, gamma: f64, phi: f64) -> f64 {

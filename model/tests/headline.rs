@@ -332,13 +332,9 @@ fn scenario_errors_name_the_field() -> Result<(), Error> {
     text = hydrobench_model::scenario::PAPER_LIFT_TOML.replace("ramp_s = 0.28", "ramp_s = -1.0");
     let err = Scenario::from_toml_str(&text).expect_err("negative ramp");
     assert!(err.to_string().contains("\"ramp_s\""), "{err}");
-    // A lift beyond the cylinder's stroke is an error, not garbage.
-    let mut lift = Scenario::paper_lift()?;
-    lift.phi_top_rad = 1.2;
-    let err = run(&params(), &lift, false, SolverChoice::default()).expect_err("out of stroke");
-    assert!(matches!(err, Error::OutOfStroke { .. }), "{err}");
+    // (A lift beyond the cylinder's stroke: tests/end_stops.rs.)
     // An accumulator started below its precharge is not physical.
-    lift = Scenario::paper_lift()?;
+    let mut lift = Scenario::paper_lift()?;
     lift.p_accumulator_start_mpa = 5.0;
     let err = run(&params(), &lift, true, SolverChoice::default()).expect_err("below P0");
     assert!(err.to_string().contains("p_accumulator_start_mpa"), "{err}");

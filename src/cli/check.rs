@@ -2,14 +2,17 @@
 //! simulated from its own initial state and valve command and compared with the
 //! measurement, by the path the report uses too (`hydrobench_analyse::replay`): Table 2,
 //! NRMSE, peak-pressure and peak-time errors per cycle and overall. Exit 0 when every threshold
-//! holds, 1 when one fails (each named), 2 on bad input (a bad file is reported and the
-//! others are still checked).
+//! holds, 1 when one fails (each named) or the model fails on a cycle (it diverged or left
+//! its physical state space: a model that does not fit the data is what a gate reports),
+//! 2 on bad input (a bad file is reported and the others are still checked).
 
 use std::io::Write;
+use std::path::PathBuf;
 use std::process::ExitCode;
 
 use anyhow::Context;
 use hydrobench_analyse::compare::{Agreement, ModelComparison, Thresholds};
+use hydrobench_analyse::diagnose::baseline::Baseline;
 use hydrobench_analyse::replay::{RunComparison, compare_run};
 use hydrobench_model::bench::Accumulator;
 use serde_json::json;
@@ -37,6 +40,13 @@ pub struct Args {
     /// metadata, else its accumulator pressure.
     #[arg(long, value_parser = accumulator_arg())]
     pub accumulator: Option<Accumulator>,
+    /// Also fail when a diagnosed quantity (`hydrobench diagnose`) moved from this baseline
+    /// (`diagnose --save-baseline`) beyond its tolerance and `--k` standard errors.
+    #[arg(long, value_name = "BASE.toml")]
+    pub baseline: Option<PathBuf>,
+    /// Standard errors of the difference a baseline quantity may move (with `--baseline`).
+    #[arg(long, default_value_t = hydrobench_analyse::diagnose::baseline::DEFAULT_K)]
+    pub k: f64,
     /// Print the result as JSON on stdout.
     #[arg(long)]
     pub json: bool,
@@ -76,6 +86,17 @@ fn print_comparison(
     writeln!(out, "cycle loads [kg]: {}", l.join(", "))
 }
 
+/// True when `e` is the model failing on valid input (it diverged, the solver could not go
+/// on, it left the physical state space) rather than bad input.
+fn model_failure(e: &anyhow::Error) -> bool {
+    e.chain().any(|c| {
+        c.downcast_ref::<hydrobench_analyse::Error>()
+            .is_some_and(hydrobench_analyse::Error::is_model_failure)
+            || c.downcast_ref::<hydrobench_model::Error>()
+                .is_some_and(hydrobench_model::Error::is_model_failure)
+    })
+}
+
 /// Runs the command.
 pub fn run(args: Args, out: &mut impl Write) -> anyhow::Result<ExitCode> {
     let params = args.params.load()?;
@@ -84,16 +105,29 @@ pub fn run(args: Args, out: &mut impl Write) -> anyhow::Result<ExitCode> {
         max_peak_error_pct: args.max_peak_error_pct,
         max_nrmse: args.max_nrmse,
     };
+    let baseline = match &args.baseline {
+        Some(p) => Some(Baseline::load(p)?),
+        None => None,
+    };
     let files = input_files(&args.recordings.inputs)?;
     let mut bad_input = false;
     let mut failed = 0usize;
     let mut results = Vec::new();
     for path in &files {
-        let one = || -> anyhow::Result<(RunComparison, serde_json::Value)> {
+        let one = || -> anyhow::Result<(RunComparison, serde_json::Value, Vec<String>)> {
             let (run, cycles) = load_cycles(path, args.accumulator, None)?;
             let cmp = compare_run(&run.trace, &cycles, &params)
                 .with_context(|| format!("{}: model vs experiment", path.display()))?;
-            Ok((cmp, serde_json::to_value(&cycles.decision)?))
+            let drift = match &baseline {
+                Some(b) => {
+                    let d = super::diagnose::diagnose_loaded(&run, &params, Some(b)).with_context(
+                        || format!("{}: diagnosing against the baseline", path.display()),
+                    )?;
+                    b.drift(&d, args.k)
+                }
+                None => Vec::new(),
+            };
+            Ok((cmp, serde_json::to_value(&cycles.decision)?, drift))
         };
         match one() {
             Ok((
@@ -103,8 +137,10 @@ pub fn run(args: Args, out: &mut impl Write) -> anyhow::Result<ExitCode> {
                     ..
                 },
                 decision,
+                drift,
             )) => {
-                let failures = cmp.failures(&limits);
+                let mut failures = cmp.failures(&limits);
+                failures.extend(drift.into_iter().map(|d| format!("baseline: {d}")));
                 failed += failures.len();
                 if !args.json {
                     print_comparison(out, &path.display().to_string(), &cmp, &loads)?;
@@ -118,6 +154,18 @@ pub fn run(args: Args, out: &mut impl Write) -> anyhow::Result<ExitCode> {
                     "loads_kg": loads,
                     "comparison": cmp,
                     "failures": failures,
+                }));
+            }
+            Err(e) if model_failure(&e) => {
+                failed += 1;
+                let why = format!("{e:#}");
+                if !args.json {
+                    writeln!(out, "FAIL {}: the model failed: {why}", path.display())?;
+                }
+                results.push(json!({
+                    "path": path.display().to_string(),
+                    "failures": [format!("the model failed: {why}")],
+                    "model_failure": why,
                 }));
             }
             Err(e) => {

@@ -204,7 +204,17 @@ pub fn build(inputs: &[PathBuf], opts: &ReportOptions) -> anyhow::Result<Built> 
         .filter_map(|(run, c)| c.as_ref().map(|c| (run, c)))
         .collect();
     fill_comparison(&mut report, &compared, lang)?;
-    fill_model_figures(&mut report, &params, lang)?;
+    if let Some(reason) = fill_model_figures(&mut report, &params, lang)? {
+        eprintln!("warning: the model's figures (Fig. 4, 5) left out: {reason}");
+        let tx = &labels(lang).flags;
+        report.flags.push(Flag {
+            status: FlagStatus::Warning,
+            quantity: tx.model_figures.to_owned(),
+            value: labels(lang).report.not_available.to_owned(),
+            limit: String::new(),
+            message: format!("{}: {reason}", tx.model_figures_missing),
+        });
+    }
 
     std::fs::create_dir_all(&opts.out)
         .with_context(|| format!("creating {}", opts.out.display()))?;
@@ -458,18 +468,29 @@ fn fill_comparison(
     Ok(())
 }
 
-/// The paper's model figures (Fig. 3, 4, 5) and the design sweep.
-fn fill_model_figures(report: &mut Report, params: &Params, lang: Lang) -> anyhow::Result<()> {
+/// The paper's model figures (Fig. 3, 4, 5) and the design sweep. Returns why Fig. 4 and 5
+/// are left out when the model cannot simulate the paper's lift with `params` (a parameter
+/// file far from the built-in one: the report keeps everything else).
+fn fill_model_figures(
+    report: &mut Report,
+    params: &Params,
+    lang: Lang,
+) -> anyhow::Result<Option<String>> {
     let captions = &labels(lang).captions;
     let lift = Scenario::paper_lift().context("built-in paper-lift scenario")?;
-    let with = scenario::run(params, &lift, true, SolverChoice::default())?;
-    let without = scenario::run(params, &lift, false, SolverChoice::default())?;
     let fig3 = model_figures::figure3(params, 0.0, 1.4, 200);
     let (phi, sb): (Vec<f64>, Vec<f64>) = fig3.into_iter().unzip();
     report.figures.push(Figure {
         caption: captions.fig3.into(),
         png: figures::sin_beta_vs_phi(&phi, &sb, lang)?,
     });
+    let lifts = scenario::run(params, &lift, true, SolverChoice::default()).and_then(|with| {
+        scenario::run(params, &lift, false, SolverChoice::default()).map(|without| (with, without))
+    });
+    let (with, without) = match lifts {
+        Ok(both) => both,
+        Err(e) => return Ok(Some(format!("{:#}", anyhow::Error::new(e)))),
+    };
     let fig4 = model_figures::figure4(&with.trace);
     let (t, phi): (Vec<f64>, Vec<f64>) = fig4.into_iter().unzip();
     report.figures.push(Figure {
@@ -512,7 +533,7 @@ fn fill_model_figures(report: &mut Report, params: &Params, lang: Lang) -> anyho
             png: figures::design_sweep(&points, lang)?,
         });
     }
-    Ok(())
+    Ok(None)
 }
 
 fn stats_row(d: &Descriptive) -> DescriptiveStats {

@@ -37,6 +37,7 @@ mod runner;
 pub use energy::Energies;
 pub use file::{BENCH_SERIES_TOML, Kind, PAPER_LIFT_TOML, Scenario};
 pub use moves::{run, run_with_output};
+pub use record::STOP_OVERTRAVEL_M;
 pub use replay::{
     INPUT_OUTPUT_DT_S, InitialState, Load, load_mass_for_holding, simulate_inputs,
     simulate_inputs_at, simulate_inputs_at_with_output, valve_breakpoints,

@@ -26,24 +26,28 @@ pub(super) struct Recorder {
     pub(super) cycle: f64,
     /// The highest line pressure [Pa] since the last reset, and when [s].
     pub(super) peak: (f64, f64),
-    /// The boom angles of the cylinder's end stops ([`stroke_angles`]).
+    /// The boom angles a step must stay between ([`stroke_angles`]).
     stroke_phi: (f64, f64),
-    /// The first step end outside the stroke: (t [s], cylinder length [m], phi [rad]).
+    /// The first step end too far past an end stop: (t [s], cylinder length [m], phi [rad]).
     pub(super) stroke_violation: Option<(f64, f64, f64)>,
 }
 
-/// The boom angles [rad] at which the cylinder reaches `s_min` and `s_max`: eq. (3) solved
-/// for phi, cos(gamma + phi) = (l^2 + b1^2 - s^2) / (2 l b1). The length grows with phi
-/// (ds/dphi = r > 0 while gamma + phi lies in (0, pi)), so the stroke holds exactly for phi
-/// between the two: one comparison per step instead of a cosine and a square root.
+/// How far beyond an end stop the cylinder may be pressed before the simulation is said to
+/// have left its physical state space \[m\]: the stops' contact ([`crate::system::EndStops`])
+/// holds the boom within about a millimetre, so ten mean the contact did not hold (a
+/// parameter set far outside the physical one).
+pub const STOP_OVERTRAVEL_M: f64 = 0.01;
+
+/// The boom angles \[rad\] beyond which the cylinder is further than [`STOP_OVERTRAVEL_M`]
+/// past an end stop.
 fn stroke_angles(p: &Params) -> (f64, f64) {
-    let angle = |s: f64| {
-        ((p.l * p.l + p.b1 * p.b1 - s * s) / (2.0 * p.l * p.b1))
-            .clamp(-1.0, 1.0)
-            .acos()
-            - p.gamma
-    };
-    (angle(p.s_min), angle(p.s_max))
+    crate::physics::stroke_angles(
+        p.l,
+        p.b1,
+        p.gamma,
+        p.s_min - STOP_OVERTRAVEL_M,
+        p.s_max + STOP_OVERTRAVEL_M,
+    )
 }
 
 impl Recorder {
@@ -201,15 +205,16 @@ mod tests {
     use super::*;
 
     #[test]
-    fn stroke_angles_are_where_the_cylinder_reaches_its_end_stops() {
+    fn stroke_angles_are_where_the_cylinder_is_past_its_end_stops() {
         let p = Params::lv184a10().expect("shipped parameters");
         let (lo, hi) = stroke_angles(&p);
         let s = |phi| crate::physics::cylinder_length(p.l, p.b1, p.gamma, phi);
+        let (s_lo, s_hi) = (p.s_min - STOP_OVERTRAVEL_M, p.s_max + STOP_OVERTRAVEL_M);
         assert!(lo < hi, "{lo} {hi}");
-        assert!((s(lo) - p.s_min).abs() < 1e-9, "{} vs {}", s(lo), p.s_min);
-        assert!((s(hi) - p.s_max).abs() < 1e-9, "{} vs {}", s(hi), p.s_max);
+        assert!((s(lo) - s_lo).abs() < 1e-9, "{} vs {s_lo}", s(lo));
+        assert!((s(hi) - s_hi).abs() < 1e-9, "{} vs {s_hi}", s(hi));
         // Inside the stroke between them, outside beyond them.
-        assert!(s(lo + 1e-3) > p.s_min && s(hi - 1e-3) < p.s_max);
-        assert!(s(lo - 1e-3) < p.s_min && s(hi + 1e-3) > p.s_max);
+        assert!(s(lo + 1e-3) > s_lo && s(hi - 1e-3) < s_hi);
+        assert!(s(lo - 1e-3) < s_lo && s(hi + 1e-3) > s_hi);
     }
 }

@@ -114,7 +114,9 @@ impl Dynamics {
 
         // The right-hand side, as in `rhs`.
         let t_recup = pa * self.area_p * arm * open;
-        let torque = self.area * arm * pl - self.m_g * cos_ga + t_recup - p.c_visc * omega;
+        let stop = self.stops.torque(phi, omega);
+        let torque =
+            self.area * arm * pl - self.m_g * cos_ga + t_recup - p.c_visc * omega + stop.torque;
         dy[PHI] = omega;
         dy[OMEGA] = torque / self.j_total;
         dy[P] = (q_pump + q_acc - q_cyl - q_leak - q_relief - q_valve) / self.line_compliance;
@@ -127,7 +129,7 @@ impl Dynamics {
         dz[E_RELIEF] = pl * q_relief;
         dz[E_VALVE] = pl * q_valve;
         dz[E_RECUP] = pa * q_recup;
-        dz[E_FRICTION] = p.c_visc * omega * omega;
+        dz[E_FRICTION] = p.c_visc * omega * omega + stop.loss;
 
         let mut jac = Jacobian {
             jy: [[0.0; N]; N],
@@ -139,8 +141,9 @@ impl Dynamics {
         jac.jy[PHI][OMEGA] = 1.0;
         // eq. (1), line 1: J omega' = A r p - M_g cos(phi - alpha) + T - c omega.
         let j = self.j_total;
-        jac.jy[OMEGA][PHI] = (self.area * d_arm * pl + self.m_g * sin_ga + dt_recup_dphi) / j;
-        jac.jy[OMEGA][OMEGA] = (dt_recup_domega - p.c_visc) / j;
+        jac.jy[OMEGA][PHI] =
+            (self.area * d_arm * pl + self.m_g * sin_ga + dt_recup_dphi + stop.d_phi) / j;
+        jac.jy[OMEGA][OMEGA] = (dt_recup_domega - p.c_visc + stop.d_omega) / j;
         jac.jy[OMEGA][P] = self.area * arm / j;
         jac.jy[OMEGA][PA] = dt_recup_dpa / j;
         // eq. (1), line 2: (V/E) p' = Q_pump + Q_acc - Q_cyl - a_y p - Q_relief - Q_valve.
@@ -176,7 +179,8 @@ impl Dynamics {
         z[E_RECUP][PHI] = pa * dq_recup_dphi;
         z[E_RECUP][OMEGA] = pa * dq_recup_domega;
         z[E_RECUP][PA] = q_recup;
-        z[E_FRICTION][OMEGA] = 2.0 * p.c_visc * omega;
+        // Viscous friction c omega^2 and the stop's damping loss c_stop omega^2.
+        z[E_FRICTION][OMEGA] = 2.0 * (p.c_visc - stop.d_omega) * omega;
         jac
     }
 }

@@ -2,6 +2,10 @@
 //! with the relief valve, the check valves, the directional valve and the recuperation
 //! cylinder (see the crate docs for every deviation from the paper).
 //!
+//! The cylinder's stroke ends in mechanical stops ([`EndStops`]): a stiff, damped contact
+//! that holds the boom where the cylinder is fully retracted or extended, as a real
+//! cylinder rests on its heads, so a scenario or a fit that drives the boom there goes on.
+//!
 //! State `y = [phi, omega, p, P_A]` (rad, rad/s, Pa, Pa); the energy integrals `z`
 //! (J, see the `E_*` indices) are carried along as quadratures. The closed-form
 //! linearisation of the same equations, which the Rosenbrock solver takes, is in
@@ -10,7 +14,7 @@
 use crate::params::Params;
 use crate::physics::{
     accumulator_compliance, accumulator_energy, cylinder_length_and_sin_beta, gravity_moment, k_ak,
-    line_energy, moment_arm, piston_area, potential_energy, pump_flow, signed_sqrt,
+    line_energy, moment_arm, piston_area, potential_energy, pump_flow, signed_sqrt, stroke_angles,
 };
 
 mod jacobian;
@@ -46,8 +50,73 @@ pub const E_VALVE: usize = 6;
 /// Energy integral: energy pumped into the accumulator by the recuperation cylinder,
 /// integral of P_A Q_recup \[J\].
 pub const E_RECUP: usize = 7;
-/// Energy integral: viscous friction loss, integral of c omega^2 \[J\].
+/// Energy integral: viscous friction loss, integral of c omega^2, with the end stops'
+/// damping loss while the boom rests on one (see [`EndStops`]) \[J\].
 pub const E_FRICTION: usize = 8;
+
+/// Stiffness of an end stop as a multiple of the oil column's at that stop, (A r)^2 V/E:
+/// ten times stiffer than the hydraulics, so that the boom stops within about a millimetre
+/// of the cylinder's end even with the line at the relief pressure, while the contact's
+/// frequency stays sqrt(10) ~ 3 times the hydraulic one (the paper's explicit scheme stays
+/// stable at the steps that resolve the hydraulics).
+pub const STOP_STIFFNESS_RATIO: f64 = 10.0;
+
+/// Damping ratio of the end-stop contact (critical: the boom comes to rest without bouncing
+/// off the cylinder's head, as a cylinder's end cushion makes it).
+pub const STOP_DAMPING_RATIO: f64 = 1.0;
+
+/// The cylinder's end stops as a contact on the boom: beyond the angle where the cylinder is
+/// fully retracted (`phi_min`) or extended (`phi_max`), a Kelvin-Voigt torque
+/// T = -k (phi - phi_stop) - c phi' holds it ([`STOP_STIFFNESS_RATIO`],
+/// [`STOP_DAMPING_RATIO`]). Its work is exact in the energy balance: k delta^2 / 2 is stored
+/// (in [`Dynamics::stored_energy`]'s potential term) and c phi'^2 lost (in [`E_FRICTION`]).
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct EndStops {
+    /// Boom angle at the shortest cylinder length `s_min` \[rad\].
+    pub phi_min: f64,
+    /// Boom angle at the longest cylinder length `s_max` \[rad\].
+    pub phi_max: f64,
+    /// Contact stiffness at `phi_min` and at `phi_max` \[N m/rad\].
+    pub stiffness: [f64; 2],
+    /// Contact damping at `phi_min` and at `phi_max` \[N m s/rad\].
+    pub damping: [f64; 2],
+}
+
+/// The end stops' torque at one state and its slopes.
+#[derive(Debug, Clone, Copy, PartialEq, Default)]
+pub struct StopTorque {
+    /// Torque on the boom \[N m\] (0 between the stops).
+    pub torque: f64,
+    /// d torque / d phi \[N m/rad\].
+    pub d_phi: f64,
+    /// d torque / d phi' \[N m s/rad\].
+    pub d_omega: f64,
+    /// Elastic energy stored in the contact \[J\].
+    pub stored: f64,
+    /// Power lost in the contact's damping \[W\].
+    pub loss: f64,
+}
+
+impl EndStops {
+    /// The torque at `phi` \[rad\], `omega` \[rad/s\].
+    pub fn torque(&self, phi: f64, omega: f64) -> StopTorque {
+        let (delta, i) = if phi > self.phi_max {
+            (phi - self.phi_max, 1)
+        } else if phi < self.phi_min {
+            (phi - self.phi_min, 0)
+        } else {
+            return StopTorque::default();
+        };
+        let (k, c) = (self.stiffness[i], self.damping[i]);
+        StopTorque {
+            torque: -k * delta - c * omega,
+            d_phi: -k,
+            d_omega: -c,
+            stored: 0.5 * k * delta * delta,
+            loss: c * omega * omega,
+        }
+    }
+}
 
 /// Directional valve command u(t) in [-1, 1] (+1 full lift, -1 full lowering), linear from
 /// `u0` at `t0` to `u1` at `t1` and constant outside.
@@ -146,6 +215,7 @@ pub struct Dynamics {
     k_throttle: f64,
     q_nominal: f64,
     line_compliance: f64,
+    stops: EndStops,
 }
 
 impl Dynamics {
@@ -164,6 +234,12 @@ impl Dynamics {
             k_throttle: k_ak(params.mu, params.d_ak, params.rho),
             q_nominal: pump_flow(params.q_n, params.n_n),
             line_compliance: params.v_sum / params.e_red,
+            stops: EndStops {
+                phi_min: 0.0,
+                phi_max: 0.0,
+                stiffness: [0.0; 2],
+                damping: [0.0; 2],
+            },
         };
         d.set_load(params.g_logs, params.j_logs);
         d
@@ -176,6 +252,23 @@ impl Dynamics {
         self.j_logs = j_logs;
         self.j_total = j_logs + p.j_stick + p.j_boom;
         self.m_g = gravity_moment(g_logs, p.l_load, p.g_stick, p.l_stick, p.g_boom, p.l_boom);
+        let (phi_min, phi_max) = stroke_angles(p.l, p.b1, p.gamma, p.s_min, p.s_max);
+        let stiffness = [phi_min, phi_max].map(|phi| {
+            let ar = self.area * moment_arm(p.l, p.b1, p.gamma, phi);
+            STOP_STIFFNESS_RATIO * ar * ar / self.line_compliance
+        });
+        let damping = stiffness.map(|k| 2.0 * STOP_DAMPING_RATIO * (k * self.j_total).sqrt());
+        self.stops = EndStops {
+            phi_min,
+            phi_max,
+            stiffness,
+            damping,
+        };
+    }
+
+    /// The cylinder's end stops for the current load.
+    pub fn end_stops(&self) -> &EndStops {
+        &self.stops
     }
 
     /// A load of `mass_kg` carried at the reach L as a point mass: G = m g, J = m L^2.
@@ -273,9 +366,11 @@ impl Dynamics {
         // Recuperation torque: the chamber pressure P_A s on area A_p at arm r, so that its
         // power T omega equals -P_A Q_recup exactly.
         let t_recup = pa * self.area_p * f.arm * f.recup_open;
-        // eq. (1), line 1, with viscous friction.
-        let torque =
-            self.area * f.arm * pl - self.m_g * (phi - p.alpha).cos() + t_recup - p.c_visc * omega;
+        let stop = self.stops.torque(phi, omega);
+        // eq. (1), line 1, with viscous friction and the end stops.
+        let torque = self.area * f.arm * pl - self.m_g * (phi - p.alpha).cos() + t_recup
+            - p.c_visc * omega
+            + stop.torque;
         dy[PHI] = omega;
         dy[OMEGA] = torque / self.j_total;
         // eq. (1), line 2, physical sign: (V/E) p' = Q_pump + Q_acc - A r phi' - a_y p - ...
@@ -291,14 +386,15 @@ impl Dynamics {
         dz[E_RELIEF] = pl * f.q_relief;
         dz[E_VALVE] = pl * f.q_valve;
         dz[E_RECUP] = pa * f.q_recup;
-        dz[E_FRICTION] = p.c_visc * omega * omega;
+        dz[E_FRICTION] = p.c_visc * omega * omega + stop.loss;
     }
 
-    /// Energy stored in the state \[J\]: (potential, kinetic, line, accumulator).
+    /// Energy stored in the state \[J\]: (potential, kinetic, line, accumulator); the
+    /// potential includes an end stop's elastic energy while the boom presses on it.
     pub fn stored_energy(&self, y: &[f64; N]) -> [f64; 4] {
         let p = &self.params;
         [
-            potential_energy(self.m_g, y[PHI], p.alpha),
+            potential_energy(self.m_g, y[PHI], p.alpha) + self.stops.torque(y[PHI], 0.0).stored,
             0.5 * self.j_total * y[OMEGA] * y[OMEGA],
             line_energy(y[P], p.v_sum, p.e_red),
             accumulator_energy(y[PA], p.p0, p.v0, p.k, p.e_liq),

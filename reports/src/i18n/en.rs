@@ -225,6 +225,8 @@ pub(super) static LABELS: Labels = Labels {
         decrement: "Logarithmic decrement of pressure oscillations",
         comparison: "Model vs experiment",
         comparison_missing: "left out of Table 2: the model could not replay this run",
+        model_figures: "Model figures (Fig. 4, 5)",
+        model_figures_missing: "left out: the model could not simulate the paper's lift with these parameters",
         seals_worn: "at or below the repair limit: seals worn, repair the cylinder",
         seals_ok: "above the repair limit: seals in order",
         peak: "Maximum peak pressure",

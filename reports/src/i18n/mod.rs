@@ -248,6 +248,10 @@ pub struct FlagLabels {
     /// Model vs experiment left out for a run (the replay failed): quantity and message.
     pub comparison: &'static str,
     pub comparison_missing: &'static str,
+    /// Quantity of the flag for the model's own figures (Fig. 4, 5) left out.
+    pub model_figures: &'static str,
+    /// Message of that flag (the reason follows).
+    pub model_figures_missing: &'static str,
     pub seals_worn: &'static str,
     pub seals_ok: &'static str,
     pub peak: &'static str,
