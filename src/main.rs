@@ -40,6 +40,8 @@ enum Command {
     Fit(cli::fit::Args),
     /// Check the model against recordings; exit 1 when a threshold fails (a CI gate).
     Check(cli::check::Args),
+    /// The stand's condition (seals, leakage, precharge, damper) with its evidence; exit 1 on an alarm.
+    Diagnose(cli::diagnose::Args),
 }
 
 fn main() -> ExitCode {
@@ -75,6 +77,7 @@ fn run(command: Command, out: &mut impl Write) -> anyhow::Result<ExitCode> {
         Command::Report(args) => cli::report::run(args, out),
         Command::Fit(args) => cli::fit::run(args, out),
         Command::Check(args) => cli::check::run(args, out),
+        Command::Diagnose(args) => cli::diagnose::run(args, out),
     }
 }
 

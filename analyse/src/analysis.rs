@@ -344,6 +344,7 @@ pub fn cycle_frame(a: &Analysis) -> Result<DataFrame> {
         num("rise_time_s", &|c| c.rise_time_s),
         num("peak_accumulator_mpa", &|c| c.peak_accumulator_mpa),
         num("log_decrement", &|c| c.log_decrement),
+        num("ringing_period_s", &|c| c.ringing_period_s),
         Column::new(
             "seal_wear".into(),
             all.iter().map(|(_, c)| c.seal_wear).collect::<Vec<_>>(),

@@ -5,6 +5,7 @@ pub mod analyse;
 pub mod args;
 pub mod check;
 pub mod demo;
+pub mod diagnose;
 pub mod fit;
 pub mod print;
 pub mod report;

@@ -118,6 +118,9 @@ pub struct Cycle {
     /// Logarithmic decrement of the pressure oscillation after the stop (see
     /// [`log_decrement`]; `None` with fewer than 2 swings above the minimum amplitude).
     pub log_decrement: Option<f64>,
+    /// Period of that oscillation: the mean time between the maxima the log decrement
+    /// used \[s\] (`None` with the log decrement).
+    pub ringing_period_s: Option<f64>,
     /// True when the log decrement is at or below [`CycleOptions::seal_wear_decrement`]
     /// (the paper's 0.533 by default).
     pub seal_wear: bool,
@@ -176,7 +179,7 @@ fn argmax(v: &[f64]) -> Option<(usize, f64)> {
         })
 }
 
-pub use hydrobench_model::bench::log_decrement;
+pub use hydrobench_model::bench::{log_decrement, ringing};
 
 /// Trapezoidal integral of f(i) over rows [a, b) on the time base `t`.
 fn integrate(t: &[f64], a: usize, b: usize, f: impl Fn(usize) -> f64) -> f64 {
@@ -262,7 +265,12 @@ pub fn cycles(
             .fold((f64::INFINITY, f64::NEG_INFINITY), |(lo, hi), &v| {
                 (lo.min(v), hi.max(v))
             });
-        let log_dec = log_decrement(&p[b..w_end], opts.min_amplitude_mpa);
+        let ring = ringing(&p[b..w_end], opts.min_amplitude_mpa);
+        let log_dec = ring.map(|r| r.log_decrement);
+        // Mean sample interval of the window (a ringing needs more than 2 samples).
+        let ringing_period_s = ring
+            .filter(|_| w_end > b + 1)
+            .map(|r| r.period_samples * (t[w_end - 1] - t[b]) / (w_end - 1 - b) as f64);
         let opening = |i: usize| valve.map_or(1.0, |v| (v[i] / 100.0).clamp(0.0, 1.0));
         let pump_j = integrate(t, a, b, |i| p[i] * 1e6 * energy.pump_flow_m3_s * opening(i));
         let cyl_j = integrate(t, a, b, |i| {
@@ -303,6 +311,7 @@ pub fn cycles(
             rise_time_s,
             peak_accumulator_mpa: peak_acc,
             log_decrement: log_dec,
+            ringing_period_s,
             seal_wear: log_dec.is_some_and(|d| d <= opts.seal_wear_decrement),
             pump_energy_kj: pump_j / 1e3,
             cylinder_energy_kj: cyl_j / 1e3,
