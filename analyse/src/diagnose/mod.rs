@@ -7,7 +7,9 @@
 //!   [`crate::cycles::Cycle::log_decrement`]) with its spread and period; ALARM at or below
 //!   the paper's repair limit [`SEAL_WEAR_LOG_DECREMENT`] (0.533), WARN below
 //!   [`SEAL_WARN_FACTOR`] x 0.533 (~0.613: worn enough to plan the repair), else OK. The
-//!   fitted viscous friction `c_visc` is shown beside it as evidence.
+//!   fitted viscous friction `c_visc` is shown beside it as evidence. With the accumulator
+//!   its damper damps the ringing (the paper's point), so there the decrement is evidence
+//!   only (INFO) and the seals show in the friction, which `check --baseline` compares.
 //! - **leakage** `a_y`: from the boom's creep in the holds ([`leakage`], no fit): OK up to
 //!   2 x nominal, WARN up to 4 x, ALARM above.
 //! - with the accumulator, **precharge** `P0` (with V0 fixed) and the damper's effective
@@ -296,7 +298,19 @@ pub fn diagnose_run(
         .iter()
         .filter_map(|c| c.ringing_period_s)
         .collect();
-    findings.push(seal_finding(&decrements, &periods, result.cycles.len()));
+    let mut seals = seal_finding(&decrements, &periods, result.cycles.len());
+    if accumulator {
+        // The accumulator's damper damps the ringing: the decrement then says more about the
+        // damper than about the seals, which the friction (against a baseline) judges.
+        seals.verdict = Verdict::Info;
+        seals.rule = format!(
+            "judged in the series without the accumulator (its damper damps this ringing); \
+             with it, evidence only: {}",
+            seals.rule
+        );
+        seals.action = String::new();
+    }
+    findings.push(seals);
 
     // Leakage from the creep in the holds.
     let creep = leakage::from_holds(trace.t_s(), phi, p, &result.segments, params);
