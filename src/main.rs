@@ -34,8 +34,10 @@ enum Command {
     Simulate(cli::simulate::Args),
     /// Sweep the accumulator's design parameters (V0 x P0 x d_ak).
     Sweep(cli::sweep::Args),
-    /// Write the PNG/HTML report for recordings.
+    /// Write the PNG/HTML report for recordings, or the trend figures of a catalog.
     Report(cli::report::Args),
+    /// Catalog recordings into a Hive-partitioned Parquet dataset (runs, cycles, samples).
+    Catalog(cli::catalog::Args),
     /// Fit free model parameters to recorded pressure traces (Levenberg-Marquardt).
     Fit(cli::fit::Args),
     /// Check the model against recordings; exit 1 when a threshold fails (a CI gate).
@@ -73,6 +75,7 @@ fn run(command: Command, out: &mut impl Write) -> anyhow::Result<ExitCode> {
         // Writes its table to a file and its progress to stderr: nothing on stdout.
         Command::Sweep(args) => cli::sweep::run(args),
         Command::Report(args) => cli::report::run(args, out),
+        Command::Catalog(args) => cli::catalog::run(args, out),
         Command::Fit(args) => cli::fit::run(args, out),
         Command::Check(args) => cli::check::run(args, out),
     }

@@ -398,3 +398,96 @@ fn simulate_below_a_regular_file_names_the_file() -> TestResult {
     expect(got, 2, &["writing plain/o", "Not a directory"]);
     Ok(())
 }
+
+#[test]
+fn catalog_into_a_lake_of_an_older_schema_names_it_and_writes_nothing() -> TestResult {
+    let dir = with_file("photo.mcap", b"\x89PNG\r\n\x1a\n")?;
+    std::fs::create_dir_all(dir.path().join("lake"))?;
+    let old = br#"{"schema_version": 0, "runs": {}}"#;
+    std::fs::write(dir.path().join("lake/catalog.json"), old)?;
+    let got = run_in(dir.path(), &["catalog", "photo.mcap", "--out", "lake"])?;
+    names_once(&got.1, "lake/catalog.json");
+    expect(
+        got,
+        2,
+        &[
+            "schema version 0, this hydrobench reads and writes version 1",
+            "new folder",
+        ],
+    );
+    assert_eq!(std::fs::read(dir.path().join("lake/catalog.json"))?, old);
+    assert!(!dir.path().join("lake/runs").exists());
+    Ok(())
+}
+
+#[test]
+fn catalog_below_a_regular_file_names_the_folder() -> TestResult {
+    let dir = with_file("photo.mcap", b"\x89PNG\r\n\x1a\n")?;
+    std::fs::write(dir.path().join("file.txt"), b"x")?;
+    let got = run_in(
+        dir.path(),
+        &["catalog", "photo.mcap", "--out", "file.txt/lake"],
+    )?;
+    expect(got, 2, &["file.txt/lake", "Not a directory"]);
+    Ok(())
+}
+
+#[test]
+fn catalog_into_a_folder_that_is_no_catalog_is_refused() -> TestResult {
+    let dir = with_file("photo.mcap", b"\x89PNG\r\n\x1a\n")?;
+    let got = run_in(dir.path(), &["catalog", "photo.mcap", "--out", "."])?;
+    expect(got, 2, &[".: not a catalog (no catalog.json"]);
+    assert!(!dir.path().join("catalog.json").exists());
+    Ok(())
+}
+
+#[test]
+fn catalog_of_a_png_and_a_missing_file_names_both_and_is_exit_1() -> TestResult {
+    let dir = with_file("photo.mcap", b"\x89PNG\r\n\x1a\n")?;
+    let got = run_in(
+        dir.path(),
+        &["catalog", "photo.mcap", "none.mcap", "--out", "lake"],
+    )?;
+    names_once(&got.1, "none.mcap");
+    expect(
+        got,
+        1,
+        &[
+            "photo.mcap: not an MCAP file",
+            "(catalogued as a failed run)",
+            "reading none.mcap: No such file or directory",
+            "1 added (0 damaged, 1 failed), 0 replaced, 0 unchanged, 1 not catalogued",
+        ],
+    );
+    Ok(())
+}
+
+#[test]
+fn report_since_needs_a_catalog_and_a_date() -> TestResult {
+    let dir = with_file("photo.mcap", b"\x89PNG\r\n\x1a\n")?;
+    let got = run_in(
+        dir.path(),
+        &[
+            "report",
+            "photo.mcap",
+            "--since",
+            "2026-12-01",
+            "--out",
+            "r",
+        ],
+    )?;
+    expect(got, 2, &["--since and --stand need one catalog folder"]);
+    run_in(dir.path(), &["catalog", "photo.mcap", "--out", "lake"])?;
+    let got = run_in(
+        dir.path(),
+        &["report", "lake", "--since", "1.12.2026", "--out", "r"],
+    )?;
+    expect(
+        got,
+        2,
+        &["--since \"1.12.2026\": expected a date YYYY-MM-DD"],
+    );
+    let got = run_in(dir.path(), &["report", "lake", "--out", "r"])?;
+    expect(got, 2, &["lake: no analysed run (1 catalogued, 1 failed)"]);
+    Ok(())
+}

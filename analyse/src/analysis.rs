@@ -11,6 +11,7 @@ use hydrobench_model::trace::Trace;
 use polars::prelude::*;
 use serde::Serialize;
 
+use crate::batch::{self, OnProgress};
 use crate::cycles::{Cycle, CycleOptions, EnergyParams, Segment, cycles, segment};
 use crate::load::{Flagged, LoadOptions, LoadedRun, expand_paths, load_recording};
 use crate::stats::{Comparison, Descriptive, compare, descriptive};
@@ -120,28 +121,31 @@ pub struct Analysis {
     pub failed: Vec<(String, String)>,
 }
 
-/// Loads and analyses MCAP files and folders of them; a file that fails is listed in
-/// [`Analysis::failed`] and the others are analysed.
+/// Loads and analyses MCAP files and folders of them, one file per task on all cores; a
+/// file that fails is listed in [`Analysis::failed`] and the others are analysed.
 pub fn analyse_runs(paths: &[PathBuf], opts: &Options) -> Result<Analysis> {
-    analyse_runs_with_progress(paths, opts, &mut |_, _| {})
+    analyse_runs_with_progress(paths, opts, &batch::no_progress)
 }
 
-/// [`analyse_runs`] calling `progress(done, total)` after each file.
+/// [`analyse_runs`] calling `progress` after each file (from the worker threads).
+///
+/// Memory holds the traces of the files in flight (one per thread) and the cycles and
+/// segments of every run, not every trace.
 pub fn analyse_runs_with_progress(
     paths: &[PathBuf],
     opts: &Options,
-    progress: &mut dyn FnMut(usize, usize),
+    progress: OnProgress<'_>,
 ) -> Result<Analysis> {
     let files = expand_paths(paths)?;
+    let energy = EnergyParams::from_params(&opts.params);
+    let results = batch::for_each_file(&files, progress, |f| analyse_file(f, opts, &energy));
     let mut runs = Vec::new();
     let mut failed = Vec::new();
-    let energy = EnergyParams::from_params(&opts.params);
-    for (i, f) in files.iter().enumerate() {
-        match analyse_file(f, opts, &energy) {
+    for (f, r) in files.iter().zip(results) {
+        match r {
             Ok(r) => runs.push(r),
             Err(e) => failed.push((f.display().to_string(), with_causes(&e))),
         }
-        progress(i + 1, files.len());
     }
     let mut a = summarise(runs, opts)?;
     a.failed = failed;
@@ -183,6 +187,19 @@ fn run_result(
         flagged,
         damage,
     })
+}
+
+/// The segments and cycles of one recording already loaded (the catalog's per-file step).
+pub fn analyse_loaded_run(run: &LoadedRun, opts: &Options) -> Result<RunResult> {
+    run_result(
+        run.path.display().to_string(),
+        &run.trace,
+        run.metadata.clone(),
+        run.flagged.clone(),
+        run.damage.clone(),
+        opts,
+        &EnergyParams::from_params(&opts.params),
+    )
 }
 
 /// Analyses recordings already loaded ([`crate::load::load_recording`]).

@@ -28,6 +28,8 @@
 
 pub mod accumulator;
 pub mod analysis;
+pub mod batch;
+pub mod catalog;
 pub mod compare;
 pub mod cycles;
 pub mod load;
@@ -159,6 +161,52 @@ pub enum Error {
         path: std::path::PathBuf,
         /// What went wrong in it.
         error: Box<Error>,
+    },
+    /// Reading, writing or listing a file failed (the file named, the OS error as source).
+    #[error("{action} {}", path.display())]
+    File {
+        /// `reading`, `writing`, `creating`, `listing`, `removing`.
+        action: &'static str,
+        /// The file or folder.
+        path: std::path::PathBuf,
+        /// The OS error.
+        #[source]
+        source: std::io::Error,
+    },
+    /// A catalog file that cannot be used (a manifest that is not one, a part that does not
+    /// read or write).
+    #[error("catalog {}: {reason}", path.display())]
+    Catalog {
+        /// The file.
+        path: std::path::PathBuf,
+        /// What is wrong, with the evidence.
+        reason: String,
+    },
+    /// A catalog written by another schema version (see `catalog::SCHEMA_VERSION`).
+    #[error(
+        "catalog {}: schema version {found}, this hydrobench reads and writes version \
+         {expected}; catalog into a new folder (the recordings are the source: cataloguing \
+         them again rebuilds it)",
+        path.display()
+    )]
+    CatalogVersion {
+        /// The manifest.
+        path: std::path::PathBuf,
+        /// The version found (`none` when the manifest has none).
+        found: String,
+        /// The version this build writes.
+        expected: i64,
+    },
+    /// A catalog folder that holds other files but no manifest.
+    #[error(
+        "{}: not a catalog (no {manifest}, and the folder is not empty); give a new or empty \
+         folder",
+        path.display(),
+        manifest = catalog::MANIFEST
+    )]
+    NotACatalog {
+        /// The folder.
+        path: std::path::PathBuf,
     },
     /// A statistic that is undefined for this data (constant series, non-finite values...).
     #[error("{statistic} is undefined: {reason}")]

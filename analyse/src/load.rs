@@ -69,6 +69,9 @@ pub struct LoadedRun {
     pub trace: Trace,
     /// The `run` metadata record (accumulator, load_kg, operator, ...).
     pub metadata: BTreeMap<String, String>,
+    /// The `acquisition` metadata record (the recorder's counters: frames, kernel_drops,
+    /// error_frames, ...; empty when the recording has none).
+    pub acquisition: BTreeMap<String, String>,
     /// Flagged samples excluded, per column.
     pub flagged: BTreeMap<String, Flagged>,
     /// Valid samples used, per column.
@@ -207,6 +210,7 @@ impl Columns {
             }
         }
         let metadata = rec.metadata.get("run").cloned().unwrap_or_default();
+        let acquisition = rec.metadata.get("acquisition").cloned().unwrap_or_default();
         let base_col = if samples.contains_key(P_PISTON_MPA) {
             P_PISTON_MPA
         } else {
@@ -262,6 +266,7 @@ impl Columns {
             path: PathBuf::new(),
             trace,
             metadata,
+            acquisition,
             flagged,
             valid,
             unknown_frames: unknown,

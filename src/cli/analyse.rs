@@ -82,15 +82,8 @@ pub fn run(args: Args, out: &mut impl Write) -> anyhow::Result<ExitCode> {
     if let Some(p) = &args.params {
         opts.params = Params::load(p).with_context(|| format!("parameters {}", p.display()))?;
     }
-    let bar = indicatif::ProgressBar::new(0);
-    bar.set_style(
-        indicatif::ProgressStyle::with_template("{bar:40} {pos}/{len} recordings")
-            .unwrap_or_else(|_| indicatif::ProgressStyle::default_bar()),
-    );
-    let a = analyse_runs_with_progress(&args.paths, &opts, &mut |done, total| {
-        bar.set_length(total as u64);
-        bar.set_position(done as u64);
-    })?;
+    let bar = super::progress::bar("recordings");
+    let a = analyse_runs_with_progress(&args.paths, &opts, &|p| super::progress::show(&bar, p))?;
     bar.finish_and_clear();
     for r in &a.runs {
         if let Some(d) = &r.damage {

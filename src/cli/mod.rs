@@ -3,15 +3,18 @@
 
 pub mod analyse;
 pub mod args;
+pub mod catalog;
 pub mod check;
 pub mod demo;
 pub mod fit;
 pub mod print;
+pub mod progress;
 pub mod report;
 pub mod simulate;
 pub mod sweep;
 pub mod table1;
 pub mod table2;
+pub mod trends;
 
 use clap::builder::{PossibleValuesParser, TypedValueParser};
 use hydrobench_reports::Lang;

@@ -44,6 +44,13 @@ pub struct Args {
     /// Language of the report.
     #[arg(long, default_value = "en", ignore_case = true, value_parser = super::lang_parser())]
     pub lang: Lang,
+    /// With a catalog folder (LAKE/, see `hydrobench catalog`): the trends from this date on
+    /// (YYYY-MM-DD, inclusive).
+    #[arg(long, value_name = "DATE")]
+    pub since: Option<String>,
+    /// With a catalog folder: only this stand's runs (its name as recorded).
+    #[arg(long, value_name = "NAME")]
+    pub stand: Option<String>,
 }
 
 /// What [`build`] needs besides the inputs.
@@ -67,8 +74,29 @@ pub struct Built {
     pub failed: Vec<(String, String)>,
 }
 
-/// Runs the command: exit 0 when every input was used, 2 when some were not.
+/// Runs the command: exit 0 when every input was used, 1 when some were not (each named on
+/// stderr; the report covers the others), as `analyse` and `catalog` do.
 pub fn run(args: Args, out: &mut impl Write) -> anyhow::Result<ExitCode> {
+    let inputs = &args.recordings.inputs;
+    if let [lake] = inputs.as_slice()
+        && lake.join(hydrobench_analyse::catalog::MANIFEST).is_file()
+    {
+        return super::trends::run(
+            &super::trends::TrendOptions {
+                lake,
+                since: args.since.as_deref(),
+                stand: args.stand.as_deref(),
+                out: &args.out,
+                lang: args.lang,
+            },
+            out,
+        );
+    }
+    anyhow::ensure!(
+        args.since.is_none() && args.stand.is_none(),
+        "--since and --stand need one catalog folder (LAKE/ with {}, see `hydrobench catalog`)",
+        hydrobench_analyse::catalog::MANIFEST
+    );
     let opts = ReportOptions {
         lang: args.lang,
         params: args.params,
@@ -83,7 +111,7 @@ pub fn run(args: Args, out: &mut impl Write) -> anyhow::Result<ExitCode> {
     Ok(if built.failed.is_empty() {
         ExitCode::SUCCESS
     } else {
-        ExitCode::from(2)
+        ExitCode::from(1)
     })
 }
 
@@ -97,8 +125,16 @@ pub fn build(inputs: &[PathBuf], opts: &ReportOptions) -> anyhow::Result<Built> 
     let files = load::expand_paths(inputs).context("listing the inputs")?;
     let mut loaded = Vec::new();
     let mut failed = Vec::new();
-    for f in &files {
-        match load::load_recording(f, &load::LoadOptions::default()) {
+    // One file per task on all cores; the figures need every trace, so all stay loaded.
+    let bar = super::progress::bar("recordings");
+    let results = hydrobench_analyse::batch::for_each_file(
+        &files,
+        &|p| super::progress::show(&bar, p),
+        |f| load::load_recording(f, &load::LoadOptions::default()),
+    );
+    bar.finish_and_clear();
+    for (f, result) in files.iter().zip(results) {
+        match result {
             Ok(run) => {
                 if let Some(damage) = &run.damage {
                     eprintln!("warning: {}: {damage}", f.display());
@@ -599,24 +635,9 @@ fn key_figures(
 
 /// Current UTC time as `YYYY-MM-DD HH:MM:SS UTC` (no clock crate needed for one line).
 fn now_utc() -> String {
-    let secs = std::time::SystemTime::now()
+    let ns = std::time::SystemTime::now()
         .duration_since(std::time::UNIX_EPOCH)
-        .map_or(0, |d| d.as_secs());
-    let (days, rem) = (secs / 86_400, secs % 86_400);
-    // Civil from days (Howard Hinnant's algorithm), days since 1970-01-01.
-    let z = days as i64 + 719_468;
-    let era = z.div_euclid(146_097);
-    let doe = z.rem_euclid(146_097);
-    let yoe = (doe - doe / 1460 + doe / 36_524 - doe / 146_096) / 365;
-    let doy = doe - (365 * yoe + yoe / 4 - yoe / 100);
-    let mp = (5 * doy + 2) / 153;
-    let d = doy - (153 * mp + 2) / 5 + 1;
-    let m = if mp < 10 { mp + 3 } else { mp - 9 };
-    let y = yoe + era * 400 + i64::from(m <= 2);
-    format!(
-        "{y:04}-{m:02}-{d:02} {:02}:{:02}:{:02} UTC",
-        rem / 3600,
-        rem / 60 % 60,
-        rem % 60
-    )
+        .map_or(0, |d| d.as_nanos() as i128);
+    let (date, time) = hydrobench_analyse::catalog::utc(ns);
+    format!("{date} {time} UTC")
 }

@@ -17,11 +17,13 @@ mod kit;
 mod model;
 mod recording;
 mod sweep;
+mod trend;
 
 pub use compare::{model_vs_experiment, regression_scatter};
 pub use model::{phi_vs_time, pressure_with_without, sin_beta_vs_phi};
 pub use recording::{energy_per_cycle, peak_boxplots, run_pressures};
 pub use sweep::design_sweep;
+pub use trend::{Trend, trend};
 
 /// A curve: `y` sampled at `x`, both the same length.
 #[derive(Debug, Clone, Copy)]

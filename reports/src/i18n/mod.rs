@@ -297,6 +297,15 @@ pub struct FigureLabels {
     pub sweep_energy_title: &'static str,
     pub v0_l: &'static str,
     pub recovered_kj: &'static str,
+    pub days_since_first: &'static str,
+    pub trend_peak_ratio_title: &'static str,
+    pub peak_ratio: &'static str,
+    pub trend_peak_title: &'static str,
+    pub trend_share_title: &'static str,
+    pub energy_share: &'static str,
+    pub trend_decrement_title: &'static str,
+    pub log_decrement: &'static str,
+    pub seal_wear_limit: &'static str,
 }
 
 #[cfg(test)]

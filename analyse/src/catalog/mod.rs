@@ -1,0 +1,473 @@
+//! The run catalog: recordings -> a Hive-partitioned Parquet dataset that DuckDB, Polars,
+//! Spark and Trino read as it is (the schema, the layout and the queries: docs/catalog.md).
+//!
+//! ```text
+//! LAKE/catalog.json                                   schema version, one entry per file (by SHA-256)
+//! LAKE/runs/stand=S/date=YYYY-MM-DD/<sha256>.parquet    one row per recording
+//! LAKE/cycles/stand=S/date=YYYY-MM-DD/<sha256>.parquet  one row per cycle
+//! LAKE/samples/stand=S/date=YYYY-MM-DD/<sha256>.parquet the trace, decimated (plots across runs)
+//! ```
+//!
+//! Each recording is its own part file in each table, named by its content's SHA-256, so
+//! [`Lake::add`] is incremental and idempotent: a file whose hash is in the manifest is
+//! skipped, a new one adds its three parts, a changed one (same path, new hash) adds its
+//! parts and removes the old ones. Every part is written to a temporary name and renamed,
+//! and the manifest is written last (also renamed): a catalog stopped half-way holds whole
+//! parts, and the next run writes the missing ones again under the same names.
+//!
+//! A file that cannot be analysed (not an MCAP file, no stand role, ...) gets a `runs` row
+//! with `status = failed` and the error; an unfinished recording that was read as far as it
+//! goes is `status = damaged` with what was cut. The partition columns `stand` and `date`
+//! are in the folder names only (Hive's layout; Spark refuses a file column of the same name).
+
+mod columns;
+mod rows;
+
+use std::collections::BTreeMap;
+use std::io::Read;
+use std::path::{Path, PathBuf};
+use std::sync::atomic::{AtomicU64, Ordering};
+
+use serde::{Deserialize, Serialize};
+use sha2::{Digest, Sha256};
+
+use crate::analysis::Options;
+use crate::batch::{self, OnProgress};
+use crate::load::expand_paths;
+use crate::{Error, Result, with_causes};
+
+pub use rows::{CYCLES_TABLE, RUNS_TABLE, SAMPLES_TABLE, TrendRun, read_trend_runs};
+
+/// The version of the tables' columns and the layout; a LAKE of another version is refused
+/// ([`Error::CatalogVersion`]) rather than mixed.
+pub const SCHEMA_VERSION: i64 = 1;
+
+/// The manifest's file name in LAKE.
+pub const MANIFEST: &str = "catalog.json";
+
+/// The partition value of a recording without a `stand` in its run metadata, or one that
+/// could not be read.
+pub const UNKNOWN_STAND: &str = "unknown";
+
+/// Options of [`Lake::add`].
+#[derive(Debug, Clone)]
+pub struct CatalogOptions {
+    /// The analysis (cycle thresholds, parameters); `by` is not used.
+    pub analysis: Options,
+    /// Rate of the decimated `samples` table \[Hz\] (default 20): every n-th row of the
+    /// trace, n = round(1 / (rate x sample interval)). For plotting shapes across runs; the
+    /// peaks are in `cycles`.
+    pub samples_hz: f64,
+}
+
+impl CatalogOptions {
+    /// The default analysis, samples at 20 Hz.
+    pub fn new() -> Result<CatalogOptions> {
+        Ok(CatalogOptions {
+            analysis: Options::new(Vec::new())?,
+            samples_hz: 20.0,
+        })
+    }
+}
+
+/// How a recording went into the catalog.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Serialize, Deserialize)]
+#[serde(rename_all = "lowercase")]
+pub enum Status {
+    /// Read and analysed whole.
+    Ok,
+    /// An unfinished or damaged recording, read as far as it goes and analysed (the row's
+    /// `damage` says what was cut).
+    Damaged,
+    /// Not analysed: the row's `error` says why; no cycles, no samples.
+    Failed,
+}
+
+impl Status {
+    /// `ok`, `damaged`, `failed`: the `status` column.
+    pub fn as_str(self) -> &'static str {
+        match self {
+            Status::Ok => "ok",
+            Status::Damaged => "damaged",
+            Status::Failed => "failed",
+        }
+    }
+}
+
+/// One catalogued file in the manifest.
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+pub struct Entry {
+    /// The file's absolute path when it was catalogued.
+    pub path: String,
+    /// Its size \[bytes\].
+    pub bytes: u64,
+    /// Its `stand` partition (the folder name's value).
+    pub stand: String,
+    /// Its `date` partition, `YYYY-MM-DD` (UTC).
+    pub date: String,
+    /// How it went in.
+    pub status: Status,
+}
+
+#[derive(Debug, Serialize, Deserialize)]
+struct Manifest {
+    schema_version: i64,
+    /// By SHA-256 (lowercase hex).
+    runs: BTreeMap<String, Entry>,
+}
+
+/// What one [`Lake::add`] did.
+#[derive(Debug, Default)]
+pub struct Outcome {
+    /// Files added (new or changed), with their hash and entry, in input order.
+    pub added: Vec<(String, Entry)>,
+    /// Old entries of changed files (same path, new content), removed with their rows.
+    pub replaced: Vec<Entry>,
+    /// Files whose content was already in (by hash).
+    pub unchanged: usize,
+    /// Files given that hold the same content as another one given or already in (their
+    /// path, the path catalogued).
+    pub duplicates: Vec<(String, String)>,
+    /// Files that went in as `failed` rows (path, error).
+    pub failed: Vec<(String, String)>,
+    /// Files that could not be read or whose rows could not be written: not in the
+    /// catalog (path, error naming the file).
+    pub errors: Vec<(String, String)>,
+}
+
+/// A catalog folder, opened for adding.
+#[derive(Debug)]
+pub struct Lake {
+    root: PathBuf,
+    manifest: Manifest,
+}
+
+impl Lake {
+    /// Opens LAKE, creating it (and an empty manifest) when it does not exist. Refuses a
+    /// folder that holds files but no manifest (not a catalog), a manifest of another
+    /// [`SCHEMA_VERSION`], and a folder that cannot be written.
+    pub fn open(root: &Path) -> Result<Lake> {
+        let manifest_path = root.join(MANIFEST);
+        let manifest = if manifest_path.exists() {
+            read_manifest(&manifest_path)?
+        } else {
+            if root.is_dir()
+                && std::fs::read_dir(root)
+                    .map_err(io_at("listing", root))?
+                    .next()
+                    .is_some()
+            {
+                return Err(Error::NotACatalog {
+                    path: root.to_owned(),
+                });
+            }
+            Manifest {
+                schema_version: SCHEMA_VERSION,
+                runs: BTreeMap::new(),
+            }
+        };
+        let lake = Lake {
+            root: root.to_owned(),
+            manifest,
+        };
+        std::fs::create_dir_all(root).map_err(io_at("creating", root))?;
+        // Written now, so that an unwritable LAKE is said before any file is analysed.
+        lake.write_manifest()?;
+        Ok(lake)
+    }
+
+    /// Opens an existing catalog for reading (its manifest checked as by [`Lake::open`]).
+    pub fn open_existing(root: &Path) -> Result<Lake> {
+        let manifest = read_manifest(&root.join(MANIFEST))?;
+        Ok(Lake {
+            root: root.to_owned(),
+            manifest,
+        })
+    }
+
+    /// The folder.
+    pub fn root(&self) -> &Path {
+        &self.root
+    }
+
+    /// The catalogued files, by SHA-256.
+    pub fn entries(&self) -> &BTreeMap<String, Entry> {
+        &self.manifest.runs
+    }
+
+    /// Catalogs the MCAP files (and folders of them) in `inputs` that are not in yet, one
+    /// file per task on all cores; `progress` after each file hashed and catalogued.
+    pub fn add(
+        &mut self,
+        inputs: &[PathBuf],
+        opts: &CatalogOptions,
+        progress: OnProgress<'_>,
+    ) -> Result<Outcome> {
+        let files = expand_paths(inputs)?;
+        let mut out = Outcome::default();
+        // Pass 1: the hashes (cheap next to the analysis; every file is read once more
+        // below, from the page cache).
+        let hashed = batch::for_each_file(&files, &batch::no_progress, |f| {
+            let path = std::fs::canonicalize(f).unwrap_or_else(|_| f.to_owned());
+            sha256_file(f).map(|(sha, bytes)| (path, sha, bytes))
+        });
+        let mut todo: Vec<(PathBuf, String)> = Vec::new();
+        let mut taken: BTreeMap<String, String> = BTreeMap::new();
+        for (f, h) in files.iter().zip(hashed) {
+            match h {
+                Err(e) => out.errors.push((f.display().to_string(), with_causes(&e))),
+                Ok((path, sha, _)) => {
+                    let shown = path.display().to_string();
+                    if let Some(first) = taken.get(&sha) {
+                        out.duplicates.push((shown, first.clone()));
+                    } else if let Some(e) = self.manifest.runs.get(&sha) {
+                        if e.path != shown {
+                            out.duplicates.push((shown.clone(), e.path.clone()));
+                        } else {
+                            out.unchanged += 1;
+                        }
+                        taken.insert(sha, shown);
+                    } else {
+                        taken.insert(sha.clone(), shown);
+                        todo.push((path, sha));
+                    }
+                }
+            }
+        }
+        // Pass 2: analyse and write, one file per task.
+        let paths: Vec<PathBuf> = todo.iter().map(|(p, _)| p.clone()).collect();
+        let sha_of: BTreeMap<&Path, &str> = todo
+            .iter()
+            .map(|(p, s)| (p.as_path(), s.as_str()))
+            .collect();
+        let root = self.root.clone();
+        let results = batch::for_each_file(&paths, progress, |p| {
+            let sha = sha_of.get(p).copied().unwrap_or_default();
+            rows::catalog_file(&root, p, sha, opts)
+        });
+        for ((path, sha), r) in todo.into_iter().zip(results) {
+            match r {
+                Ok((entry, error)) => {
+                    if let Some(e) = error {
+                        out.failed.push((entry.path.clone(), e));
+                    }
+                    // The same path with other content before: that content is gone.
+                    let old: Vec<String> = self
+                        .manifest
+                        .runs
+                        .iter()
+                        .filter(|(s, e)| e.path == entry.path && **s != sha)
+                        .map(|(s, _)| s.clone())
+                        .collect();
+                    for s in old {
+                        if let Some(e) = self.manifest.runs.remove(&s) {
+                            rows::remove_parts(&self.root, &s, &e)?;
+                            out.replaced.push(e);
+                        }
+                    }
+                    self.manifest.runs.insert(sha.clone(), entry.clone());
+                    out.added.push((sha, entry));
+                }
+                Err(e) => out
+                    .errors
+                    .push((path.display().to_string(), with_causes(&e))),
+            }
+        }
+        self.write_manifest()?;
+        Ok(out)
+    }
+
+    fn write_manifest(&self) -> Result<()> {
+        let path = self.root.join(MANIFEST);
+        let text = serde_json::to_string_pretty(&self.manifest).map_err(|e| Error::Catalog {
+            path: path.clone(),
+            reason: e.to_string(),
+        })?;
+        write_atomic(&path, text.as_bytes())
+    }
+}
+
+fn read_manifest(path: &Path) -> Result<Manifest> {
+    let text = std::fs::read_to_string(path).map_err(io_at("reading", path))?;
+    let value: serde_json::Value = serde_json::from_str(&text).map_err(|e| Error::Catalog {
+        path: path.to_owned(),
+        reason: format!("not a catalog manifest: {e}"),
+    })?;
+    let found = value
+        .get("schema_version")
+        .and_then(serde_json::Value::as_i64);
+    if found != Some(SCHEMA_VERSION) {
+        return Err(Error::CatalogVersion {
+            path: path.to_owned(),
+            found: found.map_or_else(|| "none".to_owned(), |v| v.to_string()),
+            expected: SCHEMA_VERSION,
+        });
+    }
+    serde_json::from_value(value).map_err(|e| Error::Catalog {
+        path: path.to_owned(),
+        reason: format!("not a catalog manifest: {e}"),
+    })
+}
+
+/// The SHA-256 (lowercase hex) and size of a file, read 64 KiB at a time.
+pub fn sha256_file(path: &Path) -> Result<(String, u64)> {
+    let mut file = std::fs::File::open(path).map_err(io_at("reading", path))?;
+    let mut hasher = Sha256::new();
+    let mut buf = vec![0u8; 64 * 1024];
+    let mut bytes = 0u64;
+    loop {
+        let n = file.read(&mut buf).map_err(io_at("reading", path))?;
+        if n == 0 {
+            break;
+        }
+        hasher.update(&buf[..n]);
+        bytes += n as u64;
+    }
+    let hex = hasher
+        .finalize()
+        .iter()
+        .map(|b| format!("{b:02x}"))
+        .collect();
+    Ok((hex, bytes))
+}
+
+/// Writes `bytes` to a temporary file beside `path` and renames it over `path`.
+pub(crate) fn write_atomic(path: &Path, bytes: &[u8]) -> Result<()> {
+    let tmp = temp_beside(path);
+    std::fs::write(&tmp, bytes).map_err(io_at("writing", path))?;
+    std::fs::rename(&tmp, path).map_err(io_at("writing", path))
+}
+
+/// `.<name>.<pid>-<n>.tmp` beside `path`: unique in the process, and no reader's glob of
+/// `*.parquet` sees it.
+pub(crate) fn temp_beside(path: &Path) -> PathBuf {
+    static NEXT: AtomicU64 = AtomicU64::new(0);
+    let name = path
+        .file_name()
+        .map_or_else(String::new, |n| n.to_string_lossy().into_owned());
+    let n = NEXT.fetch_add(1, Ordering::Relaxed);
+    path.with_file_name(format!(".{name}.{}-{n}.tmp", std::process::id()))
+}
+
+pub(crate) fn io_at(action: &'static str, path: &Path) -> impl FnOnce(std::io::Error) -> Error {
+    let path = path.to_owned();
+    move |source| Error::File {
+        action,
+        path,
+        source,
+    }
+}
+
+/// A Hive partition value: ASCII letters, digits, `.`, `_`, `-` as they are, every other
+/// byte as `%XX` (Hive's and Spark's escaping), so a stand called `bay 2/a` is one folder.
+pub fn partition_value(text: &str) -> String {
+    if text.is_empty() {
+        return UNKNOWN_STAND.to_owned();
+    }
+    let mut out = String::new();
+    for b in text.bytes() {
+        if b.is_ascii_alphanumeric() || matches!(b, b'.' | b'_' | b'-') {
+            out.push(b as char);
+        } else {
+            out.push_str(&format!("%{b:02X}"));
+        }
+    }
+    out
+}
+
+/// The UTC calendar date and time of `unix_ns`: (`YYYY-MM-DD`, `HH:MM:SS`).
+pub fn utc(unix_ns: i128) -> (String, String) {
+    let secs = unix_ns.div_euclid(1_000_000_000) as i64;
+    let (days, rem) = (secs.div_euclid(86_400), secs.rem_euclid(86_400));
+    // Civil from days (Howard Hinnant's algorithm), days since 1970-01-01.
+    let z = days + 719_468;
+    let era = z.div_euclid(146_097);
+    let doe = z.rem_euclid(146_097);
+    let yoe = (doe - doe / 1460 + doe / 36_524 - doe / 146_096) / 365;
+    let doy = doe - (365 * yoe + yoe / 4 - yoe / 100);
+    let mp = (5 * doy + 2) / 153;
+    let d = doy - (153 * mp + 2) / 5 + 1;
+    let m = if mp < 10 { mp + 3 } else { mp - 9 };
+    let y = yoe + era * 400 + i64::from(m <= 2);
+    (
+        format!("{y:04}-{m:02}-{d:02}"),
+        format!("{:02}:{:02}:{:02}", rem / 3600, rem / 60 % 60, rem % 60),
+    )
+}
+
+/// Days since 1970-01-01 of a date `YYYY-MM-DD` (None when [`is_date`] says no).
+pub fn day_number(date: &str) -> Option<i64> {
+    if !is_date(date) {
+        return None;
+    }
+    let (y, m, d): (i64, i64, i64) = (
+        date[0..4].parse().ok()?,
+        date[5..7].parse().ok()?,
+        date[8..10].parse().ok()?,
+    );
+    // Days from civil (Howard Hinnant's algorithm), the inverse of [`utc`].
+    let y = if m <= 2 { y - 1 } else { y };
+    let era = y.div_euclid(400);
+    let yoe = y - era * 400;
+    let doy = (153 * (if m > 2 { m - 3 } else { m + 9 }) + 2) / 5 + d - 1;
+    let doe = yoe * 365 + yoe / 4 - yoe / 100 + doy;
+    Some(era * 146_097 + doe - 719_468)
+}
+
+/// Whether `text` is a date `YYYY-MM-DD` (digits and dashes in those places, a month
+/// 01-12 and a day 01-31).
+pub fn is_date(text: &str) -> bool {
+    let b = text.as_bytes();
+    b.len() == 10
+        && b.iter().enumerate().all(|(i, c)| {
+            if i == 4 || i == 7 {
+                *c == b'-'
+            } else {
+                c.is_ascii_digit()
+            }
+        })
+        && matches!(text[5..7].parse::<u8>(), Ok(1..=12))
+        && matches!(text[8..10].parse::<u8>(), Ok(1..=31))
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn utc_dates_match_the_calendar() {
+        // 2026-12-17 09:00:00 UTC = 1 797 498 000 s (date -u -d @1797498000).
+        assert_eq!(
+            utc(1_797_498_000 * 1_000_000_000),
+            ("2026-12-17".to_owned(), "09:00:00".to_owned())
+        );
+        assert_eq!(utc(0), ("1970-01-01".to_owned(), "00:00:00".to_owned()));
+        // 2024-02-29 23:59:59 UTC = 1 709 251 199 s, a leap day.
+        assert_eq!(utc(1_709_251_199_000_000_000).0, "2024-02-29");
+        // and back: 1 797 498 000 s / 86 400 = day 20 804 (+ 0.375)
+        assert_eq!(day_number("2026-12-17"), Some(20_804));
+        assert_eq!(day_number("2024-02-29"), Some(19_782));
+        assert_eq!(day_number("1970-01-01"), Some(0));
+    }
+
+    #[test]
+    fn partition_values_escape_what_a_folder_name_cannot_hold() {
+        assert_eq!(partition_value("stand-2"), "stand-2");
+        assert_eq!(partition_value("bay 2/a=b"), "bay%202%2Fa%3Db");
+        assert_eq!(partition_value(""), UNKNOWN_STAND);
+    }
+
+    #[test]
+    fn dates_are_checked() {
+        assert!(is_date("2026-12-01"));
+        for bad in [
+            "2026-13-01",
+            "2026-1-01",
+            "20261201",
+            "2026-12-32",
+            "yesterday",
+        ] {
+            assert!(!is_date(bad), "{bad}");
+        }
+    }
+}

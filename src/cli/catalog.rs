@@ -1,0 +1,83 @@
+//! `hydrobench catalog RUNS... --out LAKE/`: recordings -> the run catalog (Hive-partitioned
+//! Parquet: LAKE/runs, LAKE/cycles, LAKE/samples; docs/catalog.md), incrementally: a file
+//! whose content is in already is skipped.
+
+use std::io::Write;
+use std::path::PathBuf;
+use std::process::ExitCode;
+
+use anyhow::Context;
+use hydrobench_analyse::catalog::{CatalogOptions, Lake, Status};
+
+use super::args::{ParamsFile, Recordings};
+use super::progress;
+
+/// Arguments.
+#[derive(clap::Args)]
+pub struct Args {
+    #[command(flatten)]
+    pub recordings: Recordings,
+    /// The catalog folder (created when missing).
+    #[arg(long, value_name = "LAKE")]
+    pub out: PathBuf,
+    #[command(flatten)]
+    pub params: ParamsFile,
+    /// Rate of the decimated samples table [Hz].
+    #[arg(long, default_value_t = 20.0)]
+    pub samples_hz: f64,
+}
+
+/// Runs the command: exit 0 when every file is in, 1 when one went in as a `failed` row or
+/// could not be catalogued (each named on stderr), 2 when LAKE cannot be used.
+pub fn run(args: Args, out: &mut impl Write) -> anyhow::Result<ExitCode> {
+    anyhow::ensure!(
+        args.samples_hz.is_finite() && args.samples_hz > 0.0,
+        "--samples-hz must be a positive rate, found {}",
+        args.samples_hz
+    );
+    let mut opts = CatalogOptions::new().context("catalog options")?;
+    opts.analysis.params = args.params.load()?;
+    opts.samples_hz = args.samples_hz;
+    let mut lake = Lake::open(&args.out)?;
+    let bar = progress::bar("recordings catalogued");
+    let outcome = lake.add(&args.recordings.inputs, &opts, &|p| progress::show(&bar, p))?;
+    bar.finish_and_clear();
+    for (path, entry) in outcome.added.iter().map(|(_, e)| (&e.path, e)) {
+        if entry.status == Status::Damaged {
+            eprintln!("warning: {path}: damaged recording, catalogued as far as it reads");
+        }
+    }
+    for (path, first) in &outcome.duplicates {
+        eprintln!("warning: {path}: same content as {first}, catalogued once");
+    }
+    for e in &outcome.replaced {
+        eprintln!(
+            "note: {}: changed since it was catalogued, its old rows replaced",
+            e.path
+        );
+    }
+    for (_, why) in &outcome.failed {
+        eprintln!("error: {why} (catalogued as a failed run)");
+    }
+    for (_, why) in &outcome.errors {
+        eprintln!("error: {why}");
+    }
+    let count = |s: Status| outcome.added.iter().filter(|(_, e)| e.status == s).count();
+    writeln!(
+        out,
+        "{}: {} added ({} damaged, {} failed), {} replaced, {} unchanged, {} not catalogued; {} recordings in the catalog",
+        args.out.display(),
+        outcome.added.len(),
+        count(Status::Damaged),
+        count(Status::Failed),
+        outcome.replaced.len(),
+        outcome.unchanged,
+        outcome.errors.len(),
+        lake.entries().len()
+    )?;
+    Ok(if outcome.failed.is_empty() && outcome.errors.is_empty() {
+        ExitCode::SUCCESS
+    } else {
+        ExitCode::from(1)
+    })
+}
