@@ -2,6 +2,9 @@
 //! Parquet: LAKE/runs, LAKE/cycles, LAKE/samples; docs/catalog.md), incrementally: a file
 //! whose content is in already is skipped.
 
+// The argument docs are the --help text, where `[Hz]` is a unit, not a link.
+#![allow(rustdoc::broken_intra_doc_links)]
+
 use std::io::Write;
 use std::path::PathBuf;
 use std::process::ExitCode;

@@ -41,6 +41,12 @@ struct Day {
     decrement: Vec<f64>,
 }
 
+/// Days since the first run and the values.
+type Points = (Vec<f64>, Vec<f64>);
+
+/// A figure's line: legend label, days, values.
+type TrendLine = (String, Vec<f64>, Vec<f64>);
+
 fn mean(v: &[f64]) -> Option<f64> {
     (!v.is_empty()).then(|| v.iter().sum::<f64>() / v.len() as f64)
 }
@@ -89,7 +95,7 @@ pub fn run(o: &TrendOptions<'_>, out: &mut impl Write) -> anyhow::Result<ExitCod
             .filter(|r| r.accumulator.as_deref() == Some(acc))
             .collect()
     };
-    let per_run = |acc: &str, y: &dyn Fn(&TrendRun) -> Option<f64>| -> (Vec<f64>, Vec<f64>) {
+    let per_run = |acc: &str, y: &dyn Fn(&TrendRun) -> Option<f64>| -> Points {
         series(acc)
             .into_iter()
             .filter_map(|r| Some((t_days(r)? - t0, y(r)?)))
@@ -131,11 +137,11 @@ pub fn run(o: &TrendOptions<'_>, out: &mut impl Write) -> anyhow::Result<ExitCod
     );
     std::fs::create_dir_all(o.out).with_context(|| format!("creating {}", o.out.display()))?;
     let mut figures: Vec<(&str, Vec<u8>)> = Vec::new();
-    let ratio_line: (Vec<f64>, Vec<f64>) = days
+    let ratio_line: Points = days
         .iter()
         .filter_map(|(date, d)| Some((day_number(date)? as f64 - day0, ratio(d)?)))
         .unzip();
-    let lines_of = |pairs: Vec<(&str, (Vec<f64>, Vec<f64>))>| -> Vec<(String, Vec<f64>, Vec<f64>)> {
+    let lines_of = |pairs: Vec<(&str, Points)>| -> Vec<TrendLine> {
         pairs
             .into_iter()
             .filter(|(_, (x, _))| !x.is_empty())
