@@ -104,6 +104,9 @@ out = {
     "cycles": rows(f"""SELECT r.file_name, count(*) AS n, avg(c.peak_piston_mpa) AS mean_peak
         FROM {cycles} c JOIN {runs} r USING (sha256) GROUP BY r.file_name ORDER BY 1"""),
     "per_stand": rows(f"SELECT stand, count(*) AS n FROM {runs} GROUP BY stand ORDER BY stand"),
+    "per_status": rows(f"SELECT status, count(*) AS n FROM {runs} GROUP BY status ORDER BY status"),
+    "per_series": rows(f"""SELECT accumulator, count(DISTINCT sha256) AS runs, count(*) AS cycles,
+        avg(peak_piston_mpa) AS mean_peak FROM {cycles} GROUP BY accumulator ORDER BY 1"""),
     "samples": rows(f"SELECT count(*) AS n, count(DISTINCT sha256) AS runs FROM {samples}")[0],
 }
 print(json.dumps(out))
@@ -246,7 +249,7 @@ fn catalog_of_simulated_runs_matches_analyse_and_is_incremental() {
     );
     assert!(err.contains("b3-cut.mcap: damaged recording"), "{err}");
 
-    let (code, json, err) = hydrobench(&["analyse", runs_s, "--json"]);
+    let (code, json, err) = hydrobench(&["analyse", runs_s, "--by", "accumulator", "--json"]);
     assert_eq!(code, 1, "{err}");
     let expected = analysed(&json);
     assert_eq!(
@@ -254,6 +257,7 @@ fn catalog_of_simulated_runs_matches_analyse_and_is_incremental() {
         6,
         "analyse reads all but the PNG: {expected:?}"
     );
+    let a: Value = serde_json::from_str(&json).expect("analyse JSON");
 
     let q = duckdb(&lake);
     assert_eq!(q["date_type"], "DATE", "the date partition reads as a date");
@@ -305,6 +309,71 @@ fn catalog_of_simulated_runs_matches_analyse_and_is_incremental() {
         ]
     );
     assert_eq!(q["samples"]["runs"].as_u64(), Some(6));
+    // The run counts by status: analyse's runs are the ok and damaged rows, its failed the
+    // failed ones.
+    let statuses: BTreeMap<String, u64> = q["per_status"]
+        .as_array()
+        .expect("per status")
+        .iter()
+        .map(|r| {
+            (
+                r["status"].as_str().expect("status").to_owned(),
+                r["n"].as_u64().expect("n"),
+            )
+        })
+        .collect();
+    let failed = a["failed"].as_array().expect("failed").len() as u64;
+    assert_eq!(
+        statuses,
+        BTreeMap::from([
+            ("damaged".to_owned(), 1),
+            ("failed".to_owned(), failed),
+            ("ok".to_owned(), expected.len() as u64 - 1)
+        ])
+    );
+    // Per series: runs, cycles and the mean peak (Table 1's mean) of analyse --by accumulator.
+    let series: Vec<(String, u64, u64, f64)> = a["series"]
+        .as_array()
+        .expect("series")
+        .iter()
+        .map(|s| {
+            (
+                s["name"].as_str().expect("name").to_owned(),
+                s["runs"].as_u64().expect("runs"),
+                s["cycles"].as_u64().expect("cycles"),
+                s["table1"]["mean"].as_f64().expect("mean"),
+            )
+        })
+        .collect();
+    let sql: Vec<(String, u64, u64, f64)> = q["per_series"]
+        .as_array()
+        .expect("per series")
+        .iter()
+        .map(|s| {
+            (
+                format!("accumulator={}", s["accumulator"].as_str().expect("on/off")),
+                s["runs"].as_u64().expect("runs"),
+                s["cycles"].as_u64().expect("cycles"),
+                s["mean_peak"].as_f64().expect("mean"),
+            )
+        })
+        .collect();
+    assert_eq!(series.len(), 2, "{series:?}");
+    assert_eq!(sql.len(), series.len(), "{sql:?} vs {series:?}");
+    for (s, q) in series.iter().zip(&sql) {
+        assert_eq!(
+            (&s.0, s.1, s.2),
+            (&q.0, q.1, q.2),
+            "runs and cycles per series"
+        );
+        assert!(
+            (s.3 - q.3).abs() <= 1e-12 * s.3,
+            "{}: {} vs {}",
+            s.0,
+            q.3,
+            s.3
+        );
+    }
 
     // Again: nothing new, nothing written, exit 0 (the PNG is in as a failed row already).
     let before: Vec<(PathBuf, std::time::SystemTime)> = parts(&lake)
