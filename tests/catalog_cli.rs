@@ -2,9 +2,9 @@
 //! series, one unfinished file, one file that is no MCAP), queried with DuckDB from the
 //! tests' venv (`read_parquet(..., hive_partitioning = true)`): the run counts, cycle counts
 //! and mean peaks are those of `hydrobench analyse --json` on the same files; a second run
-//! adds nothing, one new file adds its rows only, a changed file replaces its rows; the trend
-//! report reads the catalog alone. Fails (does not skip) without the venv's duckdb:
-//! `bash tests/run` installs it.
+//! adds nothing, one new file (recorded through another stand's DBC) adds its rows only, a
+//! changed file replaces its rows; the trend report reads the catalog alone. Fails (does not
+//! skip) without the venv's duckdb: `bash tests/run` installs it.
 
 use std::collections::BTreeMap;
 use std::path::{Path, PathBuf};
@@ -60,14 +60,53 @@ fn record(trace: &Trace, accumulator: bool, stand: &str, date: &str, seed: u64, 
         seed,
         ..VirtualStandOptions::default()
     };
-    let mut meta = virtual_stand::run_metadata(&scenario(), accumulator, &options);
+    record_with(trace, accumulator, stand, date, &options, path);
+}
+
+/// The same through another stand's bus: its DBC sends the boom pressures as message 769
+/// (not 257) with the piston signal named `P_Cylinder`, and its stand.toml maps that signal
+/// (the recording carries both, as every recording does).
+fn record_other_dbc(
+    trace: &Trace,
+    accumulator: bool,
+    stand: &str,
+    date: &str,
+    seed: u64,
+    path: &Path,
+) {
+    let base = VirtualStandOptions::default();
+    assert!(base.dbc.contains("BO_ 257 PressuresBoom") && base.dbc.contains("P_Piston"));
+    let options = VirtualStandOptions {
+        seed,
+        dbc: base
+            .dbc
+            .replace(" 257 ", " 769 ")
+            .replace("P_Piston", "P_Cylinder"),
+        stand_toml: base
+            .stand_toml
+            .replace("\"P_Piston\"", "\"P_Cylinder\"")
+            .replace("crane-boom stand 1", "crane-boom stand B"),
+        ..base
+    };
+    record_with(trace, accumulator, stand, date, &options, path);
+}
+
+fn record_with(
+    trace: &Trace,
+    accumulator: bool,
+    stand: &str,
+    date: &str,
+    options: &VirtualStandOptions,
+    path: &Path,
+) {
+    let mut meta = virtual_stand::run_metadata(&scenario(), accumulator, options);
     meta.insert(key::STAND.into(), stand.into());
     meta.insert(key::OPERATOR.into(), "test".into());
     meta.insert(
         key::RECORDING_STARTED_UNIX_NS.into(),
         noon_ns(date).to_string(),
     );
-    virtual_stand::record_run(trace, &options, meta, path, None).expect("records");
+    virtual_stand::record_run(trace, options, meta, path, None).expect("records");
 }
 
 fn hydrobench(args: &[&str]) -> (i32, String, String) {
@@ -402,21 +441,19 @@ fn catalog_of_simulated_runs_matches_analyse_and_is_incremental() {
         .collect();
     assert_eq!(before, after, "a second run rewrites nothing");
 
-    // One more file: its rows only.
-    record(
-        &off,
-        false,
-        "stand-a",
-        "2026-12-02",
-        7,
-        &runs.join("a4-off.mcap"),
-    );
+    // One more file, recorded through another stand's DBC: its rows only, decoded with the
+    // DBC it carries (the cycles and mean peak of analyse on that file).
+    let a4 = runs.join("a4-off.mcap");
+    record_other_dbc(&off, false, "stand-a", "2026-12-02", 7, &a4);
     let (code, out, err) = hydrobench(&["catalog", runs_s, "--out", lake_s]);
     assert_eq!(code, 0, "{out}\n{err}");
     assert!(
         out.contains("1 added (0 damaged, 0 failed), 0 replaced, 7 unchanged"),
         "{out}"
     );
+    let (code, json, err) = hydrobench(&["analyse", a4.to_str().expect("UTF-8"), "--json"]);
+    assert_eq!(code, 0, "{err}");
+    let (a4_n, a4_mean) = analysed(&json)["a4-off.mcap"];
     let q2 = duckdb(&lake);
     let runs2 = by_name(&q2["runs"]);
     assert_eq!(runs2.len(), 8);
@@ -424,7 +461,19 @@ fn catalog_of_simulated_runs_matches_analyse_and_is_incremental() {
         assert_eq!(&runs2[name], row, "{name} unchanged");
     }
     let cycles2 = by_name(&q2["cycles"]);
+    assert_eq!(
+        a4_n, 2,
+        "the other DBC's recording has the bench's two cycles"
+    );
+    assert_eq!(runs2["a4-off.mcap"]["status"], "ok");
     assert_eq!(cycles2["a4-off.mcap"]["n"].as_u64(), Some(2));
+    let got = cycles2["a4-off.mcap"]["mean_peak"]
+        .as_f64()
+        .expect("mean peak");
+    assert!(
+        (got - a4_mean).abs() <= 1e-12 * a4_mean,
+        "{got} vs {a4_mean}"
+    );
     for (name, row) in &got_cycles {
         assert_eq!(&cycles2[name], row, "{name} cycles unchanged");
     }
