@@ -132,14 +132,6 @@ pub enum Error {
     /// missing or which baseline does not match).
     #[error("diagnose: {0}")]
     Diagnose(String),
-    /// Reading a named file failed.
-    #[error("{path}: {source}")]
-    File {
-        /// The file.
-        path: String,
-        /// The OS error.
-        source: std::io::Error,
-    },
     /// Model vs experiment failed over one stretch (a cycle, or all cycles).
     #[error("model vs experiment over {stretch}")]
     Comparison {

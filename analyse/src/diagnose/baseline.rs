@@ -76,17 +76,16 @@ pub fn params_digest(params: &Params) -> String {
 
 /// SHA-256 (hex) of the file at `path`.
 pub fn file_digest(path: &Path) -> Result<String> {
-    let mut f = std::fs::File::open(path).map_err(|e| Error::File {
-        path: path.display().to_string(),
-        source: e,
-    })?;
+    let failed = |source| Error::File {
+        action: "reading",
+        path: path.to_path_buf(),
+        source,
+    };
+    let mut f = std::fs::File::open(path).map_err(failed)?;
     let mut h = Sha256::new();
     let mut buf = vec![0u8; 1 << 20];
     loop {
-        let n = f.read(&mut buf).map_err(|e| Error::File {
-            path: path.display().to_string(),
-            source: e,
-        })?;
+        let n = f.read(&mut buf).map_err(failed)?;
         if n == 0 {
             break;
         }
@@ -166,9 +165,10 @@ impl Baseline {
     /// Reads a baseline file. Errors name the file: unreadable, not TOML, another schema.
     pub fn load(path: &Path) -> Result<Baseline> {
         let name = path.display().to_string();
-        let text = std::fs::read_to_string(path).map_err(|e| Error::File {
-            path: name.clone(),
-            source: e,
+        let text = std::fs::read_to_string(path).map_err(|source| Error::File {
+            action: "reading",
+            path: path.to_path_buf(),
+            source,
         })?;
         let b: Baseline = toml::from_str(&text)
             .map_err(|e| Error::Diagnose(format!("baseline {name}: not a baseline file: {e}")))?;
