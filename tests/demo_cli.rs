@@ -130,4 +130,23 @@ fn demo_writes_recordings_report_and_the_models_peaks() {
         .filter(|c| c["seal_wear"] == true)
         .count();
     assert_eq!(alarms, 0, "healthy stand with seal alarms");
+    // Its condition (hydrobench diagnose, in the report): both runs, every judged quantity OK,
+    // the precharge within 5 % of the twin's 8 MPa (docs/diagnose.md).
+    let diagnosis = summary["diagnosis"].as_array().expect("diagnosis");
+    for acc in [false, true] {
+        assert!(
+            diagnosis.iter().any(|d| d["accumulator"] == acc),
+            "accumulator {acc}: {diagnosis:?}"
+        );
+    }
+    for d in diagnosis {
+        let v = d["verdict"].as_str().expect("verdict");
+        assert!(matches!(v, "OK" | "INFO"), "healthy stand: {d}");
+    }
+    let p0 = diagnosis
+        .iter()
+        .find(|d| d["quantity"] == "P0")
+        .and_then(|d| d["estimate"].as_f64())
+        .expect("P0");
+    assert!((p0 - 8e6).abs() < 0.05 * 8e6, "P0 {p0}");
 }

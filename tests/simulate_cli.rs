@@ -41,6 +41,25 @@ fn simulate_runs_both_configurations_and_prints_the_headline_json() {
         // 10 s at 2 ms: 5001 rows + header.
         assert_eq!(text.lines().count(), 5002, "{name}");
     }
+    // --json alone: the same figures, no trace written (the ratio is deterministic).
+    let o = hydrobench()
+        .current_dir(dir.path())
+        .args(["simulate", "--scenario", &scenario("paper-lift"), "--json"])
+        .output()
+        .expect("runs");
+    assert!(o.status.success(), "{}", String::from_utf8_lossy(&o.stderr));
+    let alone: serde_json::Value = serde_json::from_slice(&o.stdout).expect("json");
+    assert_eq!(alone["peak_ratio"], v["peak_ratio"]);
+    assert_eq!(alone["with"]["out"], serde_json::Value::Null);
+    let files = std::fs::read_dir(dir.path()).expect("lists").count();
+    assert_eq!(files, 2, "only the two traces of the first run");
+    // Neither --out nor --json: refused by the argument parser.
+    let o = hydrobench()
+        .args(["simulate", "--scenario", &scenario("paper-lift")])
+        .output()
+        .expect("runs");
+    assert_eq!(o.status.code(), Some(2));
+    assert!(String::from_utf8_lossy(&o.stderr).contains("--out"));
 }
 
 #[test]

@@ -75,8 +75,8 @@ pub use figures::{Peak, Phase, PhaseKind, RunPlot, SweepPoint, Xy};
 pub use html::write_report;
 pub use i18n::{Lang, labels};
 pub use report::{
-    CycleEnergy, CycleRow, DescriptiveStats, Figure, Flag, FlagStatus, Report, ResidualPhase,
-    ResidualRow, RunMeta, SealWear, Table1, Table2,
+    ConditionRow, CycleEnergy, CycleRow, DescriptiveStats, Figure, Flag, FlagStatus, Report,
+    ResidualPhase, ResidualRow, RunMeta, SealWear, Table1, Table2,
 };
 pub use summary::{summary_json, write_summary};
 pub use traceability::{InputFile, Software};

@@ -105,6 +105,34 @@ impl ResidualPhase {
     }
 }
 
+/// One diagnosed quantity of one run ("Condition of the stand"): what
+/// `hydrobench diagnose` says, as plain data.
+#[derive(Debug, Clone, PartialEq, serde::Serialize, serde::Deserialize)]
+pub struct ConditionRow {
+    /// The recording's file name.
+    pub run: String,
+    /// With the accumulator.
+    pub accumulator: bool,
+    /// The quantity's key (`log_decrement`, `c_visc`, `a_y`, `P0`, `d_ak`).
+    pub quantity: String,
+    /// Estimate (SI, `unit`), `None` when the data cannot tell.
+    pub estimate: Option<f64>,
+    /// Its standard error.
+    pub se: Option<f64>,
+    /// The value it is judged against.
+    pub nominal: Option<f64>,
+    /// SI unit.
+    pub unit: String,
+    /// `OK`, `INFO`, `UNKNOWN`, `WARN` or `ALARM`.
+    pub verdict: String,
+    /// The rule applied.
+    pub rule: String,
+    /// The numbers that decided it.
+    pub evidence: String,
+    /// What to do (empty when nothing).
+    pub action: String,
+}
+
 /// Where model and experiment differ: the residuals (model - experiment) of one phase.
 #[derive(Debug, Clone, Copy, PartialEq, serde::Serialize, serde::Deserialize)]
 pub struct ResidualRow {
@@ -296,6 +324,8 @@ pub struct Report {
     pub energy: Vec<CycleEnergy>,
     /// Diagnostic flags.
     pub flags: Vec<Flag>,
+    /// The condition of the stand per run (`hydrobench diagnose`), empty when not diagnosed.
+    pub condition: Vec<ConditionRow>,
     /// The log-decrement limit at or below which the analysis flagged seal wear
     /// (`CycleOptions::seal_wear_decrement`), for the definitions; `None` leaves the
     /// number out.

@@ -5,7 +5,8 @@
 //! (`{phase, samples, rms_mpa, mean_mpa, share}` per phase of the cycle), `peak_ratio`,
 //! `accumulator_energy_share` (numbers or null), `cycles` (per-cycle rows
 //! `{series, run, cycle, peak_mpa}`), `energy` (`{cycle, lift_j, stored_j, returned_j, delivered_j}`),
-//! `flags`, `inputs` (`{path, bytes, sha256}`), `software`, `lang`.
+//! `flags`, `diagnosis` (per run and quantity `{run, accumulator, quantity, estimate, se,
+//! nominal, unit, verdict, rule, evidence, action}`), `inputs` (`{path, bytes, sha256}`), `software`, `lang`.
 
 use std::path::{Path, PathBuf};
 
@@ -25,6 +26,7 @@ pub fn summary_json(report: &Report) -> Result<Value> {
         "cycles": serde_json::to_value(&report.cycles)?,
         "energy": serde_json::to_value(&report.energy)?,
         "flags": serde_json::to_value(&report.flags)?,
+        "diagnosis": serde_json::to_value(&report.condition)?,
         "inputs": serde_json::to_value(&report.inputs)?,
         "software": serde_json::to_value(&report.software)?,
     }))

@@ -82,6 +82,12 @@ fn hostile_metadata_is_escaped_everywhere() {
     assert!(h.contains("<th>&lt;key&gt;</th>"));
     assert!(h.contains("value &quot;quoted&quot; &#39;single&#39;"));
     assert!(h.contains("Иванов &amp; &lt;b&gt;Petrov&lt;/b&gt;"));
+    // The condition of the stand: its row, the verdict's class, the evidence escaped.
+    assert!(h.contains("<h2 id=\"condition\">Condition of the stand</h2>"));
+    assert!(h.contains(
+        "<td>with.mcap</td><td>with accumulator</td><td>P0</td><td class=\"alarm\">ALARM</td>"
+    ));
+    assert!(h.contains("-35.6 % &lt;b&gt;"), "evidence escaped");
 }
 
 #[test]

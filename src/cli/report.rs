@@ -11,6 +11,7 @@ use std::process::ExitCode;
 use anyhow::Context;
 use hydrobench_analyse::analysis::{self, Analysis, RunResult};
 use hydrobench_analyse::cycles::Phase;
+use hydrobench_analyse::diagnose;
 use hydrobench_analyse::load::{self, LoadedRun};
 use hydrobench_analyse::replay::{self, RunComparison};
 use hydrobench_analyse::residuals;
@@ -23,9 +24,9 @@ use hydrobench_model::sweep::{self, SweepGrid};
 use hydrobench_model::trace::P_PISTON_MPA;
 use hydrobench_reports::number::fixed;
 use hydrobench_reports::{
-    CycleEnergy, CycleRow, DescriptiveStats, Figure, Flag, FlagStatus, InputFile, Lang, PhaseKind,
-    Report, ResidualPhase, ResidualRow, RunMeta, RunPlot, SealWear, Software, SweepPoint, Table1,
-    Table2, Xy, figures, labels,
+    ConditionRow, CycleEnergy, CycleRow, DescriptiveStats, Figure, Flag, FlagStatus, InputFile,
+    Lang, PhaseKind, Report, ResidualPhase, ResidualRow, RunMeta, RunPlot, SealWear, Software,
+    SweepPoint, Table1, Table2, Xy, figures, labels,
 };
 
 use super::args::Recordings;
@@ -194,6 +195,7 @@ pub fn build(inputs: &[PathBuf], opts: &ReportOptions) -> anyhow::Result<Built> 
         software: Some(Software::new("hydrobench", env!("CARGO_PKG_VERSION"))),
         generated: now_utc(),
         seal_wear_limit: Some(aopts.cycles.seal_wear_decrement),
+        condition: condition_rows(&loaded, &params),
         ..Report::default()
     };
     for f in &files {
@@ -502,6 +504,40 @@ fn fill_comparison(
         });
     }
     Ok(())
+}
+
+/// The condition of the stand per run: `hydrobench diagnose` against the parameter file's
+/// nominal values. A run diagnose cannot judge (damaged, a role missing) is said on stderr
+/// and left out of the section; the rest of the report does not need it.
+fn condition_rows(loaded: &[LoadedRun], params: &Params) -> Vec<ConditionRow> {
+    let mut rows = Vec::new();
+    for run in loaded {
+        let name = run.path.file_name().map_or_else(
+            || run.path.display().to_string(),
+            |n| n.to_string_lossy().into_owned(),
+        );
+        match diagnose::diagnose_run(run, params, params) {
+            Ok(d) => rows.extend(d.findings.iter().map(|f| ConditionRow {
+                run: name.clone(),
+                accumulator: d.accumulator,
+                quantity: f.key.to_owned(),
+                estimate: f.estimate,
+                se: f.se,
+                nominal: f.nominal,
+                unit: f.unit.to_owned(),
+                verdict: f.verdict.label().to_owned(),
+                rule: f.rule.clone(),
+                evidence: f.evidence.clone(),
+                action: f.action.clone(),
+            })),
+            Err(e) => eprintln!(
+                "warning: {}: condition of the stand left out: {:#}",
+                run.path.display(),
+                anyhow::Error::new(e)
+            ),
+        }
+    }
+    rows
 }
 
 /// The paper's model figures (Fig. 3, 4, 5) and the design sweep. Returns why Fig. 4 and 5

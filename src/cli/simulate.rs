@@ -32,9 +32,9 @@ pub struct Args {
     #[arg(long, default_value_t = 1e-6)]
     pub rtol: f64,
     /// Output trace (.csv or .parquet). With both configurations, `-with` and `-without` are
-    /// appended to the file stem.
-    #[arg(long)]
-    pub out: PathBuf,
+    /// appended to the file stem. Without it (only with `--json`) no trace is written.
+    #[arg(long, required_unless_present = "json")]
+    pub out: Option<PathBuf>,
     /// Print a JSON summary on stdout.
     #[arg(long)]
     pub json: bool,
@@ -58,10 +58,10 @@ fn out_path(out: &Path, suffix: Option<&str>) -> PathBuf {
     }
 }
 
-fn summary_json(r: &Run, path: &Path) -> serde_json::Value {
+fn summary_json(r: &Run, path: Option<&Path>) -> serde_json::Value {
     let s = &r.summary;
     json!({
-        "out": path.display().to_string(),
+        "out": path.map(|p| p.display().to_string()),
         "peak_pressure_mpa": s.peak_pressure_mpa,
         "peak_time_s": s.peak_time_s,
         "accumulator_energy_share": s.accumulator_energy_share,
@@ -91,9 +91,14 @@ pub fn run(args: Args, out: &mut impl Write) -> anyhow::Result<ExitCode> {
         let name = if acc { "with" } else { "without" };
         let r = scenario::run(&params, &scenario, acc, solver)
             .with_context(|| format!("simulating {} {name} accumulator", scenario.name))?;
-        let path = out_path(&args.out, (configs.len() > 1).then_some(name));
-        let cols: Vec<(&str, &[f64])> = r.trace.columns().collect();
-        write_columns(&path, &cols)?;
+        let path = args
+            .out
+            .as_deref()
+            .map(|o| out_path(o, (configs.len() > 1).then_some(name)));
+        if let Some(path) = &path {
+            let cols: Vec<(&str, &[f64])> = r.trace.columns().collect();
+            write_columns(path, &cols)?;
+        }
         if acc {
             peaks.0 = Some(r.summary.peak_pressure_mpa);
         } else {
@@ -108,10 +113,11 @@ pub fn run(args: Args, out: &mut impl Write) -> anyhow::Result<ExitCode> {
                 r.summary.stats.steps,
                 r.summary.stats.rejected,
                 r.summary.stats.wall_time_s * 1e3,
-                path.display()
+                path.as_ref()
+                    .map_or("(not written)".into(), |p| p.display().to_string())
             );
         }
-        report.insert(name.to_owned(), summary_json(&r, &path));
+        report.insert(name.to_owned(), summary_json(&r, path.as_deref()));
     }
     let mut peak_obj = serde_json::Map::new();
     if let Some(p) = peaks.0 {

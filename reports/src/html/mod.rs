@@ -92,6 +92,7 @@ pub fn render(report: &Report) -> String {
     if !report.energy.is_empty() {
         sections::energy(&mut h, report);
     }
+    sections::condition(&mut h, report);
     sections::flags(&mut h, report);
     if !report.figures.is_empty() {
         sections::figures(&mut h, report);

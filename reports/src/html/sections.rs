@@ -105,6 +105,45 @@ pub(super) fn table1(h: &mut String, t1: &Table1, lang: Lang) {
     h.push_str("</table>\n");
 }
 
+/// The condition of the stand: each run's diagnosed quantities with verdict, evidence,
+/// rule and action (the evidence, rule and action as diagnose words them).
+pub(super) fn condition(h: &mut String, report: &Report) {
+    if report.condition.is_empty() {
+        return;
+    }
+    let l = &labels(report.lang).report;
+    let _ = writeln!(
+        h,
+        "<h2 id=\"condition\">{}</h2>\n<table id=\"condition-table\">\n<caption>{}</caption>\n<tr>{}</tr>",
+        l.condition_heading,
+        escape(l.condition_caption),
+        l.condition_columns
+            .iter()
+            .map(|c| format!("<th>{c}</th>"))
+            .collect::<String>()
+    );
+    for r in &report.condition {
+        let class = match r.verdict.as_str() {
+            "OK" => "ok",
+            "WARN" | "UNKNOWN" => "warning",
+            "ALARM" => "alarm",
+            _ => "",
+        };
+        let _ = writeln!(
+            h,
+            "<tr><td>{}</td><td>{}</td><td>{}</td><td class=\"{class}\">{}</td><td>{}</td><td>{}</td><td>{}</td></tr>",
+            escape(&r.run),
+            l.condition_series[usize::from(r.accumulator)],
+            escape(&r.quantity),
+            escape(&r.verdict),
+            escape(&r.evidence),
+            escape(&r.rule),
+            escape(&r.action)
+        );
+    }
+    h.push_str("</table>\n");
+}
+
 /// Where model and experiment differ: the residuals by phase, and the phase with the largest
 /// share with what the paper's model lacks there.
 pub(super) fn residuals(h: &mut String, rows: &[crate::ResidualRow], lang: Lang) {

@@ -110,6 +110,12 @@ pub(super) static LABELS: Labels = Labels {
             "Pearson coefficient",
         ],
         f_stat: "F",
+        condition_heading: "Condition of the stand",
+        condition_caption: "hydrobench diagnose per run: seals (log decrement, friction), leakage (creep in the holds), accumulator precharge and damper bore (fit of the paper's model); the rules and what diagnose cannot see are in docs/diagnose.md",
+        condition_columns: [
+            "Run", "Series", "Quantity", "Verdict", "Evidence", "Rule", "Action",
+        ],
+        condition_series: ["without accumulator", "with accumulator"],
         residuals_heading: "Where model and experiment differ",
         residuals_caption: "Residuals of the piston-side pressure (model - experiment) by phase of the bench cycle",
         residuals_columns: [

@@ -186,6 +186,12 @@ pub struct ReportLabels {
     /// Where model and experiment differ: heading, caption, column heads (phase, samples,
     /// RMS, mean, share), the phases (lift, ringing, lowering, hold), what the paper's
     /// model lacks in each, and the sentence's start ("Most of the squared residual lies in").
+    /// The condition of the stand (`hydrobench diagnose`): heading, caption, column heads
+    /// (run, series, quantity, verdict, evidence, rule, action), the series' names.
+    pub condition_heading: &'static str,
+    pub condition_caption: &'static str,
+    pub condition_columns: [&'static str; 7],
+    pub condition_series: [&'static str; 2],
     pub residuals_heading: &'static str,
     pub residuals_caption: &'static str,
     pub residuals_columns: [&'static str; 5],

@@ -303,6 +303,19 @@ pub fn sample_report(
             Flag::relief_valve(20.013, 22.0, lang),
         ],
         seal_wear_limit: Some(0.533),
+        condition: vec![hydrobench_reports::ConditionRow {
+            run: "with.mcap".into(),
+            accumulator: true,
+            quantity: "P0".into(),
+            estimate: Some(5.15e6),
+            se: Some(1e4),
+            nominal: Some(8e6),
+            unit: "Pa".into(),
+            verdict: "ALARM".into(),
+            rule: "OK within 10 % of nominal, WARN within 20 %, ALARM beyond".into(),
+            evidence: "fit: 5.15 +- 0.01 MPa, nominal 8.00 MPa: -35.6 % <b>".into(),
+            action: "recharge".into(),
+        }],
         figures: sample_figures(lang),
     }
 }
