@@ -292,7 +292,7 @@ fn fill_runs(
             metadata: run
                 .metadata
                 .iter()
-                .map(|(k, v)| (k.clone(), v.clone()))
+                .map(|(k, v)| (k.clone(), metadata_for_people(k, v, lang)))
                 .collect(),
         });
         for c in &run.cycles {
@@ -691,10 +691,57 @@ fn key_figures(
 }
 
 /// Current UTC time as `YYYY-MM-DD HH:MM:SS UTC` (no clock crate needed for one line).
+/// A run-metadata value as people read it: the recording's Unix times in ns as UTC dates,
+/// long decimals (a noise level computed in radians, say) to 4 significant digits; the
+/// file keeps the exact text.
+fn metadata_for_people(key: &str, value: &str, lang: Lang) -> String {
+    if [key::RECORDING_STARTED_UNIX_NS, key::TRACE_ORIGIN_NS].contains(&key)
+        && let Ok(ns) = value.parse::<i128>()
+    {
+        let (date, time) = hydrobench_analyse::catalog::utc(ns);
+        return format!("{date} {time} UTC");
+    }
+    match value.parse::<f64>() {
+        Ok(x) if x.is_finite() && value.contains('.') && value.len() > 8 => {
+            hydrobench_reports::number::significant(lang, x, 4)
+        }
+        _ => value.to_owned(),
+    }
+}
+
 fn now_utc() -> String {
     let ns = std::time::SystemTime::now()
         .duration_since(std::time::UNIX_EPOCH)
         .map_or(0, |d| d.as_nanos() as i128);
     let (date, time) = hydrobench_analyse::catalog::utc(ns);
     format!("{date} {time} UTC")
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn metadata_is_shown_as_dates_and_at_a_readable_precision() {
+        // 1 797 498 000 s = 2026-12-17 09:00:00 UTC (date -u -d @1797498000).
+        let ns = "1797498000000000000";
+        for k in [key::RECORDING_STARTED_UNIX_NS, key::TRACE_ORIGIN_NS] {
+            assert_eq!(
+                metadata_for_people(k, ns, Lang::En),
+                "2026-12-17 09:00:00 UTC"
+            );
+        }
+        // 0.05 degree in radians.
+        assert_eq!(
+            metadata_for_people("noise.phi", "0.0008726646259971648", Lang::En),
+            "0.0008727"
+        );
+        assert_eq!(
+            metadata_for_people("noise.phi", "0.0008726646259971648", Lang::Ru),
+            "0,0008727"
+        );
+        for plain in ["LV-184A-10", "250", "0.02", "on"] {
+            assert_eq!(metadata_for_people("x", plain, Lang::En), plain);
+        }
+    }
 }

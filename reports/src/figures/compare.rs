@@ -34,7 +34,7 @@ pub fn model_vs_experiment(model: Xy<'_>, experiment: Xy<'_>, lang: Lang) -> Res
     chart.render(SIZE, lang)
 }
 
-/// Per-cycle peaks, model against experiment \[MPa\], with the regression line of Table 2
+/// Model against experiment \[MPa\] at every compared sample, with the regression line of Table 2
 /// (`table2`'s slope, intercept and R², as the statistics computed them for these pairs) and
 /// the line model = experiment (Table 2 as a picture).
 pub fn regression_scatter(
@@ -109,7 +109,7 @@ pub fn regression_scatter(
                     .zip(model_mpa)
                     .map(|(x, y)| Circle::new((*x, *y), 6, BLUE.filled())),
             )?
-            .label(format!("{} (n = {n})", tx.peaks))
+            .label(format!("{} (n = {n})", tx.samples))
             .legend(|(x, y)| Circle::new((x + 12, y), 6, BLUE.filled()));
         legend(&mut chart, LegendAt::UpperLeft)?;
         Ok(())

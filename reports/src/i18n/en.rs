@@ -182,7 +182,7 @@ pub(super) static LABELS: Labels = Labels {
             ),
             (
                 "Table 2 coefficients",
-                "Multiple R = |Pearson r| of the regression of model peaks on experiment peaks, R² its square, Spearman = rank correlation, Pearson = linear correlation of the paired cycle peaks.",
+                "Computed over every sample of the compared cycles (the model's and the measured piston-side pressure at the recorded times; n is the Observations row): Multiple R = |Pearson r| of the regression of the model's pressure on the measured pressure, R² its square, Spearman = rank correlation, Pearson = linear correlation of the paired samples. The paper's Table 2 (n = 11, an Excel output) most likely regresses the 11 cycle peaks instead; the per-cycle peak errors are hydrobench check's.",
             ),
             (
                 "Peak ratio",
@@ -268,9 +268,10 @@ pub(super) static LABELS: Labels = Labels {
         mve_title: "Model vs experiment: piston-side pressure",
         model: "model",
         experiment: "experiment",
-        scatter_title: "Cycle peaks: model vs experiment (Table 2 as a picture)",
-        experiment_mpa: "Experiment, peak pressure, MPa",
-        model_mpa: "Model, peak pressure, MPa",
+        scatter_title: "Every sample of the compared cycles: model vs experiment (Table 2 as a picture)",
+        experiment_mpa: "Experiment, pressure, MPa",
+        model_mpa: "Model, pressure, MPa",
+        samples: "samples of the compared cycles",
         regression: "regression",
         identity: "model = experiment",
         sweep_title: "Design sweep over accumulator volume V0 and precharge P0",

@@ -300,6 +300,8 @@ pub struct FigureLabels {
     pub scatter_title: &'static str,
     pub experiment_mpa: &'static str,
     pub model_mpa: &'static str,
+    /// Legend of the points of the model-vs-experiment scatter.
+    pub samples: &'static str,
     pub regression: &'static str,
     pub identity: &'static str,
     pub sweep_title: &'static str,
