@@ -541,3 +541,89 @@ fn catalog_of_simulated_runs_matches_analyse_and_is_incremental() {
         assert!(png.starts_with(b"\x89PNG"), "{f}");
     }
 }
+
+/// `catalog --diagnose`: the runs table's diag_* columns hold what `hydrobench diagnose`
+/// says of the same files (the same computation: equal estimates), null where a quantity
+/// does not apply (no precharge without the accumulator), and the trend report draws the
+/// precharge from them.
+#[test]
+fn catalog_with_diagnose_holds_diagnose_figures_and_the_precharge_trend() {
+    let dir = tempfile::tempdir().expect("temp dir");
+    let runs = dir.path().join("runs");
+    std::fs::create_dir_all(&runs).expect("runs dir");
+    let [off, on] = traces();
+    record(
+        &off,
+        false,
+        "stand-a",
+        "2026-12-01",
+        1,
+        &runs.join("d-off.mcap"),
+    );
+    record(
+        &on,
+        true,
+        "stand-a",
+        "2026-12-01",
+        2,
+        &runs.join("d-on.mcap"),
+    );
+    let lake = dir.path().join("lake");
+    let (runs_s, lake_s) = (runs.to_str().expect("UTF-8"), lake.to_str().expect("UTF-8"));
+    let (code, out, err) = hydrobench(&["catalog", runs_s, "--out", lake_s, "--diagnose"]);
+    assert_eq!(code, 0, "{out}\n{err}");
+    let (code, diag, err) = hydrobench(&["diagnose", runs_s, "--json"]);
+    assert!(code == 0 || code == 1, "{diag}\n{err}");
+    let diag: Value = serde_json::from_str(&diag).expect("diagnose JSON");
+    let q = r#"
+import json, sys, duckdb
+lake = sys.argv[1]
+runs = f"read_parquet('{lake}/runs/*/*/*.parquet', hive_partitioning = true)"
+cur = duckdb.connect().execute(f"""SELECT file_name, diag_worst, diag_P0_estimate, diag_P0_verdict,
+    diag_a_y_estimate, diag_log_decrement_estimate FROM {runs} ORDER BY file_name""")
+names = [d[0] for d in cur.description]
+print(json.dumps([dict(zip(names, r)) for r in cur.fetchall()]))
+"#;
+    let o = Command::new(python())
+        .args(["-c", q])
+        .arg(&lake)
+        .output()
+        .expect("python runs");
+    assert!(o.status.success(), "{}", String::from_utf8_lossy(&o.stderr));
+    let rows: Value = serde_json::from_slice(&o.stdout).expect("JSON");
+    let rows = by_name(&rows);
+    for run in diag["runs"].as_array().expect("runs") {
+        let name = Path::new(run["path"].as_str().expect("path"))
+            .file_name()
+            .expect("name")
+            .to_string_lossy()
+            .into_owned();
+        let row = &rows[&name];
+        for f in run["findings"].as_array().expect("findings") {
+            let key = f["key"].as_str().expect("key");
+            if !["P0", "a_y", "log_decrement"].contains(&key) {
+                continue;
+            }
+            let col = &row[format!("diag_{key}_estimate").as_str()];
+            match (f["estimate"].as_f64(), col.as_f64()) {
+                (Some(a), Some(b)) => {
+                    assert!((a - b).abs() <= 1e-9 * a.abs(), "{name} {key}: {a} vs {b}")
+                }
+                (None, None) => {}
+                other => panic!("{name} {key}: diagnose vs catalog {other:?}"),
+            }
+        }
+    }
+    assert_eq!(rows["d-off.mcap"]["diag_P0_estimate"], Value::Null);
+    let p0 = rows["d-on.mcap"]["diag_P0_estimate"].as_f64().expect("P0");
+    // The recordings are of the paper's model with the built-in P0 = 8 MPa.
+    assert!((p0 - 8e6).abs() < 0.02 * 8e6, "P0 {p0}");
+    assert!(rows["d-on.mcap"]["diag_worst"].is_string());
+
+    let report = dir.path().join("trends");
+    let (code, out, err) =
+        hydrobench(&["report", lake_s, "--out", report.to_str().expect("UTF-8")]);
+    assert_eq!(code, 0, "{out}\n{err}");
+    let png = std::fs::read(report.join("trend-precharge.png")).expect("precharge trend");
+    assert!(png.starts_with(b"\x89PNG"));
+}

@@ -28,6 +28,10 @@ pub struct Args {
     /// Rate of the decimated samples table [Hz].
     #[arg(long, default_value_t = 20.0)]
     pub samples_hz: f64,
+    /// Diagnose each new run (hydrobench diagnose: seals, leakage, precharge, damper) into
+    /// the runs table's diag_* columns; a few seconds a run.
+    #[arg(long)]
+    pub diagnose: bool,
 }
 
 /// Runs the command: exit 0 when every file is in, 1 when one went in as a `failed` row or
@@ -41,6 +45,7 @@ pub fn run(args: Args, out: &mut impl Write) -> anyhow::Result<ExitCode> {
     let mut opts = CatalogOptions::new().context("catalog options")?;
     opts.analysis.params = args.params.load()?;
     opts.samples_hz = args.samples_hz;
+    opts.diagnose = args.diagnose;
     let mut lake = Lake::open(&args.out)?;
     let bar = progress::bar("recordings catalogued");
     let outcome = lake.add(&args.recordings.inputs, &opts, &|p| progress::show(&bar, p))?;

@@ -179,6 +179,15 @@ pub fn run(o: &TrendOptions<'_>, out: &mut impl Write) -> anyhow::Result<ExitCod
             ]),
             Some(SEAL_WEAR_LOG_DECREMENT),
         ),
+        (
+            "trend-precharge.png",
+            Trend::Precharge,
+            lines_of(vec![(
+                fl.with_acc,
+                per_run("on", &|r| r.precharge_pa.map(|p| p / 1e6)),
+            )]),
+            None,
+        ),
     ];
     for (name, which, lines, limit) in candidates {
         if lines.is_empty() {

@@ -58,14 +58,18 @@ pub struct CatalogOptions {
     /// trace, n = round(1 / (rate x sample interval)). For plotting shapes across runs; the
     /// peaks are in `cycles`.
     pub samples_hz: f64,
+    /// Diagnose each run ([`crate::diagnose`], against the analysis' parameters) into the
+    /// `runs` table's `diag_*` columns (null when false: a fit costs a few seconds a run).
+    pub diagnose: bool,
 }
 
 impl CatalogOptions {
-    /// The default analysis, samples at 20 Hz.
+    /// The default analysis, samples at 20 Hz, no diagnosis.
     pub fn new() -> Result<CatalogOptions> {
         Ok(CatalogOptions {
             analysis: Options::new(Vec::new())?,
             samples_hz: 20.0,
+            diagnose: false,
         })
     }
 }

@@ -13,6 +13,7 @@ use super::columns::{Frame, write_part};
 use super::{CatalogOptions, Entry, SCHEMA_VERSION, Status, UNKNOWN_STAND, io_at};
 use super::{is_date, partition_value, utc};
 use crate::analysis::{RunResult, analyse_loaded_run};
+use crate::diagnose::{Quantity, RunDiagnosis};
 use crate::load::{LoadedRun, load_recording};
 use crate::stats::descriptive;
 use crate::{Error, Result, with_causes};
@@ -99,10 +100,13 @@ pub(super) fn catalog_file(
                     Status::Ok
                 },
             };
-            write_part(
-                &part_path(root, RUNS_TABLE, &entry, sha),
-                run_row(&facts, &entry, date_source, None, Some((&run, &result)))?,
-            )?;
+            let diagnosis = opts.diagnose.then(|| {
+                let p = &opts.analysis.params;
+                crate::diagnose::diagnose_run(&run, p, p).map_err(|e| with_causes(&e))
+            });
+            let mut row = run_row(&facts, &entry, date_source, None, Some((&run, &result)))?;
+            diagnosis_columns(&mut row, diagnosis.as_ref())?;
+            write_part(&part_path(root, RUNS_TABLE, &entry, sha), row)?;
             if !result.cycles.is_empty() {
                 write_part(
                     &part_path(root, CYCLES_TABLE, &entry, sha),
@@ -126,13 +130,45 @@ pub(super) fn catalog_file(
                 date: mtime_date(&facts),
                 status: Status::Failed,
             };
-            write_part(
-                &part_path(root, RUNS_TABLE, &entry, sha),
-                run_row(&facts, &entry, "file_modified", Some(&error), None)?,
-            )?;
+            let mut row = run_row(&facts, &entry, "file_modified", Some(&error), None)?;
+            diagnosis_columns(&mut row, None)?;
+            write_part(&part_path(root, RUNS_TABLE, &entry, sha), row)?;
             Ok((entry, Some(error)))
         }
     }
+}
+
+/// The `runs` row's diagnosis columns: `diag_worst`, `diag_error`, and per quantity
+/// `diag_<key>_estimate`, `_se`, `_verdict` (SI units, [`Quantity::unit`]); all null when
+/// the run was not diagnosed.
+fn diagnosis_columns(
+    row: &mut DataFrame,
+    diagnosis: Option<&std::result::Result<RunDiagnosis, String>>,
+) -> Result<()> {
+    let mut f = Frame::new(1);
+    let ok = diagnosis.and_then(|d| d.as_ref().ok());
+    f.text("diag_worst", [ok.map(|d| d.worst().label().to_owned())]);
+    f.text(
+        "diag_error",
+        [diagnosis.and_then(|d| d.as_ref().err().cloned())],
+    );
+    for q in Quantity::ALL {
+        let finding = ok.and_then(|d| d.finding(q));
+        let k = q.key();
+        f.f64_1(
+            &format!("diag_{k}_estimate"),
+            finding.and_then(|x| x.estimate),
+        );
+        f.f64_1(&format!("diag_{k}_se"), finding.and_then(|x| x.se));
+        f.text(
+            &format!("diag_{k}_verdict"),
+            [finding.map(|x| x.verdict.label().to_owned())],
+        );
+    }
+    let extra = f.finish()?;
+    row.hstack_mut(extra.columns())
+        .map(|_| ())
+        .map_err(Error::Polars)
 }
 
 fn mtime_date(facts: &FileFacts<'_>) -> String {
@@ -457,6 +493,8 @@ pub struct TrendRun {
     pub accumulator_share: Option<f64>,
     /// Mean log decrement.
     pub mean_log_decrement: Option<f64>,
+    /// The diagnosed precharge P0 \[Pa\] (`catalog --diagnose`; None otherwise).
+    pub precharge_pa: Option<f64>,
 }
 
 /// The runs of the catalog in `root` from `since` (a date, inclusive) of `stand` (the name
@@ -526,6 +564,7 @@ fn read_runs_part(file: &Path, stand: &str, date: &str) -> Result<Vec<TrendRun>>
         "peak_mean_mpa",
         "accumulator_share",
         "mean_log_decrement",
+        "diag_P0_estimate",
     ];
     let df = ParquetReader::new(File::open(file).map_err(io_at("reading", file))?)
         .with_columns(Some(cols.iter().map(|c| (*c).to_owned()).collect()))
@@ -573,6 +612,7 @@ fn read_runs_part(file: &Path, stand: &str, date: &str) -> Result<Vec<TrendRun>>
         float("accumulator_share")?,
         float("mean_log_decrement")?,
     );
+    let p0 = float("diag_P0_estimate")?;
     Ok((0..df.height())
         .map(|i| TrendRun {
             stand: stand.to_owned(),
@@ -585,6 +625,7 @@ fn read_runs_part(file: &Path, stand: &str, date: &str) -> Result<Vec<TrendRun>>
             peak_mean_mpa: peak[i],
             accumulator_share: share[i],
             mean_log_decrement: dec[i],
+            precharge_pa: p0[i],
         })
         .collect())
 }

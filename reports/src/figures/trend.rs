@@ -17,6 +17,8 @@ pub enum Trend {
     EnergyShare,
     /// The mean log decrement per run (with the seal-wear limit as `limit`).
     Decrement,
+    /// The diagnosed precharge P0 per run \[MPa\] (`catalog --diagnose`).
+    Precharge,
 }
 
 /// The trend figure: `lines` are (legend label, days since the first run, values);
@@ -38,6 +40,11 @@ pub fn trend(
             "decrement trend",
             tx.trend_decrement_title,
             tx.log_decrement,
+        ),
+        Trend::Precharge => (
+            "precharge trend",
+            tx.trend_precharge_title,
+            tx.precharge_mpa,
         ),
     };
     let mut chart_lines: Vec<Line<'_>> = lines

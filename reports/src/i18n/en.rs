@@ -287,6 +287,8 @@ pub(super) static LABELS: Labels = Labels {
         energy_share: "Energy share",
         trend_decrement_title: "Mean log decrement per run",
         log_decrement: "Log decrement",
+        trend_precharge_title: "Diagnosed accumulator precharge P0 per run",
+        precharge_mpa: "Precharge P0, MPa",
         seal_wear_limit: "seal-wear limit",
     },
 };

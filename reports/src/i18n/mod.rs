@@ -317,6 +317,9 @@ pub struct FigureLabels {
     pub energy_share: &'static str,
     pub trend_decrement_title: &'static str,
     pub log_decrement: &'static str,
+    /// The precharge trend (`catalog --diagnose`): title and axis.
+    pub trend_precharge_title: &'static str,
+    pub precharge_mpa: &'static str,
     pub seal_wear_limit: &'static str,
 }
 

@@ -298,6 +298,8 @@ pub(super) static LABELS: Labels = Labels {
         energy_share: "Доля энергии",
         trend_decrement_title: "Средний логарифмический декремент по прогонам",
         log_decrement: "Логарифмический декремент",
+        trend_precharge_title: "Давление зарядки аккумулятора P0 по диагностике прогонов",
+        precharge_mpa: "Давление зарядки P0, МПа",
         seal_wear_limit: "предел износа уплотнений",
     },
 };
