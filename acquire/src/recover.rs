@@ -2,7 +2,8 @@
 //!
 //! Everything the scan of [`crate::reader`] can still read (schemas, channels, every
 //! message of every closed chunk, attachments, metadata) is copied with its ids; a
-//! `recovery` metadata record says what was cut.
+//! `recovery` metadata record says what was cut. Chunks of a compression this reader does
+//! not know are not copied; the record counts them (`unsupported_chunks`).
 
 use std::collections::{BTreeMap, BTreeSet};
 use std::io::{Seek, Write};
@@ -11,7 +12,7 @@ use mcap::records::{MessageHeader, Metadata};
 use mcap::{Attachment, WriteOptions};
 
 use crate::Result;
-use crate::reader::{Damage, Item, scan};
+use crate::reader::{Damage, Item, Unsupported, scan};
 
 /// What [`recover`] copied.
 #[derive(Debug, Clone, Default, PartialEq, Eq)]
@@ -26,6 +27,9 @@ pub struct RecoveryReport {
     pub metadata: u64,
     /// What was damaged in the input (None if it was intact).
     pub damage: Option<Damage>,
+    /// Chunks not copied because this reader does not know their compression (None when
+    /// there were none).
+    pub unsupported: Option<Unsupported>,
 }
 
 /// Copies what is readable in `input` into a new indexed MCAP written to `out`.
@@ -41,7 +45,7 @@ pub fn recover<W: Write + Seek>(input: &[u8], out: W) -> Result<(RecoveryReport,
         .create(out)?;
     let mut report = RecoveryReport::default();
     let mut channels = BTreeSet::new();
-    let damage = scan(input, &mut |item| {
+    let (damage, unsupported) = scan(input, &mut |item| {
         match item {
             Item::Schema {
                 id,
@@ -95,6 +99,7 @@ pub fn recover<W: Write + Seek>(input: &[u8], out: W) -> Result<(RecoveryReport,
     })?;
     // The structure is what the scan saw; the content of what it copied is left as it was.
     report.damage = Damage::of(damage, None);
+    report.unsupported = (unsupported.chunks > 0).then_some(unsupported);
     let mut meta = BTreeMap::new();
     meta.insert(
         "damage".to_owned(),
@@ -103,6 +108,9 @@ pub fn recover<W: Write + Seek>(input: &[u8], out: W) -> Result<(RecoveryReport,
             .as_ref()
             .map_or_else(|| "none".into(), ToString::to_string),
     );
+    if let Some(u) = &report.unsupported {
+        meta.insert("unsupported_chunks".to_owned(), u.to_string());
+    }
     meta.insert("input_bytes".to_owned(), input.len().to_string());
     meta.insert("messages_recovered".to_owned(), report.messages.to_string());
     meta.insert(

@@ -55,7 +55,7 @@ pub struct RunResult {
     pub rows: usize,
     /// Flagged samples excluded, per column.
     pub flagged: BTreeMap<String, Flagged>,
-    /// What was cut from an unfinished file.
+    /// What was cut from an unfinished file, or not read for its compression.
     pub damage: Option<String>,
     /// Its lift / lower / hold segments (with [`Options::cycles`]): the cycles, the
     /// model replay and the figures all use these.

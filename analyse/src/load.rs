@@ -75,7 +75,8 @@ pub struct LoadedRun {
     pub valid: BTreeMap<String, u64>,
     /// Frames whose id the DBC does not know.
     pub unknown_frames: u64,
-    /// `None` for an intact file, else what was cut (warn with it).
+    /// `None` for a file read completely, else what was cut, and the chunks not read for
+    /// their compression (warn with it).
     pub damage: Option<String>,
 }
 
@@ -265,7 +266,13 @@ impl Columns {
             flagged,
             valid,
             unknown_frames: unknown,
-            damage: rec.damage.as_ref().map(ToString::to_string),
+            damage: match (&rec.damage, &rec.unsupported) {
+                (Some(d), Some(u)) => Some(format!("{d}; {u}")),
+                (d, u) => d
+                    .as_ref()
+                    .map(ToString::to_string)
+                    .or_else(|| u.as_ref().map(ToString::to_string)),
+            },
         })
     }
 }

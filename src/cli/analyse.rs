@@ -94,7 +94,7 @@ pub fn run(args: Args, out: &mut impl Write) -> anyhow::Result<ExitCode> {
     bar.finish_and_clear();
     for r in &a.runs {
         if let Some(d) = &r.damage {
-            eprintln!("warning: {}: unfinished recording, {d}", r.name);
+            eprintln!("warning: {}: not read completely: {d}", r.name);
         }
         for (col, f) in &r.flagged {
             eprintln!(

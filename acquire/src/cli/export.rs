@@ -27,6 +27,9 @@ pub fn run(a: Args) -> Result<()> {
     if let Some(d) = &rec.damage {
         status!("warning: {}: {d}", a.input.display());
     }
+    if let Some(u) = &rec.unsupported {
+        status!("warning: {}: {u}", a.input.display());
+    }
     let writing = || format!("writing {}", a.candump.display());
     let file = std::fs::File::create(&a.candump)
         .with_context(|| format!("creating {}", a.candump.display()))?;
@@ -42,10 +45,13 @@ pub fn run(a: Args) -> Result<()> {
     let frames = sink.frames();
     sink.finish().with_context(writing)?;
     status!("wrote {frames} frames to {}", a.candump.display());
-    if rec.message_count == 0
-        && let Some(d) = rec.damage.as_ref().filter(|d| d.chunk_fault().is_some())
-    {
-        bail!("no message of {} could be read: {d}", a.input.display());
+    if rec.message_count == 0 {
+        if let Some(u) = &rec.unsupported {
+            bail!("no message of {} could be read: {u}", a.input.display());
+        }
+        if let Some(d) = rec.damage.as_ref().filter(|d| d.chunk_fault().is_some()) {
+            bail!("no message of {} could be read: {d}", a.input.display());
+        }
     }
     Ok(())
 }

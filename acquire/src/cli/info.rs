@@ -31,10 +31,13 @@ pub fn run(a: Args) -> Result<()> {
     out.write_all(text.as_bytes())
         .and_then(|()| out.flush())
         .context("writing to stdout")?;
-    if rec.message_count == 0
-        && let Some(d) = rec.damage.as_ref().filter(|d| d.chunk_fault().is_some())
-    {
-        bail!("no message of {} could be read: {d}", a.input.display());
+    if rec.message_count == 0 {
+        if let Some(u) = &rec.unsupported {
+            bail!("no message of {} could be read: {u}", a.input.display());
+        }
+        if let Some(d) = rec.damage.as_ref().filter(|d| d.chunk_fault().is_some()) {
+            bail!("no message of {} could be read: {d}", a.input.display());
+        }
     }
     Ok(())
 }
@@ -66,6 +69,9 @@ fn json(a: &Args, rec: &Recording) -> serde_json::Value {
     serde_json::json!({
         "file": a.input.display().to_string(),
         "damage": rec.damage.as_ref().map(ToString::to_string),
+        "unsupported": rec.unsupported.as_ref().map(|u| serde_json::json!({
+            "compressions": u.compressions, "chunks": u.chunks, "messages": u.messages,
+            "text": u.to_string()})),
         "message_count": rec.message_count,
         "frames": rec.frames.len(),
         "interfaces": rec.interfaces,
@@ -98,6 +104,9 @@ fn text(a: &Args, rec: &Recording) -> String {
         None => {
             let _ = writeln!(o, "intact (indexed)");
         }
+    }
+    if let Some(u) = &rec.unsupported {
+        let _ = writeln!(o, "NOT READ: {u}");
     }
     if let Some((s, e)) = span(rec) {
         let _ = writeln!(

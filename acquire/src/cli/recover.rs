@@ -35,7 +35,7 @@ pub fn run(a: Args) -> Result<()> {
         .and_then(|f| f.sync_all())
         .with_context(|| format!("writing {}", a.out.display()))?;
     status!(
-        "recovered {} messages, {} attachments, {} metadata records of {} into {}; damage: {}",
+        "recovered {} messages, {} attachments, {} metadata records of {} into {}; damage: {}{}",
         report.messages,
         report.attachments,
         report.metadata,
@@ -44,12 +44,19 @@ pub fn run(a: Args) -> Result<()> {
         report
             .damage
             .as_ref()
-            .map_or_else(|| "none".to_owned(), ToString::to_string)
+            .map_or_else(|| "none".to_owned(), ToString::to_string),
+        report
+            .unsupported
+            .as_ref()
+            .map_or_else(String::new, |u| format!("; {u}"))
     );
-    if report.messages == 0
-        && let Some(d) = report.damage.as_ref().filter(|d| d.chunk_fault().is_some())
-    {
-        bail!("no message of {} could be read: {d}", a.input.display());
+    if report.messages == 0 {
+        if let Some(u) = &report.unsupported {
+            bail!("no message of {} could be read: {u}", a.input.display());
+        }
+        if let Some(d) = report.damage.as_ref().filter(|d| d.chunk_fault().is_some()) {
+            bail!("no message of {} could be read: {d}", a.input.display());
+        }
     }
     Ok(())
 }

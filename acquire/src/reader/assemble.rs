@@ -7,7 +7,7 @@ use std::path::Path;
 
 use super::damage::{ContentDamage, Damage, StructureDamage};
 use super::validate::{summary_message_count, summary_message_count_of_file};
-use super::walk::{scan_file, scan_with};
+use super::walk::{Scanned, scan_file, scan_with};
 use super::{Attachment, ChannelSummary, Event, EventKind, Item, Recording};
 use crate::Result;
 use crate::frame::Frame;
@@ -42,8 +42,7 @@ pub(super) fn read_file_in_pieces(
 }
 
 /// How [`collect`] hands the walk's records to a closure.
-type Scan<'a> =
-    dyn FnMut(&mut dyn FnMut(Item<'_>) -> Result<()>) -> Result<Option<StructureDamage>> + 'a;
+type Scan<'a> = dyn FnMut(&mut dyn FnMut(Item<'_>) -> Result<()>) -> Result<Scanned> + 'a;
 
 /// The recording that `scan` walks; `summary_count` is the message count of the summary
 /// (asked only of a file whose data section is intact).
@@ -69,7 +68,7 @@ fn collect(
     let mut chans: Vec<(u16, Chan)> = Vec::new();
     let mut slot_of: Vec<u32> = Vec::new();
     let mut bad = None;
-    let mut structure = scan(&mut |item| {
+    let (mut structure, mut unsupported) = scan(&mut |item| {
         match item {
             Item::Schema { id, name, .. } => {
                 schemas.insert(id, name.to_owned());
@@ -161,14 +160,20 @@ fn collect(
     })?;
     if structure.is_none()
         && let Some(count) = summary_count()?
-        && count != rec.message_count
     {
-        structure = Some(StructureDamage::CountMismatch {
-            summary: count,
-            data: rec.message_count,
-        });
+        let data = rec.message_count + unsupported.messages;
+        if unsupported.chunks > 0 && count > data {
+            // Skipped chunks without message indexes: the summary knows how many they hold.
+            unsupported.messages = count - rec.message_count;
+        } else if count != data {
+            structure = Some(StructureDamage::CountMismatch {
+                summary: count,
+                data,
+            });
+        }
     }
     rec.damage = Damage::of(structure, bad);
+    rec.unsupported = (unsupported.chunks > 0).then_some(unsupported);
     rec.events.sort_by_key(|e| e.t_ns);
     chans.sort_by_key(|(id, _)| *id);
     rec.channels = chans

@@ -24,9 +24,8 @@ impl Damage {
         (structure.is_some() || content.is_some()).then_some(Damage { structure, content })
     }
 
-    /// Why a chunk could not be unpacked (corrupt, or a compression this reader does not
-    /// know), when that is the damage: a file that holds data no message of which could be
-    /// read makes `info`, `export` and `recover` fail.
+    /// Why a chunk could not be unpacked (corrupt), when that is the damage: a file that holds
+    /// data no message of which could be read makes `info`, `export` and `recover` fail.
     pub fn chunk_fault(&self) -> Option<&ChunkFault> {
         match &self.structure {
             Some(StructureDamage::BadChunk { fault, .. }) => Some(fault),
@@ -205,11 +204,53 @@ impl fmt::Display for StructureDamage {
     }
 }
 
+/// Chunks skipped because their compression is one this reader does not know: not damage
+/// (the file may be intact, another reader may read them), but their messages are not read.
+#[derive(Debug, Clone, Default, PartialEq, Eq)]
+pub struct Unsupported {
+    /// The compressions met, each once, in file order.
+    pub compressions: Vec<String>,
+    /// Chunks not read.
+    pub chunks: u64,
+    /// Messages in them: the entries of the message index records after them, or what the
+    /// summary counts beyond the messages read when that is more (the specification lets a
+    /// writer leave out message indexes).
+    pub messages: u64,
+}
+
+impl Unsupported {
+    /// Counts a skipped chunk of `compression`.
+    pub(super) fn add(&mut self, compression: &str) {
+        self.chunks += 1;
+        if !self.compressions.iter().any(|c| c == compression) {
+            self.compressions.push(compression.to_owned());
+        }
+    }
+}
+
+impl fmt::Display for Unsupported {
+    fn fmt(&self, f: &mut fmt::Formatter<'_>) -> fmt::Result {
+        let names: Vec<String> = self
+            .compressions
+            .iter()
+            .map(|c| format!("\"{c}\""))
+            .collect();
+        write!(
+            f,
+            "{} chunks ({} messages) not read: compression {} is not supported by this reader (none, zstd and lz4 are); not damage",
+            self.chunks,
+            self.messages,
+            names.join(", ")
+        )
+    }
+}
+
 /// Why a chunk cannot be unpacked.
 #[derive(Debug, Clone, PartialEq, Eq)]
 #[non_exhaustive]
 pub enum ChunkFault {
-    /// A compression other than none, zstd and lz4.
+    /// A compression other than none, zstd and lz4: the walk skips the chunk and counts it
+    /// in [`Unsupported`]; it is never a [`StructureDamage::BadChunk`].
     Compression(String),
     /// zstd refused the data (its message).
     Decompress(String),

@@ -24,7 +24,7 @@ mod decompress;
 mod validate;
 mod walk;
 
-pub use self::damage::{ChunkFault, ContentDamage, Damage, StructureDamage};
+pub use self::damage::{ChunkFault, ContentDamage, Damage, StructureDamage, Unsupported};
 pub(crate) use self::walk::scan;
 
 /// An attachment (the recording's `stand.dbc` and `stand.toml`).
@@ -95,6 +95,10 @@ pub struct Recording {
     pub message_count: u64,
     /// `None` for an intact file, else what was cut or corrupt.
     pub damage: Option<Damage>,
+    /// Chunks not read because this reader does not know their compression (`None` when
+    /// every chunk's compression is none, zstd or lz4): not damage, but their messages are
+    /// not in [`Recording::message_count`].
+    pub unsupported: Option<Unsupported>,
 }
 
 /// One record of the data section, as [`scan`] hands it out.

@@ -6,7 +6,7 @@ use std::path::Path;
 
 use mcap::records::{MessageHeader, Record, op};
 
-use super::damage::StructureDamage;
+use super::damage::{ChunkFault, StructureDamage, Unsupported};
 use super::decompress::{Chunks, UNPACK_AHEAD_FROM_BYTES, unpack_ahead, unpack_ahead_file};
 use super::validate::{fields_fit, message_index_fits};
 use super::{Item, reading};
@@ -45,6 +45,21 @@ fn parse_message(body: &[u8]) -> Option<(MessageHeader, &[u8])> {
 /// met the data end record.
 type Walked = (usize, Option<StructureDamage>, bool);
 
+/// What a [`scan`] found: the damage (None when intact) and the chunks it skipped for their
+/// compression.
+pub(crate) type Scanned = (Option<StructureDamage>, Unsupported);
+
+/// What a [`walk`] counts as it goes.
+#[derive(Default)]
+struct Tally {
+    /// Chunks read completely.
+    chunks: u64,
+    /// Chunks skipped for their compression, and their messages.
+    unsupported: Unsupported,
+    /// The last chunk was skipped: the message index records after it count its messages.
+    skipped_last: bool,
+}
+
 /// Walks the records in `buf` (no magic; its first byte is byte `base` of the file), calling
 /// `f`. `unpack` unpacks the chunks (`None` inside a chunk, where no chunk may be). With
 /// `more`, the file goes on after `buf`: a record cut at its end is not damage, the walk
@@ -54,7 +69,7 @@ fn walk(
     base: usize,
     unpack: Option<&mut Chunks>,
     f: &mut dyn FnMut(Item<'_>) -> Result<()>,
-    chunks: &mut u64,
+    tally: &mut Tally,
     more: bool,
 ) -> Result<Walked> {
     let in_chunk = unpack.is_none();
@@ -93,7 +108,7 @@ fn walk(
                     needs: len,
                     available,
                     in_chunk,
-                    chunks_read: *chunks,
+                    chunks_read: tally.chunks,
                 },
             );
         }
@@ -112,6 +127,11 @@ fn walk(
             op::MESSAGE_INDEX => {
                 if !message_index_fits(body) {
                     return stop(pos, StructureDamage::MessageIndexOverrun { at, len });
+                }
+                if tally.skipped_last {
+                    // Its entries are 16 bytes each (`message_index_fits` read the length).
+                    let n = u32::from_le_bytes([body[2], body[3], body[4], body[5]]);
+                    tally.unsupported.messages += u64::from(n) / 16;
                 }
                 continue;
             }
@@ -149,8 +169,9 @@ fn walk(
                 let Some(unpack) = unpack.as_deref_mut() else {
                     continue;
                 };
+                tally.skipped_last = false;
                 let walked = unpack.with_chunk(record_at, &header, &data, |inner| {
-                    walk(inner, 0, None, f, chunks, false)
+                    walk(inner, 0, None, f, tally, false)
                 });
                 match walked {
                     Ok(walked) => {
@@ -165,7 +186,12 @@ fn walk(
                                 },
                             );
                         }
-                        *chunks += 1;
+                        tally.chunks += 1;
+                    }
+                    Err(ChunkFault::Compression(c)) => {
+                        // Not damage: the next chunks are read, this one is counted.
+                        tally.unsupported.add(&c);
+                        tally.skipped_last = true;
                     }
                     Err(fault) => return stop(pos, StructureDamage::BadChunk { at, fault }),
                 }
@@ -242,11 +268,9 @@ impl Pieces {
     }
 }
 
-/// Scans an MCAP file's data section; returns the damage (None when intact).
-pub(crate) fn scan(
-    bytes: &[u8],
-    f: &mut dyn FnMut(Item<'_>) -> Result<()>,
-) -> Result<Option<StructureDamage>> {
+/// Scans an MCAP file's data section; returns the damage (None when intact) and the chunks
+/// skipped for a compression this reader does not know.
+pub(crate) fn scan(bytes: &[u8], f: &mut dyn FnMut(Item<'_>) -> Result<()>) -> Result<Scanned> {
     scan_with(bytes, bytes.len() >= UNPACK_AHEAD_FROM_BYTES, f)
 }
 
@@ -255,13 +279,14 @@ pub(super) fn scan_with(
     bytes: &[u8],
     ahead: bool,
     f: &mut dyn FnMut(Item<'_>) -> Result<()>,
-) -> Result<Option<StructureDamage>> {
+) -> Result<Scanned> {
     let magic = mcap::MAGIC;
     if bytes.len() < magic.len() {
         if magic.starts_with(bytes) {
-            return Ok(Some(StructureDamage::CutInMagic {
+            let damage = StructureDamage::CutInMagic {
                 file_len: bytes.len() as u64,
-            }));
+            };
+            return Ok((Some(damage), Unsupported::default()));
         }
         return Err(Error::Recording(format!(
             "not an MCAP file: {} bytes, no magic",
@@ -276,24 +301,25 @@ pub(super) fn scan_with(
         )));
     }
     let data = &bytes[magic.len()..];
-    let mut chunks = 0;
+    let mut tally = Tally::default();
     let mut unpack = Chunks::new()?;
     let (_, damage, data_end) = std::thread::scope(|threads| {
         if ahead {
             let ends = unpack.unpack_ahead();
             threads.spawn(move || unpack_ahead(data, magic.len(), ends));
         }
-        let walked = walk(data, magic.len(), Some(&mut unpack), f, &mut chunks, false);
+        let walked = walk(data, magic.len(), Some(&mut unpack), f, &mut tally, false);
         unpack.stop_ahead();
         walked
     })?;
+    let unsupported = tally.unsupported;
     if damage.is_some() {
-        return Ok(damage);
+        return Ok((damage, unsupported));
     }
     if data_end && !bytes.ends_with(magic) {
-        return Ok(Some(StructureDamage::SummaryCut));
+        return Ok((Some(StructureDamage::SummaryCut), unsupported));
     }
-    Ok(None)
+    Ok((None, unsupported))
 }
 
 /// [`scan_with`] of a file read in pieces of `piece` bytes, never whole.
@@ -302,7 +328,7 @@ pub(super) fn scan_file(
     piece: usize,
     ahead: bool,
     f: &mut dyn FnMut(Item<'_>) -> Result<()>,
-) -> Result<Option<StructureDamage>> {
+) -> Result<Scanned> {
     use std::io::{Read, Seek, SeekFrom};
     let magic = mcap::MAGIC;
     let mut file = std::fs::File::open(path).map_err(|e| reading(path, e))?;
@@ -316,7 +342,7 @@ pub(super) fn scan_file(
         return scan_with(&head, false, f);
     }
     let mut pieces = Pieces::new(file, piece).map_err(|e| reading(path, e))?;
-    let mut chunks = 0;
+    let mut tally = Tally::default();
     let mut unpack = Chunks::new()?;
     let (damage, data_end) = std::thread::scope(|threads| -> Result<_> {
         if ahead {
@@ -330,7 +356,7 @@ pub(super) fn scan_file(
                 pieces.base,
                 Some(&mut unpack),
                 f,
-                &mut chunks,
+                &mut tally,
                 more,
             )?;
             if damage.is_some() || data_end || !more {
@@ -341,8 +367,9 @@ pub(super) fn scan_file(
         unpack.stop_ahead();
         Ok(walked)
     })?;
+    let unsupported = tally.unsupported;
     if damage.is_some() {
-        return Ok(damage);
+        return Ok((damage, unsupported));
     }
     if data_end {
         let mut file = pieces.file;
@@ -352,10 +379,10 @@ pub(super) fn scan_file(
             .and_then(|_| file.read_to_end(&mut tail))
             .map_err(|e| reading(path, e))?;
         if len < 2 * magic.len() as u64 || tail != magic {
-            return Ok(Some(StructureDamage::SummaryCut));
+            return Ok((Some(StructureDamage::SummaryCut), unsupported));
         }
     }
-    Ok(None)
+    Ok((None, unsupported))
 }
 
 #[cfg(test)]
