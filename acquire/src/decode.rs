@@ -27,6 +27,14 @@
 //!   frame's exact source address first), and for PDU1 PGNs (PF < 240) any destination.
 //!   [`Decoder::source_address`] gives the sender of each frame; [`Decoder::address_claim`]
 //!   recognises Address Claimed frames (PGN 60928).
+//! - **Old stand.toml files and recordings**: recorders before stand.toml's `[j1939]`
+//!   section read markers on every message. A stand.toml without the section now means
+//!   markers on the DBC's J1939 messages only (`record`/`import` warn when a role's message
+//!   is not one of them: the stand's own modules send markers on 11-bit messages too). A
+//!   recording of such a recorder is decoded again as it was recorded:
+//!   [`crate::reader::Recording::decoder`] sets [`StandConfig::markers_everywhere`] when its
+//!   stand.toml has no `[j1939]` and its decoded channels lack the `j1939_markers` metadata
+//!   every decoded channel carries now ([`crate::sink::J1939_MARKERS_KEY`]).
 //! - **Text**: UTF-8 or Windows-1252 (Vector's usual encoding), see [`dbc_text`].
 //!
 //! Flags (a value that is not a measurement is never written as if it were one):
@@ -198,6 +206,9 @@ pub struct MessageInfo {
     pub cycle_ms: Option<u32>,
     /// J1939 conventions apply (markers; PGN matching for 29-bit ids).
     pub j1939: bool,
+    /// J1939 markers are read on its signals: a J1939 message, or any message under
+    /// [`StandConfig::markers_everywhere`].
+    pub markers: bool,
     /// The multiplexors, parents before the signals they select.
     mux_order: Vec<u16>,
 }
@@ -738,6 +749,7 @@ impl Decoder {
                 signals,
                 cycle_ms,
                 j1939,
+                markers: j1939 || stand.markers_everywhere,
                 mux_order,
             });
         }
@@ -878,7 +890,7 @@ impl Decoder {
         if msg.mux_order.is_empty() {
             // no multiplexor: every signal is present (the stand's messages but one)
             for (i, s) in msg.signals.iter().enumerate() {
-                f(sample(frame, len, index, msg.j1939, i, s));
+                f(sample(frame, len, index, msg.markers, i, s));
             }
             return Some(index);
         }
@@ -899,7 +911,7 @@ impl Decoder {
         }
         for (i, s) in msg.signals.iter().enumerate() {
             if selected(s, &switch) {
-                f(sample(frame, len, index, msg.j1939, i, s));
+                f(sample(frame, len, index, msg.markers, i, s));
             }
         }
         Some(index)

@@ -39,6 +39,13 @@ pub struct StandConfig {
     /// DBC messages that follow J1939 conventions although the DBC does not say so
     /// (`[j1939] messages = [...]`): their markers are read, and a 29-bit one matches by PGN.
     pub j1939: Vec<String>,
+    /// stand.toml has a `[j1939]` section (an empty list included).
+    pub j1939_section: bool,
+    /// J1939 markers on every message, J1939 or not, as recorders before the `[j1939]`
+    /// section read every DBC (PGN matching stays with the J1939 messages). stand.toml cannot
+    /// set it: [`crate::reader::Recording::decoder`] does, for the recordings of those
+    /// recorders whose stand.toml has no `[j1939]` section.
+    pub markers_everywhere: bool,
 }
 
 #[derive(Deserialize)]
@@ -47,11 +54,10 @@ struct RawStand {
     stand: RawInfo,
     #[serde(default)]
     roles: BTreeMap<String, RawRole>,
-    #[serde(default)]
-    j1939: RawJ1939,
+    j1939: Option<RawJ1939>,
 }
 
-#[derive(Deserialize, Default)]
+#[derive(Deserialize)]
 #[serde(deny_unknown_fields)]
 struct RawJ1939 {
     messages: Vec<String>,
@@ -115,7 +121,9 @@ impl StandConfig {
             name: raw.stand.name,
             description: raw.stand.description,
             roles,
-            j1939: raw.j1939.messages,
+            j1939_section: raw.j1939.is_some(),
+            j1939: raw.j1939.map(|j| j.messages).unwrap_or_default(),
+            markers_everywhere: false,
         })
     }
 

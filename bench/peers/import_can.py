@@ -190,6 +190,7 @@ def main() -> int:
         props = []
         meta = {"can_id": id_text(m.frame_id | (int(m.is_extended_frame) << 31))}
         j1939 = m.name in j1939_messages
+        meta["j1939_markers"] = "true" if j1939 else "false"
         for s in sorted(m.signals, key=lambda s: file_order.get((m.name, s.name), 0)):
             role = roles.get((m.name, s.name))
             p = SignalPlan(s, role, j1939)

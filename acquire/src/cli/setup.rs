@@ -190,6 +190,27 @@ impl StandArgs {
             .with_context(|| format!("stand file {}", name(&self.stand)))?;
         let decoder =
             Decoder::new(&dbc, &stand).with_context(|| format!("DBC {}", name(&self.dbc)))?;
+        if !stand.j1939_section {
+            // A stand.toml from before the section (its recorder read markers everywhere):
+            // say what changed for the roles, once, where the user can fix it.
+            let mut plain: Vec<&str> = Vec::new();
+            for r in &stand.roles {
+                let markers = decoder
+                    .messages()
+                    .iter()
+                    .any(|m| m.name == r.message && m.markers);
+                if !markers && !plain.contains(&r.message.as_str()) {
+                    plain.push(&r.message);
+                }
+            }
+            if !plain.is_empty() {
+                status!(
+                    "warning: stand file {}: no [j1939] section: J1939 markers (top byte 0xFE = error, 0xFF = not available) are not read on the roles' messages {}, such values count as out of range; list the messages whose senders send markers under [j1939] messages (an empty list: none, without this warning)",
+                    name(&self.stand),
+                    plain.join(", ")
+                );
+            }
+        }
         Ok(StandFiles {
             dbc,
             stand_text,

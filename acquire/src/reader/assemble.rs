@@ -51,9 +51,9 @@ fn collect(
     summary_count: &mut dyn FnMut() -> Result<Option<u64>>,
     on_frame: &mut dyn FnMut(&Recording, &Frame),
 ) -> Result<Recording> {
+    /// What the walk needs of a channel; its [`ChannelSummary`] (same index) is in
+    /// `rec.channels` from its record on.
     struct Chan {
-        topic: String,
-        encoding: String,
         schema: u16,
         iface: Option<u16>,
         /// The `/events` channel.
@@ -104,20 +104,28 @@ fn collect(
                     chans.push((
                         c.id,
                         Chan {
-                            topic: c.topic.clone(),
-                            encoding: c.message_encoding.clone(),
                             schema: c.schema_id,
                             iface,
                             events: c.topic == EVENTS_TOPIC,
                             messages: 0,
                         },
                     ));
+                    rec.channels.push(ChannelSummary {
+                        id: c.id,
+                        topic: c.topic.clone(),
+                        message_encoding: c.message_encoding.clone(),
+                        schema_name: String::new(),
+                        messages: 0,
+                        metadata: c.metadata.clone(),
+                    });
                 }
             }
             Item::Message { header, data } => {
                 rec.message_count += 1;
                 let slot = slot_of.get(usize::from(header.channel_id)).copied();
-                let Some((_, ch)) = slot.and_then(|i| chans.get_mut(i as usize)) else {
+                let Some((slot, (_, ch))) =
+                    slot.and_then(|i| Some((i as usize, chans.get_mut(i as usize)?)))
+                else {
                     bad.get_or_insert(ContentDamage::UnknownChannel {
                         channel_id: header.channel_id,
                         t_ns: header.log_time,
@@ -131,7 +139,7 @@ fn collect(
                         None => {
                             bad.get_or_insert_with(|| ContentDamage::BadRawFrame {
                                 sequence: header.sequence,
-                                topic: ch.topic.clone(),
+                                topic: rec.channels[slot].topic.clone(),
                                 bytes: data.len(),
                             });
                         }
@@ -175,17 +183,11 @@ fn collect(
     rec.damage = Damage::of(structure, bad);
     rec.unsupported = (unsupported.chunks > 0).then_some(unsupported);
     rec.events.sort_by_key(|e| e.t_ns);
-    chans.sort_by_key(|(id, _)| *id);
-    rec.channels = chans
-        .into_iter()
-        .map(|(id, c)| ChannelSummary {
-            id,
-            schema_name: schemas.get(&c.schema).cloned().unwrap_or_default(),
-            topic: c.topic,
-            message_encoding: c.encoding,
-            messages: c.messages,
-        })
-        .collect();
+    for (summary, (_, c)) in rec.channels.iter_mut().zip(&chans) {
+        summary.schema_name = schemas.get(&c.schema).cloned().unwrap_or_default();
+        summary.messages = c.messages;
+    }
+    rec.channels.sort_by_key(|c| c.id);
     Ok(rec)
 }
 

@@ -72,8 +72,10 @@ pub struct ChannelSummary {
     pub message_encoding: String,
     /// Schema name ("" without schema).
     pub schema_name: String,
-    /// Messages read.
+    /// Messages read (0 until the whole file is read: see [`read_recording_with`]).
     pub messages: u64,
+    /// The channel record's metadata.
+    pub metadata: BTreeMap<String, String>,
 }
 
 /// A recording read back.
@@ -89,7 +91,7 @@ pub struct Recording {
     pub metadata: BTreeMap<String, BTreeMap<String, String>>,
     /// Attachments in file order.
     pub attachments: Vec<Attachment>,
-    /// Every channel with its message count.
+    /// Every channel with its message count, by id (in file order while the file is read).
     pub channels: Vec<ChannelSummary>,
     /// Messages read (all channels).
     pub message_count: u64,
@@ -154,7 +156,24 @@ impl Recording {
         self.attachments.iter().find(|a| a.name == name)
     }
 
-    /// A decoder built from the recording's own `stand.dbc` and `stand.toml`.
+    /// Whether the recording comes from a recorder that read J1939 markers on every message
+    /// (before stand.toml's `[j1939]` section): it has decoded channels and none of them
+    /// says which rule it followed ([`crate::sink::J1939_MARKERS_KEY`]).
+    pub fn recorded_with_markers_everywhere(&self) -> bool {
+        let mut decoded = self
+            .channels
+            .iter()
+            .filter(|c| c.topic.starts_with(crate::sink::DECODED_TOPIC_PREFIX))
+            .peekable();
+        decoded.peek().is_some()
+            && decoded.all(|c| !c.metadata.contains_key(crate::sink::J1939_MARKERS_KEY))
+    }
+
+    /// A decoder built from the recording's own `stand.dbc` and `stand.toml`, reading the
+    /// frames as the recorder did: a recording of a recorder from before stand.toml's
+    /// `[j1939]` section whose stand.toml has none is decoded with J1939 markers on every
+    /// message, the rule it was recorded with ([`StandConfig::markers_everywhere`]; its
+    /// sensors' 0xFE../0xFF.. stay `error`/`not_available`, not `out_of_range`).
     pub fn decoder(&self) -> Result<Decoder> {
         let text = |name: &str| -> Result<&str> {
             let a = self
@@ -163,7 +182,8 @@ impl Recording {
             std::str::from_utf8(&a.data)
                 .map_err(|e| Error::Recording(format!("attachment {name} is not UTF-8: {e}")))
         };
-        let stand = StandConfig::from_toml_str(text("stand.toml")?)?;
+        let mut stand = StandConfig::from_toml_str(text("stand.toml")?)?;
+        stand.markers_everywhere = !stand.j1939_section && self.recorded_with_markers_everywhere();
         Decoder::new(text("stand.dbc")?, &stand)
     }
 }

@@ -15,7 +15,8 @@
 //! Raw frame layout ([`RAW_LAYOUT`], little-endian): `u32 id` (11/29 bits, no flags),
 //! `u8 flags` (bit 0 extended, 1 remote, 2 FD, 3 BRS, 4 ESI, 5 error frame, 6 FDF),
 //! `u8 len`, `u8 raw_dlc`, `u8 reserved`, then the payload (`len` bytes; none for
-//! remote frames). Channel metadata `iface` and `iface_index` name the interface.
+//! remote frames). Channel metadata `iface` and `iface_index` name the interface; a
+//! decoded channel's (`can_id`, `j1939_markers`, `unit.<Sig>`, …) describe its message.
 //!
 //! Metadata records: `run` (operator, stand, accumulator, load_kg, t_oil_c, notes and
 //! any `--meta` keys) first, `acquisition` (counters, see [`Counters::to_metadata`])
@@ -48,8 +49,8 @@ use self::json::{NumberText, decoded_json};
 use self::mcap_writer::McapWriter;
 pub use self::rotate::{Counting, FileSink, Rotation, SyncFile};
 pub use self::wire::{
-    DECODED_TOPIC_PREFIX, EVENTS_TOPIC, RAW_ENCODING, RAW_LAYOUT, RAW_SCHEMA_NAME,
-    RAW_TOPIC_PREFIX, decode_raw, encode_raw,
+    DECODED_TOPIC_PREFIX, EVENTS_TOPIC, J1939_MARKERS_KEY, RAW_ENCODING, RAW_LAYOUT,
+    RAW_SCHEMA_NAME, RAW_TOPIC_PREFIX, decode_raw, encode_raw,
 };
 
 /// Where the pipeline puts a source's events, one method per kind of event. A sink

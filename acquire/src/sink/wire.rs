@@ -20,6 +20,9 @@ then len payload bytes (none for remote frames). log_time = receive time [ns sin
 pub const RAW_TOPIC_PREFIX: &str = "/can/";
 /// Topic prefix of the decoded channels.
 pub const DECODED_TOPIC_PREFIX: &str = "/decoded/";
+/// Metadata key of a decoded channel: `true` when the recorder read J1939 markers
+/// (0xFE../0xFF..) on its message, else `false`.
+pub const J1939_MARKERS_KEY: &str = "j1939_markers";
 /// Topic of the event channel.
 pub const EVENTS_TOPIC: &str = "/events";
 
@@ -82,7 +85,8 @@ pub fn decode_raw(t_ns: u64, iface: u16, bytes: &[u8]) -> Option<Frame> {
 
 /// The decoded channel of DBC message `m`: its JSON schema (one nullable number per signal,
 /// `invalid` for the signals that are not a measurement) and its channel metadata
-/// (`can_id`, `unit.<Sig>`, `role.<Sig>`, `mux.<Sig>`).
+/// (`can_id`, `j1939_markers`, `unit.<Sig>`, `role.<Sig>`, `mux.<Sig>`; `j1939_pgn` on a
+/// PGN-matched message).
 pub(super) fn decoded_channel(m: &MessageInfo) -> (String, BTreeMap<String, String>) {
     let mut props = String::new();
     let mut meta = BTreeMap::new();
@@ -90,6 +94,10 @@ pub(super) fn decoded_channel(m: &MessageInfo) -> (String, BTreeMap<String, Stri
         "can_id".to_owned(),
         id_text(m.id | u32::from(m.extended) << 31),
     );
+    // Whether 0xFE../0xFF.. are read as J1939 markers here: a reader decoding the frames
+    // again knows the rule the recorder used (recorders before this key read them on every
+    // message, see Recording::decoder).
+    meta.insert(J1939_MARKERS_KEY.to_owned(), m.markers.to_string());
     for s in &m.signals {
         if !props.is_empty() {
             props.push(',');
