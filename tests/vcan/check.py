@@ -375,10 +375,12 @@ def check_errors(s: Scenario) -> None:
 
 
 def check_overload(s: Scenario) -> None:
-    """Kernel drops under a burst: SO_RXQ_OVFL count of the recorder vs candump -d."""
+    """Kernel drops under bursts: SO_RXQ_OVFL count of the recorder vs candump -d, frozen
+    (equal) and live, without and with a live viewer (the recorder drops no more)."""
     rcvbuf = s.file("rcvbuf").read_text().strip()
-    for part in ("frozen", "live"):
-        sent = 3000
+    bursts = int(s.file("bursts").read_text())
+    for part in ("frozen", "live", "live_sub"):
+        sent = 3000 * (1 if part == "frozen" else bursts)
         seen = canlog.read(s.file(f"candump-{part}.log"))
         cd_drops = canlog.total_drops(s.out / f"candump-{part}.log")
         cd_rx = sum(f.can_id == 0x123 for f in seen)
@@ -400,11 +402,110 @@ def check_overload(s: Scenario) -> None:
             s.check(cd_drops > 0, f"frozen: the kernel dropped frames ({cd_drops}, rcvbuf {rcvbuf})")
             s.check(d == cd_drops, f"frozen: recorder's SO_RXQ_OVFL drops {d} == candump -d's "
                     f"{cd_drops} (same rcvbuf, both stopped during the burst)")
+            continue
+        # Both readers drain while cangen sends, on the one emulated CPU: the recorder must
+        # drain its socket at least as fast as candump does (issue 19: 419 vs 75 of 3000).
+        s.check(d <= cd_drops, f"{part}: the recorder dropped {d} of {sent}, no more than "
+                f"candump -d beside it ({cd_drops}; rcvbuf {rcvbuf}, {bursts} bursts)")
+        if part == "live_sub":
+            live_viewer(s, part, s.file(f"sub-{part}.ws"), mcap)
+
+
+def ws_session(path: Path) -> tuple[str, list, list, str]:
+    """What a Foxglove WebSocket server sent, captured on the viewer's side (busybox nc in
+    the guest, tests/vcan/guest/lib.sh sub_start): the HTTP response head, the JSON text
+    messages, the binary Message Data frames as (subscription id, log time ns, bytes) and
+    how the capture ends ("" at its end, "close", or what is wrong). Server frames are
+    unmasked (RFC 6455 5.1); Message Data is opcode 0x01, u32 subscription id, u64 log
+    time, the message (little-endian; ws-protocol spec)."""
+    b = path.read_bytes()
+    head, sep, rest = b.partition(b"\r\n\r\n")
+    if not sep:
+        return head.decode(errors="replace"), [], [], "no HTTP response"
+    texts: list = []
+    data: list = []
+    pos, frag, end = 0, None, ""
+    while pos + 2 <= len(rest):
+        b0, b1 = rest[pos], rest[pos + 1]
+        n, p = b1 & 0x7F, pos + 2
+        if n == 126:
+            n, p = int.from_bytes(rest[p:p + 2], "big"), p + 2
+        elif n == 127:
+            n, p = int.from_bytes(rest[p:p + 8], "big"), p + 8
+        if b1 & 0x80:
+            return head.decode(errors="replace"), texts, data, f"masked server frame at byte {pos}"
+        if p + n > len(rest):
+            end = f"cut inside the frame at byte {pos}"
+            break
+        payload, pos = rest[p:p + n], p + n
+        if b0 & 0x0F == 0 and frag is not None:  # continuation
+            frag = (frag[0], frag[1] + payload)
         else:
-            # Both readers drain while cangen sends, each at its own pace on the one emulated
-            # CPU, so their drop counts differ; each must still account for every frame.
-            print(f"  info overload: live burst drops: recorder {d}, candump -d {cd_drops} "
-                  "(not comparable: independent readers drain at different speeds)")
+            frag = (b0 & 0x0F, payload)
+        if not b0 & 0x80:
+            continue
+        op, payload = frag
+        frag = None
+        if op == 1:
+            texts.append(json.loads(payload))
+        elif op == 2 and payload[:1] == b"\x01" and len(payload) >= 13:
+            sub = int.from_bytes(payload[1:5], "little")
+            t = int.from_bytes(payload[5:13], "little")
+            data.append((sub, t, payload[13:]))
+        elif op == 8:
+            end = "close"
+            break
+    return head.decode(errors="replace"), texts, data, end
+
+
+def live_viewer(s: Scenario, what: str, ws: Path, mcap: Path) -> None:
+    """The viewer subscribed to channels 1..16 (subscription id = channel id) before any frame
+    was sent: it was advertised the file's channels and got every message of each, byte for
+    byte with the file's log time, and no message was dropped for it."""
+    head, texts, data, end = ws_session(ws)
+    status = head.splitlines()[0] if head else ""
+    s.check(" 101 " in status and "sec-websocket-protocol: foxglove.websocket.v1" in head.lower(),
+            f"{what}: WebSocket handshake with the Foxglove subprotocol ({status!r})")
+    s.check(end in ("", "close"), f"{what}: the viewer's capture ends cleanly ({end or 'at its end'})")
+    ops = [t.get("op") for t in texts]
+    s.check(ops[:2] == ["serverInfo", "advertise"], f"{what}: serverInfo then advertise ({ops[:2]})")
+    adv = {c["id"]: c["topic"] for t in texts if t.get("op") == "advertise" for c in t["channels"]}
+    rec = py_read(s, mcap)
+    if rec is None:
+        return
+    chans = {i: c.topic for i, c in rec.channels.items()}
+    s.check(adv == chans, f"{what}: advertised channels = the file's ({len(adv)} vs {len(chans)})")
+    slow = [t["message"] for t in texts if t.get("op") == "status" and "too slow" in t.get("message", "")]
+    s.check(not slow, f"{what}: no message dropped for the viewer" + (f" ({slow[-1]})" if slow else ""))
+    want: dict = {}
+    for ch, t, d in rec.messages:
+        want.setdefault(ch.id, []).append((t, bytes(d)))
+    got: dict = {}
+    for sub, t, d in data:
+        got.setdefault(sub, []).append((t, d))
+    for cid in sorted(want):
+        w = sorted(want[cid])
+        g = sorted(got.get(cid, []))
+        s.check(g == w, f"{what}: {chans[cid]}: the viewer got {len(g)} messages, the file has "
+                f"{len(w)}" + ("" if g == w else " (not the same bytes and log times)"))
+
+
+def check_live(s: Scenario) -> None:
+    """Live streaming while recording the stand's full-rate traffic: no kernel drop, the file
+    holds every frame sent, the viewer every message of the file."""
+    played = canlog.read(s.inp / "stand.log")
+    seen = canlog.read(s.file("candump.log"))
+    s.check(len(seen) == len(played), f"candump saw {len(seen)} of the {len(played)} frames "
+            "canplayer sent")
+    recorder_exit(s)
+    mcap = s.file("rec.mcap")
+    c = counters(s, mcap)
+    drops = counter(c, "metadata", "kernel_drops")
+    s.check(drops == 0, f"no kernel drops on the recorder's socket while streaming (kernel_drops = {drops})")
+    frames = counter(c, "metadata", "frames")
+    s.check(frames == len(played), f"the file counts {frames} frames, canplayer sent {len(played)}")
+    same_frames(s, "export", exported(s, mcap), seen)
+    live_viewer(s, "live", s.file("sub.ws"), mcap)
 
 
 def check_stopping(s: Scenario) -> None:
@@ -462,6 +563,7 @@ CHECKS = {
     "errors": check_errors,
     "overload": check_overload,
     "stopping": check_stopping,
+    "live": check_live,
 }
 NEEDS_RECORDER = set(CHECKS) - {"smoke"}
 

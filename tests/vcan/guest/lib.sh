@@ -12,7 +12,7 @@ vcan_up() {
 
 # vcan_reset: remove every vcan interface and stray process between scenarios.
 vcan_reset() {
-    for p in hydrobench-acquire candump cangen canplayer cansend; do
+    for p in hydrobench-acquire candump cangen canplayer cansend nc; do
         killall -9 "$p" 2>/dev/null
     done
     for i in vcan0 vcan1; do ip link del dev "$i" 2>/dev/null; done
@@ -107,3 +107,55 @@ rec_stop() {
 
 # has_flag FLAG: whether `hydrobench-acquire record --help` mentions FLAG.
 has_flag() { hydrobench-acquire record --help 2>&1 | grep -q -- "$1"; }
+
+# wait_line FILE PATTERN [TENTHS]: wait until FILE has a line matching PATTERN (default 10 s).
+wait_line() {
+    n=${3:-100}
+    while [ "$n" -gt 0 ]; do
+        grep -q "$2" "$1" 2>/dev/null && return 0
+        sleep 0.1
+        n=$((n - 1))
+    done
+    note "timeout waiting for '$2' in $1"
+    return 1
+}
+
+# ws_request PORT FIRST LAST: the bytes a Foxglove WebSocket viewer sends: the HTTP upgrade
+# with the subprotocol foxglove.websocket.v1, then one text frame (FIN, opcode 1, masked
+# with key 0 as a client must mask, 16-bit length) subscribing to channels FIRST..LAST
+# (subscription id = channel id; ids the server does not have are answered with a status).
+ws_request() {
+    printf 'GET / HTTP/1.1\r\nHost: 127.0.0.1:%s\r\nUpgrade: websocket\r\nConnection: Upgrade\r\nSec-WebSocket-Key: dGhlIHNhbXBsZSBub25jZQ==\r\nSec-WebSocket-Version: 13\r\nSec-WebSocket-Protocol: foxglove.websocket.v1\r\n\r\n' "$1"
+    _subs=""
+    for _c in $(seq "$2" "$3"); do
+        _subs="$_subs${_subs:+,}{\"id\":$_c,\"channelId\":$_c}"
+    done
+    _body="{\"op\":\"subscribe\",\"subscriptions\":[$_subs]}"
+    _n=${#_body} # 126..65535 bytes: the 16-bit length form
+    printf "\\201\\376\\$(printf %03o $((_n >> 8)))\\$(printf %03o $((_n & 255)))\\000\\000\\000\\000"
+    printf '%s' "$_body"
+}
+
+# sub_start NAME PORT: a live viewer (busybox nc speaking the Foxglove WebSocket protocol)
+# subscribed to channels 1..16 of the recorder's --live server on 127.0.0.1:PORT; what the
+# server sends is kept in $OUT/NAME.ws for the host to parse (pid in $SUB). Returns once
+# the server's advertise has arrived (so the subscription is in place), 1 after 10 s.
+sub_start() {
+    rm -f "/tmp/$1.fifo"
+    mkfifo "/tmp/$1.fifo"
+    nc 127.0.0.1 "$2" <"/tmp/$1.fifo" >"$OUT/$1.ws" 2>"$OUT/$1.err" &
+    SUB=$!
+    exec 7>"/tmp/$1.fifo" # nc's stdin stays open until sub_stop
+    ws_request "$2" 1 16 >&7
+    wait_line "$OUT/$1.ws" '"op":"advertise"' || return 1
+    sleep 0.3
+}
+
+# sub_stop: ends the viewer's stdin; nc exits when the server closes (the recorder stopped).
+sub_stop() {
+    exec 7>&-
+    wait_exit "$SUB" 50 || kill "$SUB" 2>/dev/null
+    wait "$SUB" 2>/dev/null
+    rm -f /tmp/*.fifo
+    return 0
+}

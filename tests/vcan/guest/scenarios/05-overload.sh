@@ -5,10 +5,13 @@
 #     each socket queues what its buffer holds and the kernel drops the rest; the same buffer
 #     size gives the same drop count. A marker frame after SIGCONT carries the final count
 #     (SO_RXQ_OVFL is reported with the next received frame).
-# (b) live: the same burst with both readers running; each must still account for every frame
-#     (received + dropped = sent), though the two counts differ (each drains at its own pace).
+# (b) live: $BURSTS bursts of 3000 with both readers running: each accounts for every frame
+#     (received + dropped = sent), and the recorder drops no more than candump.
+# (c) live_sub: as (b), the recorder also streaming live (--live) to a subscribed viewer.
 vcan_up vcan0
 RCVBUF=65536
+BURSTS=3
+PORT=8766
 recargs="--iface vcan0"
 if has_flag rcvbuf; then
     recargs="$recargs --rcvbuf $RCVBUF"
@@ -18,18 +21,36 @@ else
     RCVBUF=$(cat /proc/sys/net/core/rmem_default)
     echo "default $RCVBUF" >"$OUT/rcvbuf"
 fi
-for part in frozen live; do
+echo "$BURSTS" >"$OUT/bursts"
+for part in frozen live live_sub; do
+    live=""
+    if [ "$part" = live_sub ]; then
+        has_flag --live || { note "record has no --live"; exit 2; }
+        live="--live 127.0.0.1:$PORT"
+    fi
     dump_start "candump-$part" -d -r "$RCVBUF" vcan0
     d=$DUMP
     # shellcheck disable=SC2086
-    rec_start "acquire-$part" $recargs --out "$OUT/rec-$part.mcap" || exit 3
+    rec_start "acquire-$part" $recargs $live --out "$OUT/rec-$part.mcap" || exit 3
     r=$REC
+    if [ -n "$live" ]; then
+        wait_line "$OUT/acquire-$part.log" '^live: http' || exit 3
+        sub_start "sub-$part" "$PORT" || exit 3
+    fi
     if [ "$part" = frozen ]; then
         kill -STOP "$r" "$d"
+        n=1
+    else
+        n=$BURSTS
     fi
-    note "$part: burst of 3000"
-    cangen vcan0 -g 0 -I 123 -L 8 -D i -n 3000 -p 100
-    note "$part: burst sent"
+    i=0
+    while [ "$i" -lt "$n" ]; do
+        note "$part: burst $i of 3000"
+        cangen vcan0 -g 0 -I 123 -L 8 -D i -n 3000 -p 100
+        i=$((i + 1))
+        [ "$part" = frozen ] || sleep 1
+    done
+    note "$part: bursts sent"
     if [ "$part" = frozen ]; then
         kill -CONT "$r" "$d"
     fi
@@ -37,6 +58,7 @@ for part in frozen live; do
     cansend vcan0 7FF#CAFE # marker: carries the drop count to both readers
     sleep 1
     rec_stop "$r" "acquire-$part"
+    [ -z "$live" ] || sub_stop
     stop "$d"
     note "$part: $(grep DROPCOUNT "$OUT/candump-$part.log" | tail -n1)"
 done
