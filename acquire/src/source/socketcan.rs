@@ -1,12 +1,12 @@
 //! [`SocketCanSource`]: live frames from one or more SocketCAN interfaces.
 //!
 //! Sockets are opened with the `socketcan` crate (CAN FD enabled, all error classes
-//! through the error filter). Frames are read with `recvmsg(2)` because the kernel
+//! through the error filter). Frames are read with `recvmmsg(2)` because the kernel
 //! delivers the receive timestamp (`SO_TIMESTAMPING` hardware stamp when the driver
 //! has one, else `SO_TIMESTAMPNS`) and the drop counter (`SO_RXQ_OVFL`) only as
-//! control messages, which the crate does not expose.
+//! control messages, which the crate does not expose (up to 32 frames per call).
 
-// unsafe: recvmsg(2), setsockopt(2), poll(2) and the CMSG_* walk over the control
+// unsafe: recvmmsg(2), setsockopt(2), poll(2) and the CMSG_* walk over the control
 // buffer have no safe wrapper in the socketcan crate or std; each block below is the
 // plain libc call with buffers owned by this module.
 #![allow(unsafe_code)]
@@ -15,6 +15,11 @@ use std::collections::VecDeque;
 use std::ffi::CString;
 use std::io;
 use std::os::fd::AsRawFd;
+use std::sync::Arc;
+use std::sync::atomic::{AtomicBool, Ordering};
+use std::sync::mpsc::{Receiver, RecvTimeoutError, SyncSender, sync_channel};
+use std::thread::JoinHandle;
+use std::time::Duration;
 
 use socketcan::{CanFdSocket, Socket, SocketOptions};
 
@@ -49,9 +54,30 @@ struct Iface {
 }
 
 /// Frames from several interfaces, merged in timestamp order per read round.
+///
+/// The sockets are read on a thread of their own ([`receive`]), which does nothing but
+/// `poll(2)` and `recvmmsg(2)` and hands each round to [`Source::next_event`] through a
+/// queue: decoding, the live view and chunk building never delay the draining of a
+/// socket, so the recorder's kernel queue empties as fast as candump's (tests/vcan,
+/// scenario overload). The queue holds [`ROUNDS_QUEUED`] rounds; when it is full the
+/// thread waits and the kernel's queue fills (and counts what it drops).
 pub struct SocketCanSource {
-    ifaces: Vec<Iface>,
+    names: Vec<String>,
     pending: VecDeque<SourceEvent>,
+    rounds: Receiver<Result<Vec<SourceEvent>>>,
+    spares: SyncSender<Vec<SourceEvent>>,
+    idle: Duration,
+    stop: Arc<AtomicBool>,
+    thread: Option<JoinHandle<()>>,
+}
+
+/// Rounds of frames the receive thread may be ahead of the recording (a round is what one
+/// `poll(2)` found: one frame on a quiet bus, hundreds in a burst).
+const ROUNDS_QUEUED: usize = 4096;
+
+/// The receive thread's state: the sockets and the round being read.
+struct Receiving {
+    ifaces: Vec<Iface>,
     round: Vec<SourceEvent>,
     idle_ms: i32,
 }
@@ -144,38 +170,153 @@ impl SocketCanSource {
                 drops: 0,
             });
         }
-        Ok(SocketCanSource {
+        let idle_ms = i32::from(opts.idle_ms.unwrap_or(100));
+        let receiving = Receiving {
             ifaces,
-            pending,
             round: Vec::new(),
-            idle_ms: i32::from(opts.idle_ms.unwrap_or(100)),
+            idle_ms,
+        };
+        let (out, rounds) = sync_channel(ROUNDS_QUEUED);
+        let (spares, spare_rounds) = sync_channel(ROUNDS_QUEUED);
+        let stop = Arc::new(AtomicBool::new(false));
+        let thread = {
+            let stop = Arc::clone(&stop);
+            std::thread::Builder::new()
+                .name("can-receive".into())
+                .spawn(move || receive(receiving, out, spare_rounds, stop))
+                .map_err(|e| Error::SocketCanIo {
+                    context: "starting the receive thread".into(),
+                    source: e,
+                })?
+        };
+        Ok(SocketCanSource {
+            names: names.to_vec(),
+            pending,
+            rounds,
+            spares,
+            idle: Duration::from_millis(u64::from(opts.idle_ms.unwrap_or(100))),
+            stop,
+            thread: Some(thread),
         })
     }
 
     /// The interface names, by index.
     pub fn interfaces(&self) -> Vec<String> {
-        self.ifaces.iter().map(|i| i.name.clone()).collect()
+        self.names.clone()
+    }
+}
+
+impl Drop for SocketCanSource {
+    /// Stops the receive thread (within one poll timeout) and waits for it.
+    fn drop(&mut self) {
+        self.stop.store(true, Ordering::Relaxed);
+        // hang up, so that a thread waiting on a full queue stops too
+        let (_, closed) = sync_channel(1);
+        drop(std::mem::replace(&mut self.rounds, closed));
+        if let Some(t) = self.thread.take() {
+            let _ = t.join();
+        }
+    }
+}
+
+/// The receive thread: reads rounds until `stop` or until the source hangs up; a failing
+/// `poll(2)` is handed over as the round's error and ends it.
+fn receive(
+    mut r: Receiving,
+    out: SyncSender<Result<Vec<SourceEvent>>>,
+    spares: Receiver<Vec<SourceEvent>>,
+    stop: Arc<AtomicBool>,
+) {
+    let mut buffers = RecvBuffers::new();
+    while !stop.load(Ordering::Relaxed) {
+        match r.read_round(&mut buffers) {
+            Ok(()) if r.round.is_empty() => {}
+            Ok(()) => {
+                let next = spares.try_recv().unwrap_or_default();
+                let round = std::mem::replace(&mut r.round, next);
+                if out.send(Ok(round)).is_err() {
+                    return;
+                }
+            }
+            Err(e) => {
+                let _ = out.send(Err(e));
+                return;
+            }
+        }
+    }
+}
+
+impl Receiving {
+    /// Waits up to `idle_ms` for frames, then reads every ready socket into `self.round`,
+    /// in timestamp order.
+    fn read_round(&mut self, buffers: &mut RecvBuffers) -> Result<()> {
+        let mut fds: Vec<libc::pollfd> = self
+            .ifaces
+            .iter()
+            .map(|i| libc::pollfd {
+                fd: i.socket.as_raw_fd(),
+                events: libc::POLLIN,
+                revents: 0,
+            })
+            .collect();
+        // SAFETY: fds is a live array of fds.len() pollfd structs.
+        let r = unsafe { libc::poll(fds.as_mut_ptr(), fds.len() as libc::nfds_t, self.idle_ms) };
+        if r < 0 {
+            let e = io::Error::last_os_error();
+            if e.kind() == io::ErrorKind::Interrupted {
+                return Ok(());
+            }
+            return Err(Error::SocketCanIo {
+                context: "poll".into(),
+                source: e,
+            });
+        }
+        for (i, p) in fds.iter().enumerate() {
+            if p.revents != 0 {
+                self.drain(i, buffers);
+            }
+        }
+        let t = |e: &SourceEvent| match e {
+            SourceEvent::Frame(f) => f.t_ns,
+            SourceEvent::Drop { t_ns, .. } | SourceEvent::Notice { t_ns, .. } => *t_ns,
+            _ => 0,
+        };
+        self.round.sort_by_key(t);
+        Ok(())
     }
 
-    /// Reads everything available on interface `i` into `self.round`.
-    fn drain(&mut self, i: usize) {
+    /// Reads everything available on interface `i` into `self.round`, [`BATCH`] frames
+    /// per `recvmmsg(2)`: under a burst the socket is emptied with one system call per
+    /// batch instead of one per frame (and none to learn that it is empty when a batch
+    /// comes back short), which is what lets the recorder drain its queue at least as
+    /// fast as candump (tests/vcan, scenario overload).
+    fn drain(&mut self, i: usize, b: &mut RecvBuffers) {
         let iface = &mut self.ifaces[i];
         let fd = iface.socket.as_raw_fd();
         loop {
-            let mut frame = [0u8; CANFD_MTU];
-            let mut control = [0u64; 64];
-            let mut iov = libc::iovec {
-                iov_base: frame.as_mut_ptr().cast(),
-                iov_len: frame.len(),
+            for k in 0..BATCH {
+                b.iov[k] = libc::iovec {
+                    iov_base: b.frames[k].as_mut_ptr().cast(),
+                    iov_len: CANFD_MTU,
+                };
+                // SAFETY: mmsghdr is plain data; zeroed is a valid initial state.
+                b.msgs[k] = unsafe { std::mem::zeroed() };
+                let h = &mut b.msgs[k].msg_hdr;
+                h.msg_iov = &mut b.iov[k];
+                h.msg_iovlen = 1;
+                h.msg_control = b.control[k].as_mut_ptr().cast();
+                h.msg_controllen = std::mem::size_of_val(&b.control[k]) as _;
+            }
+            // SAFETY: every header points into `b`, which lives until the call returns.
+            let n = unsafe {
+                libc::recvmmsg(
+                    fd,
+                    b.msgs.as_mut_ptr(),
+                    BATCH as libc::c_uint,
+                    libc::MSG_DONTWAIT,
+                    std::ptr::null_mut(),
+                )
             };
-            // SAFETY: msghdr is plain data; zeroed is a valid initial state.
-            let mut msg: libc::msghdr = unsafe { std::mem::zeroed() };
-            msg.msg_iov = &mut iov;
-            msg.msg_iovlen = 1;
-            msg.msg_control = control.as_mut_ptr().cast();
-            msg.msg_controllen = std::mem::size_of_val(&control) as _;
-            // SAFETY: msg points to buffers that live until the call returns.
-            let n = unsafe { libc::recvmsg(fd, &mut msg, libc::MSG_DONTWAIT) };
             if n < 0 {
                 let e = io::Error::last_os_error();
                 match e.kind() {
@@ -191,50 +332,81 @@ impl SocketCanSource {
                 }
             }
             let n = n as usize;
-            let (mut sw, mut hw, mut drops) = (None, None, None);
-            // SAFETY: the CMSG_* macros walk the control buffer the kernel filled in,
-            // bounded by msg_controllen; data is read unaligned.
-            unsafe {
-                let mut c = libc::CMSG_FIRSTHDR(&msg);
-                while !c.is_null() {
-                    let (level, kind) = ((*c).cmsg_level, (*c).cmsg_type);
-                    let data = libc::CMSG_DATA(c);
-                    if level == libc::SOL_SOCKET && kind == libc::SCM_TIMESTAMPNS {
-                        let ts: libc::timespec = std::ptr::read_unaligned(data.cast());
-                        sw = Some(ts_ns(&ts));
-                    } else if level == libc::SOL_SOCKET && kind == libc::SCM_TIMESTAMPING {
-                        let ts: [libc::timespec; 3] = std::ptr::read_unaligned(data.cast());
-                        if ts[2].tv_sec != 0 || ts[2].tv_nsec != 0 {
-                            hw = Some(ts_ns(&ts[2]));
-                        }
-                        if sw.is_none() && (ts[0].tv_sec != 0 || ts[0].tv_nsec != 0) {
-                            sw = Some(ts_ns(&ts[0]));
-                        }
-                    } else if level == libc::SOL_SOCKET && kind == libc::SO_RXQ_OVFL {
-                        let v: u32 = std::ptr::read_unaligned(data.cast());
-                        drops = Some(v);
-                    }
-                    c = libc::CMSG_NXTHDR(&msg, c);
+            for k in 0..n {
+                let len = (b.msgs[k].msg_len as usize).min(CANFD_MTU);
+                let (t_ns, drops) = control_of(&b.msgs[k].msg_hdr);
+                if let Some(total) = drops
+                    && total != iface.drops
+                {
+                    let dropped = total.wrapping_sub(iface.drops);
+                    iface.drops = total;
+                    self.round.push(SourceEvent::Drop {
+                        t_ns,
+                        iface: i as u16,
+                        dropped,
+                        total,
+                    });
+                }
+                if let Some(f) = parse_kernel_frame(&b.frames[k][..len], t_ns, i as u16) {
+                    self.round.push(SourceEvent::Frame(f));
                 }
             }
-            let t_ns = hw.or(sw).unwrap_or_else(now_ns);
-            if let Some(total) = drops
-                && total != iface.drops
-            {
-                let dropped = total.wrapping_sub(iface.drops);
-                iface.drops = total;
-                self.round.push(SourceEvent::Drop {
-                    t_ns,
-                    iface: i as u16,
-                    dropped,
-                    total,
-                });
-            }
-            if let Some(f) = parse_kernel_frame(&frame[..n], t_ns, i as u16) {
-                self.round.push(SourceEvent::Frame(f));
+            if n < BATCH {
+                return;
             }
         }
     }
+}
+
+/// Frames read per `recvmmsg(2)` call at most.
+const BATCH: usize = 32;
+
+/// The buffers of one `recvmmsg(2)` call (boxed: 19 KiB), reused from call to call.
+struct RecvBuffers {
+    frames: [[u8; CANFD_MTU]; BATCH],
+    control: [[u64; 64]; BATCH],
+    iov: [libc::iovec; BATCH],
+    msgs: [libc::mmsghdr; BATCH],
+}
+
+impl RecvBuffers {
+    fn new() -> Box<RecvBuffers> {
+        // SAFETY: all four arrays are plain data (bytes, integers, pointers): zeroed is a
+        // valid value; drain sets every pointer before each call.
+        Box::new(unsafe { std::mem::zeroed() })
+    }
+}
+
+/// The receive time (hardware stamp when the driver has one, else the kernel's software
+/// stamp, else now) and the socket's drop counter of a message `recvmmsg(2)` filled in.
+fn control_of(msg: &libc::msghdr) -> (u64, Option<u32>) {
+    let (mut sw, mut hw, mut drops) = (None, None, None);
+    // SAFETY: the CMSG_* macros walk the control buffer the kernel filled in, bounded by
+    // msg_controllen; data is read unaligned.
+    unsafe {
+        let mut c = libc::CMSG_FIRSTHDR(msg);
+        while !c.is_null() {
+            let (level, kind) = ((*c).cmsg_level, (*c).cmsg_type);
+            let data = libc::CMSG_DATA(c);
+            if level == libc::SOL_SOCKET && kind == libc::SCM_TIMESTAMPNS {
+                let ts: libc::timespec = std::ptr::read_unaligned(data.cast());
+                sw = Some(ts_ns(&ts));
+            } else if level == libc::SOL_SOCKET && kind == libc::SCM_TIMESTAMPING {
+                let ts: [libc::timespec; 3] = std::ptr::read_unaligned(data.cast());
+                if ts[2].tv_sec != 0 || ts[2].tv_nsec != 0 {
+                    hw = Some(ts_ns(&ts[2]));
+                }
+                if sw.is_none() && (ts[0].tv_sec != 0 || ts[0].tv_nsec != 0) {
+                    sw = Some(ts_ns(&ts[0]));
+                }
+            } else if level == libc::SOL_SOCKET && kind == libc::SO_RXQ_OVFL {
+                let v: u32 = std::ptr::read_unaligned(data.cast());
+                drops = Some(v);
+            }
+            c = libc::CMSG_NXTHDR(msg, c);
+        }
+    }
+    (hw.or(sw).unwrap_or_else(now_ns), drops)
 }
 
 fn ts_ns(ts: &libc::timespec) -> u64 {
@@ -295,45 +467,18 @@ impl Source for SocketCanSource {
             if let Some(e) = self.pending.pop_front() {
                 return Ok(Some(e));
             }
-            let mut fds: Vec<libc::pollfd> = self
-                .ifaces
-                .iter()
-                .map(|i| libc::pollfd {
-                    fd: i.socket.as_raw_fd(),
-                    events: libc::POLLIN,
-                    revents: 0,
-                })
-                .collect();
-            // SAFETY: fds is a live array of fds.len() pollfd structs.
-            let r =
-                unsafe { libc::poll(fds.as_mut_ptr(), fds.len() as libc::nfds_t, self.idle_ms) };
-            if r < 0 {
-                let e = io::Error::last_os_error();
-                if e.kind() == io::ErrorKind::Interrupted {
-                    return Ok(Some(SourceEvent::Idle));
+            match self.rounds.recv_timeout(self.idle) {
+                Ok(Ok(mut round)) => {
+                    self.pending.extend(round.drain(..));
+                    let _ = self.spares.try_send(round);
                 }
-                return Err(Error::SocketCanIo {
-                    context: "poll".into(),
-                    source: e,
-                });
-            }
-            if r == 0 {
-                return Ok(Some(SourceEvent::Idle));
-            }
-            for (i, p) in fds.iter().enumerate() {
-                if p.revents != 0 {
-                    self.drain(i);
+                Ok(Err(e)) => return Err(e),
+                Err(RecvTimeoutError::Timeout) => return Ok(Some(SourceEvent::Idle)),
+                Err(RecvTimeoutError::Disconnected) => {
+                    return Err(Error::SocketCan(
+                        "the receive thread ended (see the error before)".into(),
+                    ));
                 }
-            }
-            let t = |e: &SourceEvent| match e {
-                SourceEvent::Frame(f) => f.t_ns,
-                SourceEvent::Drop { t_ns, .. } | SourceEvent::Notice { t_ns, .. } => *t_ns,
-                _ => 0,
-            };
-            self.round.sort_by_key(t);
-            self.pending.extend(self.round.drain(..));
-            if self.pending.is_empty() {
-                return Ok(Some(SourceEvent::Idle));
             }
         }
     }
