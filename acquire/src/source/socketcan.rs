@@ -55,11 +55,11 @@ struct Iface {
 
 /// Frames from several interfaces, merged in timestamp order per read round.
 ///
-/// The sockets are read on a thread of their own ([`receive`]), which does nothing but
+/// The sockets are read on a thread of their own (`receive`), which does nothing but
 /// `poll(2)` and `recvmmsg(2)` and hands each round to [`Source::next_event`] through a
 /// queue: decoding, the live view and chunk building never delay the draining of a
 /// socket, so the recorder's kernel queue empties as fast as candump's (tests/vcan,
-/// scenario overload). The queue holds [`ROUNDS_QUEUED`] rounds; when it is full the
+/// scenario overload). The queue holds 4096 rounds; when it is full the
 /// thread waits and the kernel's queue fills (and counts what it drops).
 pub struct SocketCanSource {
     names: Vec<String>,
