@@ -406,7 +406,8 @@ def check_overload(s: Scenario) -> None:
         # Both readers drain while cangen sends, on the one emulated CPU: the recorder must
         # drain its socket at least as fast as candump does (issue 19: 419 vs 75 of 3000).
         s.check(d <= cd_drops, f"{part}: the recorder dropped {d} of {sent}, no more than "
-                f"candump -d beside it ({cd_drops}; rcvbuf {rcvbuf}, {bursts} bursts)")
+                f"candump -d beside it ({cd_drops}; rcvbuf {rcvbuf}, {bursts} bursts)"
+                + (" (neither dropped: the VM kept up, no overload this run)" if d == cd_drops == 0 else ""))
         if part == "live_sub":
             live_viewer(s, part, s.file(f"sub-{part}.ws"), mcap)
 

@@ -10,7 +10,7 @@
 # (c) live_sub: as (b), the recorder also streaming live (--live) to a subscribed viewer.
 vcan_up vcan0
 RCVBUF=65536
-BURSTS=3
+BURSTS=5
 PORT=8766
 recargs="--iface vcan0"
 if has_flag rcvbuf; then
