@@ -7,7 +7,7 @@ use std::path::Path;
 
 use super::damage::{ContentDamage, Damage, StructureDamage};
 use super::validate::{summary_message_count, summary_message_count_of_file};
-use super::walk::{scan_file, scan_with};
+use super::walk::{Scanned, scan_file, scan_with};
 use super::{Attachment, ChannelSummary, Event, EventKind, Item, Recording};
 use crate::Result;
 use crate::frame::Frame;
@@ -42,8 +42,7 @@ pub(super) fn read_file_in_pieces(
 }
 
 /// How [`collect`] hands the walk's records to a closure.
-type Scan<'a> =
-    dyn FnMut(&mut dyn FnMut(Item<'_>) -> Result<()>) -> Result<Option<StructureDamage>> + 'a;
+type Scan<'a> = dyn FnMut(&mut dyn FnMut(Item<'_>) -> Result<()>) -> Result<Scanned> + 'a;
 
 /// The recording that `scan` walks; `summary_count` is the message count of the summary
 /// (asked only of a file whose data section is intact).
@@ -52,9 +51,9 @@ fn collect(
     summary_count: &mut dyn FnMut() -> Result<Option<u64>>,
     on_frame: &mut dyn FnMut(&Recording, &Frame),
 ) -> Result<Recording> {
+    /// What the walk needs of a channel; its [`ChannelSummary`] (same index) is in
+    /// `rec.channels` from its record on.
     struct Chan {
-        topic: String,
-        encoding: String,
         schema: u16,
         iface: Option<u16>,
         /// The `/events` channel.
@@ -69,7 +68,7 @@ fn collect(
     let mut chans: Vec<(u16, Chan)> = Vec::new();
     let mut slot_of: Vec<u32> = Vec::new();
     let mut bad = None;
-    let mut structure = scan(&mut |item| {
+    let (mut structure, mut unsupported) = scan(&mut |item| {
         match item {
             Item::Schema { id, name, .. } => {
                 schemas.insert(id, name.to_owned());
@@ -105,20 +104,28 @@ fn collect(
                     chans.push((
                         c.id,
                         Chan {
-                            topic: c.topic.clone(),
-                            encoding: c.message_encoding.clone(),
                             schema: c.schema_id,
                             iface,
                             events: c.topic == EVENTS_TOPIC,
                             messages: 0,
                         },
                     ));
+                    rec.channels.push(ChannelSummary {
+                        id: c.id,
+                        topic: c.topic.clone(),
+                        message_encoding: c.message_encoding.clone(),
+                        schema_name: String::new(),
+                        messages: 0,
+                        metadata: c.metadata.clone(),
+                    });
                 }
             }
             Item::Message { header, data } => {
                 rec.message_count += 1;
                 let slot = slot_of.get(usize::from(header.channel_id)).copied();
-                let Some((_, ch)) = slot.and_then(|i| chans.get_mut(i as usize)) else {
+                let Some((slot, (_, ch))) =
+                    slot.and_then(|i| Some((i as usize, chans.get_mut(i as usize)?)))
+                else {
                     bad.get_or_insert(ContentDamage::UnknownChannel {
                         channel_id: header.channel_id,
                         t_ns: header.log_time,
@@ -132,7 +139,7 @@ fn collect(
                         None => {
                             bad.get_or_insert_with(|| ContentDamage::BadRawFrame {
                                 sequence: header.sequence,
-                                topic: ch.topic.clone(),
+                                topic: rec.channels[slot].topic.clone(),
                                 bytes: data.len(),
                             });
                         }
@@ -161,26 +168,26 @@ fn collect(
     })?;
     if structure.is_none()
         && let Some(count) = summary_count()?
-        && count != rec.message_count
     {
-        structure = Some(StructureDamage::CountMismatch {
-            summary: count,
-            data: rec.message_count,
-        });
+        let data = rec.message_count + unsupported.messages;
+        if unsupported.chunks > 0 && count > data {
+            // Skipped chunks without message indexes: the summary knows how many they hold.
+            unsupported.messages = count - rec.message_count;
+        } else if count != data {
+            structure = Some(StructureDamage::CountMismatch {
+                summary: count,
+                data,
+            });
+        }
     }
     rec.damage = Damage::of(structure, bad);
+    rec.unsupported = (unsupported.chunks > 0).then_some(unsupported);
     rec.events.sort_by_key(|e| e.t_ns);
-    chans.sort_by_key(|(id, _)| *id);
-    rec.channels = chans
-        .into_iter()
-        .map(|(id, c)| ChannelSummary {
-            id,
-            schema_name: schemas.get(&c.schema).cloned().unwrap_or_default(),
-            topic: c.topic,
-            message_encoding: c.encoding,
-            messages: c.messages,
-        })
-        .collect();
+    for (summary, (_, c)) in rec.channels.iter_mut().zip(&chans) {
+        summary.schema_name = schemas.get(&c.schema).cloned().unwrap_or_default();
+        summary.messages = c.messages;
+    }
+    rec.channels.sort_by_key(|c| c.id);
     Ok(rec)
 }
 
