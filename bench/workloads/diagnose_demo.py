@@ -14,28 +14,18 @@ diagnosed and that the precharge is within 5 % of the twin's 8 MPa.
 
 from __future__ import annotations
 
-import subprocess
 import tomllib
 from pathlib import Path
 
+from workloads import report_demo
 from workloads.common import Context, Contender
 
 TITLE = "Diagnose: the demo's 22 cycles -> seals, leakage, precharge, damper (and fit --free P0,V0)"
 
 
-def prepare(ctx: Context) -> None:
-    runs = ctx.work / "demo" / "runs"
-    if len(list(runs.glob("*.mcap"))) == 2:
-        return
-    subprocess.run(
-        [str(ctx.bin("hydrobench")), "demo", "--out", str(ctx.work / "demo")],
-        check=True,
-        capture_output=True,
-    )
-
-
-def recordings(ctx: Context) -> list[str]:
-    return sorted(str(p) for p in (ctx.work / "demo" / "runs").glob("*.mcap"))
+# The same inputs as the report workload: the demo's two recordings, in this workload's folder.
+prepare = report_demo.prepare
+recordings = report_demo.recordings
 
 
 def contenders(ctx: Context) -> list[Contender]:
