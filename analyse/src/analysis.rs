@@ -191,6 +191,10 @@ fn run_result(
 
 /// The segments and cycles of one recording already loaded (the catalog's per-file step).
 pub fn analyse_loaded_run(run: &LoadedRun, opts: &Options) -> Result<RunResult> {
+    loaded_run_result(run, opts, &EnergyParams::from_params(&opts.params))
+}
+
+fn loaded_run_result(run: &LoadedRun, opts: &Options, energy: &EnergyParams) -> Result<RunResult> {
     run_result(
         run.path.display().to_string(),
         &run.trace,
@@ -198,7 +202,7 @@ pub fn analyse_loaded_run(run: &LoadedRun, opts: &Options) -> Result<RunResult> 
         run.flagged.clone(),
         run.damage.clone(),
         opts,
-        &EnergyParams::from_params(&opts.params),
+        energy,
     )
 }
 
@@ -207,17 +211,7 @@ pub fn analyse_loaded(loaded: &[LoadedRun], opts: &Options) -> Result<Analysis> 
     let energy = EnergyParams::from_params(&opts.params);
     let runs = loaded
         .iter()
-        .map(|run| {
-            run_result(
-                run.path.display().to_string(),
-                &run.trace,
-                run.metadata.clone(),
-                run.flagged.clone(),
-                run.damage.clone(),
-                opts,
-                &energy,
-            )
-        })
+        .map(|run| loaded_run_result(run, opts, &energy))
         .collect::<Result<Vec<_>>>()?;
     summarise(runs, opts)
 }

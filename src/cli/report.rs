@@ -195,7 +195,7 @@ pub fn build(inputs: &[PathBuf], opts: &ReportOptions) -> anyhow::Result<Built> 
         software: Some(Software::new("hydrobench", env!("CARGO_PKG_VERSION"))),
         generated: now_utc(),
         seal_wear_limit: Some(aopts.cycles.seal_wear_decrement),
-        condition: condition_rows(&loaded, &params),
+        condition: condition_rows(&analysis, &loaded, &params),
         ..Report::default()
     };
     for f in &files {
@@ -509,14 +509,14 @@ fn fill_comparison(
 /// The condition of the stand per run: `hydrobench diagnose` against the parameter file's
 /// nominal values. A run diagnose cannot judge (damaged, a role missing) is said on stderr
 /// and left out of the section; the rest of the report does not need it.
-fn condition_rows(loaded: &[LoadedRun], params: &Params) -> Vec<ConditionRow> {
+fn condition_rows(analysis: &Analysis, loaded: &[LoadedRun], params: &Params) -> Vec<ConditionRow> {
     let mut rows = Vec::new();
-    for run in loaded {
+    for (result, run) in analysis.runs.iter().zip(loaded) {
         let name = run.path.file_name().map_or_else(
             || run.path.display().to_string(),
             |n| n.to_string_lossy().into_owned(),
         );
-        match diagnose::diagnose_run(run, params, params) {
+        match diagnose::diagnose_analysed(run, result, params, params) {
             Ok(d) => rows.extend(d.findings.iter().map(|f| ConditionRow {
                 run: name.clone(),
                 accumulator: d.accumulator,

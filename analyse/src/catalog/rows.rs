@@ -102,7 +102,7 @@ pub(super) fn catalog_file(
             };
             let diagnosis = opts.diagnose.then(|| {
                 let p = &opts.analysis.params;
-                crate::diagnose::diagnose_run(&run, p, p).map_err(|e| with_causes(&e))
+                crate::diagnose::diagnose_analysed(&run, &result, p, p).map_err(|e| with_causes(&e))
             });
             let mut row = run_row(&facts, &entry, date_source, None, Some((&run, &result)))?;
             diagnosis_columns(&mut row, diagnosis.as_ref())?;

@@ -35,7 +35,7 @@ use hydrobench_model::params::Params;
 use hydrobench_model::trace::{P_ACCUMULATOR_MPA, P_PISTON_MPA, PHI_RAD, Role};
 use serde::Serialize;
 
-use crate::analysis::{Options, analyse_loaded};
+use crate::analysis::{Options, RunResult, analyse_loaded_run};
 use crate::load::LoadedRun;
 use crate::replay::replay_cycles;
 use crate::{Error, Result};
@@ -248,17 +248,28 @@ pub fn diagnose_run(
     params: &Params,
     nominal: &dyn Nominal,
 ) -> Result<RunDiagnosis> {
+    let opts = Options {
+        params: params.clone(),
+        ..Options::new(Vec::new())?
+    };
+    let result = analyse_loaded_run(run, &opts)?;
+    diagnose_analysed(run, &result, params, nominal)
+}
+
+/// [`diagnose_run`] for a run already analysed (`result`, its segments and cycles with the
+/// default cycle options): the report and the catalog pass theirs instead of analysing the
+/// run again.
+pub fn diagnose_analysed(
+    run: &LoadedRun,
+    result: &RunResult,
+    params: &Params,
+    nominal: &dyn Nominal,
+) -> Result<RunDiagnosis> {
     if let Some(damage) = &run.damage {
         return Err(Error::Diagnose(format!(
             "damaged recording ({damage}): its cycles are incomplete; recover it or leave it out"
         )));
     }
-    let opts = Options {
-        params: params.clone(),
-        ..Options::new(Vec::new())?
-    };
-    let analysis = analyse_loaded(std::slice::from_ref(run), &opts)?;
-    let result = &analysis.runs[0];
     let replay = replay_cycles(run, &result.segments, None, None)?;
     let accumulator = replay.decision.accumulator.is_connected();
     let trace = &run.trace;
