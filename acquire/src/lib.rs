@@ -37,6 +37,7 @@
 #![warn(missing_docs)]
 
 pub mod candump;
+pub mod canopen;
 pub mod decode;
 pub mod encode;
 pub mod frame;

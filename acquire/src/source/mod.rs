@@ -75,3 +75,16 @@ pub trait Source {
         0
     }
 }
+
+/// A source that can also send: a bus the recorder talks on (the CANopen master's NMT and
+/// SDO requests). What it sends comes back as frames of the source when the bus loops
+/// them back (SocketCAN does; the virtual CANopen stand does), so the recording holds
+/// the master's own traffic too.
+pub trait Bus: Source {
+    /// Sends `frame` onto the bus now (its `t_ns` is ignored).
+    fn transmit(&mut self, frame: &Frame) -> Result<()>;
+
+    /// The bus's clock \[ns since the Unix epoch\]: the wall clock on a real bus, the
+    /// simulated time on a virtual one. Time-outs (SDO, heartbeat) are kept on it.
+    fn now_ns(&self) -> u64;
+}
