@@ -9,6 +9,7 @@
 //! - [`sdo`]: the SDO protocol, both halves: a client's upload (expedited and segmented)
 //!   and expedited download, and the server that answers them from an object dictionary.
 //! - [`emcy`]: emergency messages decoded into text.
+//! - [`device`]: an emulated CiA 404 transmitter (the virtual CANopen stand's nodes).
 //! - [`od`]: object dictionaries, CiA 301 data types and values, the CiA 303-2 units.
 //! - [`eds`]: Electronic Data Sheets (CiA 306) read into an object dictionary.
 //! - [`pdo`]: TPDO mappings (objects 0x1800.. and 0x1A00..) and the DBC text that decodes
@@ -17,6 +18,7 @@
 //! Identifiers follow CiA 301's predefined connection set ([`Cob`]): a function code in
 //! bits 10..7 and the node id (1..=127) in bits 6..0.
 
+pub mod device;
 pub mod emcy;
 pub mod nmt;
 pub mod od;
