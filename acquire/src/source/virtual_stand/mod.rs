@@ -61,9 +61,14 @@ use crate::frame::Frame;
 use crate::stand::Role;
 use crate::{Error, Result};
 
+mod canopen;
 mod fault;
 mod record;
 
+pub use self::canopen::{
+    BOOT_LEAD_NS, CanopenNode, CanopenOptions, CanopenStand, NodeOutage, RESPONSE_NS, SAMPLE_NS,
+    stand_canopen_nodes,
+};
 pub use self::fault::InjectedFault;
 pub use self::record::{record_run, run_metadata};
 
@@ -93,6 +98,9 @@ pub struct VirtualStandOptions {
     pub stand_toml: String,
     /// Sensor faults to inject (none by default).
     pub faults: Vec<InjectedFault>,
+    /// DBC messages the stand does not send (none by default; the virtual CANopen stand
+    /// leaves out those whose roles its transmitters measure).
+    pub omit_messages: Vec<String>,
 }
 
 /// The transducer OK bits of stand.dbc's `SensorStatus` (bits 0..3) and the `Fault_*`
@@ -130,6 +138,7 @@ impl Default for VirtualStandOptions {
             dbc: crate::STAND_DBC.into(),
             stand_toml: crate::STAND_TOML.into(),
             faults: Vec::new(),
+            omit_messages: Vec::new(),
         }
     }
 }
@@ -223,6 +232,8 @@ pub struct VirtualStand {
     t_s: Vec<f64>,
     /// The trace's role columns used by the plans, and omega (rad/s) when present.
     columns: Vec<Vec<f64>>,
+    /// The column of each role the trace has.
+    role_columns: BTreeMap<Role, usize>,
     omega: Option<usize>,
     phi: Option<usize>,
     cursor: usize,
@@ -283,6 +294,9 @@ impl VirtualStand {
             let Some(cycle_ms) = m.cycle_ms else {
                 continue; // event-driven messages are not sent periodically
             };
+            if options.omit_messages.contains(&m.name) {
+                continue;
+            }
             let mut pages: Vec<u64> = m
                 .signals
                 .iter()
@@ -380,11 +394,16 @@ impl VirtualStand {
             ));
         }
         let total = plans.iter().map(|p| p.n_frames).sum();
+        let role_columns = by_role
+            .into_iter()
+            .filter_map(|(r, c)| Some((r, c?)))
+            .collect();
         Ok(VirtualStand {
             messages,
             plans,
             t_s,
             columns,
+            role_columns,
             omega,
             phi,
             cursor: 0,
@@ -415,9 +434,40 @@ impl VirtualStand {
             .collect()
     }
 
+    /// The time of the frame [`Source::next_event`] sends next \[ns since the Unix
+    /// epoch\]; `None` when all are sent.
+    pub(crate) fn next_frame_ns(&self) -> Option<u64> {
+        self.plans
+            .iter()
+            .filter(|p| p.next_k < p.n_frames)
+            .map(|p| self.options.start_ns + p.t_rel_ns())
+            .min()
+    }
+
+    /// The trace's end \[s\].
+    pub(crate) fn end_s(&self) -> f64 {
+        self.t_s[self.t_s.len() - 1]
+    }
+
+    /// What a transducer of `role` measures at trace time `t` \[s\]: the column
+    /// interpolated, plus the role's noise (column unit); `None` when the trace lacks the
+    /// role.
+    pub(crate) fn measure(&mut self, role: Role, t: f64) -> Option<f64> {
+        let col = *self.role_columns.get(&role)?;
+        let sigma = self.options.noise.get(&role).copied().unwrap_or(0.0);
+        let mut v = self.at(col, t);
+        if sigma > 0.0 {
+            v += sigma * self.rng.normal();
+        }
+        Some(v)
+    }
+
     /// Linear interpolation of column `col` at `t` \[s\] (held at the ends).
     fn at(&mut self, col: usize, t: f64) -> f64 {
         let ts = &self.t_s;
+        while self.cursor > 0 && ts[self.cursor] > t {
+            self.cursor -= 1;
+        }
         while self.cursor + 1 < ts.len() && ts[self.cursor + 1] <= t {
             self.cursor += 1;
         }
