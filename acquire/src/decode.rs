@@ -762,10 +762,22 @@ impl Decoder {
         }
         for map in &stand.roles {
             let role_key = map.role.key();
+            // A CANopen role's signal sits in whichever TPDO maps it.
             let msg = messages
                 .iter_mut()
-                .find(|m| m.name == map.message)
+                .find(|m| {
+                    if map.message.is_empty() {
+                        m.signals.iter().any(|s| s.name == map.signal)
+                    } else {
+                        m.name == map.message
+                    }
+                })
                 .ok_or_else(|| {
+                    if let Some((node, index, sub)) = map.canopen {
+                        return Error::Stand(format!(
+                            "[roles.{role_key}] node {node} object 0x{index:04X}:{sub:02X}: no TPDO of the node maps it"
+                        ));
+                    }
                     Error::Stand(format!(
                         "[roles.{role_key}] message \"{}\" is not in the DBC",
                         map.message

@@ -1,5 +1,7 @@
-//! `stand.toml`: which DBC signal feeds each trace role, its unit and valid range, and
-//! which messages follow J1939 conventions when the DBC does not say so.
+//! `stand.toml`: which DBC signal (or which CANopen transmitter's object) feeds each trace
+//! role, its unit and valid range, which messages follow J1939 conventions when the DBC
+//! does not say so, and the CANopen nodes the recorder starts (`[canopen]`,
+//! [`crate::canopen::config`]).
 
 use std::collections::BTreeMap;
 
@@ -15,10 +17,14 @@ pub use hydrobench_model::trace::Role;
 pub struct RoleMap {
     /// The role.
     pub role: Role,
-    /// DBC message name.
+    /// DBC message name; empty for a CANopen role, whose signal is found in whichever
+    /// message (TPDO) maps it.
     pub message: String,
-    /// DBC signal name within the message.
+    /// DBC signal name within the message (for a CANopen role the generated name,
+    /// [`crate::canopen::pdo::signal_name`]).
     pub signal: String,
+    /// The CANopen transmitter's (node, index, subindex) feeding the role, if it is one.
+    pub canopen: Option<(u8, u16, u8)>,
     /// The DBC signal's unit as declared in stand.toml (checked against the DBC).
     pub unit: String,
     /// Multiplier from the DBC unit to the column unit (`pi/180` for deg -> rad).
@@ -46,6 +52,8 @@ pub struct StandConfig {
     /// set it: [`crate::reader::Recording::decoder`] does, for the recordings of those
     /// recorders whose stand.toml has no `[j1939]` section.
     pub markers_everywhere: bool,
+    /// The `[canopen]` section: the nodes the recorder starts and watches.
+    pub canopen: Option<crate::canopen::config::Canopen>,
 }
 
 #[derive(Deserialize)]
@@ -55,6 +63,7 @@ struct RawStand {
     #[serde(default)]
     roles: BTreeMap<String, RawRole>,
     j1939: Option<RawJ1939>,
+    canopen: Option<crate::canopen::config::RawCanopen>,
 }
 
 #[derive(Deserialize)]
@@ -74,8 +83,11 @@ struct RawInfo {
 #[derive(Deserialize)]
 #[serde(deny_unknown_fields)]
 struct RawRole {
-    message: String,
-    signal: String,
+    message: Option<String>,
+    signal: Option<String>,
+    node: Option<u32>,
+    object: Option<u16>,
+    subindex: Option<u8>,
     unit: String,
     valid: [f64; 2],
 }
@@ -84,6 +96,7 @@ impl StandConfig {
     /// Parses and validates `stand.toml` text.
     pub fn from_toml_str(text: &str) -> Result<StandConfig> {
         let raw: RawStand = toml::from_str(text).map_err(|e| Error::Stand(e.to_string()))?;
+        let canopen = raw.canopen.map(|c| c.validate()).transpose()?;
         let mut roles = Vec::new();
         for (key, r) in raw.roles {
             let role = Role::from_key(&key).ok_or_else(|| {
@@ -107,10 +120,37 @@ impl StandConfig {
                     "[roles.{key}] valid = [{lo}, {hi}]: expected finite min < max"
                 )));
             }
+            let (message, signal, canopen_source) = match (r.message, r.signal, r.node, r.object) {
+                (Some(m), Some(s), None, None) if r.subindex.is_none() => (m, s, None),
+                (None, None, Some(node), Some(index)) => {
+                    let sub = r.subindex.unwrap_or(0);
+                    let node = u8::try_from(node)
+                        .ok()
+                        .filter(|n| crate::canopen::valid_node(u32::from(*n)))
+                        .ok_or_else(|| {
+                            Error::Stand(format!(
+                                "[roles.{key}] node = {node}: a CANopen node id is 1 ..= 127"
+                            ))
+                        })?;
+                    if canopen.as_ref().and_then(|c| c.node(node)).is_none() {
+                        return Err(Error::Stand(format!(
+                            "[roles.{key}] node = {node} is not listed under [[canopen.nodes]]"
+                        )));
+                    }
+                    let name = crate::canopen::pdo::signal_name(node, index, sub);
+                    (String::new(), name, Some((node, index, sub)))
+                }
+                _ => {
+                    return Err(Error::Stand(format!(
+                        "[roles.{key}]: expected either message and signal (a DBC signal) or node, object and subindex (a CANopen transmitter's object)"
+                    )));
+                }
+            };
             roles.push(RoleMap {
                 role,
-                message: r.message,
-                signal: r.signal,
+                message,
+                signal,
+                canopen: canopen_source,
                 unit: r.unit,
                 to_column,
                 valid: (lo, hi),
@@ -124,6 +164,7 @@ impl StandConfig {
             j1939_section: raw.j1939.is_some(),
             j1939: raw.j1939.map(|j| j.messages).unwrap_or_default(),
             markers_everywhere: false,
+            canopen,
         })
     }
 

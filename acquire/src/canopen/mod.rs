@@ -17,9 +17,11 @@
 //! Identifiers follow CiA 301's predefined connection set ([`Cob`]): a function code in
 //! bits 10..7 and the node id (1..=127) in bits 6..0.
 
+pub mod config;
 pub mod emcy;
 pub mod nmt;
 pub mod od;
+pub mod pdo;
 pub mod sdo;
 
 /// The predefined connection set of CiA 301 (7.3.5): what an 11-bit identifier carries.
