@@ -18,6 +18,7 @@
 //! bits 10..7 and the node id (1..=127) in bits 6..0.
 
 pub mod config;
+pub mod eds;
 pub mod emcy;
 pub mod nmt;
 pub mod od;
