@@ -15,37 +15,13 @@ use hydrobench_acquire::source::{Bus, Source, SourceEvent};
 use hydrobench_acquire::stand::{Role, StandConfig};
 use hydrobench_acquire::virtual_stand::{
     BOOT_LEAD_NS, CanopenOptions, CanopenStand, DEFAULT_START_NS, InjectedFault, NodeOutage,
-    RESPONSE_NS, VirtualStandOptions,
+    RESPONSE_NS, VirtualStandOptions, dbc_roles, transmitters_of,
 };
 use hydrobench_model::trace::{self, Trace};
 
-/// data/stand-canopen.toml's DBC roles (its [canopen] part is the transmitters'
-/// configuration, `CanopenOptions::stand_canopen`).
-const DBC_ROLES: &str = r#"
-[stand]
-name = "crane-boom stand 1"
-
-[roles.phi]
-message = "BoomAngle"
-signal = "Phi"
-unit = "deg"
-valid = [-0.17453292519943295, 1.7453292519943295]
-
-[roles.valve]
-message = "ValveCommand"
-signal = "Valve"
-unit = "%"
-valid = [-100.0, 100.0]
-
-[roles.t_oil]
-message = "ET1_OilCooler"
-signal = "T_Oil"
-unit = "degC"
-valid = [-20.0, 100.0]
-
-[j1939]
-messages = ["BoomAngle", "ValveCommand", "ET1_OilCooler", "StandStatus"]
-"#;
+/// The stand the transmitters emulate: node 5 (p_piston, p_rod on 0x9130 INTEGER32 in
+/// kPa), node 6 (p_accumulator, p_pump on 0x6130 REAL32 in MPa).
+const STAND: &str = include_str!("../../data/stand-canopen.toml");
 
 const S: u64 = 1_000_000_000;
 const MS: u64 = 1_000_000;
@@ -81,8 +57,9 @@ fn expected(role: Role, t: f64) -> f64 {
 }
 
 fn stand(faults: Vec<InjectedFault>, outages: Vec<NodeOutage>) -> CanopenStand {
-    let config = StandConfig::from_toml_str(DBC_ROLES).expect("stand");
-    let decoder = Decoder::new(hydrobench_acquire::STAND_DBC, &config).expect("decoder");
+    let config = StandConfig::from_toml_str(STAND).expect("stand");
+    let decoder =
+        Decoder::new(hydrobench_acquire::STAND_DBC, &dbc_roles(&config)).expect("decoder");
     let options = VirtualStandOptions {
         noise: BTreeMap::new(),
         faults,
@@ -90,7 +67,7 @@ fn stand(faults: Vec<InjectedFault>, outages: Vec<NodeOutage>) -> CanopenStand {
     };
     let canopen = CanopenOptions {
         outages,
-        ..CanopenOptions::stand_canopen()
+        ..CanopenOptions::from_stand(&config).expect("transmitters")
     };
     CanopenStand::new(&trace(), &decoder, &options, &canopen).expect("the CANopen stand")
 }
@@ -257,25 +234,26 @@ fn a_master_reads_identity_starts_the_nodes_and_gets_tpdos_at_1_khz() {
     let start_after = T0 + 700 * MS;
     let mut master = Master::new(start_after);
     let frames = run(&mut bus, Some(&mut master));
-    // what SDO read: the configured identity and device names (segmented, 49 bytes)
+    // what SDO read: the configured identity and device names (segmented, 56 and 53
+    // bytes)
     assert_eq!(master.read[&(5, 0x1018, 4)], 2_026_005u32.to_le_bytes());
     assert_eq!(master.read[&(6, 0x1018, 4)], 2_026_006u32.to_le_bytes());
     assert_eq!(
         master.read[&(5, 0x1008, 0)],
-        b"HB-PT404 dual pressure transmitter (integer, kPa)"
+        b"HB-PT404 2-channel pressure transmitter (INTEGER32, kPa)"
     );
     assert_eq!(
         master.read[&(6, 0x1008, 0)],
-        b"HB-PT404F dual pressure transmitter (float, MPa)"
+        b"HB-PT404 2-channel pressure transmitter (REAL32, MPa)"
     );
     // every request is on the bus (echoed) and answered 0.2 ms later
     for node in [5u32, 6] {
         let req = times(&frames, 0x600 + node);
         let resp = times(&frames, 0x580 + node);
-        // 0x1018:04 expedited (1 + 1), 0x1008 49 or 48 bytes: initiate + 7 segments
+        // 0x1018:04 expedited (1 + 1), 0x1008 56 or 53 bytes: initiate + 8 segments
         assert_eq!(
             (req.len(), resp.len()),
-            (1 + 1 + 7, 1 + 1 + 7),
+            (1 + 1 + 8, 1 + 1 + 8),
             "node {node}"
         );
         for (q, r) in req.iter().zip(&resp) {
@@ -445,4 +423,45 @@ fn an_injected_fault_sends_an_emergency_and_its_reset() {
         .collect();
     assert_eq!(phi.len(), 10);
     assert!(phi.iter().all(|f| f.payload()[0] == 0xFE));
+}
+
+#[test]
+fn the_transmitters_are_those_of_stand_canopen_toml() {
+    let config = StandConfig::from_toml_str(STAND).expect("stand");
+    let nodes = transmitters_of(&config).expect("transmitters");
+    let summary: Vec<(u8, u16, Vec<(u32, u8)>, Vec<Option<Role>>)> = nodes
+        .iter()
+        .map(|n| {
+            let d = &n.device;
+            let ch = d.channels.iter().map(|c| (c.unit.0, c.digits)).collect();
+            (d.node, d.pv_object, ch, n.roles.clone())
+        })
+        .collect();
+    // stand-canopen.toml: kPa = CiA 303-2 0x03220000 with one decimal, MPa = 0x06220000
+    assert_eq!(
+        summary,
+        vec![
+            (
+                5,
+                0x9130,
+                vec![(0x0322_0000, 1), (0x0322_0000, 1)],
+                vec![Some(Role::PPiston), Some(Role::PRod)]
+            ),
+            (
+                6,
+                0x6130,
+                vec![(0x0622_0000, 0), (0x0622_0000, 0)],
+                vec![Some(Role::PAccumulator), Some(Role::PPump)]
+            ),
+        ]
+    );
+    assert_ne!(nodes[0].device.identity, nodes[1].device.identity);
+    // a role in bar cannot be emulated: the error names it
+    let bar = STAND.replacen("unit = \"kPa\"", "unit = \"bar\"", 1);
+    let config = StandConfig::from_toml_str(&bar).expect("stand");
+    let e = transmitters_of(&config).expect_err("bar");
+    assert_eq!(
+        e.to_string(),
+        "stand.toml: virtual CANopen stand: [roles.p_piston] unit \"bar\": the emulated transmitters report Pa, kPa or MPa"
+    );
 }

@@ -36,12 +36,14 @@ use std::str::FromStr;
 use hydrobench_model::trace::Trace;
 
 use super::{PHASE_STEP_NS, VirtualStand, VirtualStandOptions};
-use crate::canopen::device::{Channel, Identity, Transmitter, TransmitterConfig};
-use crate::canopen::od::PhysicalUnit;
+use crate::canopen::device::{
+    Channel, Identity, Transmitter, TransmitterConfig, process_value_type,
+};
+use crate::canopen::od::{DataType, PhysicalUnit};
 use crate::decode::Decoder;
 use crate::frame::Frame;
 use crate::source::{Bus, Source, SourceEvent};
-use crate::stand::Role;
+use crate::stand::{Role, StandConfig};
 use crate::{Error, Result};
 
 /// How long before the trace's t = 0 the transmitters power up \[ns\].
@@ -124,71 +126,146 @@ pub struct CanopenOptions {
 }
 
 impl CanopenOptions {
-    /// The transmitters of data/stand-canopen.toml with identities of their own, no
-    /// outage, echo on.
-    pub fn stand_canopen() -> CanopenOptions {
-        CanopenOptions {
-            nodes: stand_canopen_nodes(),
+    /// The transmitters of `stand`'s `[canopen]` nodes and CANopen roles
+    /// ([`transmitters_of`]), no outage, echo on.
+    pub fn from_stand(stand: &StandConfig) -> Result<CanopenOptions> {
+        Ok(CanopenOptions {
+            nodes: transmitters_of(stand)?,
             outages: Vec::new(),
             echo: true,
-        }
+        })
     }
 }
 
-/// data/stand-canopen.toml's transmitters: node 5 (p_piston, p_rod: 0x9130 INTEGER32 in
-/// kPa with one decimal) and node 6 (p_accumulator, p_pump: 0x6130 REAL32 in MPa), each
-/// with an identity (0x1018) and device name (0x1008) of its own.
-pub fn stand_canopen_nodes() -> Vec<CanopenNode> {
-    let kpa = Channel {
-        unit: PhysicalUnit(0x0322_0000),
-        digits: 1,
+/// `stand` without its CANopen roles: what the DBC messages carry (the virtual stand's
+/// DBC half, and its decoder).
+pub fn dbc_roles(stand: &StandConfig) -> StandConfig {
+    let mut s = stand.clone();
+    s.roles.retain(|r| r.canopen.is_none());
+    s
+}
+
+/// The unit and decimal digits a transmitter reports a role in stand.toml's `unit` with:
+/// Pa, kPa, MPa (CiA 303-2 pascal, prefix 0, 3, 6); an integer process value gets the
+/// digits of 0.1 kPa resolution (Pa: 0, kPa: 1, MPa: 4; INTEGER16, whose range is
+/// small: kPa 0, MPa 2).
+fn channel_for(unit: &str, pv: DataType) -> Option<Channel> {
+    let (code, digits32, digits16) = match unit {
+        "Pa" => (0x0022_0000, 0, 0),
+        "kPa" => (0x0322_0000, 1, 0),
+        "MPa" => (0x0622_0000, 4, 2),
+        _ => return None,
     };
-    let mpa = Channel {
-        unit: PhysicalUnit(0x0622_0000),
-        digits: 0,
+    let digits = if pv.is_float() {
+        0
+    } else if pv == DataType::INTEGER16 {
+        digits16
+    } else {
+        digits32
     };
-    let device = |node, name: &str, product, serial, pv_object, channel| TransmitterConfig {
-        node,
-        device_name: name.into(),
-        hardware_version: "rev C".into(),
-        software_version: "2.1.0".into(),
-        identity: Identity {
-            // a vendor id outside CiA's assigned ones would be honest for an emulator;
-            // 0x00484231 spells "HB1"
-            vendor_id: 0x0048_4231,
-            product_code: product,
-            revision: 0x0002_0001,
-            serial,
-        },
-        pv_object,
-        channels: vec![channel, channel],
-        heartbeat_ms: 100,
-        event_timer_ms: 1,
+    Some(Channel {
+        unit: PhysicalUnit(code),
+        digits,
+    })
+}
+
+/// One emulated transmitter per node of `stand`'s `[canopen]` section, from its roles
+/// (`node`, `object`, `subindex`, `unit`): the object is its process value (one per
+/// node), the subindices its channels (a channel no role names sends 0); identity
+/// (0x1018) and device name (0x1008) made up per node: vendor 0x00484231 ("HB1"), product
+/// 0x0404xxxx (xxxx: the process value's data type), revision 0x00020001, serial 2026000 +
+/// node. Errors name the node or role: a node without a role, two objects on one node, an
+/// object that is not a CiA 404 process value, a unit other than Pa, kPa, MPa.
+pub fn transmitters_of(stand: &StandConfig) -> Result<Vec<CanopenNode>> {
+    let bad = |m: String| Error::Stand(format!("virtual CANopen stand: {m}"));
+    let Some(canopen) = &stand.canopen else {
+        return Err(bad("the stand has no [canopen] section".into()));
     };
-    vec![
-        CanopenNode {
-            device: device(
-                5,
-                "HB-PT404 dual pressure transmitter (integer, kPa)",
-                0x0404_0032,
-                2_026_005,
-                0x9130,
-                kpa,
-            ),
-            roles: vec![Some(Role::PPiston), Some(Role::PRod)],
-        },
-        CanopenNode {
-            device: device(
-                6,
-                "HB-PT404F dual pressure transmitter (float, MPa)",
-                0x0404_0033,
-                2_026_006,
-                0x6130,
-                mpa,
-            ),
-            roles: vec![Some(Role::PAccumulator), Some(Role::PPump)],
-        },
-    ]
+    let mut out = Vec::new();
+    for node in &canopen.nodes {
+        let roles: Vec<(&crate::stand::RoleMap, u16, u8)> = stand
+            .roles
+            .iter()
+            .filter_map(|r| match r.canopen {
+                Some((n, index, sub)) if n == node.id => Some((r, index, sub)),
+                _ => None,
+            })
+            .collect();
+        let Some(&(_, object, _)) = roles.first() else {
+            return Err(bad(format!(
+                "node {} has no role (node = {} under [roles.*]): nothing to emulate",
+                node.id, node.id
+            )));
+        };
+        if let Some((r, other, _)) = roles.iter().find(|(_, o, _)| *o != object) {
+            return Err(bad(format!(
+                "[roles.{}] node {} object 0x{other:04X}: the node's other roles map 0x{object:04X}; an emulated transmitter has one process-value object",
+                r.role.key(),
+                node.id
+            )));
+        }
+        let pv = process_value_type(object).ok_or_else(|| {
+            bad(format!(
+                "[roles.{}] object 0x{object:04X}: not a CiA 404 process value (0x6130 REAL32, 0x7130 INTEGER16, 0x9130 INTEGER32)",
+                roles[0].0.role.key()
+            ))
+        })?;
+        let n_channels = roles.iter().map(|(_, _, s)| *s).max().unwrap_or(1).max(1);
+        let mut channels = vec![None; usize::from(n_channels)];
+        let mut role_of = vec![None; usize::from(n_channels)];
+        for (r, _, sub) in &roles {
+            if *sub == 0 {
+                return Err(bad(format!(
+                    "[roles.{}] subindex 0: a process value's channels are subindex 1, 2, ...",
+                    r.role.key()
+                )));
+            }
+            let ch = channel_for(&r.unit, pv).ok_or_else(|| {
+                bad(format!(
+                    "[roles.{}] unit \"{}\": the emulated transmitters report Pa, kPa or MPa",
+                    r.role.key(),
+                    r.unit
+                ))
+            })?;
+            channels[usize::from(*sub) - 1] = Some(ch);
+            role_of[usize::from(*sub) - 1] = Some(r.role);
+        }
+        let first = channels.iter().flatten().next().copied();
+        let channels: Vec<Channel> = channels
+            .into_iter()
+            .map(|c| {
+                c.or(first).unwrap_or(Channel {
+                    unit: PhysicalUnit(0x0622_0000),
+                    digits: 0,
+                })
+            })
+            .collect();
+        let unit = channels[0].unit.text().unwrap_or_default();
+        out.push(CanopenNode {
+            device: TransmitterConfig {
+                node: node.id,
+                device_name: format!(
+                    "HB-PT404 {}-channel pressure transmitter ({}, {unit})",
+                    channels.len(),
+                    pv.name()
+                ),
+                hardware_version: "rev C".into(),
+                software_version: "2.1.0".into(),
+                identity: Identity {
+                    vendor_id: 0x0048_4231,
+                    product_code: 0x0404_0000 | u32::from(pv.0),
+                    revision: 0x0002_0001,
+                    serial: 2_026_000 + u32::from(node.id),
+                },
+                pv_object: object,
+                channels,
+                heartbeat_ms: 100,
+                event_timer_ms: 1,
+            },
+            roles: role_of,
+        });
+    }
+    Ok(out)
 }
 
 /// The factor from MPa (the pressure roles' column unit) to a channel's unit (a CiA 303-2

@@ -67,7 +67,7 @@ mod record;
 
 pub use self::canopen::{
     BOOT_LEAD_NS, CanopenNode, CanopenOptions, CanopenStand, NodeOutage, RESPONSE_NS, SAMPLE_NS,
-    stand_canopen_nodes,
+    dbc_roles, transmitters_of,
 };
 pub use self::fault::InjectedFault;
 pub use self::record::{record_run, run_metadata};
