@@ -20,6 +20,7 @@
 pub mod config;
 pub mod eds;
 pub mod emcy;
+pub mod master;
 pub mod nmt;
 pub mod od;
 pub mod pdo;

@@ -12,6 +12,7 @@ use crate::Result;
 use crate::frame::Frame;
 
 mod candump;
+pub mod canopen;
 mod recording;
 pub mod socketcan;
 pub mod virtual_stand;
