@@ -22,6 +22,7 @@ pub mod config;
 pub mod device;
 pub mod eds;
 pub mod emcy;
+pub mod master;
 pub mod nmt;
 pub mod od;
 pub mod pdo;
