@@ -4,13 +4,16 @@
 //! the frames say is checked byte by byte against CiA 301/404 and the trace.
 
 use std::collections::BTreeMap;
+use std::sync::atomic::AtomicBool;
 
 use hydrobench_acquire::canopen::nmt::Command;
 use hydrobench_acquire::canopen::od::Value;
+use hydrobench_acquire::canopen::pdo::merge_dbc;
 use hydrobench_acquire::canopen::sdo::{Step, Upload};
-use hydrobench_acquire::decode::Decoder;
+use hydrobench_acquire::decode::{Decoder, SampleStatus};
 use hydrobench_acquire::encode::Marker;
 use hydrobench_acquire::frame::Frame;
+use hydrobench_acquire::source::canopen::{CanopenSource, survey};
 use hydrobench_acquire::source::{Bus, Source, SourceEvent};
 use hydrobench_acquire::stand::{Role, StandConfig};
 use hydrobench_acquire::virtual_stand::{
@@ -464,4 +467,150 @@ fn the_transmitters_are_those_of_stand_canopen_toml() {
         e.to_string(),
         "stand.toml: virtual CANopen stand: [roles.p_piston] unit \"bar\": the emulated transmitters report Pa, kPa or MPa"
     );
+}
+
+/// The recorder's master-lite (survey, then `CanopenSource`) on the virtual bus: every
+/// frame decoded with the DBC the survey generated, merged into stand.dbc.
+struct Recorded {
+    meta: BTreeMap<String, String>,
+    notices: Vec<(u64, String)>,
+    /// (time, role, value, status) of every role sample.
+    samples: Vec<(u64, Role, f64, SampleStatus)>,
+    frames: Vec<Frame>,
+}
+
+fn record(bus: CanopenStand) -> Recorded {
+    let config = StandConfig::from_toml_str(STAND).expect("stand");
+    let mut bus = bus;
+    let stop = AtomicBool::new(false);
+    let (network, seen) = survey(&mut bus, &config, BTreeMap::new(), &stop).expect("survey");
+    assert!(network.warnings.is_empty(), "{:?}", network.warnings);
+    let dbc = merge_dbc(hydrobench_acquire::STAND_DBC, &network.dbc);
+    let decoder = Decoder::new(&dbc, &config).expect("decoder");
+    let canopen = config.canopen.clone().expect("[canopen]");
+    let mut source = CanopenSource::new(bus, &canopen, &network, seen);
+    let mut out = Recorded {
+        meta: network.metadata(),
+        notices: Vec::new(),
+        samples: Vec::new(),
+        frames: Vec::new(),
+    };
+    while let Some(e) = source.next_event().expect("event") {
+        match e {
+            SourceEvent::Frame(f) => {
+                decoder.decode(&f, &mut |s| {
+                    if let Some(r) = s.role {
+                        out.samples.push((f.t_ns, r, s.value, s.status));
+                    }
+                });
+                out.frames.push(f);
+            }
+            SourceEvent::Notice { t_ns, message, .. } => out.notices.push((t_ns, message)),
+            _ => {}
+        }
+    }
+    out.meta.extend(source.watch().metadata());
+    out
+}
+
+#[test]
+fn the_recorders_master_records_the_virtual_bus_in_mpa() {
+    let outage: NodeOutage = "6:1.0..2.0".parse().expect("outage");
+    let fault = InjectedFault {
+        role: Role::PRod,
+        from_s: 0.25,
+        to_s: 0.5,
+        marker: Marker::Error,
+    };
+    let rec = record(stand(vec![fault], vec![outage]));
+    // identity in the run metadata, as the transmitters were configured
+    assert_eq!(rec.meta["canopen.node5.serial_number"], "2026005");
+    assert_eq!(rec.meta["canopen.node6.serial_number"], "2026006");
+    assert_eq!(rec.meta["canopen.node5.vendor_id"], "0x00484231");
+    assert_eq!(
+        rec.meta["canopen.node5.device_name"],
+        "HB-PT404 2-channel pressure transmitter (INTEGER32, kPa)"
+    );
+    assert_eq!(rec.meta["canopen.node5.unit.1"], "0x03220000 kPa");
+    assert_eq!(
+        rec.meta["canopen.node6.tpdo1"],
+        "0x186 0x6130:01/32 0x6130:02/32"
+    );
+    // every pressure decoded in MPa (the column unit), equal to the trace within the
+    // quantisation: 0.05 kPa for node 5's integers, f32 rounding for node 6
+    let mut n = BTreeMap::new();
+    for &(t_ns, role, v, status) in &rec.samples {
+        let t = (t_ns - T0) as f64 / 1e9;
+        let tol = match role {
+            Role::PPiston | Role::PRod => 5e-5 + 1e-9,
+            Role::PAccumulator | Role::PPump => 25.0 * 6e-8,
+            _ => continue,
+        };
+        let faulty = role == Role::PRod && (0.25..0.5).contains(&t);
+        if faulty {
+            // 0x7FFFFFFF * 0.1 kPa = 214748.3647 MPa: outside valid = [0, 40]
+            assert_eq!(status, SampleStatus::OutOfRange, "{t}");
+        } else {
+            assert_eq!(status, SampleStatus::Valid, "{role:?} {t}");
+            assert!((v - expected(role, t)).abs() <= tol, "{role:?} at {t}: {v}");
+        }
+        *n.entry(role).or_insert(0) += 1;
+    }
+    // node 5 from t = 0 to 3 s: 3001 samples each; node 6 (100 us later: 3000 ticks)
+    // missed the 1000 of its outage, restarted by the NMT Start at its boot-up (2.0 s)
+    assert_eq!(n[&Role::PPiston], 3001);
+    assert_eq!(n[&Role::PRod], 3001);
+    assert_eq!(n[&Role::PAccumulator], 2000);
+    assert_eq!(n[&Role::PPump], 2000);
+    // the events: lost (heartbeat time-out 3 x 100 ms after the last one at 0.9001 s),
+    // back with its boot-up, NMT Start again; the emergency and its reset
+    let text: Vec<&str> = rec.notices.iter().map(|(_, m)| m.as_str()).collect();
+    let lost = rec
+        .notices
+        .iter()
+        .find(|(_, m)| m.starts_with("CANopen node 6 lost"))
+        .expect("lost");
+    assert!(
+        lost.0 > T0 + 1_200_000_000 && lost.0 <= T0 + 1_201_000_000,
+        "{lost:?}"
+    );
+    assert!(
+        text.iter()
+            .any(|m| m.starts_with("CANopen node 6 is back (boot-up)")),
+        "{text:?}"
+    );
+    assert!(
+        text.contains(&"CANopen node 6 booted (boot-up message): NMT Start sent"),
+        "{text:?}"
+    );
+    assert!(
+        text.contains(
+            &"CANopen node 5 EMCY 0x5000 device hardware (error register 0x01: generic), vendor bytes 02 00 00 00 00"
+        ),
+        "{text:?}"
+    );
+    assert!(
+        text.iter()
+            .any(|m| m.starts_with("CANopen node 5 EMCY 0x0000 error reset")),
+        "{text:?}"
+    );
+    assert_eq!(rec.meta["canopen.node6.lost"], "1");
+    assert_eq!(rec.meta["canopen.node6.restarts"], "1");
+    assert_eq!(rec.meta["canopen.node5.emergencies"], "2");
+    // on the bus: the master's SDO requests and both NMT Starts, and node 6's second one
+    let starts: Vec<(u64, &[u8])> = rec
+        .frames
+        .iter()
+        .filter(|f| f.id == 0)
+        .map(|f| (f.t_ns, f.payload()))
+        .collect();
+    assert!(starts.iter().any(|(_, p)| *p == [1, 5]));
+    let six: Vec<u64> = starts
+        .iter()
+        .filter(|(_, p)| *p == [1, 6])
+        .map(|s| s.0)
+        .collect();
+    assert_eq!(six.len(), 2);
+    assert!(six[0] < T0 && six[1] == T0 + 2 * S, "{six:?}");
+    assert!(rec.frames.iter().any(|f| f.id == 0x605) && rec.frames.iter().any(|f| f.id == 0x606));
 }

@@ -475,6 +475,9 @@ impl CanopenStand {
             // stable: a power-on and a fault at one time keep the order written
             node.changes.sort_by_key(|(t, _)| *t);
         }
+        // the clock starts when the last node has power, so that a master which sends at
+        // once finds every node up
+        let now_ns = boot_ns + nodes.len().saturating_sub(1) as u64 * PHASE_STEP_NS;
         for node in &mut nodes {
             let span = end_ns - start_ns;
             node.samples = if node.phase_ns > span {
@@ -488,7 +491,7 @@ impl CanopenStand {
             nodes,
             pending: BTreeMap::new(),
             seq: 0,
-            now_ns: boot_ns,
+            now_ns,
             start_ns,
             end_ns,
             iface: options.iface.clone(),
@@ -569,6 +572,35 @@ impl CanopenStand {
         best
     }
 
+    /// Applies the power and fault changes due by `t_ns` (their frames queued at their
+    /// own times), so that what is sent at `t_ns` meets the nodes as they are then.
+    fn catch_up(&mut self, t_ns: u64) {
+        for i in 0..self.nodes.len() {
+            while let Some(&(t, _)) = self.nodes[i].changes.get(self.nodes[i].next_change)
+                && t <= t_ns
+            {
+                if let Some(f) = self.apply_change(i) {
+                    self.push(t, f);
+                }
+            }
+        }
+    }
+
+    /// The next change of node `i`, applied; its frame, if it sends one.
+    fn apply_change(&mut self, i: usize) -> Option<Frame> {
+        let node = &mut self.nodes[i];
+        let (t, change) = node.changes[node.next_change];
+        node.next_change += 1;
+        match change {
+            Change::PowerOn => Some(node.device.power_on(t)),
+            Change::PowerOff => {
+                node.device.power_off();
+                None
+            }
+            Change::Fault { channel, on } => node.device.set_fault(channel, on, t),
+        }
+    }
+
     fn push(&mut self, t_ns: u64, mut frame: Frame) {
         frame.t_ns = t_ns;
         self.seq += 1;
@@ -584,19 +616,7 @@ impl CanopenStand {
             self.now_ns = self.now_ns.max(t);
             let frame = match what {
                 Next::Pending => self.pending.pop_first().map(|(_, f)| f),
-                Next::Change(i) => {
-                    let node = &mut self.nodes[i];
-                    let (_, change) = node.changes[node.next_change];
-                    node.next_change += 1;
-                    match change {
-                        Change::PowerOn => Some(node.device.power_on(t)),
-                        Change::PowerOff => {
-                            node.device.power_off();
-                            None
-                        }
-                        Change::Fault { channel, on } => node.device.set_fault(channel, on, t),
-                    }
-                }
+                Next::Change(i) => self.apply_change(i),
                 Next::Heartbeat(i) => self.nodes[i].device.heartbeat(t),
                 Next::Sample(i) => {
                     let trace_s = (t - self.start_ns) as f64 / 1e9;
@@ -658,6 +678,7 @@ impl Bus for CanopenStand {
             return Ok(());
         }
         let t = self.now_ns;
+        self.catch_up(t);
         if self.echo {
             self.push(t, *frame);
         }
