@@ -432,7 +432,8 @@ fn an_injected_fault_sends_an_emergency_and_its_reset() {
 fn the_transmitters_are_those_of_stand_canopen_toml() {
     let config = StandConfig::from_toml_str(STAND).expect("stand");
     let nodes = transmitters_of(&config).expect("transmitters");
-    let summary: Vec<(u8, u16, Vec<(u32, u8)>, Vec<Option<Role>>)> = nodes
+    type Summary = (u8, u16, Vec<(u32, u8)>, Vec<Option<Role>>);
+    let summary: Vec<Summary> = nodes
         .iter()
         .map(|n| {
             let d = &n.device;

@@ -160,6 +160,8 @@ pub struct StandFiles {
     pub dbc: String,
     pub stand_text: String,
     pub stand: StandConfig,
+    /// The DBC's decoder; for a CANopen stand of its DBC roles only (the transmitters'
+    /// TPDOs decode once their mapping is read).
     pub decoder: Decoder,
 }
 
@@ -188,13 +190,14 @@ impl StandArgs {
         let stand_text = read_text(&self.stand, hydrobench_acquire::STAND_TOML)?;
         let stand = StandConfig::from_toml_str(&stand_text)
             .with_context(|| format!("stand file {}", name(&self.stand)))?;
+        let dbc_stand = hydrobench_acquire::virtual_stand::dbc_roles(&stand);
         let decoder =
-            Decoder::new(&dbc, &stand).with_context(|| format!("DBC {}", name(&self.dbc)))?;
+            Decoder::new(&dbc, &dbc_stand).with_context(|| format!("DBC {}", name(&self.dbc)))?;
         if !stand.j1939_section {
             // A stand.toml from before the section (its recorder read markers everywhere):
             // say what changed for the roles, once, where the user can fix it.
             let mut plain: Vec<&str> = Vec::new();
-            for r in &stand.roles {
+            for r in &dbc_stand.roles {
                 let markers = decoder
                     .messages()
                     .iter()

@@ -1,18 +1,29 @@
 //! `hydrobench-acquire sim`: the virtual stand. The stand twin (or, with `--plant model`, the
 //! paper's model) simulates the bench series, the stand sends the frames a real stand would
 //! send into an MCAP file, a candump log, or onto a SocketCAN interface in real time.
+//!
+//! With `--protocol canopen` the stand is a CANopen bus (`virtual_stand::CanopenStand`):
+//! its pressures come from emulated CiA 404 transmitters that wait for a master. `--iface`
+//! puts them on a real bus (the recorder, or any master, starts them there); `--out`
+//! records them in-process with the recorder's own master-lite; `--candump` is refused (a
+//! log of transmitters nobody starts holds only boot-ups and heartbeats).
 
 use std::path::PathBuf;
 use std::time::{Duration, Instant};
 
 use anyhow::{Context, Result, bail};
 use clap::ArgGroup;
+use hydrobench_acquire::canopen::pdo::merge_dbc;
+use hydrobench_acquire::decode::Decoder;
 use hydrobench_acquire::sink::{CandumpSink, FileSink, Rotation, SinkOptions};
+use hydrobench_acquire::source::canopen::{CanopenSource, survey};
 use hydrobench_acquire::source::socketcan::SocketCanSender;
-use hydrobench_acquire::source::{VirtualStand, VirtualStandOptions};
+use hydrobench_acquire::source::{Bus, Source, SourceEvent, VirtualStand, VirtualStandOptions};
 use hydrobench_acquire::stand::Role;
 use hydrobench_acquire::twin::TwinArgs;
-use hydrobench_acquire::virtual_stand::{self, InjectedFault};
+use hydrobench_acquire::virtual_stand::{
+    self, CanopenOptions, CanopenStand, InjectedFault, NodeOutage,
+};
 use hydrobench_model::bench::Accumulator;
 use hydrobench_model::params::Params;
 use hydrobench_model::scenario::{Kind, Scenario};
@@ -70,12 +81,32 @@ pub struct Args {
     /// bit and fault flag follow.
     #[arg(long = "fault", value_name = "ROLE:FROM..TO[:error|na]")]
     faults: Vec<String>,
+    /// The stand's bus: dbc (every role in a DBC message) or canopen (the roles stand.toml
+    /// maps to [canopen] nodes come from emulated CiA 404 transmitters, which boot
+    /// pre-operational and send TPDOs at 1 kHz once a master sends NMT Start; a --fault on
+    /// such a role is an EMCY; needs --out or --iface and a stand file with a [canopen]
+    /// section, e.g. --stand data/stand-canopen.toml).
+    #[arg(long, value_enum, default_value = "dbc")]
+    protocol: Protocol,
+    /// With --protocol canopen: cut a transmitter's power, repeatable: NODE:FROM..TO
+    /// (seconds of run time; silent meanwhile, then boot-up, pre-operational again).
+    #[arg(long = "node-outage", value_name = "NODE:FROM..TO")]
+    node_outages: Vec<String>,
     #[command(flatten)]
     stand: StandArgs,
     #[command(flatten)]
     notes: NoteArgs,
     #[command(flatten)]
     live: LiveArgs,
+}
+
+/// The bus the virtual stand sends on.
+#[derive(Clone, Copy, PartialEq, Eq, clap::ValueEnum)]
+enum Protocol {
+    /// Every role in a DBC message.
+    Dbc,
+    /// Pressures from CiA 404 transmitters (CANopen), the rest from the DBC.
+    Canopen,
 }
 
 /// Where the frames go.
@@ -166,6 +197,47 @@ pub fn run(a: Args) -> Result<()> {
                 .with_context(|| format!("--fault {f:?}"))
         })
         .collect::<Result<_>>()?;
+    let canopen = match a.protocol {
+        Protocol::Dbc => {
+            if !a.node_outages.is_empty() {
+                bail!("--node-outage needs --protocol canopen (a DBC stand has no nodes)");
+            }
+            None
+        }
+        Protocol::Canopen => {
+            if a.out.is_none() && a.iface.is_none() {
+                bail!(
+                    "--protocol canopen --candump: a CANopen stand needs a master (its transmitters send nothing but boot-up and heartbeats until one starts them): use --out (recorded in-process with the recorder's master) or --iface (a master on that bus starts them)"
+                );
+            }
+            if a.live.live.is_some() {
+                bail!(
+                    "--live with --protocol canopen: record the bus with `record --live` instead"
+                );
+            }
+            if files.stand.canopen.is_none() {
+                bail!(
+                    "--protocol canopen: stand file {} has no [canopen] section (e.g. --stand data/stand-canopen.toml)",
+                    a.stand
+                        .stand
+                        .as_ref()
+                        .map_or("(built in)".into(), |p| p.display().to_string())
+                );
+            }
+            let mut c = CanopenOptions::from_stand(&files.stand)?;
+            c.outages = a
+                .node_outages
+                .iter()
+                .map(|o| {
+                    o.parse::<NodeOutage>()
+                        .map_err(|e| anyhow::anyhow!("--node-outage {o:?}: {e}"))
+                })
+                .collect::<Result<_>>()?;
+            // on a real bus the interface loops the master's frames back itself
+            c.echo = a.iface.is_none() || a.out.is_some();
+            Some(c)
+        }
+    };
     // Open the interface before simulating, so that a missing one fails at once.
     let target = match (&a.out, &a.candump, &a.iface) {
         (Some(out), _, _) => Target::Recording(out.clone()),
@@ -191,6 +263,49 @@ pub fn run(a: Args) -> Result<()> {
         .with_context(|| format!("simulating scenario {}", scenario.name))?;
     spinner.finish_and_clear();
     let sim_s = t0.elapsed().as_secs_f64();
+    if let Some(canopen) = canopen {
+        let mut bus = CanopenStand::new(&run.trace, &files.decoder, &options, &canopen)
+            .context("setting up the virtual CANopen stand")?;
+        let stop = progress::stop_flag()?;
+        let bar = progress::bar("{bar:30} {pos}/{len} frames {msg}");
+        bar.set_length(bus.expected_frames());
+        let t1 = Instant::now();
+        let frames = match target {
+            Target::Recording(out) => {
+                let mut meta = run_meta(&files.stand, "virtual-stand", &a.notes);
+                meta.extend(virtual_stand::run_metadata(
+                    &scenario,
+                    accumulator,
+                    &options,
+                ));
+                meta.extend(run.metadata.clone());
+                if !canopen.outages.is_empty() {
+                    let list: Vec<String> =
+                        canopen.outages.iter().map(ToString::to_string).collect();
+                    meta.insert("node_outages".into(), list.join(","));
+                }
+                apply_meta_pairs(&mut meta, &a.notes.meta)?;
+                record_canopen(bus, &files, meta, &out, &stop, &bar)?
+            }
+            Target::Bus(sender) => {
+                let iface = &options.iface;
+                status!(
+                    "CANopen transmitters on {iface} in real time, waiting for a master's NMT Start (Ctrl-C to stop)"
+                );
+                let n = canopen_on_bus(&mut bus, &sender, &stop, &bar)?;
+                bar.finish_and_clear();
+                status!("sent {n} frames onto {iface}");
+                n
+            }
+            Target::Candump(_) => unreachable!("refused above"),
+        };
+        let dt = t1.elapsed().as_secs_f64();
+        status!(
+            "virtual CANopen stand: model {sim_s:.2} s, {frames} frames in {dt:.2} s ({:.0} frames/s)",
+            frames as f64 / dt.max(1e-9)
+        );
+        return Ok(());
+    }
     let mut source = VirtualStand::new(&run.trace, &files.decoder, &options)
         .context("setting up the virtual stand")?;
     let stop = progress::stop_flag()?;
@@ -274,4 +389,110 @@ pub fn run(a: Args) -> Result<()> {
         frames as f64 / dt.max(1e-9)
     );
     Ok(())
+}
+
+/// Records the virtual CANopen bus into `out` with the recorder's master-lite: the survey
+/// reads every node (identity, mapping, units into the run metadata), then the nodes are
+/// started and watched while the frames go into the file; their TPDOs decode with the DBC
+/// the survey made, merged into the stand's. Returns the frames recorded.
+fn record_canopen(
+    mut bus: CanopenStand,
+    files: &super::setup::StandFiles,
+    mut meta: std::collections::BTreeMap<String, String>,
+    out: &std::path::Path,
+    stop: &std::sync::atomic::AtomicBool,
+    bar: &indicatif::ProgressBar,
+) -> Result<u64> {
+    let config = files
+        .stand
+        .canopen
+        .clone()
+        .context("the stand has no [canopen] section")?;
+    let (network, seen) = survey(&mut bus, &files.stand, Default::default(), stop)
+        .context("reading the CANopen nodes")?;
+    for w in &network.warnings {
+        status!("warning: {w}");
+    }
+    meta.extend(network.metadata());
+    let dbc = merge_dbc(&files.dbc, &network.dbc);
+    let decoder = Decoder::new(&dbc, &files.stand)
+        .context("the transmitters' TPDOs as the survey read them")?;
+    let mut sink = FileSink::create(
+        out,
+        decoder,
+        &dbc,
+        &files.stand_text,
+        &meta,
+        SinkOptions::default(),
+        Rotation::default(),
+    )
+    .context("starting the recording")?;
+    let mut source = CanopenSource::new(bus, &config, &network, seen);
+    let result = progress::into_recording(&mut source, &mut sink, stop, bar, false, None);
+    bar.finish_and_clear();
+    let (files_written, counters) = sink
+        .finish()
+        .with_context(|| format!("finishing {}", out.display()))?;
+    let outcome = result.with_context(|| format!("recording into {}", out.display()))?;
+    if outcome.stopped {
+        status!("interrupted: the file holds what was sent so far");
+    }
+    for (id, c) in source.watch().counters() {
+        status!(
+            "CANopen node {id}: lost {}, restarted {}, emergencies {}",
+            c.lost,
+            c.restarts,
+            c.emergencies
+        );
+    }
+    progress::report_written(&files_written, &counters);
+    Ok(outcome.frames)
+}
+
+/// The ids the transmitters answer: NMT (0x000) and SDO requests (0x600..=0x67F).
+const MASTER_FILTERS: [(u32, u32); 2] = [(0x000, 0x7FF), (0x600, 0x780)];
+
+/// Runs `bus` in real time on a SocketCAN interface: its frames are sent when the wall
+/// clock reaches their time (the bus's first time is now), and the NMT and SDO requests
+/// another node sends are handed to the transmitters as they arrive (their answers
+/// follow 0.2 ms later). Returns the frames sent.
+fn canopen_on_bus(
+    bus: &mut CanopenStand,
+    sender: &SocketCanSender,
+    stop: &std::sync::atomic::AtomicBool,
+    bar: &indicatif::ProgressBar,
+) -> Result<u64> {
+    use std::sync::atomic::Ordering;
+    sender.listen(&MASTER_FILTERS)?;
+    let t_first = bus.now_ns();
+    let origin = Instant::now();
+    let bus_now = |origin: Instant| t_first + origin.elapsed().as_nanos() as u64;
+    let mut sent = 0u64;
+    while !stop.load(Ordering::Relaxed) {
+        let Some(due) = bus.next_due_ns() else {
+            break;
+        };
+        let wait = Duration::from_nanos(due.saturating_sub(bus_now(origin)));
+        // behind schedule: only look for a request, then send
+        if let Some(request) = sender.receive(wait.min(Duration::from_millis(100)))? {
+            bus.advance_to(bus_now(origin));
+            bus.transmit(&request)?;
+            continue;
+        }
+        if bus.next_due_ns().is_some_and(|t| t > bus_now(origin)) {
+            continue;
+        }
+        match bus.next_event()? {
+            Some(SourceEvent::Frame(f)) => {
+                sender.send(&f)?;
+                sent += 1;
+                if sent.is_multiple_of(1024) {
+                    bar.set_position(bus.position());
+                }
+            }
+            Some(_) => {}
+            None => break,
+        }
+    }
+    Ok(sent)
 }

@@ -558,6 +558,59 @@ impl SocketCanSender {
     }
 }
 
+impl SocketCanSender {
+    /// Receives, on this socket, the frames of others (never its own) whose standard id
+    /// matches one of `filters` (`(id, mask)`: `received & mask == id & mask`; extended,
+    /// remote and error frames are left out): the virtual CANopen stand hears the master's
+    /// NMT and SDO requests with it.
+    pub fn listen(&self, filters: &[(u32, u32)]) -> Result<()> {
+        let f: Vec<socketcan::CanFilter> = filters
+            .iter()
+            .map(|&(id, mask)| socketcan::CanFilter::new(id, mask | CAN_EFF_FLAG | CAN_RTR_FLAG))
+            .collect();
+        self.socket
+            .set_filters(&f)
+            .map_err(|source| Error::SocketCanIo {
+                context: format!("{}: CAN_RAW_FILTER", self.name),
+                source,
+            })
+    }
+
+    /// The next frame [`SocketCanSender::listen`] lets through, waiting at most `timeout`;
+    /// `None` when none came. Its `t_ns` is the wall clock when it was read.
+    pub fn receive(&self, timeout: std::time::Duration) -> Result<Option<Frame>> {
+        use socketcan::{CanAnyFrame, EmbeddedFrame, Frame as _};
+        let got = match self.socket.read_frame_timeout(timeout) {
+            Ok(f) => f,
+            Err(e)
+                if matches!(
+                    e.kind(),
+                    io::ErrorKind::TimedOut | io::ErrorKind::WouldBlock
+                ) =>
+            {
+                return Ok(None);
+            }
+            Err(source) => {
+                return Err(Error::SocketCanIo {
+                    context: format!("{}: receiving", self.name),
+                    source,
+                });
+            }
+        };
+        let t_ns = std::time::SystemTime::now()
+            .duration_since(std::time::UNIX_EPOCH)
+            .map_or(0, |d| d.as_nanos() as u64);
+        Ok(match got {
+            CanAnyFrame::Normal(f) => {
+                let mut frame = Frame::data(t_ns, 0, f.raw_id(), f.data());
+                frame.extended = f.is_extended();
+                Some(frame)
+            }
+            _ => None,
+        })
+    }
+}
+
 /// Only the frames go onto the bus; the rest has no place there.
 impl Sink for SocketCanSender {
     fn interface(&mut self, _iface: u16, _name: &str) -> Result<()> {

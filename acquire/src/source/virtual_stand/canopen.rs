@@ -622,9 +622,9 @@ impl CanopenStand {
                     let trace_s = (t - self.start_ns) as f64 / 1e9;
                     let mut values = [0.0f64; 8];
                     let n = self.nodes[i].channels.len().min(8);
-                    for c in 0..n {
-                        if let Some((role, factor)) = self.nodes[i].channels[c] {
-                            values[c] = self.dbc.measure(role, trace_s).unwrap_or(0.0) * factor;
+                    for (v, c) in values.iter_mut().zip(&self.nodes[i].channels) {
+                        if let Some((role, factor)) = *c {
+                            *v = self.dbc.measure(role, trace_s).unwrap_or(0.0) * factor;
                         }
                     }
                     let node = &mut self.nodes[i];
