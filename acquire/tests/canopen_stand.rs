@@ -3,6 +3,8 @@
 //! SDO uploads with `canopen::sdo::Upload`) talks to them through the `Bus` trait. What
 //! the frames say is checked byte by byte against CiA 301/404 and the trace.
 
+mod common;
+
 use std::collections::BTreeMap;
 use std::sync::atomic::AtomicBool;
 
@@ -13,6 +15,7 @@ use hydrobench_acquire::canopen::sdo::{Step, Upload};
 use hydrobench_acquire::decode::{Decoder, SampleStatus};
 use hydrobench_acquire::encode::Marker;
 use hydrobench_acquire::frame::Frame;
+use hydrobench_acquire::reader::Recording;
 use hydrobench_acquire::source::canopen::{CanopenSource, survey};
 use hydrobench_acquire::source::{Bus, Source, SourceEvent};
 use hydrobench_acquire::stand::{Role, StandConfig};
@@ -614,4 +617,100 @@ fn the_recorders_master_records_the_virtual_bus_in_mpa() {
     assert_eq!(six.len(), 2);
     assert!(six[0] < T0 && six[1] == T0 + 2 * S, "{six:?}");
     assert!(rec.frames.iter().any(|f| f.id == 0x605) && rec.frames.iter().any(|f| f.id == 0x606));
+}
+
+/// `hydrobench-acquire sim ARGS` in `dir`: (exit code, stderr).
+fn sim(dir: &std::path::Path, args: &[&str]) -> (i32, String) {
+    let o = common::bin()
+        .current_dir(dir)
+        .arg("sim")
+        .args(args)
+        .output()
+        .expect("run hydrobench-acquire");
+    let err = String::from_utf8_lossy(&o.stderr).into_owned();
+    assert!(!err.contains("panicked"), "{args:?}: {err}");
+    (o.status.code().expect("an exit code"), err)
+}
+
+#[test]
+fn sim_protocol_canopen_records_in_process_and_refuses_what_it_cannot() {
+    let dir = tempfile::tempdir().expect("tempdir");
+    let d = dir.path();
+    std::fs::write(d.join("stand-canopen.toml"), STAND).expect("stand");
+    // the paper's lift, cut to 2 s of model time: a short run
+    let lift = include_str!("../../data/scenarios/paper-lift.toml")
+        .replace("t_end_s = 10.0", "t_end_s = 2.0");
+    std::fs::write(d.join("lift.toml"), lift).expect("scenario");
+    let common_args = [
+        "--protocol",
+        "canopen",
+        "--stand",
+        "stand-canopen.toml",
+        "--scenario",
+        "lift.toml",
+        "--plant",
+        "model",
+        "--start",
+        "1800000000",
+    ];
+    let mut args = common_args.to_vec();
+    args.extend(["--out", "run.mcap", "--node-outage", "6:0.5..1.0"]);
+    let (code, err) = sim(d, &args);
+    assert_eq!(code, 0, "{err}");
+    assert!(err.contains("CANopen node 6: lost 1, restarted 1"), "{err}");
+    let rec = Recording::open(&d.join("run.mcap")).expect("the recording");
+    let run = &rec.metadata["run"];
+    assert_eq!(run["canopen.node5.serial_number"], "2026005");
+    assert_eq!(run["canopen.node6.serial_number"], "2026006");
+    assert_eq!(run["node_outages"], "6:0.5..1");
+    // the NMT Starts on the bus: both nodes at the start, node 6 after its boot-up at 1.0 s
+    let starts: Vec<(u64, Vec<u8>)> = rec
+        .frames
+        .iter()
+        .filter(|f| f.id == 0)
+        .map(|f| (f.t_ns, f.payload().to_vec()))
+        .collect();
+    let t0 = 1_800_000_000 * S;
+    assert_eq!(starts.len(), 3, "{starts:?}");
+    assert_eq!(starts[2], (t0 + S, vec![1, 6]));
+    let events = rec
+        .channels
+        .iter()
+        .find(|c| c.topic == "/events")
+        .map_or(0, |c| c.messages);
+    assert!(events >= 3, "{events} events");
+
+    for (extra, needle) in [
+        (
+            vec!["--candump", "x.log"],
+            "--protocol canopen --candump: a CANopen stand needs a master",
+        ),
+        (
+            vec!["--out", "y.mcap", "--node-outage", "7:1..2"],
+            "--node-outage 7:1..2: no node 7 on the stand (nodes 5, 6)",
+        ),
+        (
+            vec!["--out", "y.mcap", "--node-outage", "6:2..1"],
+            "--node-outage \"6:2..1\": 2..1: the end must come after the start",
+        ),
+    ] {
+        let mut args = common_args.to_vec();
+        args.extend(extra);
+        let (code, err) = sim(d, &args);
+        assert_eq!(code, 2, "{args:?}: {err}");
+        assert!(err.contains(needle), "{args:?}: {err}");
+    }
+    let (code, err) = sim(d, &["--protocol", "canopen", "--out", "z.mcap"]);
+    assert_eq!(code, 2, "{err}");
+    assert!(
+        err.contains("--protocol canopen: stand file (built in) has no [canopen] section"),
+        "{err}"
+    );
+    let (code, err) = sim(d, &["--out", "z.mcap", "--node-outage", "6:1..2"]);
+    assert_eq!(code, 2, "{err}");
+    assert!(
+        err.contains("--node-outage needs --protocol canopen"),
+        "{err}"
+    );
+    assert!(!d.join("y.mcap").exists() && !d.join("z.mcap").exists() && !d.join("x.log").exists());
 }
