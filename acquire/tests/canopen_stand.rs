@@ -658,7 +658,7 @@ fn sim_protocol_canopen_records_in_process_and_refuses_what_it_cannot() {
     let (code, err) = sim(d, &args);
     assert_eq!(code, 0, "{err}");
     assert!(err.contains("CANopen node 6: lost 1, restarted 1"), "{err}");
-    let rec = Recording::open(&d.join("run.mcap")).expect("the recording");
+    let rec = Recording::open(d.join("run.mcap")).expect("the recording");
     let run = &rec.metadata["run"];
     assert_eq!(run["canopen.node5.serial_number"], "2026005");
     assert_eq!(run["canopen.node6.serial_number"], "2026006");
