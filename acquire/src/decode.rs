@@ -775,7 +775,7 @@ impl Decoder {
                 .ok_or_else(|| {
                     if let Some((node, index, sub)) = map.canopen {
                         return Error::Stand(format!(
-                            "[roles.{role_key}] node {node} object 0x{index:04X}:{sub:02X}: no TPDO of the node maps it"
+                            "[roles.{role_key}] node {node} object 0x{index:04X}:{sub:02X}: no TPDO of the node maps it (the recorder reads the mappings from the nodes on a live bus; without one, as in import, they come from the node's EDS: eds = \"...\" under its [[canopen.nodes]])"
                         ));
                     }
                     Error::Stand(format!(

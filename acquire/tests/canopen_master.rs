@@ -325,9 +325,7 @@ fn survey_decode_watch_and_restart() -> Result<(), Box<dyn std::error::Error>> {
         "{texts:?}"
     );
     assert!(
-        texts
-            .iter()
-            .any(|m| *m == "CANopen node 6 booted (boot-up message): NMT Start sent"),
+        texts.contains(&"CANopen node 6 booted (boot-up message): NMT Start sent"),
         "{texts:?}"
     );
     let c = &source.watch().counters()[&6];

@@ -163,7 +163,7 @@ fn value_of(t: DataType, text: &str, node: Option<u8>) -> Option<Value> {
     }
     if t == DataType::OCTET_STRING || t == DataType::DOMAIN {
         let hex: String = text.chars().filter(|c| !c.is_whitespace()).collect();
-        if hex.len() % 2 != 0 {
+        if !hex.len().is_multiple_of(2) {
             return None;
         }
         let bytes = (0..hex.len())

@@ -1,15 +1,22 @@
-//! `hydrobench-acquire record`: live SocketCAN interfaces into an MCAP file.
+//! `hydrobench-acquire record`: live SocketCAN interfaces into an MCAP file. With a
+//! `[canopen]` stand, the recorder is the bus's master-lite first: it reads the nodes by
+//! SDO, then starts them and watches their heartbeat while it records.
+
+use std::collections::BTreeMap;
 
 use anyhow::{Context, Result};
-use hydrobench_acquire::source::{SocketCanOptions, SocketCanSource};
+use hydrobench_acquire::source::canopen::SocketCanBus;
+use hydrobench_acquire::source::socketcan::SocketCanSender;
+use hydrobench_acquire::source::{SocketCanOptions, SocketCanSource, Source};
 
 use super::progress;
-use super::setup::RunArgs;
+use super::setup::{RunArgs, start_canopen};
 
 /// Arguments.
 #[derive(clap::Args)]
 pub struct Args {
-    /// SocketCAN interface, repeatable (--iface can0 --iface can1).
+    /// SocketCAN interface, repeatable (--iface can0 --iface can1). A CANopen stand's
+    /// nodes are on the first.
     #[arg(long = "iface", required = true)]
     ifaces: Vec<String>,
     /// Socket receive buffer (SO_RCVBUF) [bytes].
@@ -21,18 +28,41 @@ pub struct Args {
 
 /// Records until SIGINT/SIGTERM (or an interface fails), then finishes the file.
 pub fn run(a: Args) -> Result<()> {
-    let mut source = SocketCanSource::open(
-        &a.ifaces,
-        SocketCanOptions {
-            rcvbuf: a.rcvbuf,
-            idle_ms: None,
-        },
-    )?;
     let stop = progress::stop_flag()?;
+    let live = a.run.live.open()?;
+    let (dbc, stand_text, stand) = a.run.stand.load_text()?;
+    let opts = SocketCanOptions {
+        rcvbuf: a.rcvbuf,
+        // a CANopen survey keeps SDO time-outs on idle ticks too
+        idle_ms: stand.canopen.as_ref().map(|_| 20),
+    };
+    let source = SocketCanSource::open(&a.ifaces, opts)?;
+    let origin = format!("socketcan:{}", a.ifaces.join(","));
     let out = &a.run.out;
+    let (mut source, files, extra): (Box<dyn Source>, _, _) = match &stand.canopen {
+        None => {
+            let files = a.run.stand.build(dbc, stand_text, stand)?;
+            (Box::new(source), files, BTreeMap::new())
+        }
+        Some(config) => {
+            let sender = SocketCanSender::open(&a.ifaces[0])?;
+            let bus = SocketCanBus::new(source, sender);
+            let where_ = format!("on {}", a.ifaces[0]);
+            let config = config.clone();
+            let (source, files, extra) = start_canopen(
+                bus,
+                &a.run.stand,
+                &config,
+                (dbc, stand_text, stand),
+                &where_,
+                &stop,
+            )?;
+            (Box::new(source), files, extra)
+        }
+    };
     let (mut sink, hub) = a
         .run
-        .create_sink(&format!("socketcan:{}", a.ifaces.join(",")), true)?;
+        .create_sink_with(live, &files, &extra, &origin, true)?;
     status!(
         "recording {} into {} (Ctrl-C to stop)",
         a.ifaces.join(", "),
@@ -40,8 +70,11 @@ pub fn run(a: Args) -> Result<()> {
     );
     let bar = progress::bar("{spinner} {elapsed_precise} {msg}");
     let result =
-        progress::into_recording(&mut source, &mut sink, &stop, &bar, true, hub.as_deref());
+        progress::into_recording(&mut *source, &mut sink, &stop, &bar, true, hub.as_deref());
     bar.finish_and_clear();
+    if let Some(counters) = source.acquisition() {
+        sink.add_acquisition(counters)?;
+    }
     let (files, counters) = sink
         .finish()
         .with_context(|| format!("finishing {}", out.display()))?;

@@ -2,15 +2,21 @@
 //! the flags of `record` and `import` turned into a [`FileSink`].
 
 use std::collections::BTreeMap;
-use std::path::PathBuf;
+use std::path::{Path, PathBuf};
 use std::sync::Arc;
 
 use anyhow::{Context, Result, bail};
+use hydrobench_acquire::canopen::config::Canopen;
+use hydrobench_acquire::canopen::eds::Eds;
+use hydrobench_acquire::canopen::pdo::merge_dbc;
 use hydrobench_acquire::decode::{DbcEncoding, Decoder, dbc_text};
 use hydrobench_acquire::live::{self, Hub, LiveTap, Server, SignalView};
 use hydrobench_acquire::sink::{FileSink, Rotation, SinkOptions};
+use hydrobench_acquire::source::Bus;
+use hydrobench_acquire::source::canopen::{self, CanopenSource, read_eds, survey};
 use hydrobench_acquire::stand::StandConfig;
 use hydrobench_model::bench::{Accumulator, key};
+use std::sync::atomic::AtomicBool;
 
 /// `--accumulator on|off`, parsed into the run vocabulary's [`Accumulator`].
 pub fn accumulator_arg() -> impl clap::builder::TypedValueParser<Value = Accumulator> {
@@ -171,12 +177,13 @@ fn read_text(path: &Option<PathBuf>, default: &str) -> Result<String> {
 }
 
 impl StandArgs {
-    /// Reads and parses the stand files.
-    pub fn load(&self) -> Result<StandFiles> {
-        let name = |p: &Option<PathBuf>| {
-            p.as_ref()
-                .map_or("(built in)".into(), |p| p.display().to_string())
-        };
+    fn name(p: &Option<PathBuf>) -> String {
+        p.as_ref()
+            .map_or("(built in)".into(), |p| p.display().to_string())
+    }
+
+    /// Reads the DBC and stand.toml texts and parses stand.toml.
+    pub fn load_text(&self) -> Result<(String, String, StandConfig)> {
         let dbc = match &self.dbc {
             Some(p) => {
                 let bytes = std::fs::read(p).with_context(|| format!("reading {}", p.display()))?;
@@ -187,14 +194,54 @@ impl StandArgs {
         };
         let stand_text = read_text(&self.stand, hydrobench_acquire::STAND_TOML)?;
         let stand = StandConfig::from_toml_str(&stand_text)
-            .with_context(|| format!("stand file {}", name(&self.stand)))?;
-        let decoder =
-            Decoder::new(&dbc, &stand).with_context(|| format!("DBC {}", name(&self.dbc)))?;
+            .with_context(|| format!("stand file {}", Self::name(&self.stand)))?;
+        Ok((dbc, stand_text, stand))
+    }
+
+    /// The EDS files of a CANopen stand (relative to stand.toml's folder).
+    pub fn eds(&self, stand: &StandConfig) -> Result<BTreeMap<u8, Eds>> {
+        let Some(config) = &stand.canopen else {
+            return Ok(BTreeMap::new());
+        };
+        let base = self
+            .stand
+            .as_ref()
+            .and_then(|p| p.parent())
+            .map_or_else(|| PathBuf::from("."), Path::to_path_buf);
+        Ok(read_eds(config, &base)?)
+    }
+
+    /// Reads and parses the stand files. A CANopen stand's TPDOs decode by its EDS files
+    /// here (no bus to read them from: `import`, `sim`); `record` reads them from the
+    /// nodes instead ([`StandFiles::build`] after the survey).
+    pub fn load(&self) -> Result<StandFiles> {
+        let (mut dbc, stand_text, stand) = self.load_text()?;
+        if stand.canopen.is_some() {
+            let network = canopen::offline(&stand, self.eds(&stand)?).with_context(|| {
+                format!("CANopen nodes of stand file {}", Self::name(&self.stand))
+            })?;
+            dbc = merge_dbc(&dbc, &network.dbc);
+        }
+        self.build(dbc, stand_text, stand)
+    }
+
+    /// The stand files with `dbc` (the stand's, or it merged with a CANopen network's).
+    pub fn build(&self, dbc: String, stand_text: String, stand: StandConfig) -> Result<StandFiles> {
+        let decoder = Decoder::new(&dbc, &stand).with_context(|| {
+            if stand.canopen.is_some() {
+                format!(
+                    "DBC {} with the CANopen nodes' TPDOs",
+                    Self::name(&self.dbc)
+                )
+            } else {
+                format!("DBC {}", Self::name(&self.dbc))
+            }
+        })?;
         if !stand.j1939_section {
             // A stand.toml from before the section (its recorder read markers everywhere):
             // say what changed for the roles, once, where the user can fix it.
             let mut plain: Vec<&str> = Vec::new();
-            for r in &stand.roles {
+            for r in stand.roles.iter().filter(|r| r.canopen.is_none()) {
                 let markers = decoder
                     .messages()
                     .iter()
@@ -206,7 +253,7 @@ impl StandArgs {
             if !plain.is_empty() {
                 status!(
                     "warning: stand file {}: no [j1939] section: J1939 markers (top byte 0xFE = error, 0xFF = not available) are not read on the roles' messages {}, such values count as out of range; list the messages whose senders send markers under [j1939] messages (an empty list: none, without this warning)",
-                    name(&self.stand),
+                    Self::name(&self.stand),
                     plain.join(", ")
                 );
             }
@@ -218,6 +265,49 @@ impl StandArgs {
             decoder,
         })
     }
+}
+
+/// A CANopen stand's recording source: reads the nodes of `config` on `bus` (`where_`:
+/// "on vcan0" for the messages), says what it found, and returns the source that starts
+/// and watches them, the stand files with their TPDOs merged into the DBC, and the
+/// nodes' run metadata.
+pub fn start_canopen<B: Bus>(
+    mut bus: B,
+    args: &StandArgs,
+    config: &Canopen,
+    (dbc, stand_text, stand): (String, String, StandConfig),
+    where_: &str,
+    stop: &AtomicBool,
+) -> Result<(CanopenSource<B>, StandFiles, BTreeMap<String, String>)> {
+    let eds = args.eds(&stand)?;
+    let ids: Vec<String> = config.nodes.iter().map(|n| n.id.to_string()).collect();
+    status!("reading CANopen node {} {where_} (SDO)", ids.join(", "));
+    let (network, seen) = survey(&mut bus, &stand, eds, stop)
+        .with_context(|| format!("reading the CANopen nodes {where_}"))?;
+    for w in &network.warnings {
+        status!("warning: {w}");
+    }
+    for n in network.nodes.iter().filter(|n| !n.silent) {
+        let meta = n.metadata();
+        let get = |k: &str| meta.get(&format!("canopen.node{}.{k}", n.id)).cloned();
+        status!(
+            "node {} ({}): {}, serial {}, {} TPDO(s), heartbeat {} ms",
+            n.id,
+            n.name,
+            get("device_name").unwrap_or_else(|| "no device name".into()),
+            get("serial_number").unwrap_or_else(|| "?".into()),
+            n.tpdos.len(),
+            get("heartbeat_ms").unwrap_or_else(|| "?".into())
+        );
+    }
+    let merged = merge_dbc(&dbc, &network.dbc);
+    let files = args.build(merged, stand_text, stand)?;
+    let extra = network.metadata();
+    Ok((
+        CanopenSource::new(bus, config, &network, seen),
+        files,
+        extra,
+    ))
 }
 
 /// The `run` metadata every command writes: stand, source, tool, start, operator, notes.
@@ -296,7 +386,21 @@ impl RunArgs {
     pub fn create_sink(&self, source: &str, fsync: bool) -> Result<(FileSink, Option<Arc<Hub>>)> {
         let live = self.live.open()?;
         let files = self.stand.load()?;
+        self.create_sink_with(live, &files, &BTreeMap::new(), source, fsync)
+    }
+
+    /// [`RunArgs::create_sink`] with stand files already loaded, `extra` added to the run
+    /// metadata (before `--meta`), and the live port already bound.
+    pub fn create_sink_with(
+        &self,
+        live: Option<Live>,
+        files: &StandFiles,
+        extra: &BTreeMap<String, String>,
+        source: &str,
+        fsync: bool,
+    ) -> Result<(FileSink, Option<Arc<Hub>>)> {
         let mut meta = run_meta(&files.stand, source, &self.notes);
+        meta.extend(extra.iter().map(|(k, v)| (k.clone(), v.clone())));
         if let Some(a) = self.accumulator {
             meta.insert(key::ACCUMULATOR.to_owned(), a.as_str().to_owned());
         }

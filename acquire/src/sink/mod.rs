@@ -167,6 +167,8 @@ pub struct McapSink<W: Write + Seek + Send + 'static> {
     since_marks: u32,
     /// Time of the latest frame \[ns\] (a mark's time).
     last_t_ns: Option<u64>,
+    /// Keys the source adds to the `acquisition` record (its own counters).
+    acquisition_extra: BTreeMap<String, String>,
 }
 
 impl<W: Write + Seek + Send + 'static> McapSink<W> {
@@ -266,6 +268,7 @@ impl<W: Write + Seek + Send + 'static> McapSink<W> {
             tap: None,
             since_marks: 0,
             last_t_ns: None,
+            acquisition_extra: BTreeMap::new(),
         })
     }
 
@@ -462,6 +465,12 @@ impl<W: Write + Seek + Send + 'static> McapSink<W> {
         Ok(())
     }
 
+    /// Adds `extra` to the `acquisition` record written at [`McapSink::finish`] (a
+    /// source's own counters, e.g. the CANopen nodes lost and restarted).
+    pub fn add_acquisition(&mut self, extra: BTreeMap<String, String>) {
+        self.acquisition_extra.extend(extra);
+    }
+
     /// Counts an input line that was skipped as malformed.
     pub fn count_bad_line(&mut self) {
         self.counters.bad_lines += 1;
@@ -523,6 +532,7 @@ impl<W: Write + Seek + Send + 'static> McapSink<W> {
     pub fn finish(mut self) -> Result<W> {
         self.write_marks()?;
         let mut meta = self.counters.to_metadata(&self.interfaces);
+        meta.append(&mut self.acquisition_extra);
         meta.insert(
             "writer_queue_high_water".into(),
             self.writer.queue_high_water().to_string(),

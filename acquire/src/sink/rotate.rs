@@ -192,6 +192,13 @@ impl FileSink {
         Ok(())
     }
 
+    /// Adds `extra` to the current file's `acquisition` record (see
+    /// [`McapSink::add_acquisition`]).
+    pub fn add_acquisition(&mut self, extra: BTreeMap<String, String>) -> Result<()> {
+        self.sink()?.add_acquisition(extra);
+        Ok(())
+    }
+
     /// Counters of the current file.
     pub fn counters(&self) -> Option<&Counters> {
         self.sink.as_ref().map(|s| s.counters())

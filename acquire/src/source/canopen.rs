@@ -187,6 +187,10 @@ impl<B: Bus> Source for CanopenSource<B> {
     fn position(&self) -> u64 {
         self.bus.position()
     }
+
+    fn acquisition(&self) -> Option<BTreeMap<String, String>> {
+        Some(self.watch.metadata())
+    }
 }
 
 /// SocketCAN interfaces as a [`Bus`]: frames are received on all, sent on the first.

@@ -75,6 +75,12 @@ pub trait Source {
     fn position(&self) -> u64 {
         0
     }
+
+    /// The source's own counters for the recording's `acquisition` record (the CANopen
+    /// nodes lost, restarted, ...), when it keeps any.
+    fn acquisition(&self) -> Option<std::collections::BTreeMap<String, String>> {
+        None
+    }
 }
 
 /// A source that can also send: a bus the recorder talks on (the CANopen master's NMT and
