@@ -56,8 +56,10 @@ pub struct Eds {
     pub od: ObjectDictionary,
     /// Each object's type.
     pub object_types: BTreeMap<u16, ObjectType>,
-    /// The `DefaultValue`s (where the value differs, the file is a DCF).
+    /// The `DefaultValue`s.
     pub defaults: BTreeMap<(u16, u8), Value>,
+    /// The `ParameterValue`s (a DCF's configured values).
+    pub parameter_values: BTreeMap<(u16, u8), Value>,
     /// `LowLimit` / `HighLimit` of the entries that have them.
     pub limits: BTreeMap<(u16, u8), (Option<i128>, Option<i128>)>,
     /// `[DeviceInfo]`.
@@ -239,6 +241,27 @@ impl Eds {
                 order_code: text("ordercode"),
             };
         }
+        // `[DummyUsage]`: the data types a PDO may map as padding (CiA 306 4.5.1), entries
+        // of their own as the canopen package makes them
+        if let Some(d) = find("dummyusage") {
+            for i in 1..=7u16 {
+                if d.get(&format!("dummy{i:04}")).and_then(|v| int0(v)) == Some(1) {
+                    let name = format!("Dummy{i:04}");
+                    eds.od.objects.insert(i, name.clone());
+                    eds.object_types.insert(i, ObjectType::Var);
+                    eds.od.entries.insert(
+                        (i, 0),
+                        Entry {
+                            name,
+                            data_type: DataType(i),
+                            access: Access::Const,
+                            pdo_mappable: false,
+                            value: None,
+                        },
+                    );
+                }
+            }
+        }
         // objects first, then their subindexes (a file may list them in any order)
         for (name, fields) in &sections {
             let Some((index, None)) = address(name) else {
@@ -337,6 +360,9 @@ impl Eds {
             if let Some(d) = &default {
                 self.defaults.insert(a, d.clone());
             }
+            if let Some(p) = &param {
+                self.parameter_values.insert(a, p.clone());
+            }
             let lo = f.get("lowlimit").and_then(|v| limit_of(t, v));
             let hi = f.get("highlimit").and_then(|v| limit_of(t, v));
             if lo.is_some() || hi.is_some() {
@@ -365,6 +391,7 @@ impl Eds {
     ) -> Result<(), String> {
         let template = self.entry(name, fields, node)?;
         self.defaults.remove(&(index, 0));
+        let param = self.parameter_values.remove(&(index, 0));
         let limits = self.limits.remove(&(index, 0));
         self.od.entries.insert(
             (index, 0),
@@ -387,6 +414,9 @@ impl Eds {
             }
             if let Some(l) = limits {
                 self.limits.insert((index, k), l);
+            }
+            if let Some(p) = &param {
+                self.parameter_values.insert((index, k), p.clone());
             }
             self.od.entries.insert(
                 (index, k),
