@@ -8,28 +8,31 @@
 //! records them in-process with the recorder's own master-lite; `--candump` is refused (a
 //! log of transmitters nobody starts holds only boot-ups and heartbeats).
 
-use std::path::PathBuf;
+use std::collections::BTreeMap;
+use std::path::{Path, PathBuf};
+use std::sync::atomic::{AtomicBool, Ordering};
 use std::time::{Duration, Instant};
 
 use anyhow::{Context, Result, bail};
 use clap::ArgGroup;
-use hydrobench_acquire::canopen::pdo::merge_dbc;
-use hydrobench_acquire::decode::Decoder;
 use hydrobench_acquire::sink::{CandumpSink, FileSink, Rotation, SinkOptions};
-use hydrobench_acquire::source::canopen::{CanopenSource, survey};
 use hydrobench_acquire::source::socketcan::SocketCanSender;
 use hydrobench_acquire::source::{Bus, Source, SourceEvent, VirtualStand, VirtualStandOptions};
-use hydrobench_acquire::stand::Role;
+use hydrobench_acquire::stand::{Role, StandConfig};
 use hydrobench_acquire::twin::TwinArgs;
 use hydrobench_acquire::virtual_stand::{
-    self, CanopenOptions, CanopenStand, InjectedFault, NodeOutage,
+    self, CanopenOptions, CanopenStand, InjectedFault, NodeOutage, dbc_roles,
 };
 use hydrobench_model::bench::Accumulator;
 use hydrobench_model::params::Params;
 use hydrobench_model::scenario::{Kind, Scenario};
+use indicatif::ProgressBar;
 
 use super::progress;
-use super::setup::{LiveArgs, NoteArgs, StandArgs, accumulator_arg, apply_meta_pairs, run_meta};
+use super::setup::{
+    LiveArgs, NoteArgs, StandArgs, StandFiles, accumulator_arg, apply_meta_pairs, run_meta,
+    start_canopen,
+};
 
 /// Arguments.
 #[derive(clap::Args)]
@@ -153,7 +156,16 @@ fn start_ns(start: Option<f64>) -> Result<u64> {
 
 /// Simulates, then sends the run's frames to the target.
 pub fn run(a: Args) -> Result<()> {
-    let files = a.stand.load()?;
+    // A CANopen stand's transmitters are emulated here: the DBC decodes its DBC roles, the
+    // recorder's master reads the TPDOs from the nodes (`record_canopen`).
+    let (files, full_stand) = match a.protocol {
+        Protocol::Dbc => (a.stand.load()?, None),
+        Protocol::Canopen => {
+            let (dbc, stand_text, stand) = a.stand.load_text()?;
+            let files = a.stand.build(dbc, stand_text, dbc_roles(&stand))?;
+            (files, Some(stand))
+        }
+    };
     let params = match &a.params {
         Some(p) => Params::load(p).with_context(|| format!("parameters {}", p.display()))?,
         None => Params::lv184a10().context("built-in parameters")?,
@@ -215,7 +227,8 @@ pub fn run(a: Args) -> Result<()> {
                     "--live with --protocol canopen: record the bus with `record --live` instead"
                 );
             }
-            if files.stand.canopen.is_none() {
+            let stand = full_stand.as_ref().context("the stand file")?;
+            if stand.canopen.is_none() {
                 bail!(
                     "--protocol canopen: stand file {} has no [canopen] section (e.g. --stand data/stand-canopen.toml)",
                     a.stand
@@ -224,7 +237,7 @@ pub fn run(a: Args) -> Result<()> {
                         .map_or("(built in)".into(), |p| p.display().to_string())
                 );
             }
-            let mut c = CanopenOptions::from_stand(&files.stand)?;
+            let mut c = CanopenOptions::from_stand(stand)?;
             c.outages = a
                 .node_outages
                 .iter()
@@ -285,7 +298,8 @@ pub fn run(a: Args) -> Result<()> {
                     meta.insert("node_outages".into(), list.join(","));
                 }
                 apply_meta_pairs(&mut meta, &a.notes.meta)?;
-                record_canopen(bus, &files, meta, &out, &stop, &bar)?
+                let stand = full_stand.clone().context("the stand file")?;
+                record_canopen(bus, &a.stand, &files, stand, meta, &out, &stop, &bar)?
             }
             Target::Bus(sender) => {
                 let iface = &options.iface;
@@ -391,45 +405,45 @@ pub fn run(a: Args) -> Result<()> {
     Ok(())
 }
 
-/// Records the virtual CANopen bus into `out` with the recorder's master-lite: the survey
-/// reads every node (identity, mapping, units into the run metadata), then the nodes are
-/// started and watched while the frames go into the file; their TPDOs decode with the DBC
-/// the survey made, merged into the stand's. Returns the frames recorded.
+/// Records the virtual CANopen bus into `out` with the recorder's master-lite, as `record`
+/// does on a real bus ([`start_canopen`]): the survey reads every node (identity, mapping,
+/// units into the run metadata), then the nodes are started and watched while the frames
+/// go into the file; the nodes' counters go into the `acquisition` record. Returns the
+/// frames recorded.
+#[allow(clippy::too_many_arguments)]
 fn record_canopen(
-    mut bus: CanopenStand,
-    files: &super::setup::StandFiles,
-    mut meta: std::collections::BTreeMap<String, String>,
-    out: &std::path::Path,
-    stop: &std::sync::atomic::AtomicBool,
-    bar: &indicatif::ProgressBar,
+    bus: CanopenStand,
+    args: &StandArgs,
+    files: &StandFiles,
+    stand: StandConfig,
+    mut meta: BTreeMap<String, String>,
+    out: &Path,
+    stop: &AtomicBool,
+    bar: &ProgressBar,
 ) -> Result<u64> {
-    let config = files
-        .stand
+    let config = stand
         .canopen
         .clone()
         .context("the stand has no [canopen] section")?;
-    let (network, seen) = survey(&mut bus, &files.stand, Default::default(), stop)
-        .context("reading the CANopen nodes")?;
-    for w in &network.warnings {
-        status!("warning: {w}");
-    }
-    meta.extend(network.metadata());
-    let dbc = merge_dbc(&files.dbc, &network.dbc);
-    let decoder = Decoder::new(&dbc, &files.stand)
-        .context("the transmitters' TPDOs as the survey read them")?;
+    let texts = (files.dbc.clone(), files.stand_text.clone(), stand);
+    let (mut source, files, extra) =
+        start_canopen(bus, args, &config, texts, "on the virtual bus", stop)?;
+    meta.extend(extra);
     let mut sink = FileSink::create(
         out,
-        decoder,
-        &dbc,
+        files.decoder.clone(),
+        &files.dbc,
         &files.stand_text,
         &meta,
         SinkOptions::default(),
         Rotation::default(),
     )
     .context("starting the recording")?;
-    let mut source = CanopenSource::new(bus, &config, &network, seen);
     let result = progress::into_recording(&mut source, &mut sink, stop, bar, false, None);
     bar.finish_and_clear();
+    if let Some(counters) = source.acquisition() {
+        sink.add_acquisition(counters)?;
+    }
     let (files_written, counters) = sink
         .finish()
         .with_context(|| format!("finishing {}", out.display()))?;
@@ -459,10 +473,9 @@ const MASTER_FILTERS: [(u32, u32); 2] = [(0x000, 0x7FF), (0x600, 0x780)];
 fn canopen_on_bus(
     bus: &mut CanopenStand,
     sender: &SocketCanSender,
-    stop: &std::sync::atomic::AtomicBool,
-    bar: &indicatif::ProgressBar,
+    stop: &AtomicBool,
+    bar: &ProgressBar,
 ) -> Result<u64> {
-    use std::sync::atomic::Ordering;
     sender.listen(&MASTER_FILTERS)?;
     let t_first = bus.now_ns();
     let origin = Instant::now();
