@@ -556,6 +556,127 @@ def check_stopping(s: Scenario) -> None:
     s.check(info(s, fixed) != {}, "info reads the recovered file")
 
 
+def check_canopen(s: Scenario) -> None:
+    """The recorder as the CANopen master of the virtual CANopen stand (sim --protocol canopen
+    --iface vcan0): PDOs decoded in MPa without a DBC (each value equal to its candump frame
+    decoded here by hand, CiA 301 little-endian: node 5 INTEGER32 in 0.1 kPa, node 6 REAL32
+    in MPa), node 6's loss and restart in /events, both identities in the run metadata, and
+    candump's view of what the recorder sent (SDO requests, NMT Start, the second Start
+    after node 6's boot-up)."""
+    import struct
+
+    sim_rc = s.file("sim.rc").read_text().strip()
+    s.check(sim_rc == "0", f"sim --protocol canopen exited {sim_rc}: "
+            + (s.out / "sim.log").read_text(errors="replace")[-300:].strip())
+    recorder_exit(s)
+    seen = canlog.read(s.file("candump.log"))
+    std = [f for f in seen if not f.extended and not f.error]
+    boot6 = [f.t_ns for f in std if f.can_id == 0x706 and f.data == b"\x00"]
+    s.check(len(boot6) == 2, f"candump: node 6 booted twice (power-up, after its outage): "
+            f"{len(boot6)} boot-ups 706#00")
+    nmt = [f for f in std if f.can_id == 0x000]
+    start5 = [f.t_ns for f in nmt if f.data in (b"\x01\x05", b"\x01\x00")]
+    start6 = [f.t_ns for f in nmt if f.data in (b"\x01\x06", b"\x01\x00")]
+    s.check(bool(start5) and bool(start6), f"candump: NMT Start to node 5 ({len(start5)}) and 6 "
+            f"({len(start6)}): {' '.join(f.data.hex() for f in nmt)}")
+    for node in (5, 6):
+        req = [f for f in std if f.can_id == 0x600 + node]
+        resp = [f for f in std if f.can_id == 0x580 + node]
+        s.check(len(req) > 0 and len(resp) > 0, f"candump: SDO requests 0x{0x600 + node:X} "
+                f"({len(req)}) answered on 0x{0x580 + node:X} ({len(resp)})")
+        ups = [f for f in req if f.data[:1] == b"\x40"]
+        s.check(len(ups) >= 4, f"candump: node {node}: {len(ups)} SDO upload requests (40 ..)")
+        writes = [f for f in req if f.data[:1] and f.data[0] >> 5 == 1]
+        s.check(not writes, f"candump: no SDO download to node {node} ({len(writes)})")
+    if len(boot6) == 2:
+        again = [t for t in start6 if t > boot6[1]]
+        s.check(bool(again) and again[0] - boot6[1] < 500 * MS,
+                f"candump: a second NMT Start for node 6 after its boot-up "
+                f"({(again[0] - boot6[1]) / MS:.1f} ms later)" if again else
+                "candump: a second NMT Start for node 6 after its boot-up (none)")
+        first = [t for t in start6 if t < boot6[1]]
+        s.check(bool(first), "candump: node 6 started once before its outage")
+        tpdo6 = [f.t_ns for f in std if f.can_id == 0x186]
+        gap = [t for t in tpdo6 if boot6[1] - 1100 * MS < t < boot6[1]]
+        s.check(len(tpdo6) > 0 and not gap, f"candump: no TPDO 0x186 during node 6's outage "
+                f"({len(gap)} in the second before its boot-up)")
+    # TPDOs at 1 kHz in the bus's own time: exactly 100 of a node between two of its
+    # heartbeats (every 100 ms) while it is operational. (The wall-clock rate is the
+    # emulated CPU's: shown, not judged.)
+    for node in (5, 6):
+        counts, n, after_hb = [], 0, False
+        for f in std:
+            if f.can_id == 0x700 + node:
+                if after_hb and f.data == b"\x05":
+                    counts.append(n)
+                after_hb, n = f.data == b"\x05", 0
+            elif f.can_id == 0x180 + node:
+                n += 1
+        full = [c for c in counts if c]
+        s.check(len(full) >= 10 and all(c == 100 for c in full),
+                f"candump: node {node}: 100 TPDOs between consecutive operational heartbeats "
+                f"({len(full)} intervals, counts {sorted(set(full))})")
+        tpdo = [f.t_ns for f in std if f.can_id == 0x180 + node]
+        if len(tpdo) > 1:
+            rate = (len(tpdo) - 1) / ((tpdo[-1] - tpdo[0]) / 1e9)
+            s.lines.append(f"  INFO {s.name}: node {node}'s TPDOs at {rate:.0f} Hz of wall time "
+                           "in the VM (the emulated CPU's pace)")
+    emcy = [f.data for f in std if f.can_id == 0x085]
+    s.check(emcy[:2] == [bytes.fromhex("0050010200000000"), bytes.fromhex("0000000200000000")],
+            f"candump: node 5's EMCY 0x5000 (channel 2) and its reset: {[e.hex() for e in emcy]}")
+
+    mcap = s.file("rec.mcap")
+    rec = py_read(s, mcap)
+    if rec is None:
+        return
+    run = rec.metadata.get("run", {})
+    for node, serial in ((5, "2026005"), (6, "2026006")):
+        k = f"canopen.node{node}."
+        got = {x: run.get(k + x) for x in ("serial_number", "vendor_id", "product_code",
+                                           "revision_number", "device_name")}
+        s.check(got["serial_number"] == serial and all(got.values()),
+                f"run metadata: node {node}'s identity {got}")
+    acq = rec.metadata.get("acquisition", {})
+    s.check(acq.get("canopen.node6.restarts") == "1",
+            f"acquisition: node 6 restarted {acq.get('canopen.node6.restarts')} time(s)")
+    timed = [(t, json.loads(d).get("message", "")) for c, t, d in rec.messages
+             if c.topic == "/events"]
+    events = [m for _, m in timed]
+    # lost while the stand still ran (when it ends, every node is lost: not counted)
+    last_hb = max((f.t_ns for f in std if f.can_id in (0x705, 0x706)), default=0)
+    for node, want in ((5, 0), (6, 1)):
+        lost = [(t, m) for t, m in timed if m.startswith(f"CANopen node {node} lost") and t < last_hb]
+        s.check(len(lost) == want, f"/events: node {node} lost {len(lost)} time(s) while the "
+                f"stand ran, expected {want}: {[m for _, m in lost][:3]}")
+    for what in ("CANopen node 6 lost", "CANopen node 6 is back (boot-up)",
+                 "CANopen node 6 booted (boot-up message): NMT Start sent",
+                 "CANopen node 5 EMCY 0x5000"):
+        s.check(any(e.startswith(what) for e in events), f"/events: {what!r}")
+    # every TPDO decoded as candump's frame decodes by hand (the file's DBC came from the
+    # survey; the frames are matched by time within 1 ms, in order)
+    hand = {0x185: lambda d: [v / 1e4 for v in struct.unpack("<ii", d)],
+            0x186: lambda d: list(struct.unpack("<ff", d))}
+    names = {0x185: ("N5_9130_01", "N5_9130_02"), 0x186: ("N6_6130_01", "N6_6130_02")}
+    topics = {0x185: "/decoded/N5_TPDO1", 0x186: "/decoded/N6_TPDO1"}
+    for cob, topic in topics.items():
+        decoded = [(t, json.loads(d)) for c, t, d in rec.messages if c.topic == topic]
+        frames = [f for f in std if f.can_id == cob]
+        s.check(len(decoded) == len(frames), f"{topic}: {len(decoded)} messages, candump saw "
+                f"{len(frames)} frames 0x{cob:X}")
+        bad, worst = 0, 0.0
+        for (t, d), f in zip(decoded, frames):
+            want = hand[cob](f.data)
+            for name, w in zip(names[cob], want):
+                v = d.get(name)
+                ok = v is not None and abs(t - f.t_ns) <= MS and (
+                    abs(v - w) <= 1e-9 * max(1.0, abs(w)) or (abs(w) > 1e5 and v > 1e5))
+                bad += not ok
+                if v is not None and abs(w) < 1e5:
+                    worst = max(worst, abs(v - w))
+        s.check(bad == 0 and decoded, f"{topic}: every value in MPa equals candump's payload "
+                f"decoded by hand ({bad} differ, worst {worst:.2e} MPa)")
+
+
 CHECKS = {
     "smoke": check_smoke,
     "replay": check_replay,
@@ -565,6 +686,7 @@ CHECKS = {
     "overload": check_overload,
     "stopping": check_stopping,
     "live": check_live,
+    "canopen": check_canopen,
 }
 NEEDS_RECORDER = set(CHECKS) - {"smoke"}
 

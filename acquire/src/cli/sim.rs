@@ -466,10 +466,18 @@ fn record_canopen(
 /// The ids the transmitters answer: NMT (0x000) and SDO requests (0x600..=0x67F).
 const MASTER_FILTERS: [(u32, u32); 2] = [(0x000, 0x7FF), (0x600, 0x780)];
 
+/// Frames due this soon are sent at once, with the ones before them: one wake-up per
+/// burst instead of one per frame (the emulated CPU of tests/vcan keeps up with the
+/// stand's 2,200 frames/s only so).
+const SLACK: Duration = Duration::from_micros(500);
+
+/// While sending frames that are due, the requests from the bus are looked at this often.
+const LOOK: Duration = Duration::from_millis(1);
+
 /// Runs `bus` in real time on a SocketCAN interface: its frames are sent when the wall
-/// clock reaches their time (the bus's first time is now), and the NMT and SDO requests
-/// another node sends are handed to the transmitters as they arrive (their answers
-/// follow 0.2 ms later). Returns the frames sent.
+/// clock reaches their time (up to [`SLACK`] early; the bus's first time is now), and the
+/// NMT and SDO requests another node sends are handed to the transmitters as they arrive
+/// (their answers follow 0.2 ms later). Returns the frames sent.
 fn canopen_on_bus(
     bus: &mut CanopenStand,
     sender: &SocketCanSender,
@@ -479,21 +487,36 @@ fn canopen_on_bus(
     sender.listen(&MASTER_FILTERS)?;
     let t_first = bus.now_ns();
     let origin = Instant::now();
-    let bus_now = |origin: Instant| t_first + origin.elapsed().as_nanos() as u64;
+    let bus_now = || t_first + origin.elapsed().as_nanos() as u64;
+    let (slack, look) = (SLACK.as_nanos() as u64, LOOK.as_nanos() as u64);
+    let mut looked = 0u64;
     let mut sent = 0u64;
+    // one clock read per frame: the emulated CPU of tests/vcan reads the clock slowly
+    let mut now = bus_now();
     while !stop.load(Ordering::Relaxed) {
         let Some(due) = bus.next_due_ns() else {
             break;
         };
-        let wait = Duration::from_nanos(due.saturating_sub(bus_now(origin)));
-        // behind schedule: only look for a request, then send
-        if let Some(request) = sender.receive(wait.min(Duration::from_millis(100)))? {
-            bus.advance_to(bus_now(origin));
-            bus.transmit(&request)?;
+        if due > now + slack {
+            // ahead: wait for a request until the frame is due
+            let wait = Duration::from_nanos(due - now - slack).min(Duration::from_millis(100));
+            let request = sender.receive(wait)?;
+            now = bus_now();
+            looked = now;
+            if let Some(request) = request {
+                bus.advance_to(now);
+                bus.transmit(&request)?;
+            }
             continue;
         }
-        if bus.next_due_ns().is_some_and(|t| t > bus_now(origin)) {
-            continue;
+        if now >= looked + look {
+            // behind or on time: the requests are looked at every millisecond
+            looked = now;
+            if let Some(request) = sender.receive(Duration::ZERO)? {
+                bus.advance_to(now);
+                bus.transmit(&request)?;
+                continue;
+            }
         }
         match bus.next_event()? {
             Some(SourceEvent::Frame(f)) => {
@@ -506,6 +529,7 @@ fn canopen_on_bus(
             Some(_) => {}
             None => break,
         }
+        now = bus_now();
     }
     Ok(sent)
 }
