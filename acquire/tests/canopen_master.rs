@@ -335,3 +335,52 @@ fn survey_decode_watch_and_restart() -> Result<(), Box<dyn std::error::Error>> {
     assert_eq!(source.watch().timeout_ms(9), None);
     Ok(())
 }
+
+#[test]
+fn configure_writes_the_heartbeat_time_only_where_it_differs()
+-> Result<(), Box<dyn std::error::Error>> {
+    use hydrobench_acquire::source::canopen::configure;
+    let stand = StandConfig::from_toml_str(
+        "[stand]\nname = \"co\"\n[canopen]\n[[canopen.nodes]]\nid = 5\nheartbeat_ms = 50\n[[canopen.nodes]]\nid = 6\nheartbeat_ms = 50\n",
+    )?;
+    let mut five = Device::new(5, 1, (0x9130, DataType::INTEGER32, 0x0322_0000, 1));
+    // node 5: 0x1017 = 0 and writable; node 6 keeps its read-only 100 ms
+    if let Some(e) = five.od.entries.get_mut(&(0x1017, 0)) {
+        e.access = Access::ReadWrite;
+        e.value = Some(Value::UInt(0));
+    }
+    let mut bus = ScriptedBus {
+        devices: vec![
+            five,
+            Device::new(6, 2, (0x6130, DataType::REAL32, 0x0622_0000, 0)),
+        ],
+        now_ns: T0,
+        queue: VecDeque::new(),
+        end_ns: T0 + 1_000_000_000,
+        sent: Vec::new(),
+    };
+    let stop = AtomicBool::new(false);
+    let (mut network, mut seen) = survey(&mut bus, &stand, BTreeMap::new(), &stop)?;
+    let reads = bus.sent.len();
+    let config = stand.canopen.clone().ok_or("canopen")?;
+    let failures = configure(&mut bus, &mut network, &config, &stop, &mut seen)?;
+    // CiA 301 expedited download of 2 bytes: 2B 17 10 00 32 00 00 00
+    let writes: Vec<&Frame> = bus.sent[reads..].iter().collect();
+    assert_eq!(writes[0].id, 0x605);
+    assert_eq!(writes[0].payload(), &[0x2B, 0x17, 0x10, 0x00, 50, 0, 0, 0]);
+    assert_eq!(bus.devices[0].od.value(0x1017, 0), Some(&Value::UInt(50)));
+    assert_eq!(network.nodes[0].heartbeat_ms(), Some(50));
+    assert_eq!(
+        network.metadata()["canopen.node5.configured"],
+        "0x1017 = 50 (was 0)"
+    );
+    // node 6 refuses: its 0x1017 is read-only
+    assert_eq!(failures.len(), 1, "{failures:?}");
+    assert!(
+        failures[0].contains("node 6")
+            && failures[0].contains("attempt to write a read only object"),
+        "{failures:?}"
+    );
+    assert_eq!(network.nodes[1].heartbeat_ms(), Some(100));
+    Ok(())
+}

@@ -8,6 +8,8 @@
 //! id = 5                         # node id, 1..=127
 //! name = "boom transmitter"      # optional
 //! heartbeat_timeout_ms = 300     # optional, default 3 x the node's 0x1017
+//! heartbeat_ms = 100             # optional: what `record --canopen-configure` writes
+//!                                # into 0x1017 (default 100)
 //! eds = "pt-boom.eds"            # optional, relative to stand.toml
 //! ```
 //!
@@ -22,6 +24,8 @@ use crate::{Error, Result};
 pub const SDO_TIMEOUT_MS: u64 = 200;
 /// The heartbeat time-out is this many producer periods (object 0x1017) by default.
 pub const HEARTBEAT_PERIODS: u64 = 3;
+/// The producer heartbeat time `--canopen-configure` writes by default \[ms\].
+pub const HEARTBEAT_MS: u16 = 100;
 
 /// One configured node.
 #[derive(Debug, Clone, PartialEq, Eq)]
@@ -34,6 +38,8 @@ pub struct Node {
     pub heartbeat_timeout_ms: Option<u64>,
     /// The EDS file, as written in stand.toml (relative to its folder).
     pub eds: Option<String>,
+    /// The producer heartbeat time \[ms\] `--canopen-configure` writes (0x1017).
+    pub heartbeat_ms: u16,
 }
 
 /// The `[canopen]` section.
@@ -59,6 +65,7 @@ struct RawNode {
     id: u32,
     name: Option<String>,
     heartbeat_timeout_ms: Option<u64>,
+    heartbeat_ms: Option<u16>,
     eds: Option<String>,
 }
 
@@ -96,7 +103,14 @@ impl RawCanopen {
                     "[[canopen.nodes]] id = {id}: heartbeat_timeout_ms = {t}: expected 1 ..= 600000"
                 )));
             }
+            let heartbeat_ms = n.heartbeat_ms.unwrap_or(HEARTBEAT_MS);
+            if heartbeat_ms == 0 {
+                return Err(Error::Stand(format!(
+                    "[[canopen.nodes]] id = {id}: heartbeat_ms = 0 would switch the heartbeat off: expected 1 ..= 65535"
+                )));
+            }
             nodes.push(Node {
+                heartbeat_ms,
                 id,
                 name: n.name.unwrap_or_else(|| format!("node {id}")),
                 heartbeat_timeout_ms: n.heartbeat_timeout_ms,

@@ -54,6 +54,8 @@ pub struct NodeInfo {
     pub failures: Vec<(String, String)>,
     /// The node answered no SDO at all.
     pub silent: bool,
+    /// What `--canopen-configure` wrote (`0x1017 = 100 (was 0)`).
+    pub configured: Vec<String>,
 }
 
 impl NodeInfo {
@@ -69,6 +71,24 @@ impl NodeInfo {
             Value::Text(s) => Some(s.clone()),
             other => Some(other.to_string()),
         }
+    }
+
+    /// Records that 0x1017 now holds `ms` (written by `--canopen-configure`).
+    pub fn set_heartbeat_ms(&mut self, ms: u16) {
+        let was = self.heartbeat_ms();
+        self.od.insert(
+            0x1017,
+            0,
+            Entry {
+                name: "Producer heartbeat time".into(),
+                data_type: DataType::UNSIGNED16,
+                access: Access::ReadWrite,
+                pdo_mappable: false,
+                value: Some(Value::UInt(u64::from(ms))),
+            },
+        );
+        let was = was.map_or_else(|| "unread".to_owned(), |v| v.to_string());
+        self.configured.push(format!("0x1017 = {ms} (was {was})"));
     }
 
     /// Producer heartbeat time (0x1017) \[ms\], as read.
@@ -138,6 +158,9 @@ impl NodeInfo {
                     m.insert(k(&format!("decimal_digits.{}", o.sub)), d.to_string());
                 }
             }
+        }
+        if !self.configured.is_empty() {
+            m.insert(k("configured"), self.configured.join("; "));
         }
         for (what, why) in &self.failures {
             m.insert(k(&format!("unread.{what}")), why.clone());

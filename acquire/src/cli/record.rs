@@ -22,6 +22,11 @@ pub struct Args {
     /// Socket receive buffer (SO_RCVBUF) [bytes].
     #[arg(long)]
     rcvbuf: Option<usize>,
+    /// Write each CANopen node's producer heartbeat time (0x1017) to stand.toml's
+    /// heartbeat_ms (default 100) where it differs, so that a lost node is noticed. Without
+    /// it the recorder only reads the nodes and sends NMT Start.
+    #[arg(long)]
+    canopen_configure: bool,
     #[command(flatten)]
     run: RunArgs,
 }
@@ -36,6 +41,9 @@ pub fn run(a: Args) -> Result<()> {
         // a CANopen survey keeps SDO time-outs on idle ticks too
         idle_ms: stand.canopen.as_ref().map(|_| 20),
     };
+    if a.canopen_configure && stand.canopen.is_none() {
+        anyhow::bail!("--canopen-configure: the stand file has no [canopen] section");
+    }
     let source = SocketCanSource::open(&a.ifaces, opts)?;
     let origin = format!("socketcan:{}", a.ifaces.join(","));
     let out = &a.run.out;
@@ -55,6 +63,7 @@ pub fn run(a: Args) -> Result<()> {
                 &config,
                 (dbc, stand_text, stand),
                 &where_,
+                a.canopen_configure,
                 &stop,
             )?;
             (Box::new(source), files, extra)

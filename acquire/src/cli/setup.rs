@@ -13,7 +13,7 @@ use hydrobench_acquire::decode::{DbcEncoding, Decoder, dbc_text};
 use hydrobench_acquire::live::{self, Hub, LiveTap, Server, SignalView};
 use hydrobench_acquire::sink::{FileSink, Rotation, SinkOptions};
 use hydrobench_acquire::source::Bus;
-use hydrobench_acquire::source::canopen::{self, CanopenSource, read_eds, survey};
+use hydrobench_acquire::source::canopen::{self, CanopenSource, configure, read_eds, survey};
 use hydrobench_acquire::stand::StandConfig;
 use hydrobench_model::bench::{Accumulator, key};
 use std::sync::atomic::AtomicBool;
@@ -277,13 +277,24 @@ pub fn start_canopen<B: Bus>(
     config: &Canopen,
     (dbc, stand_text, stand): (String, String, StandConfig),
     where_: &str,
+    configure_nodes: bool,
     stop: &AtomicBool,
 ) -> Result<(CanopenSource<B>, StandFiles, BTreeMap<String, String>)> {
     let eds = args.eds(&stand)?;
     let ids: Vec<String> = config.nodes.iter().map(|n| n.id.to_string()).collect();
     status!("reading CANopen node {} {where_} (SDO)", ids.join(", "));
-    let (network, seen) = survey(&mut bus, &stand, eds, stop)
+    let (mut network, mut seen) = survey(&mut bus, &stand, eds, stop)
         .with_context(|| format!("reading the CANopen nodes {where_}"))?;
+    if configure_nodes {
+        for f in configure(&mut bus, &mut network, config, stop, &mut seen)? {
+            status!("warning: {f}");
+        }
+        for n in &network.nodes {
+            for c in &n.configured {
+                status!("node {}: wrote {c}", n.id);
+            }
+        }
+    }
     for w in &network.warnings {
         status!("warning: {w}");
     }

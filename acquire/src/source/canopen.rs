@@ -13,6 +13,8 @@ use super::{Bus, Source, SourceEvent};
 use crate::canopen::config::Canopen;
 use crate::canopen::eds::Eds;
 use crate::canopen::master::{Action, Network, Survey, Watch};
+use crate::canopen::sdo::{self, Download, Step};
+use crate::canopen::{Cob, sdo_request_id};
 use crate::frame::Frame;
 use crate::source::socketcan::{SocketCanSender, SocketCanSource};
 use crate::stand::StandConfig;
@@ -107,6 +109,82 @@ pub fn survey<B: Bus>(
     }
     let network = survey.finish(&declared_unit(stand)).map_err(Error::Stand)?;
     Ok((network, seen))
+}
+
+/// `record --canopen-configure`: writes each answering node's producer heartbeat time
+/// (0x1017, an expedited SDO download) when it differs from stand.toml's `heartbeat_ms`,
+/// so that the watch can notice a lost node. Returns what could not be written. This is
+/// the only write to a device's object dictionary, and only when the user asks.
+pub fn configure<B: Bus>(
+    bus: &mut B,
+    network: &mut Network,
+    config: &Canopen,
+    stop: &AtomicBool,
+    seen: &mut Vec<SourceEvent>,
+) -> Result<Vec<String>> {
+    let mut failures = Vec::new();
+    let timeout_ns = config.sdo_timeout_ms * 1_000_000;
+    for info in network.nodes.iter_mut().filter(|n| !n.silent) {
+        let Some(node) = config.node(info.id) else {
+            continue;
+        };
+        if info.heartbeat_ms() == Some(node.heartbeat_ms) {
+            continue;
+        }
+        let Some((mut dl, req)) = Download::expedited(0x1017, 0, &node.heartbeat_ms.to_le_bytes())
+        else {
+            continue;
+        };
+        let id = info.id;
+        bus.transmit(&Frame::data(bus.now_ns(), 0, sdo_request_id(id), &req))?;
+        let sent = bus.now_ns();
+        let outcome = loop {
+            if stop.load(Ordering::Relaxed) {
+                return Err(Error::SocketCan(
+                    "stopped while configuring the CANopen nodes".into(),
+                ));
+            }
+            if bus.now_ns().saturating_sub(sent) > timeout_ns {
+                let abort = sdo::abort_frame(0x1017, 0, sdo::abort::TIMEOUT);
+                bus.transmit(&Frame::data(bus.now_ns(), 0, sdo_request_id(id), &abort))?;
+                break Err(format!(
+                    "no SDO response within {} ms",
+                    config.sdo_timeout_ms
+                ));
+            }
+            let Some(event) = bus.next_event()? else {
+                break Err("the bus ended".to_owned());
+            };
+            let step = match &event {
+                SourceEvent::Frame(f)
+                    if Cob::of(f.id, f.extended) == Some(Cob::SdoResponse(id)) =>
+                {
+                    Some(dl.on_response(f.payload()))
+                }
+                _ => None,
+            };
+            seen.push(event);
+            match step {
+                None | Some(Step::Send(_)) => {}
+                Some(Step::Done(_)) => break Ok(()),
+                Some(Step::Aborted(code)) => {
+                    break Err(format!("SDO abort 0x{code:08X}: {}", sdo::abort_text(code)));
+                }
+                Some(Step::Failed { reason, abort }) => {
+                    bus.transmit(&Frame::data(bus.now_ns(), 0, sdo_request_id(id), &abort))?;
+                    break Err(reason);
+                }
+            }
+        };
+        match outcome {
+            Ok(()) => info.set_heartbeat_ms(node.heartbeat_ms),
+            Err(why) => failures.push(format!(
+                "node {id}: writing 0x1017 (producer heartbeat time) = {} ms failed: {why}",
+                node.heartbeat_ms
+            )),
+        }
+    }
+    Ok(failures)
 }
 
 /// The recording source of a CANopen bus: the events of [`survey`] first, then the bus,
