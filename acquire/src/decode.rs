@@ -794,6 +794,14 @@ impl Decoder {
                         map.signal
                     ))
                 })?;
+            if sig.unit != map.unit
+                && let Some((node, index, sub)) = map.canopen
+            {
+                return Err(Error::Stand(format!(
+                    "[roles.{role_key}] unit: stand.toml says \"{}\", node {node} reports \"{}\" for 0x{index:04X}:{sub:02X} (its object 0x6131:{sub:02X})",
+                    map.unit, sig.unit
+                )));
+            }
             if sig.unit != map.unit {
                 return Err(Error::Stand(format!(
                     "[roles.{role_key}] unit: stand.toml says \"{}\", the DBC signal {msg_name}.{} says \"{}\"",

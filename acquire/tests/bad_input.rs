@@ -1234,3 +1234,154 @@ fn huge_dbc_factor_is_flagged_not_written_as_infinity() -> TestResult {
     );
     Ok(())
 }
+
+// --- CANopen stands (stand.toml [canopen], EDS files) ------------------------------------
+
+/// `import small.log` in a folder holding `stand.toml` = `stand` and the files `extra`.
+fn import_canopen(
+    stand: &str,
+    extra: &[(&str, &str)],
+) -> Result<(i32, String), Box<dyn std::error::Error>> {
+    let dir = workdir()?;
+    std::fs::write(dir.path().join("co.toml"), stand)?;
+    for (name, text) in extra {
+        std::fs::write(dir.path().join(name), text)?;
+    }
+    run_in(
+        dir.path(),
+        &[
+            "import",
+            "small.log",
+            "--stand",
+            "co.toml",
+            "--out",
+            "co.mcap",
+        ],
+    )
+}
+
+const CO_HEAD: &str = "[stand]\nname = \"co\"\n[canopen]\n[[canopen.nodes]]\nid = 5\n";
+const CO_ROLE: &str = "[roles.p_piston]\nnode = 5\nobject = 0x9130\nsubindex = 1\nunit = \"kPa\"\nvalid = [0.0, 40.0]\n";
+
+#[test]
+fn canopen_role_of_an_unlisted_node_names_the_key() -> TestResult {
+    let got = import_canopen(
+        &format!("{CO_HEAD}{}", CO_ROLE.replace("node = 5", "node = 7")),
+        &[],
+    )?;
+    expect(
+        got,
+        2,
+        &[
+            "stand file co.toml",
+            "[roles.p_piston] node = 7 is not listed under [[canopen.nodes]]",
+        ],
+    );
+    Ok(())
+}
+
+#[test]
+fn canopen_node_id_out_of_range_is_refused() -> TestResult {
+    let got = import_canopen(&CO_HEAD.replace("id = 5", "id = 128"), &[])?;
+    expect(
+        got,
+        2,
+        &["[[canopen.nodes]] id = 128: a CANopen node id is 1 ..= 127"],
+    );
+    Ok(())
+}
+
+#[test]
+fn canopen_role_with_a_message_too_is_refused() -> TestResult {
+    let role = CO_ROLE.replace("node = 5\n", "node = 5\nmessage = \"PressuresBoom\"\n");
+    let got = import_canopen(&format!("{CO_HEAD}{role}"), &[])?;
+    expect(
+        got,
+        2,
+        &[
+            "[roles.p_piston]: expected either message and signal (a DBC signal) or node, object and subindex",
+        ],
+    );
+    Ok(())
+}
+
+#[test]
+fn canopen_import_without_an_eds_says_where_the_mapping_comes_from() -> TestResult {
+    let got = import_canopen(&format!("{CO_HEAD}{CO_ROLE}"), &[])?;
+    expect(
+        got,
+        2,
+        &[
+            "[roles.p_piston] node 5 object 0x9130:01: no TPDO of the node maps it",
+            "eds = \"...\" under its [[canopen.nodes]]",
+        ],
+    );
+    Ok(())
+}
+
+#[test]
+fn canopen_missing_or_broken_eds_names_the_file() -> TestResult {
+    let head = CO_HEAD.replace("id = 5\n", "id = 5\neds = \"pt.eds\"\n");
+    let got = import_canopen(&format!("{head}{CO_ROLE}"), &[])?;
+    expect(
+        got,
+        2,
+        &[
+            "reading EDS pt.eds of node 5",
+            "No such file or directory",
+        ],
+    );
+    let got = import_canopen(
+        &format!("{head}{CO_ROLE}"),
+        &[(
+            "pt.eds",
+            "[1000]\nParameterName=Device type\nAccessType=ro\n",
+        )],
+    )?;
+    expect(got, 2, &["EDS pt.eds of node 5: [1000]: no DataType"]);
+    Ok(())
+}
+
+#[test]
+fn canopen_unit_other_than_the_transmitter_reports_names_both() -> TestResult {
+    let eds = std::fs::read_to_string(format!(
+        "{}/tests/data/eds/pt-two-channel.eds",
+        env!("CARGO_MANIFEST_DIR")
+    ))?;
+    let head = CO_HEAD.replace("id = 5\n", "id = 5\neds = \"pt.eds\"\n");
+    let role = CO_ROLE.replace("unit = \"kPa\"", "unit = \"MPa\"");
+    let got = import_canopen(&format!("{head}{role}"), &[("pt.eds", &eds)])?;
+    expect(
+        got,
+        2,
+        &[
+            "[roles.p_piston] unit: stand.toml says \"MPa\", node 5 reports \"kPa\" for 0x9130:01 (its object 0x6131:01)",
+        ],
+    );
+    // with the unit it reports, the same files import
+    let got = import_canopen(&format!("{head}{CO_ROLE}"), &[("pt.eds", &eds)])?;
+    expect(got, 0, &["wrote co.mcap"]);
+    Ok(())
+}
+
+#[test]
+fn canopen_configure_without_a_canopen_stand_is_refused() -> TestResult {
+    let dir = tempfile::tempdir()?;
+    let got = run_in(
+        dir.path(),
+        &[
+            "record",
+            "--iface",
+            "vcan0",
+            "--canopen-configure",
+            "--out",
+            "x.mcap",
+        ],
+    )?;
+    expect(
+        got,
+        2,
+        &["--canopen-configure: the stand file has no [canopen] section"],
+    );
+    Ok(())
+}
