@@ -398,6 +398,14 @@ impl Survey {
                 ));
             }
             n.info.tpdos = pdo::tpdos(&n.info.od, id).map_err(|e| format!("node {id}: {e}"))?;
+            for p in &n.info.tpdos {
+                if p.transmission <= 240 {
+                    warnings.push(format!(
+                        "node {id} TPDO{} has transmission type {}: it is sent on SYNC only, which this recorder does not produce (0xFE with an event timer sends it by itself)",
+                        p.number, p.transmission
+                    ));
+                }
+            }
             match n.info.heartbeat_ms() {
                 Some(0) => warnings.push(format!(
                     "node {id}: producer heartbeat time 0x1017 = 0: the node sends no heartbeat, a lost node goes unnoticed"
