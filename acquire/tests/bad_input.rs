@@ -1326,10 +1326,7 @@ fn canopen_missing_or_broken_eds_names_the_file() -> TestResult {
     expect(
         got,
         2,
-        &[
-            "reading EDS pt.eds of node 5",
-            "No such file or directory",
-        ],
+        &["reading EDS pt.eds of node 5", "No such file or directory"],
     );
     let got = import_canopen(
         &format!("{head}{CO_ROLE}"),

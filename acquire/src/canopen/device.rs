@@ -10,7 +10,7 @@
 //!   reset node, reset communication;
 //! - heartbeat every 0x1017 ms (default 100; 0 switches it off) with the state byte,
 //!   counted from the boot-up, rescheduled when 0x1017 is written;
-//! - an SDO server ([`sdo::Server`]) on `0x600 + node` -> `0x580 + node`, in
+//! - an SDO server ([`Server`]) on `0x600 + node` -> `0x580 + node`, in
 //!   pre-operational and operational (a stopped node answers no SDO);
 //! - TPDO 1 (0x1800 communication, 0x1A00 mapping): only when operational, packed from
 //!   the dictionary's own process values with [`DataType::encode`]; an integer process

@@ -427,7 +427,7 @@ fn record_canopen(
         .context("the stand has no [canopen] section")?;
     let texts = (files.dbc.clone(), files.stand_text.clone(), stand);
     let (mut source, files, extra) =
-        start_canopen(bus, args, &config, texts, "on the virtual bus", stop)?;
+        start_canopen(bus, args, &config, texts, "on the virtual bus", false, stop)?;
     meta.extend(extra);
     let mut sink = FileSink::create(
         out,
