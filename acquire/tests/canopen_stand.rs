@@ -686,6 +686,10 @@ fn sim_protocol_canopen_records_in_process_and_refuses_what_it_cannot() {
             "--protocol canopen --candump: a CANopen stand needs a master",
         ),
         (
+            vec!["--out", "y.mcap", "--realtime"],
+            "--live/--realtime with --protocol canopen --out: the in-process bus runs on simulated time",
+        ),
+        (
             vec!["--out", "y.mcap", "--node-outage", "7:1..2"],
             "--node-outage 7:1..2: no node 7 on the stand (nodes 5, 6)",
         ),

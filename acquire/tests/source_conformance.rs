@@ -11,10 +11,12 @@ use common::SinkFixture;
 use hydrobench_acquire::decode::Decoder;
 use hydrobench_acquire::pipeline;
 use hydrobench_acquire::reader::read_recording;
+use hydrobench_acquire::source::canopen::{CanopenSource, survey};
 use hydrobench_acquire::source::{
     CandumpSource, RecordingSource, Source, SourceEvent, VirtualStand, VirtualStandOptions,
 };
 use hydrobench_acquire::stand::StandConfig;
+use hydrobench_acquire::virtual_stand::{CanopenOptions, CanopenStand, dbc_roles};
 use hydrobench_model::trace::{self, Trace};
 
 /// What a source yielded, checked.
@@ -146,6 +148,38 @@ fn virtual_stand_conforms() -> Result<(), Box<dyn std::error::Error>> {
     assert_eq!(seen.frames as u64, total);
     assert_eq!(total, 2501 + 2500 + 250 + 250 + 3 + 3);
     assert_eq!((seen.drops, seen.bad), (0, 0));
+    Ok(())
+}
+
+#[test]
+fn virtual_canopen_stand_conforms_alone_and_under_the_recorders_master()
+-> Result<(), Box<dyn std::error::Error>> {
+    // the trace of virtual_stand_conforms, the transmitters of data/stand-canopen.toml
+    let t: Vec<f64> = (0..1251).map(|i| i as f64 / 500.0).collect();
+    let mut tr = Trace::new(t.clone());
+    for c in trace::ROLE_COLUMNS {
+        tr.set_column(c, t.iter().map(|x| 5.0 + x).collect());
+    }
+    let stand = StandConfig::from_toml_str(include_str!("../../data/stand-canopen.toml"))?;
+    let decoder = Decoder::new(hydrobench_acquire::STAND_DBC, &dbc_roles(&stand))?;
+    let options = VirtualStandOptions::default();
+    let canopen = CanopenOptions::from_stand(&stand)?;
+    let mut bus = CanopenStand::new(&tr, &decoder, &options, &canopen)?;
+    let seen = conformance(&mut bus)?;
+    // nobody starts the nodes: boot-up + heartbeats every 100 ms from t0 - 0.5 s while
+    // <= 2.5 s (node 5: 1 + 30, node 6, 100 us later: 1 + 29); BoomAngle and ValveCommand
+    // (10 ms, phases 0.2, 0.3 ms): 250 + 250; ET1_OilCooler (1 s, phase 0.4 ms): 3
+    assert_eq!(seen.frames, 31 + 30 + 250 + 250 + 3);
+    assert_eq!((seen.drops, seen.bad), (0, 0));
+
+    let mut bus = CanopenStand::new(&tr, &decoder, &options, &canopen)?;
+    let stop = AtomicBool::new(false);
+    let (network, before) = survey(&mut bus, &stand, Default::default(), &stop)?;
+    let config = stand.canopen.clone().ok_or("[canopen]")?;
+    let mut source = CanopenSource::new(bus, &config, &network, before);
+    let seen = conformance(&mut source)?;
+    // the transmitters' TPDOs from t = 0 (node 5: 2501 ticks, node 6: 2500) come on top
+    assert!(seen.frames > 564 + 5001, "{}", seen.frames);
     Ok(())
 }
 

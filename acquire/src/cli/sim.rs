@@ -222,9 +222,9 @@ pub fn run(a: Args) -> Result<()> {
                     "--protocol canopen --candump: a CANopen stand needs a master (its transmitters send nothing but boot-up and heartbeats until one starts them): use --out (recorded in-process with the recorder's master) or --iface (a master on that bus starts them)"
                 );
             }
-            if a.live.live.is_some() {
+            if a.live.live.is_some() || (a.realtime && a.out.is_some()) {
                 bail!(
-                    "--live with --protocol canopen: record the bus with `record --live` instead"
+                    "--live/--realtime with --protocol canopen --out: the in-process bus runs on simulated time; to watch a CANopen run in real time, put it on a bus (--iface vcan0) and record that with `record --live`"
                 );
             }
             let stand = full_stand.as_ref().context("the stand file")?;
