@@ -36,6 +36,10 @@
 //!   stand.toml has no `[j1939]` and its decoded channels lack the `j1939_markers` metadata
 //!   every decoded channel carries now ([`crate::sink::J1939_MARKERS_KEY`]).
 //! - **Text**: UTF-8 or Windows-1252 (Vector's usual encoding), see [`dbc_text`].
+//! - **Calibration**: a role with a `[calibration.<role>]` of stand.toml gets its
+//!   conversion ([`crate::calibration`]) after the DBC scaling and the unit conversion; the
+//!   range check applies to the calibrated value, and a value beyond a calibration table's
+//!   margin is flagged out of range. The raw frame is not changed.
 //!
 //! Flags (a value that is not a measurement is never written as if it were one):
 //! - J1939 markers, on unsigned integer signals of J1939 messages only: for 8, 16, 24 or
@@ -179,6 +183,9 @@ pub struct SignalInfo {
     pub mux_values: Vec<(u64, u64)>,
     /// Multiplier from the DBC unit to the column unit (1 for non-role signals).
     pub to_column: f64,
+    /// The role's calibration (`[calibration.<role>]` of stand.toml), applied after the
+    /// DBC scaling and `to_column`, before the range check.
+    pub conversion: Option<crate::calibration::Conversion>,
     /// Valid range in the unit of `value`, if any.
     pub valid: Option<(f64, f64)>,
     /// For a multiplexor: the raw ranges that select a layout (its signals' values and
@@ -701,6 +708,7 @@ impl Decoder {
                     mux_parent: parent.map(|p| p as u16),
                     mux_values: values.clone(),
                     to_column: 1.0,
+                    conversion: None,
                     valid: (lo < hi).then_some((lo, hi)),
                     defined: if is_mux { choices(&s.name) } else { Vec::new() },
                     slot: 0,
@@ -797,6 +805,11 @@ impl Decoder {
             }
             sig.role = Some(map.role);
             sig.to_column = map.to_column;
+            sig.conversion = stand
+                .calibration
+                .iter()
+                .find(|c| c.role == map.role)
+                .map(|c| c.conversion.clone());
             sig.unit = map.role.column_unit().to_owned();
             sig.valid = Some(map.valid);
         }
@@ -923,8 +936,16 @@ impl Decoder {
 fn sample(frame: &Frame, len: u8, index: u16, j1939: bool, i: usize, s: &SignalInfo) -> Sample {
     match extract(&frame.data, len, s.start_bit, s.size, s.big_endian) {
         Some(raw) => {
-            let value = physical(s, raw);
+            let mut value = physical(s, raw);
+            let mut calibrated = true;
+            if let Some(c) = &s.conversion {
+                (value, calibrated) = c.apply(value);
+            }
             let mut status = status(s, j1939, raw, value);
+            if !calibrated && status == SampleStatus::Valid {
+                // beyond the calibration table's margin: never calibrated there
+                status = SampleStatus::OutOfRange;
+            }
             if !s.defined.is_empty() && status != SampleStatus::Error && !contains(&s.defined, raw)
             {
                 status = SampleStatus::UnknownMux;

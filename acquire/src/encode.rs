@@ -93,6 +93,8 @@ pub fn raw_for(s: &SignalInfo, value: f64) -> u64 {
         }
         lo
     } else {
+        // a calibrated role: the transmitter's value that calibrates to `value`
+        let value = s.conversion.as_ref().map_or(value, |c| c.invert(value));
         // physical = (raw * factor + offset) * to_column  (inverse of decode::physical)
         let x = ((value / s.to_column - s.offset) / s.factor).round();
         if x <= lo as f64 {

@@ -36,6 +36,7 @@
 //! ```
 #![warn(missing_docs)]
 
+pub mod calibration;
 pub mod candump;
 pub mod decode;
 pub mod encode;

@@ -46,6 +46,9 @@ pub struct StandConfig {
     /// set it: [`crate::reader::Recording::decoder`] does, for the recordings of those
     /// recorders whose stand.toml has no `[j1939]` section.
     pub markers_everywhere: bool,
+    /// The transducers' calibrations (`[calibration.<role>]`, see [`crate::calibration`]),
+    /// in [`Role::ALL`] order; applied by the decoder after the DBC scaling.
+    pub calibration: Vec<crate::calibration::Calibration>,
 }
 
 #[derive(Deserialize)]
@@ -55,6 +58,8 @@ struct RawStand {
     #[serde(default)]
     roles: BTreeMap<String, RawRole>,
     j1939: Option<RawJ1939>,
+    #[serde(default)]
+    calibration: BTreeMap<String, crate::calibration::RawCalibration>,
 }
 
 #[derive(Deserialize)]
@@ -117,6 +122,7 @@ impl StandConfig {
             });
         }
         roles.sort_by_key(|m| m.role.index());
+        let calibration = crate::calibration::parse(raw.calibration, &roles)?;
         Ok(StandConfig {
             name: raw.stand.name,
             description: raw.stand.description,
@@ -124,6 +130,7 @@ impl StandConfig {
             j1939_section: raw.j1939.is_some(),
             j1939: raw.j1939.map(|j| j.messages).unwrap_or_default(),
             markers_everywhere: false,
+            calibration,
         })
     }
 

@@ -166,6 +166,33 @@ pub mod key {
     pub const T_OIL_END_C: &str = "t_oil_end_c";
     /// Prefix of the per-role sensor noise keys (`noise.<role>`, in the column unit).
     pub const NOISE_PREFIX: &str = "noise.";
+    /// Prefix of the per-role transducer zero error the virtual stand adds
+    /// (`sensor_offset.<role>`, in the column unit).
+    pub const SENSOR_OFFSET_PREFIX: &str = "sensor_offset.";
+    /// The virtual stand's depressurised window before the trace's `t_s = 0` \[ms\] (pump
+    /// off, pressures at 0 gauge: where a tare measures the zeros).
+    pub const PRE_RUN_MS: &str = "pre_run_ms";
+    /// Prefix of a transducer's calibration keys (`calibration.<role>.serial`,
+    /// `.calibration_date`, `.conversion`; `acquire::calibration`).
+    pub const CALIBRATION_PREFIX: &str = "calibration.";
+    /// `calibration.<role>.serial`: the transducer's serial number.
+    pub const CALIBRATION_SERIAL: &str = "serial";
+    /// `calibration.<role>.calibration_date`: the certificate's date (YYYY-MM-DD).
+    pub const CALIBRATION_DATE: &str = "calibration_date";
+    /// `calibration.<role>.conversion`: the conversion applied after the DBC scaling.
+    pub const CALIBRATION_CONVERSION: &str = "conversion";
+    /// The name of the metadata record the recorder writes when its tare window closes
+    /// (the `run` record is written when the file is created); its keys start with
+    /// [`TARE_PREFIX`], and the analysis reads them as part of the run's metadata.
+    pub const TARE_RECORD: &str = "tare";
+    /// Prefix of the tare keys: `tare.<column>` the zero measured (e.g. `tare.p_piston_mpa`,
+    /// in the column unit), `tare.<column>.samples`, `.sd`, `.drift`, and
+    /// [`TARE_WINDOW_MS`], [`TARE_APPLIED`].
+    pub const TARE_PREFIX: &str = "tare.";
+    /// The tare window from the first frame \[ms\].
+    pub const TARE_WINDOW_MS: &str = "tare.window_ms";
+    /// Set by the analysis when it subtracted the tare from the role columns.
+    pub const TARE_APPLIED: &str = "tare.applied";
 }
 
 /// Whether the accumulator was connected during a run.
