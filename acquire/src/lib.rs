@@ -48,6 +48,7 @@ pub mod recover;
 pub mod sink;
 pub mod source;
 pub mod stand;
+pub mod tare;
 pub mod twin;
 
 pub use source::virtual_stand;
@@ -93,6 +94,9 @@ pub enum Error {
         /// What is wrong with it.
         reason: String,
     },
+    /// A tare was refused or cannot be set up (the message names the role and the figure).
+    #[error("tare refused: {0}")]
+    Tare(String),
     /// SocketCAN is unavailable or refused what was asked.
     #[error("SocketCAN: {0}")]
     SocketCan(String),

@@ -37,6 +37,11 @@ pub fn run(a: Args) -> Result<()> {
     bar.finish_and_clear();
     let outcome = match result {
         Ok(outcome) => outcome,
+        Err(e) if super::setup::is_tare_refusal(&e) => {
+            // the sink removed the file; finishing it has nothing left to do
+            let _ = sink.finish();
+            return Err(e.context(format!("importing {}", a.input)));
+        }
         Err(e) => {
             let kept = sink.counters().map_or(0, |c| c.frames());
             return Err(match sink.finish() {

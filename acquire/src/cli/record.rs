@@ -42,15 +42,18 @@ pub fn run(a: Args) -> Result<()> {
     let result =
         progress::into_recording(&mut source, &mut sink, &stop, &bar, true, hub.as_deref());
     bar.finish_and_clear();
-    let (files, counters) = sink
-        .finish()
-        .with_context(|| format!("finishing {}", out.display()))?;
-    result.with_context(|| {
-        format!(
-            "recording into {} (what was received so far is kept)",
-            out.display()
-        )
+    let finished = sink.finish();
+    result.map_err(|e| {
+        if super::setup::is_tare_refusal(&e) {
+            e
+        } else {
+            e.context(format!(
+                "recording into {} (what was received so far is kept)",
+                out.display()
+            ))
+        }
     })?;
+    let (files, counters) = finished.with_context(|| format!("finishing {}", out.display()))?;
     progress::report_written(&files, &counters);
     Ok(())
 }

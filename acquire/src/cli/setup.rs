@@ -10,6 +10,7 @@ use hydrobench_acquire::decode::{DbcEncoding, Decoder, dbc_text};
 use hydrobench_acquire::live::{self, Hub, LiveTap, Server, SignalView};
 use hydrobench_acquire::sink::{FileSink, Rotation, SinkOptions};
 use hydrobench_acquire::stand::StandConfig;
+use hydrobench_acquire::tare::{Meter, TareSpec};
 use hydrobench_model::bench::{Accumulator, key};
 
 /// `--accumulator on|off`, parsed into the run vocabulary's [`Accumulator`].
@@ -45,6 +46,42 @@ pub struct NoteArgs {
     /// Extra run metadata, repeatable.
     #[arg(long = "meta", value_name = "KEY=VALUE")]
     pub meta: Vec<String>,
+}
+
+/// Measuring the transducers' zeros at the start (`--tare`).
+#[derive(clap::Args)]
+pub struct TareArgs {
+    /// Tare these pressure transducers (comma-separated roles, e.g. p_piston,p_rod): their
+    /// zero is measured during the first --tare-ms of the recording, which must be taken
+    /// with the pump off and the system depressurised; it goes into the `tare` metadata
+    /// record and the analysis subtracts it. A signal that is not still is refused, and
+    /// the file is removed (docs/calibration.md).
+    #[arg(long, value_name = "ROLES")]
+    pub tare: Option<String>,
+    /// The tare window from the first frame [ms].
+    #[arg(long, requires = "tare", default_value_t = hydrobench_acquire::tare::DEFAULT_WINDOW_MS)]
+    pub tare_ms: u64,
+}
+
+impl TareArgs {
+    /// The tare meter for `stand`, when `--tare` is given.
+    pub fn meter(&self, stand: &StandConfig) -> Result<Option<Meter>> {
+        let Some(roles) = &self.tare else {
+            return Ok(None);
+        };
+        let spec = TareSpec::parse(roles, self.tare_ms)?;
+        Ok(Some(Meter::new(spec, stand)?))
+    }
+}
+
+/// True when `e` is a refused tare (its files were removed: no "kept" context fits).
+pub fn is_tare_refusal(e: &anyhow::Error) -> bool {
+    e.chain().any(|c| {
+        matches!(
+            c.downcast_ref::<hydrobench_acquire::Error>(),
+            Some(hydrobench_acquire::Error::Tare(_))
+        )
+    })
 }
 
 /// Watching the run live (`--live`).
@@ -153,6 +190,8 @@ pub struct RunArgs {
     pub rotate_duration: Option<String>,
     #[command(flatten)]
     pub live: LiveArgs,
+    #[command(flatten)]
+    pub tare: TareArgs,
 }
 
 /// The DBC and stand texts (files or the built-in ones), parsed.
@@ -220,9 +259,10 @@ impl StandArgs {
     }
 }
 
-/// The `run` metadata every command writes: stand, source, tool, start, operator, notes.
+/// The `run` metadata every command writes: stand, source, tool, start, operator, notes,
+/// the transducers' calibrations (`calibration.<role>.*`).
 pub fn run_meta(stand: &StandConfig, source: &str, notes: &NoteArgs) -> BTreeMap<String, String> {
-    let mut meta = BTreeMap::new();
+    let mut meta = hydrobench_acquire::calibration::metadata(&stand.calibration);
     meta.insert(key::STAND.to_owned(), stand.name.clone());
     meta.insert(key::SOURCE.to_owned(), source.to_owned());
     meta.insert(
@@ -296,6 +336,7 @@ impl RunArgs {
     pub fn create_sink(&self, source: &str, fsync: bool) -> Result<(FileSink, Option<Arc<Hub>>)> {
         let live = self.live.open()?;
         let files = self.stand.load()?;
+        let tare = self.tare.meter(&files.stand)?;
         let mut meta = run_meta(&files.stand, source, &self.notes);
         if let Some(a) = self.accumulator {
             meta.insert(key::ACCUMULATOR.to_owned(), a.as_str().to_owned());
@@ -334,6 +375,13 @@ impl RunArgs {
         )
         // The sink's errors name the file it creates (with --rotate-* not `out`).
         .context("starting the recording")?;
+        if let Some(t) = tare {
+            status!(
+                "tare: keep the pump off and the system depressurised for the first {} ms",
+                t.window_ms()
+            );
+            sink.set_tare(t);
+        }
         let hub = live
             .map(|l| l.start(&mut sink, &meta, &files.decoder))
             .transpose()?;

@@ -18,7 +18,10 @@ use hydrobench_model::params::Params;
 use hydrobench_model::scenario::{Kind, Scenario};
 
 use super::progress;
-use super::setup::{LiveArgs, NoteArgs, StandArgs, accumulator_arg, apply_meta_pairs, run_meta};
+use super::setup::{
+    LiveArgs, NoteArgs, StandArgs, TareArgs, accumulator_arg, apply_meta_pairs, is_tare_refusal,
+    run_meta,
+};
 
 /// Arguments.
 #[derive(clap::Args)]
@@ -70,6 +73,18 @@ pub struct Args {
     /// bit and fault flag follow.
     #[arg(long = "fault", value_name = "ROLE:FROM..TO[:error|na]")]
     faults: Vec<String>,
+    /// Add a transducer zero error, repeatable: ROLE=VALUE in the role's column unit
+    /// (MPa for pressures; e.g. p_piston=0.15): its transmitter sends the true value plus
+    /// this, before the noise.
+    #[arg(long = "sensor-offset", value_name = "ROLE=VALUE")]
+    sensor_offsets: Vec<String>,
+    /// Start with a depressurised window of this length [ms] before the bench run (pump
+    /// off, valve closed, pressures at 0 gauge plus their offsets and noise): what a tare
+    /// (--tare) measures.
+    #[arg(long, default_value_t = 0)]
+    pre_run_ms: u64,
+    #[command(flatten)]
+    tare: TareArgs,
     #[command(flatten)]
     stand: StandArgs,
     #[command(flatten)]
@@ -166,6 +181,20 @@ pub fn run(a: Args) -> Result<()> {
                 .with_context(|| format!("--fault {f:?}"))
         })
         .collect::<Result<_>>()?;
+    for text in &a.sensor_offsets {
+        let bad = || format!("--sensor-offset {text:?}: expected ROLE=VALUE, e.g. p_piston=0.15");
+        let (k, v) = text.split_once('=').with_context(bad)?;
+        let role = Role::from_key(k.trim()).with_context(bad)?;
+        let v: f64 = v.trim().parse().ok().filter(|v: &f64| v.is_finite()).with_context(bad)?;
+        if options.sensor_offset.insert(role, v).is_some() {
+            bail!("--sensor-offset: {} given twice", role.key());
+        }
+    }
+    options.pre_run_ms = a.pre_run_ms;
+    let tare = a.tare.meter(&files.stand)?;
+    if tare.is_some() && a.out.is_none() {
+        bail!("--tare needs --out: the recorder measures the tare while it writes the MCAP file");
+    }
     // Open the interface before simulating, so that a missing one fails at once.
     let target = match (&a.out, &a.candump, &a.iface) {
         (Some(out), _, _) => Target::Recording(out.clone()),
@@ -224,6 +253,9 @@ pub fn run(a: Args) -> Result<()> {
                 Rotation::default(),
             )
             .context("starting the recording")?;
+            if let Some(t) = tare {
+                sink.set_tare(t);
+            }
             let hub = live
                 .map(|l| l.start(&mut sink, &meta, &files.decoder))
                 .transpose()?;
@@ -236,10 +268,13 @@ pub fn run(a: Args) -> Result<()> {
                 hub.as_deref(),
             );
             bar.finish_and_clear();
-            let (files_written, counters) = sink
-                .finish()
-                .with_context(|| format!("finishing {}", out.display()))?;
-            let outcome = result.with_context(|| format!("recording into {}", out.display()))?;
+            let finished = sink.finish();
+            let outcome = match result {
+                Err(e) if is_tare_refusal(&e) => return Err(e),
+                r => r.with_context(|| format!("recording into {}", out.display()))?,
+            };
+            let (files_written, counters) =
+                finished.with_context(|| format!("finishing {}", out.display()))?;
             if outcome.stopped {
                 status!("interrupted: the file holds what was sent so far");
             }

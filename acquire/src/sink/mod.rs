@@ -372,10 +372,10 @@ impl<W: Write + Seek + Send + 'static> McapSink<W> {
             tap.message(channel_id, frame.t_ns, data);
         }
         let key = self.counters.count_frame(frame);
+        self.samples.clear();
         if matches!(frame.kind, FrameKind::Error | FrameKind::Remote) {
             return Ok(());
         }
-        self.samples.clear();
         let samples = &mut self.samples;
         let msg = self.decoder.decode(frame, &mut |s| samples.push(s));
         if frame.extended
@@ -505,6 +505,17 @@ impl<W: Write + Seek + Send + 'static> McapSink<W> {
             }
         }
         Ok(())
+    }
+
+    /// The samples of the last frame written (empty for a frame the DBC does not know).
+    pub fn samples(&self) -> &[Sample] {
+        &self.samples
+    }
+
+    /// Writes a metadata record now (after the `run` record: e.g. the `tare` record when
+    /// its window closes; an MCAP file may hold several, the summary indexes them all).
+    pub fn write_metadata(&mut self, name: &str, metadata: &BTreeMap<String, String>) -> Result<()> {
+        self.writer.write_metadata(name, metadata)
     }
 
     /// What was counted so far.

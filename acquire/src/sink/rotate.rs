@@ -9,9 +9,12 @@ use std::sync::Arc;
 use std::sync::atomic::{AtomicU64, Ordering};
 
 use super::{Counters, McapSink, Sink, SinkOptions, Tap};
+use hydrobench_model::bench::key;
+
 use crate::decode::Decoder;
 use crate::frame::Frame;
 use crate::stand::Role;
+use crate::tare::Meter;
 use crate::{Error, Result};
 
 /// A `Write + Seek` that counts the bytes it was given (for rotation by size); the
@@ -111,6 +114,10 @@ pub struct FileSink {
     file_start_ns: Option<u64>,
     written: Arc<AtomicU64>,
     totals: Counters,
+    /// The tare being measured (until its window closes).
+    tare: Option<Meter>,
+    /// The `tare` record once measured (written into every later file of a rotation).
+    tare_record: Option<BTreeMap<String, String>>,
 }
 
 impl FileSink {
@@ -137,6 +144,8 @@ impl FileSink {
             file_start_ns: None,
             written: Arc::new(AtomicU64::new(0)),
             totals: Counters::default(),
+            tare: None,
+            tare_record: None,
         };
         s.open_next(&[])?;
         Ok(s)
@@ -171,6 +180,9 @@ impl FileSink {
             &self.run,
             self.opts,
         )?;
+        if let Some(t) = &self.tare_record {
+            sink.write_metadata(key::TARE_RECORD, t)?;
+        }
         for name in interfaces {
             sink.add_interface(name)?;
         }
@@ -190,6 +202,63 @@ impl FileSink {
     pub fn set_tap(&mut self, tap: Box<dyn Tap>) -> Result<()> {
         self.sink()?.set_tap(tap);
         Ok(())
+    }
+
+    /// Measures `tare` over the first frames (see [`crate::tare`]): when its window closes
+    /// the `tare` record is written (into this file and every later one of a rotation); a
+    /// refused tare (at the frame that closes the window, or at [`FileSink::finish`] when
+    /// the recording ends inside it) closes the file and **removes** every file written,
+    /// since a recording that was to be tared and is not would be analysed with its zero
+    /// errors in it; the error ([`Error::Tare`]) says so.
+    pub fn set_tare(&mut self, tare: Meter) {
+        self.tare = Some(tare);
+    }
+
+    /// Closes the current file, removes every file written, and returns the refusal with
+    /// what happened to them.
+    fn refuse_tare(&mut self, e: Error) -> Error {
+        let closed = self.close_current();
+        let files = std::mem::take(&mut self.files);
+        let mut removed = Vec::new();
+        for f in &files {
+            if std::fs::remove_file(f).is_ok() {
+                removed.push(f.display().to_string());
+            }
+        }
+        let reason = match e {
+            Error::Tare(r) => r,
+            other => other.to_string(),
+        };
+        let closed = match closed {
+            Ok(()) => String::new(),
+            Err(c) => format!(" (closing it failed too: {c})"),
+        };
+        Error::Tare(format!(
+            "{reason}; nothing is kept: {} removed{closed}",
+            if removed.is_empty() {
+                "no file".to_owned()
+            } else {
+                removed.join(", ")
+            }
+        ))
+    }
+
+    /// Decides the tare once the frame at `t_ns` is past its window.
+    fn close_tare_window(&mut self, t_ns: u64) -> Result<()> {
+        let Some(meter) = self.tare.as_ref().filter(|m| m.closes_at(t_ns)) else {
+            return Ok(());
+        };
+        let decided = meter.decide(true);
+        self.tare = None;
+        match decided {
+            Ok(tare) => {
+                let record = tare.metadata();
+                self.sink()?.write_metadata(key::TARE_RECORD, &record)?;
+                self.tare_record = Some(record);
+                Ok(())
+            }
+            Err(e) => Err(self.refuse_tare(e)),
+        }
     }
 
     /// Counters of the current file.
@@ -212,8 +281,16 @@ impl FileSink {
         Ok(())
     }
 
-    /// Finishes the current file; returns the files written and the summed counters.
+    /// Finishes the current file; returns the files written and the summed counters (a
+    /// tare whose window has not closed is refused: see [`FileSink::set_tare`]).
     pub fn finish(mut self) -> Result<(Vec<PathBuf>, Counters)> {
+        if let Some(meter) = self.tare.take() {
+            let e = meter
+                .decide(false)
+                .err()
+                .unwrap_or_else(|| Error::Tare("the tare window did not close".into()));
+            return Err(self.refuse_tare(e));
+        }
         self.close_current()?;
         Ok((self.files, self.totals))
     }
@@ -226,6 +303,7 @@ impl Sink for FileSink {
 
     /// Writes a frame, rotating first when due.
     fn frame(&mut self, frame: &Frame) -> Result<()> {
+        self.close_tare_window(frame.t_ns)?;
         let start = *self.file_start_ns.get_or_insert(frame.t_ns);
         let rotate_time = self
             .rotation
@@ -243,7 +321,14 @@ impl Sink for FileSink {
             }
             self.file_start_ns = Some(frame.t_ns);
         }
-        self.sink()?.write_frame(frame)
+        let sink = self.sink.as_mut().ok_or_else(|| {
+            Error::Recording("sink used after an error closed it".into())
+        })?;
+        sink.write_frame(frame)?;
+        if let Some(meter) = self.tare.as_mut() {
+            meter.push(frame.t_ns, sink.samples());
+        }
+        Ok(())
     }
 
     fn drop_report(&mut self, t_ns: u64, iface: u16, dropped: u32, total: u32) -> Result<()> {

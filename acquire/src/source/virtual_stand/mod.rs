@@ -19,6 +19,13 @@
 //! `SensorStatus` is cleared and the matching `Fault_*` flag of `StandStatus` page 0 set,
 //! as a stand with a broken sensor cable does.
 //!
+//! A transducer's zero error can be added ([`VirtualStandOptions::sensor_offset`]: what
+//! its transmitter sends is the trace's value plus the offset plus the noise), and the run
+//! can start with a depressurised window ([`VirtualStandOptions::pre_run_ms`]: pump off,
+//! valve closed, pressures at 0 gauge) where a recorder's tare measures those zeros. A
+//! role with a `[calibration.<role>]` in stand.toml is sent through the inverse of its
+//! conversion ([`crate::encode::raw_for`]), as a transmitter with that certificate would.
+//!
 //! Noise comes from a seeded SplitMix64 generator and the Box-Muller transform, so a seed
 //! gives the same frames on every machine. With `realtime` the source sleeps until each
 //! frame's time (measured from the first call), as a bench does; else it runs as fast
@@ -65,7 +72,7 @@ mod fault;
 mod record;
 
 pub use self::fault::InjectedFault;
-pub use self::record::{record_run, run_metadata};
+pub use self::record::{record_run, record_run_with_tare, run_metadata};
 
 /// Transmit phase between consecutive DBC messages \[ns\].
 pub const PHASE_STEP_NS: u64 = 100_000;
@@ -93,6 +100,14 @@ pub struct VirtualStandOptions {
     pub stand_toml: String,
     /// Sensor faults to inject (none by default).
     pub faults: Vec<InjectedFault>,
+    /// A transducer zero error per role, in the column unit, added to what its
+    /// transmitter sends before the noise (none by default): `sim --sensor-offset`.
+    pub sensor_offset: BTreeMap<Role, f64>,
+    /// A depressurised window before the trace's `t_s = 0` \[ms\] (0 by default): the
+    /// pump off, the valve closed, every pressure at 0 gauge (plus its offset and noise),
+    /// the angle and the oil temperature held at their first values; where a tare measures
+    /// the zeros. Its frames start `pre_run_ms` before [`VirtualStandOptions::start_ns`].
+    pub pre_run_ms: u64,
 }
 
 /// The transducer OK bits of stand.dbc's `SensorStatus` (bits 0..3) and the `Fault_*`
@@ -130,6 +145,8 @@ impl Default for VirtualStandOptions {
             dbc: crate::STAND_DBC.into(),
             stand_toml: crate::STAND_TOML.into(),
             faults: Vec::new(),
+            sensor_offset: BTreeMap::new(),
+            pre_run_ms: 0,
         }
     }
 }
@@ -178,8 +195,14 @@ impl Rng {
 /// Where a signal's value comes from.
 #[derive(Debug, Clone, Copy)]
 enum Feed {
-    /// Trace column `col` of the role columns, plus noise of this standard deviation.
-    Role { col: usize, sigma: f64, role: Role },
+    /// Trace column `col` of the role columns, plus the transducer's zero error `offset`
+    /// and noise of standard deviation `sigma`.
+    Role {
+        col: usize,
+        sigma: f64,
+        offset: f64,
+        role: Role,
+    },
     /// `SensorStatus`: the OK bits of the transducers without an active fault.
     SensorStatus,
     /// A `Fault_*` flag: 1 while the role has an active fault.
@@ -210,6 +233,8 @@ struct Plan {
 }
 
 impl Plan {
+    /// Time of the next frame from the first frame's tick \[ns\] (the pre-run window
+    /// included).
     fn t_rel_ns(&self) -> u64 {
         self.phase_ns + self.next_k * self.period_ns
     }
@@ -264,7 +289,20 @@ impl VirtualStand {
                 t_s[0]
             )));
         }
-        let t_end_ns = (t_s[t_s.len() - 1] * 1e9).round() as u64;
+        let pre_run_ns = options.pre_run_ms * 1_000_000;
+        if pre_run_ns > options.start_ns {
+            return Err(Error::Recording(format!(
+                "virtual stand: a pre-run window of {} ms before a start at {} ns since the epoch",
+                options.pre_run_ms, options.start_ns
+            )));
+        }
+        if let Some((r, v)) = options.sensor_offset.iter().find(|(_, v)| !v.is_finite()) {
+            return Err(Error::Recording(format!(
+                "virtual stand: sensor offset of {} = {v}: expected a finite number",
+                r.key()
+            )));
+        }
+        let t_end_ns = (t_s[t_s.len() - 1] * 1e9).round() as u64 + pre_run_ns;
         let mut columns: Vec<Vec<f64>> = Vec::new();
         let mut column_of = |name: &str| -> Option<usize> {
             let c = trace.column(name)?;
@@ -300,6 +338,7 @@ impl VirtualStand {
                         Some(col) => Feed::Role {
                             col,
                             sigma: options.noise.get(&role).copied().unwrap_or(0.0),
+                            offset: options.sensor_offset.get(&role).copied().unwrap_or(0.0),
                             role,
                         },
                         None if encode::has_markers(s) => Feed::Missing,
@@ -451,7 +490,9 @@ impl VirtualStand {
                 .then(|| plan.pages[(plan.next_k % plan.pages.len() as u64) as usize]);
             (plan.msg, plan.next_k, plan.t_rel_ns(), page)
         };
-        let t = t_rel_ns as f64 / 1e9;
+        // trace time (negative in the pre-run window)
+        let t = (t_rel_ns as f64 - (self.options.pre_run_ms * 1_000_000) as f64) / 1e9;
+        let pre_run = t < 0.0;
         let len = self.messages[msg].len;
         let mut data = [0u8; 64];
         for si in 0..self.messages[msg].signals.len() {
@@ -463,13 +504,25 @@ impl VirtualStand {
             }
             let feed = self.plans[p].feeds[si];
             let raw = match feed {
-                Feed::Role { col, sigma, role } => {
+                Feed::Role {
+                    col,
+                    sigma,
+                    offset,
+                    role,
+                } => {
                     if let Some(f) = self.options.faults.iter().find(|f| f.active(role, t))
                         && let Some(raw) = encode::marker_raw(s, f.marker)
                     {
                         raw
                     } else {
-                        let mut v = self.at(col, t);
+                        let mut v = match role {
+                            // pump off, system depressurised, valve closed
+                            _ if pre_run && role.column_unit() == "MPa" => 0.0,
+                            Role::Valve if pre_run => 0.0,
+                            // the angle and the oil temperature held at their first values
+                            _ => self.at(col, t.max(0.0)),
+                        };
+                        v += offset;
                         if sigma > 0.0 {
                             v += sigma * self.rng.normal();
                         }
@@ -496,10 +549,14 @@ impl VirtualStand {
                     k & m
                 }
                 Feed::Page => page.unwrap_or(0),
-                Feed::Uptime => encode::raw_for(s, t.floor()),
+                Feed::Uptime => encode::raw_for(s, (t_rel_ns / 1_000_000_000) as f64),
                 Feed::Constant(v) => encode::raw_for(s, v),
                 Feed::PhiRate => {
-                    let rate = self.phi_rate_deg_s(t);
+                    let rate = if pre_run {
+                        0.0
+                    } else {
+                        self.phi_rate_deg_s(t)
+                    };
                     encode::raw_for(&self.messages[msg].signals[si], rate)
                 }
             };
@@ -508,7 +565,7 @@ impl VirtualStand {
             encode::encode_raw(&mut data, len, s, raw);
         }
         let m = &self.messages[msg];
-        let t_ns = self.options.start_ns + t_rel_ns;
+        let t_ns = self.options.start_ns - self.options.pre_run_ms * 1_000_000 + t_rel_ns;
         let mut frame = if len > 8 {
             Frame::fd(t_ns, 0, m.id, &data[..usize::from(len)])
         } else {

@@ -13,14 +13,17 @@ use super::{VirtualStand, VirtualStandOptions};
 use crate::decode::Decoder;
 use crate::pipeline::{self, Report};
 use crate::sink::{Counters, FileSink, Rotation, SinkOptions};
+use crate::calibration;
 use crate::stand::StandConfig;
+use crate::tare::{Meter, TareSpec};
 use crate::{Error, Result};
 
 /// The `run` metadata of a virtual-stand run of `scenario`: `source = virtual-stand`,
 /// `accumulator = on|off`, `seed`, `scenario`, `cycles`, `load_kg` (the mean load of the
 /// cycles), `loads_kg` (comma-separated, one per cycle), `t_oil_c`, `start_ns` and the
 /// noise per role (`noise.<role>` in the column unit); with injected faults `faults`
-/// (`role:from..to:error|na`, comma-separated).
+/// (`role:from..to:error|na`, comma-separated), with zero errors `sensor_offset.<role>`, with
+/// a depressurised window `pre_run_ms`.
 pub fn run_metadata(
     scenario: &Scenario,
     accumulator: bool,
@@ -53,6 +56,15 @@ pub fn run_metadata(
         let list: Vec<String> = options.faults.iter().map(ToString::to_string).collect();
         m.insert(key::FAULTS.into(), list.join(","));
     }
+    for (r, offset) in &options.sensor_offset {
+        m.insert(
+            format!("{}{}", key::SENSOR_OFFSET_PREFIX, r.key()),
+            offset.to_string(),
+        );
+    }
+    if options.pre_run_ms > 0 {
+        m.insert(key::PRE_RUN_MS.into(), options.pre_run_ms.to_string());
+    }
     m
 }
 
@@ -70,8 +82,22 @@ pub fn record_run(
     out: &Path,
     progress: Option<&mut dyn FnMut(u64, u64)>,
 ) -> Result<Counters> {
+    record_run_with_tare(trace, options, metadata, out, None, progress)
+}
+
+/// [`record_run`] with the recorder measuring `tare` at the start, as `record --tare` does
+/// ([`FileSink::set_tare`]: a refused tare removes the file and is an [`Error::Tare`]).
+pub fn record_run_with_tare(
+    trace: &Trace,
+    options: &VirtualStandOptions,
+    metadata: BTreeMap<String, String>,
+    out: &Path,
+    tare: Option<&TareSpec>,
+    progress: Option<&mut dyn FnMut(u64, u64)>,
+) -> Result<Counters> {
     let stand = StandConfig::from_toml_str(&options.stand_toml)?;
     let decoder = Decoder::new(&options.dbc, &stand)?;
+    let meter = tare.map(|t| Meter::new(t.clone(), &stand)).transpose()?;
     let mut source = VirtualStand::new(trace, &decoder, options)?;
     let total = source.total_frames();
     let mut meta = metadata;
@@ -83,6 +109,9 @@ pub fn record_run(
         .or_insert_with(|| stand.name.clone());
     meta.entry(key::TOOL.into())
         .or_insert_with(|| concat!("hydrobench-acquire ", env!("CARGO_PKG_VERSION")).to_owned());
+    for (k, v) in calibration::metadata(&stand.calibration) {
+        meta.entry(k).or_insert(v);
+    }
     let mut sink = FileSink::create(
         out,
         decoder,
@@ -93,6 +122,9 @@ pub fn record_run(
         Rotation::default(),
     )
     .map_err(|e| with_path(e, out))?;
+    if let Some(m) = meter {
+        sink.set_tare(m);
+    }
     let stop = AtomicBool::new(false);
     let mut progress = progress;
     let result = pipeline::pump(&mut source, &mut sink, &stop, &mut |r| {
