@@ -87,10 +87,7 @@ impl Conversion {
             Conversion::Table(points) => {
                 let (lo, hi) = (points[0].0, points[points.len() - 1].0);
                 let margin = TABLE_MARGIN * (hi - lo);
-                (
-                    interpolate(points, x),
-                    x >= lo - margin && x <= hi + margin,
-                )
+                (interpolate(points, x), x >= lo - margin && x <= hi + margin)
             }
         }
     }
@@ -147,7 +144,10 @@ impl Calibration {
     pub fn metadata(&self) -> BTreeMap<String, String> {
         let p = format!("{}{}.", key::CALIBRATION_PREFIX, self.role.key());
         BTreeMap::from([
-            (format!("{p}{}", key::CALIBRATION_SERIAL), self.serial.clone()),
+            (
+                format!("{p}{}", key::CALIBRATION_SERIAL),
+                self.serial.clone(),
+            ),
             (
                 format!("{p}{}", key::CALIBRATION_DATE),
                 self.calibration_date.clone(),
@@ -162,7 +162,10 @@ impl Calibration {
 
 /// The `run` metadata of every calibration (see [`Calibration::metadata`]).
 pub fn metadata(calibrations: &[Calibration]) -> BTreeMap<String, String> {
-    calibrations.iter().flat_map(Calibration::metadata).collect()
+    calibrations
+        .iter()
+        .flat_map(Calibration::metadata)
+        .collect()
 }
 
 /// A `[calibration.<role>]` table as written.
@@ -214,7 +217,10 @@ pub(crate) fn parse(
         let bad = |what: String| Error::Stand(format!("[calibration.{name}] {what}"));
         let role = Role::from_key(&name).ok_or_else(|| {
             let known: Vec<_> = Role::ALL.iter().map(|r| r.key()).collect();
-            bad(format!("unknown role; expected one of {}", known.join(", ")))
+            bad(format!(
+                "unknown role; expected one of {}",
+                known.join(", ")
+            ))
         })?;
         if !roles.iter().any(|m| m.role == role) {
             return Err(bad(format!(
@@ -247,7 +253,9 @@ pub(crate) fn parse(
             (gain, offset, None) => {
                 let (gain, offset) = (gain.unwrap_or(1.0), offset.unwrap_or(0.0));
                 if !gain.is_finite() || gain == 0.0 {
-                    return Err(bad(format!("gain = {gain}: expected a finite number, not 0")));
+                    return Err(bad(format!(
+                        "gain = {gain}: expected a finite number, not 0"
+                    )));
                 }
                 if !offset.is_finite() {
                     return Err(bad(format!("offset = {offset}: expected a finite number")));
@@ -380,7 +388,11 @@ mod tests {
         );
         assert_eq!(m.len(), 6);
         // the repository's stand.toml has none
-        assert!(StandConfig::from_toml_str(crate::STAND_TOML)?.calibration.is_empty());
+        assert!(
+            StandConfig::from_toml_str(crate::STAND_TOML)?
+                .calibration
+                .is_empty()
+        );
         Ok(())
     }
 

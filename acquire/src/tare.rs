@@ -102,9 +102,13 @@ pub fn offsets(metadata: &BTreeMap<String, String>) -> Result<Vec<(Role, f64)>> 
     for r in Role::ALL {
         let k = format!("{}{}", key::TARE_PREFIX, r.column());
         if let Some(v) = metadata.get(&k) {
-            let x = v.parse::<f64>().ok().filter(|x| x.is_finite()).ok_or_else(|| {
-                Error::Recording(format!("metadata {k} = {v:?}: expected a number"))
-            })?;
+            let x = v
+                .parse::<f64>()
+                .ok()
+                .filter(|x| x.is_finite())
+                .ok_or_else(|| {
+                    Error::Recording(format!("metadata {k} = {v:?}: expected a number"))
+                })?;
             out.push((r, x));
         }
     }
@@ -146,7 +150,9 @@ impl TareSpec {
             out.push(role);
         }
         if window_ms == 0 {
-            return Err(Error::Tare("--tare-ms 0: expected a window of at least 1 ms".into()));
+            return Err(Error::Tare(
+                "--tare-ms 0: expected a window of at least 1 ms".into(),
+            ));
         }
         Ok(TareSpec {
             roles: out,
@@ -347,8 +353,13 @@ mod tests {
             .to_string();
         assert!(e.contains("drifts -0.037"), "{e}");
         // still, but 1.5 MPa: trapped pressure, not a zero (limit 2.5 % of 40 MPa = 1 MPa)
-        let e = measured(|_| 1.5, 0.02).expect_err("pressurised").to_string();
-        assert!(e.contains("p_piston reads 1.50") && e.contains("(1 MPa"), "{e}");
+        let e = measured(|_| 1.5, 0.02)
+            .expect_err("pressurised")
+            .to_string();
+        assert!(
+            e.contains("p_piston reads 1.50") && e.contains("(1 MPa"),
+            "{e}"
+        );
         // the limits are just above a still signal's figures: 0.04 SD and 0.9 MPa pass
         assert!(measured(|_| 0.9, 0.04).is_ok());
     }

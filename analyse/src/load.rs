@@ -13,6 +13,11 @@
 //! flagged (a fault is never bridged by an older value), before the channel's first sample,
 //! or when the sample is older than [`LoadOptions::stale_s`] (the channel went silent).
 //!
+//! **Tare.** A recording with a `tare` metadata record (`record --tare`) has those zeros
+//! subtracted from its role columns here, once ([`LoadedRun::metadata`] then holds the
+//! `tare.*` keys and `tare.applied`); the flags stay the recorder's (decided on the values
+//! as measured).
+//!
 //! **Flagged samples** (sensor error, not available, out of range) are never used: they are
 //! counted per column in [`LoadedRun::flagged`]; on the base channel the row stays and its
 //! value is NaN.
@@ -24,6 +29,7 @@ use hydrobench_acquire::decode::{Decoder, SampleStatus};
 use hydrobench_acquire::frame::Frame;
 use hydrobench_acquire::reader::Recording;
 use hydrobench_acquire::stand::Role;
+use hydrobench_model::bench::key;
 use hydrobench_model::trace::{P_PISTON_MPA, Trace};
 use serde::Serialize;
 
@@ -210,7 +216,8 @@ impl Columns {
                 flagged.insert(col.to_owned(), self.flagged[k]);
             }
         }
-        let metadata = rec.metadata.get("run").cloned().unwrap_or_default();
+        let mut metadata = rec.metadata.get("run").cloned().unwrap_or_default();
+        apply_tare(rec, &mut metadata, &mut samples)?;
         let acquisition = rec.metadata.get("acquisition").cloned().unwrap_or_default();
         let base_col = if samples.contains_key(P_PISTON_MPA) {
             P_PISTON_MPA
@@ -235,7 +242,8 @@ impl Columns {
             .unwrap_or(0);
         let t_s: Vec<f64> = base
             .iter()
-            .map(|(t, _)| (*t as f64 - t0 as f64) / 1e9)
+            // the difference in integers: a Unix time in ns (1.8e18) as an f64 keeps 256 ns
+            .map(|(t, _)| (i128::from(*t) - i128::from(t0)) as f64 / 1e9)
             .collect();
         let mut trace = Trace::new(t_s);
         let stale_ns = (opts.stale_s * 1e9) as u64;
@@ -280,6 +288,32 @@ impl Columns {
             },
         })
     }
+}
+
+/// The tare (see [`hydrobench_acquire::tare`]), the one place it is applied: the zeros of
+/// the recording's `tare` metadata record are subtracted from their role columns' samples,
+/// the record's keys (`tare.*`) join the run's metadata, and `tare.applied` names the
+/// columns it was subtracted from. A recording without the record is left as it is.
+fn apply_tare(
+    rec: &Recording,
+    metadata: &mut BTreeMap<String, String>,
+    samples: &mut BTreeMap<&'static str, Vec<(u64, f64)>>,
+) -> Result<()> {
+    let Some(record) = rec.metadata.get(key::TARE_RECORD) else {
+        return Ok(());
+    };
+    let mut applied = Vec::new();
+    for (role, zero) in hydrobench_acquire::tare::offsets(record)? {
+        if let Some(s) = samples.get_mut(role.column()) {
+            for x in s.iter_mut() {
+                x.1 -= zero;
+            }
+            applied.push(role.column());
+        }
+    }
+    metadata.extend(record.iter().map(|(k, v)| (k.clone(), v.clone())));
+    metadata.insert(key::TARE_APPLIED.to_owned(), applied.join(","));
+    Ok(())
 }
 
 /// The MCAP files named by `paths`: files as given, folders expanded to their `*.mcap`

@@ -8,6 +8,8 @@ use std::path::PathBuf;
 
 use anyhow::{Context, Result, bail};
 use hydrobench_acquire::reader::Recording;
+use hydrobench_acquire::stand::Role;
+use hydrobench_model::bench::key;
 
 /// Arguments.
 #[derive(clap::Args)]
@@ -86,6 +88,60 @@ fn json(a: &Args, rec: &Recording) -> serde_json::Value {
     })
 }
 
+/// The transducers' calibrations (`calibration.<role>.*` of the `run` record) and the tare
+/// (the `tare` record), one line per role.
+fn calibration_text(o: &mut String, rec: &Recording) {
+    let empty = BTreeMap::new();
+    let run = rec.metadata.get("run").unwrap_or(&empty);
+    let get = |role: Role, what: &str| {
+        run.get(&format!("{}{}.{what}", key::CALIBRATION_PREFIX, role.key()))
+    };
+    let calibrated: Vec<Role> = Role::ALL
+        .into_iter()
+        .filter(|r| get(*r, key::CALIBRATION_SERIAL).is_some())
+        .collect();
+    if !calibrated.is_empty() {
+        let _ = writeln!(o, "calibration:");
+        for r in calibrated {
+            let field = |what| get(r, what).map_or("?", String::as_str);
+            let _ = writeln!(
+                o,
+                "  {:14} serial {}, calibrated {}, {}",
+                r.key(),
+                field(key::CALIBRATION_SERIAL),
+                field(key::CALIBRATION_DATE),
+                field(key::CALIBRATION_CONVERSION)
+            );
+        }
+    }
+    if let Some(t) = rec.metadata.get(key::TARE_RECORD) {
+        let window = t.get(key::TARE_WINDOW_MS).map_or("?", String::as_str);
+        let _ = writeln!(
+            o,
+            "tare (first {window} ms, subtracted by the analysis, the decoded values are as measured):"
+        );
+        let zeros = hydrobench_acquire::tare::offsets(t).unwrap_or_default();
+        for (r, zero) in zeros {
+            let k = format!("{}{}", key::TARE_PREFIX, r.column());
+            let field = |what: &str| t.get(&format!("{k}.{what}")).map_or("?", String::as_str);
+            let num = |what: &str| {
+                field(what)
+                    .parse::<f64>()
+                    .map_or_else(|_| "?".to_owned(), |x| format!("{x:.4}"))
+            };
+            let _ = writeln!(
+                o,
+                "  {:14} {zero:.4} {} ({} samples, SD {}, drift {})",
+                r.key(),
+                r.column_unit(),
+                field("samples"),
+                num("sd"),
+                num("drift")
+            );
+        }
+    }
+}
+
 fn text(a: &Args, rec: &Recording) -> String {
     let mut o = String::new();
     // Writing into a String cannot fail.
@@ -125,6 +181,7 @@ fn text(a: &Args, rec: &Recording) -> String {
             c.id, c.topic, c.message_encoding, c.messages
         );
     }
+    calibration_text(&mut o, rec);
     for (name, m) in &rec.metadata {
         let _ = writeln!(o, "metadata {name}:");
         for (k, v) in m {

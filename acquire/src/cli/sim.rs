@@ -185,7 +185,12 @@ pub fn run(a: Args) -> Result<()> {
         let bad = || format!("--sensor-offset {text:?}: expected ROLE=VALUE, e.g. p_piston=0.15");
         let (k, v) = text.split_once('=').with_context(bad)?;
         let role = Role::from_key(k.trim()).with_context(bad)?;
-        let v: f64 = v.trim().parse().ok().filter(|v: &f64| v.is_finite()).with_context(bad)?;
+        let v: f64 = v
+            .trim()
+            .parse()
+            .ok()
+            .filter(|v: &f64| v.is_finite())
+            .with_context(bad)?;
         if options.sensor_offset.insert(role, v).is_some() {
             bail!("--sensor-offset: {} given twice", role.key());
         }

@@ -514,7 +514,11 @@ impl<W: Write + Seek + Send + 'static> McapSink<W> {
 
     /// Writes a metadata record now (after the `run` record: e.g. the `tare` record when
     /// its window closes; an MCAP file may hold several, the summary indexes them all).
-    pub fn write_metadata(&mut self, name: &str, metadata: &BTreeMap<String, String>) -> Result<()> {
+    pub fn write_metadata(
+        &mut self,
+        name: &str,
+        metadata: &BTreeMap<String, String>,
+    ) -> Result<()> {
         self.writer.write_metadata(name, metadata)
     }
 

@@ -321,9 +321,10 @@ impl Sink for FileSink {
             }
             self.file_start_ns = Some(frame.t_ns);
         }
-        let sink = self.sink.as_mut().ok_or_else(|| {
-            Error::Recording("sink used after an error closed it".into())
-        })?;
+        let sink = self
+            .sink
+            .as_mut()
+            .ok_or_else(|| Error::Recording("sink used after an error closed it".into()))?;
         sink.write_frame(frame)?;
         if let Some(meter) = self.tare.as_mut() {
             meter.push(frame.t_ns, sink.samples());

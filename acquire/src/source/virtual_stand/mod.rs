@@ -552,11 +552,7 @@ impl VirtualStand {
                 Feed::Uptime => encode::raw_for(s, (t_rel_ns / 1_000_000_000) as f64),
                 Feed::Constant(v) => encode::raw_for(s, v),
                 Feed::PhiRate => {
-                    let rate = if pre_run {
-                        0.0
-                    } else {
-                        self.phi_rate_deg_s(t)
-                    };
+                    let rate = if pre_run { 0.0 } else { self.phi_rate_deg_s(t) };
                     encode::raw_for(&self.messages[msg].signals[si], rate)
                 }
             };

@@ -10,10 +10,10 @@ use hydrobench_model::scenario::Scenario;
 use hydrobench_model::trace::Trace;
 
 use super::{VirtualStand, VirtualStandOptions};
+use crate::calibration;
 use crate::decode::Decoder;
 use crate::pipeline::{self, Report};
 use crate::sink::{Counters, FileSink, Rotation, SinkOptions};
-use crate::calibration;
 use crate::stand::StandConfig;
 use crate::tare::{Meter, TareSpec};
 use crate::{Error, Result};
