@@ -27,6 +27,8 @@ use hydrobench_model::trace::PHI_RAD;
 
 const OFFSET_MPA: f64 = 0.15;
 
+const CERTIFICATE: &str = "\n[calibration.p_piston]\nserial = \"S20-1A2B3C\"\ncalibration_date = \"2026-11-03\"\ngain = 1.0\n";
+
 /// Two cycles of the bench series (the paper's model as the plant), through the virtual
 /// stand with a 2.5 s depressurised start, `offset` on p_piston and p_rod, and a 2 s tare
 /// of both when `tare`.
@@ -40,6 +42,10 @@ fn record(dir: &Path, name: &str, offset: f64, tare: bool) -> PathBuf {
         pre_run_ms: 2500,
         ..VirtualStandOptions::default()
     };
+    if tare {
+        // B's transducer has a certificate (gain 1: the values stay comparable with A's)
+        options.stand_toml = format!("{}{CERTIFICATE}", options.stand_toml);
+    }
     if offset != 0.0 {
         options.sensor_offset = BTreeMap::from([(Role::PPiston, offset), (Role::PRod, offset)]);
     }
@@ -196,4 +202,35 @@ fn a_tare_removes_a_known_offset_from_the_peaks_and_the_energy() {
         rb["metadata"]
     );
     assert!(rc["metadata"].get("tare.applied").is_none());
+}
+
+#[test]
+fn the_reports_run_table_shows_the_calibration_and_the_tare() {
+    let dir = tempfile::tempdir().expect("temp dir");
+    let b = record(dir.path(), "b.mcap", OFFSET_MPA, true);
+    let zero: f64 = Recording::open(&b).expect("B").metadata["tare"]["tare.p_piston_mpa"]
+        .parse()
+        .expect("zero");
+    let out = dir.path().join("report");
+    let run = Command::new(env!("CARGO_BIN_EXE_hydrobench"))
+        .arg("report")
+        .arg(&b)
+        .arg("--out")
+        .arg(&out)
+        .output()
+        .expect("the hydrobench binary runs");
+    assert!(run.status.success(), "{}", String::from_utf8_lossy(&run.stderr));
+    let html = std::fs::read_to_string(out.join("index.html")).expect("index.html");
+    for row in [
+        "<tr><th>calibration.p_piston.serial</th><td>S20-1A2B3C</td></tr>".to_owned(),
+        "<tr><th>calibration.p_piston.calibration_date</th><td>2026-11-03</td></tr>".to_owned(),
+        "<tr><th>calibration.p_piston.conversion</th><td>linear: out = 1 * in + 0 MPa</td></tr>"
+            .to_owned(),
+        // the zero to 4 significant digits, as the run table prints long numbers
+        format!("<tr><th>tare.p_piston_mpa</th><td>{zero:.4}</td></tr>"),
+        "<tr><th>tare.applied</th><td>p_piston_mpa,p_rod_mpa</td></tr>".to_owned(),
+        "<tr><th>tare.window_ms</th><td>2000</td></tr>".to_owned(),
+    ] {
+        assert!(html.contains(&row), "{row} not in the run table");
+    }
 }
