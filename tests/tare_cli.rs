@@ -219,7 +219,11 @@ fn the_reports_run_table_shows_the_calibration_and_the_tare() {
         .arg(&out)
         .output()
         .expect("the hydrobench binary runs");
-    assert!(run.status.success(), "{}", String::from_utf8_lossy(&run.stderr));
+    assert!(
+        run.status.success(),
+        "{}",
+        String::from_utf8_lossy(&run.stderr)
+    );
     let html = std::fs::read_to_string(out.join("index.html")).expect("index.html");
     for row in [
         "<tr><th>calibration.p_piston.serial</th><td>S20-1A2B3C</td></tr>".to_owned(),

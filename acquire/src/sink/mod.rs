@@ -18,8 +18,9 @@
 //! remote frames). Channel metadata `iface` and `iface_index` name the interface; a
 //! decoded channel's (`can_id`, `j1939_markers`, `unit.<Sig>`, …) describe its message.
 //!
-//! Metadata records: `run` (operator, stand, accumulator, load_kg, t_oil_c, notes and
-//! any `--meta` keys) first, `acquisition` (counters, see [`Counters::to_metadata`])
+//! Metadata records: `run` (operator, stand, accumulator, load_kg, t_oil_c, notes, the
+//! transducers' `calibration.*` and any `--meta` keys) first, `tare` when a tare's window
+//! closes ([`FileSink::set_tare`]), `acquisition` (counters, see [`Counters::to_metadata`])
 //! last. Attachments `stand.dbc` and `stand.toml`. Chunks are zstd-compressed and
 //! closed and flushed at least every `flush_ns` of frame time or wall time.
 //!
