@@ -407,7 +407,7 @@ mod tests {
             (format!("{head}gain = 0.0\n"), "[calibration.p_piston] gain = 0"),
             (format!("{head}gain = nan\n"), "[calibration.p_piston] gain = NaN"),
             (format!("{head}offset = inf\n"), "[calibration.p_piston] offset = inf"),
-            (format!("{head}"), "[calibration.p_piston] no conversion"),
+            (head.to_string(), "[calibration.p_piston] no conversion"),
             (
                 format!("{head}gain = 1.0\ntable = [[0, 0], [1, 1]]\n"),
                 "[calibration.p_piston] both gain/offset and table",

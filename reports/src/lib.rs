@@ -70,6 +70,7 @@ pub mod number;
 mod report;
 pub mod summary;
 pub mod traceability;
+pub mod units;
 
 pub use figures::{Peak, Phase, PhaseKind, RunPlot, SweepPoint, Xy};
 pub use html::write_report;

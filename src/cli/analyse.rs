@@ -13,6 +13,7 @@ use hydrobench_analyse::analysis::{Analysis, Options, analyse_runs_with_progress
 use hydrobench_analyse::table::write_table;
 use hydrobench_model::params::Params;
 use hydrobench_reports::number::precise;
+use hydrobench_reports::units::PressureUnit;
 use hydrobench_reports::{Lang, labels};
 
 use super::print;
@@ -44,6 +45,10 @@ pub struct Args {
     /// Language of the printed row names: en or ru.
     #[arg(long, default_value = "en", ignore_case = true, value_parser = super::lang_parser())]
     pub lang: Lang,
+    /// Pressure unit of the printed tables: bar, MPa or psi (the JSON, CSV and Parquet
+    /// outputs stay in MPa, as their `_mpa` names say).
+    #[arg(long, default_value = "MPa", ignore_case = true, value_parser = super::units_parser())]
+    pub units: PressureUnit,
     /// Detect phases from the boom rate even when the valve command is recorded.
     #[arg(long)]
     pub no_valve: bool,
@@ -119,7 +124,7 @@ pub fn run(args: Args, out: &mut impl Write) -> anyhow::Result<ExitCode> {
     if args.json {
         writeln!(out, "{}", serde_json::to_string_pretty(&a)?)?;
     } else {
-        text(out, &a, args.lang)?;
+        text(out, &a, args.lang, args.units)?;
     }
     Ok(if a.failed.is_empty() {
         ExitCode::SUCCESS
@@ -133,11 +138,12 @@ const CYCLE_COLUMNS: &str = "run  cycle  t_lift_s  peak_mpa  overshoot_mpa  rise
 
 /// The analysis as text: the cycles, Table 1 per series, the mean energies and the
 /// with/without comparison.
-fn text(out: &mut impl Write, a: &Analysis, lang: Lang) -> io::Result<()> {
+fn text(out: &mut impl Write, a: &Analysis, lang: Lang, unit: PressureUnit) -> io::Result<()> {
     let all = labels(lang);
     let l = &all.analysis;
     let n = |v: Option<f64>| precise(lang, v);
-    writeln!(out, "{}\n{CYCLE_COLUMNS}", l.cycles)?;
+    let p = |v: Option<f64>| precise(lang, v.map(|x| unit.from_mpa(x)));
+    writeln!(out, "{}\n{}", l.cycles, unit.relabel(CYCLE_COLUMNS, lang))?;
     for r in &a.runs {
         for c in &r.cycles {
             writeln!(
@@ -146,12 +152,12 @@ fn text(out: &mut impl Write, a: &Analysis, lang: Lang) -> io::Result<()> {
                 r.name,
                 c.cycle,
                 n(Some(c.t_lift_start_s)),
-                n(Some(c.peak_piston_mpa)),
-                n(Some(c.overshoot_mpa)),
+                p(Some(c.peak_piston_mpa)),
+                p(Some(c.overshoot_mpa)),
                 n(c.rise_time_s),
                 n(Some(c.lift_duration_s)),
                 n(Some(c.angle_range_rad.to_degrees())),
-                n(c.peak_accumulator_mpa),
+                p(c.peak_accumulator_mpa),
                 n(c.log_decrement),
                 if c.seal_wear { l.seal_wear_mark } else { "" },
                 n(Some(c.pump_energy_kj)),
@@ -167,8 +173,8 @@ fn text(out: &mut impl Write, a: &Analysis, lang: Lang) -> io::Result<()> {
         .filter_map(|s| s.table1.clone().map(|t| (s.name.to_string(), t)))
         .collect();
     if !described.is_empty() {
-        writeln!(out, "\n{}", l.table1_heading)?;
-        print::table1(out, &described, lang)?;
+        writeln!(out, "\n{}", unit.relabel(l.table1_heading, lang))?;
+        print::table1(out, &described, lang, unit)?;
     }
     writeln!(out, "\n{}", l.energy_heading)?;
     let kj = all.kj;
@@ -199,6 +205,7 @@ fn text(out: &mut impl Write, a: &Analysis, lang: Lang) -> io::Result<()> {
             &c.with.to_string(),
             &c.peaks,
             lang,
+            unit,
         )?;
         writeln!(
             out,

@@ -19,8 +19,15 @@ pub mod trends;
 
 use clap::builder::{PossibleValuesParser, TypedValueParser};
 use hydrobench_reports::Lang;
+use hydrobench_reports::units::PressureUnit;
 
 /// The parser of every command's `--lang`: `en` or `ru` (any case), listed in `--help`.
 pub fn lang_parser() -> impl TypedValueParser<Value = Lang> {
     PossibleValuesParser::new(["en", "ru"]).try_map(|s| s.parse::<Lang>())
+}
+
+/// The parser of `--units`: `bar`, `MPa` or `psi` (any case), listed in `--help`.
+pub fn units_parser() -> impl TypedValueParser<Value = PressureUnit> {
+    PossibleValuesParser::new(["bar", "MPa", "psi"])
+        .map(|s| s.parse::<PressureUnit>().unwrap_or_default())
 }

@@ -10,6 +10,7 @@ use std::io::{self, Write};
 
 use hydrobench_analyse::stats::{Comparison, Descriptive, Regression};
 use hydrobench_reports::number::precise;
+use hydrobench_reports::units::PressureUnit;
 use hydrobench_reports::{Lang, labels};
 
 /// Writes `rows` under `header` in columns: the first left-aligned, the others right-aligned
@@ -40,19 +41,25 @@ fn columns(out: &mut impl Write, header: &[String], rows: &[Vec<String>]) -> io:
     Ok(())
 }
 
-/// Table 1 for named series: one row per statistic (Excel's order), one column per series.
+/// Table 1 for named series: one row per statistic (Excel's order), one column per series;
+/// the pressures (computed in MPa) in `unit`: the statistics in MPa times the factor, the
+/// variance times its square, kurtosis, skewness and the count as they are.
 pub fn table1(
     out: &mut impl Write,
     series: &[(String, Descriptive)],
     lang: Lang,
+    unit: PressureUnit,
 ) -> io::Result<()> {
     let l = labels(lang);
     let mut header = vec![l.name.to_owned()];
     header.extend(series.iter().map(|(n, _)| n.clone()));
+    let k = unit.per_mpa();
+    // the power of the unit each row carries, in table1_rows' order
+    const POWER: [i32; 14] = [1, 1, 1, 1, 1, 2, 0, 0, 1, 1, 1, 1, 0, 1];
     let values: Vec<[Option<f64>; 14]> = series
         .iter()
         .map(|(_, d)| {
-            [
+            let v = [
                 Some(d.mean),
                 d.standard_error,
                 Some(d.median),
@@ -67,7 +74,12 @@ pub fn table1(
                 Some(d.sum),
                 Some(d.count as f64),
                 d.confidence_level_95,
-            ]
+            ];
+            let mut scaled = v;
+            for (x, pow) in scaled.iter_mut().zip(POWER) {
+                *x = x.map(|x| x * k.powi(pow));
+            }
+            scaled
         })
         .collect();
     let rows: Vec<Vec<String>> = l
@@ -76,7 +88,7 @@ pub fn table1(
         .iter()
         .enumerate()
         .map(|(i, name)| {
-            let mut row = vec![(*name).to_owned()];
+            let mut row = vec![unit.relabel(name, lang)];
             row.extend(values.iter().map(|v| precise(lang, v[i])));
             row
         })
@@ -174,20 +186,23 @@ pub fn table2(
     columns(out, &row(&head), &coef)
 }
 
-/// The comparison of two series (without vs with accumulator) as name/value rows.
+/// The comparison of two series (without vs with accumulator) as name/value rows; the
+/// means (peak pressures, computed in MPa) in `unit`, the ratios and tests as they are.
 pub fn comparison(
     out: &mut impl Write,
     a: &str,
     b: &str,
     c: &Comparison,
     lang: Lang,
+    unit: PressureUnit,
 ) -> io::Result<()> {
     let l = labels(lang);
     let t = &l.comparison;
     let n = |v: f64| precise(lang, Some(v));
+    let u = unit.symbol(lang);
     let rows = vec![
-        vec![format!("{} {a}", l.mean), n(c.mean_a)],
-        vec![format!("{} {b}", l.mean), n(c.mean_b)],
+        vec![format!("{} {a}, {u}", l.mean), n(unit.from_mpa(c.mean_a))],
+        vec![format!("{} {b}, {u}", l.mean), n(unit.from_mpa(c.mean_b))],
         vec![t.ratio_of_means.to_owned(), n(c.ratio_of_means)],
         vec![
             t.ratio_interval.to_owned(),

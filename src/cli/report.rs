@@ -657,7 +657,7 @@ fn key_figures(
         .iter()
         .filter_map(|s| s.table1.clone().map(|t| (s.name.to_string(), t)))
         .collect();
-    super::print::table1(out, &series, lang)?;
+    super::print::table1(out, &series, lang, Default::default())?;
     if let Some(r) = report.peak_ratio {
         writeln!(out, "{}: {}", l.peak_ratio, fixed(lang, r, 3))?;
     }

@@ -49,7 +49,7 @@ pub fn run(args: Args, out: &mut impl Write) -> anyhow::Result<ExitCode> {
             .collect::<serde_json::Result<_>>()?;
         writeln!(out, "{}", serde_json::to_string_pretty(&map)?)?;
     } else {
-        super::print::table1(out, &described, args.lang)?;
+        super::print::table1(out, &described, args.lang, Default::default())?;
     }
     Ok(ExitCode::SUCCESS)
 }

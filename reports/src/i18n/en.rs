@@ -7,6 +7,8 @@ use super::{
 
 pub(super) static LABELS: Labels = Labels {
     mpa: "MPa",
+    bar: "bar",
+    psi: "psi",
     kj: "kJ",
     not_available: "n/a",
     name: "Name",

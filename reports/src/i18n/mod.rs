@@ -69,6 +69,9 @@ pub fn labels(lang: Lang) -> &'static Labels {
 #[allow(missing_docs)]
 pub struct Labels {
     pub mpa: &'static str,
+    /// The pressure units of `--units` ([`crate::units::PressureUnit`]).
+    pub bar: &'static str,
+    pub psi: &'static str,
     pub kj: &'static str,
     /// An undefined statistic in the printed tables (never NaN).
     pub not_available: &'static str,

@@ -7,6 +7,8 @@ use super::{
 
 pub(super) static LABELS: Labels = Labels {
     mpa: "МПа",
+    bar: "бар",
+    psi: "psi",
     kj: "кДж",
     not_available: "н/д",
     name: "Название",

@@ -1,0 +1,113 @@
+//! `--units bar|MPa|psi`: the printed pressures in the lab's unit, by hand from the MPa
+//! the analysis computes (1 MPa = 10 bar; 1 psi = 6894.757293168 Pa, so 1 MPa =
+//! 145.0377377 psi), while `--json` stays in MPa.
+
+use std::path::{Path, PathBuf};
+use std::process::Command;
+
+use hydrobench_acquire::virtual_stand::{self, VirtualStandOptions};
+use hydrobench_model::params::Params;
+use hydrobench_model::scenario::{self, Scenario, SolverChoice};
+
+/// Two cycles of the bench series with the accumulator, through the virtual stand.
+fn record(dir: &Path) -> PathBuf {
+    let params = Params::lv184a10().expect("default parameters");
+    let mut bench = Scenario::bench_series().expect("bench scenario");
+    bench.cycles = 2;
+    bench.loads_kg.truncate(2);
+    let run = scenario::run(&params, &bench, true, SolverChoice::default()).expect("simulates");
+    let options = VirtualStandOptions::default();
+    let meta = virtual_stand::run_metadata(&bench, true, &options);
+    let path = dir.join("run.mcap");
+    virtual_stand::record_run(&run.trace, &options, meta, &path, None).expect("records");
+    path
+}
+
+fn hydrobench(args: &[&str]) -> String {
+    let out = Command::new(env!("CARGO_BIN_EXE_hydrobench"))
+        .args(args)
+        .output()
+        .expect("the hydrobench binary runs");
+    assert!(
+        out.status.success(),
+        "{}",
+        String::from_utf8_lossy(&out.stderr)
+    );
+    String::from_utf8(out.stdout).expect("UTF-8")
+}
+
+/// The cycle table's column `name` (by its header) and the Table 1 row `row`.
+fn printed(text: &str, name: &str, row: &str) -> (Vec<f64>, f64) {
+    let mut lines = text.lines();
+    let header: Vec<&str> = lines
+        .find(|l| l.starts_with("run  cycle"))
+        .expect("cycle table")
+        .split("  ")
+        .collect();
+    let col = header.iter().position(|h| *h == name).expect(name);
+    let cells: Vec<f64> = lines
+        .by_ref()
+        .take_while(|l| !l.is_empty())
+        .map(|l| {
+            l.split("  ")
+                .nth(col)
+                .expect("cell")
+                .parse()
+                .expect("number")
+        })
+        .collect();
+    let stat = text
+        .lines()
+        .find(|l| l.starts_with(row))
+        .expect(row)
+        .split_whitespace()
+        .last()
+        .expect("value")
+        .parse()
+        .expect("number");
+    (cells, stat)
+}
+
+#[test]
+fn analyse_prints_pressures_in_the_unit_asked_for() {
+    let dir = tempfile::tempdir().expect("temp dir");
+    let rec = record(dir.path());
+    let rec = rec.to_str().expect("UTF-8");
+    let json: serde_json::Value =
+        serde_json::from_str(&hydrobench(&["analyse", rec, "--json"])).expect("JSON");
+    let peaks: Vec<f64> = json["runs"][0]["cycles"]
+        .as_array()
+        .expect("cycles")
+        .iter()
+        .map(|c| c["peak_piston_mpa"].as_f64().expect("peak"))
+        .collect();
+    assert_eq!(peaks.len(), 2);
+    // Table 1's sample variance of two peaks: (a - b)^2 / 2 in MPa^2
+    let var_mpa = (peaks[0] - peaks[1]).powi(2) / 2.0;
+    for (unit, column, per_mpa) in [
+        ("MPa", "peak_mpa", 1.0),
+        ("bar", "peak_bar", 10.0),
+        ("psi", "peak_psi", 1e6 / 6894.757293168),
+    ] {
+        let text = hydrobench(&["analyse", rec, "--units", unit]);
+        assert!(
+            text.contains(&format!("Table 1: peak piston-side pressure [{unit}]")),
+            "{text}"
+        );
+        let (cells, var) = printed(&text, column, "Sample Variance");
+        for (got, mpa) in cells.iter().zip(&peaks) {
+            // 7 significant digits printed
+            assert!(
+                (got / (mpa * per_mpa) - 1.0).abs() < 1e-6,
+                "{unit}: {got} vs {mpa}"
+            );
+        }
+        // a variance carries the unit squared
+        assert!(
+            (var / (var_mpa * per_mpa * per_mpa) - 1.0).abs() < 1e-5,
+            "{unit}: variance {var}, {var_mpa} MPa^2"
+        );
+    }
+    // 1 MPa = 145.0377377 psi (the factor above, by hand: 1e6 / 6894.757293168)
+    assert!((1e6_f64 / 6894.757293168 - 145.037_737_7).abs() < 1e-7);
+}
