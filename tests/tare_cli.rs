@@ -110,13 +110,12 @@ fn a_tare_removes_a_known_offset_from_the_peaks_and_the_energy() {
     // = 5 * 0.02 / 44.7 = 0.0022 MPa
     let tol = 5.0 * sd / n.sqrt();
     assert!((zero - OFFSET_MPA).abs() < tol, "zero {zero}");
-    assert!(rec.metadata["run"].get("tare.p_piston_mpa").is_none());
+    assert!(!rec.metadata["run"].contains_key("tare.p_piston_mpa"));
     assert!(
-        Recording::open(&c)
+        !Recording::open(&c)
             .expect("C")
             .metadata
-            .get("tare")
-            .is_none()
+            .contains_key("tare")
     );
 
     let (pa, pb, pc) = (

@@ -111,3 +111,59 @@ fn analyse_prints_pressures_in_the_unit_asked_for() {
     // 1 MPa = 145.0377377 psi (the factor above, by hand: 1e6 / 6894.757293168)
     assert!((1e6_f64 / 6894.757293168 - 145.037_737_7).abs() < 1e-7);
 }
+
+#[test]
+fn report_tables_and_figures_follow_the_unit() {
+    let dir = tempfile::tempdir().expect("temp dir");
+    let rec = record(dir.path());
+    let rec = rec.to_str().expect("UTF-8");
+    let json: serde_json::Value =
+        serde_json::from_str(&hydrobench(&["analyse", rec, "--json"])).expect("JSON");
+    let peaks: Vec<f64> = json["runs"][0]["cycles"]
+        .as_array()
+        .expect("cycles")
+        .iter()
+        .map(|c| c["peak_piston_mpa"].as_f64().expect("peak"))
+        .collect();
+    for (unit, per_mpa) in [("psi", 1e6 / 6894.757293168), ("bar", 10.0)] {
+        let out = dir.path().join(unit);
+        hydrobench(&[
+            "report",
+            rec,
+            "--out",
+            out.to_str().expect("UTF-8"),
+            "--units",
+            unit,
+        ]);
+        let html = std::fs::read_to_string(out.join("index.html")).expect("index.html");
+        // the peaks table: its header and each cycle's peak to 3 decimals, in the unit
+        assert!(html.contains(&format!("peak, {unit}</th>")), "{unit}");
+        for (i, p) in peaks.iter().enumerate() {
+            let cell = format!(
+                "<tr><th>{}</th><td class=\"num\">{:.3}</td>",
+                i + 1,
+                p * per_mpa
+            );
+            assert!(html.contains(&cell), "{cell} not in the {unit} report");
+        }
+        // the residuals' columns and the figures' axes say the unit (the figure of the run
+        // is drawn: its PNG differs from the MPa one's)
+        assert!(html.contains(&format!("<th>RMS, {unit}</th>")), "{unit}");
+        assert!(!html.contains("<th>RMS, MPa</th>"), "{unit}");
+    }
+    let mpa = dir.path().join("mpa");
+    hydrobench(&["report", rec, "--out", mpa.to_str().expect("UTF-8")]);
+    let fig = |d: &str| std::fs::read(dir.path().join(d).join("figure-1.png")).expect("figure");
+    assert_ne!(
+        fig("bar"),
+        fig("mpa"),
+        "the run's figure is drawn in the unit"
+    );
+    // summary.json stays in MPa
+    let summary: serde_json::Value = serde_json::from_str(
+        &std::fs::read_to_string(dir.path().join("bar").join("summary.json")).expect("summary"),
+    )
+    .expect("JSON");
+    let first = summary["cycles"][0]["peak_mpa"].as_f64().expect("peak_mpa");
+    assert!((first - peaks[0]).abs() < 1e-12, "{first}");
+}

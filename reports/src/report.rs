@@ -248,6 +248,16 @@ impl Flag {
     /// Peak pressure against the relief-valve setting \[MPa\]: alarm when the peak reaches it
     /// (the relief valve then turns the flow's energy into heat).
     pub fn relief_valve(peak_mpa: f64, relief_mpa: f64, lang: Lang) -> Flag {
+        Flag::relief_valve_in(peak_mpa, relief_mpa, lang, crate::units::PressureUnit::MPa)
+    }
+
+    /// [`Flag::relief_valve`] with the pressures shown in `unit`.
+    pub fn relief_valve_in(
+        peak_mpa: f64,
+        relief_mpa: f64,
+        lang: Lang,
+        unit: crate::units::PressureUnit,
+    ) -> Flag {
         let l = labels(lang);
         let over = peak_mpa >= relief_mpa;
         Flag {
@@ -257,8 +267,16 @@ impl Flag {
                 FlagStatus::Ok
             },
             quantity: l.flags.peak.to_owned(),
-            value: format!("{} {}", number::fixed(lang, peak_mpa, 2), l.mpa),
-            limit: format!("< {} {}", number::fixed(lang, relief_mpa, 1), l.mpa),
+            value: format!(
+                "{} {}",
+                number::fixed(lang, unit.from_mpa(peak_mpa), 2),
+                unit.symbol(lang)
+            ),
+            limit: format!(
+                "< {} {}",
+                number::fixed(lang, unit.from_mpa(relief_mpa), 1),
+                unit.symbol(lang)
+            ),
             message: if over {
                 l.flags.relief_reached
             } else {
@@ -307,6 +325,8 @@ pub struct Report {
     pub inputs: Vec<InputFile>,
     /// Run metadata, one entry per recording.
     pub runs: Vec<RunMeta>,
+    /// The unit the HTML shows pressures in (`--units`); every field stays in MPa.
+    pub units: crate::units::PressureUnit,
     /// Table 1, when both series were analysed.
     pub table1: Option<Table1>,
     /// Table 2, when model and experiment were compared.

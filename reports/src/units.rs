@@ -39,6 +39,11 @@ impl PressureUnit {
         mpa * self.per_mpa()
     }
 
+    /// A quantity in MPa^`power` in this unit (a variance has power 2, a kurtosis 0).
+    pub fn scale(self, value: f64, power: i32) -> f64 {
+        value * self.per_mpa().powi(power)
+    }
+
     /// The unit's symbol in `lang` (`MPa`/`МПа`, `bar`/`бар`, `psi`).
     pub fn symbol(self, lang: Lang) -> &'static str {
         let l = labels(lang);

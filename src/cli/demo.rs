@@ -123,6 +123,7 @@ pub fn run(args: Args, out: &mut impl Write) -> anyhow::Result<ExitCode> {
         lang: args.lang,
         params: Some(fitted),
         out: args.out.clone(),
+        units: Default::default(),
     };
     let summary = report::build(&recordings, &opts)?;
     out.write_all(&summary.text)?;

@@ -23,6 +23,7 @@ use hydrobench_model::scenario::{self, Scenario, SolverChoice};
 use hydrobench_model::sweep::{self, SweepGrid};
 use hydrobench_model::trace::P_PISTON_MPA;
 use hydrobench_reports::number::fixed;
+use hydrobench_reports::units::PressureUnit;
 use hydrobench_reports::{
     ConditionRow, CycleEnergy, CycleRow, DescriptiveStats, Figure, Flag, FlagStatus, InputFile,
     Lang, PhaseKind, Report, ResidualPhase, ResidualRow, RunMeta, RunPlot, SealWear, Software,
@@ -45,6 +46,10 @@ pub struct Args {
     /// Language of the report.
     #[arg(long, default_value = "en", ignore_case = true, value_parser = super::lang_parser())]
     pub lang: Lang,
+    /// Pressure unit of the report's tables and figures: bar, MPa or psi (summary.json stays
+    /// in MPa, as its `_mpa` names say; the trend report of a catalog stays in MPa).
+    #[arg(long, default_value = "MPa", ignore_case = true, value_parser = super::units_parser())]
+    pub units: PressureUnit,
     /// With a catalog folder (LAKE/, see `hydrobench catalog`): the trends from this date on
     /// (YYYY-MM-DD, inclusive).
     #[arg(long, value_name = "DATE")]
@@ -62,6 +67,8 @@ pub struct ReportOptions {
     pub params: Option<PathBuf>,
     /// Output folder.
     pub out: PathBuf,
+    /// The unit the tables and figures show pressures in.
+    pub units: PressureUnit,
 }
 
 /// What [`build`] made.
@@ -102,6 +109,7 @@ pub fn run(args: Args, out: &mut impl Write) -> anyhow::Result<ExitCode> {
         lang: args.lang,
         params: args.params,
         out: args.out,
+        units: args.units,
     };
     let built = build(&args.recordings.inputs, &opts)?;
     out.write_all(&built.text)?;
@@ -196,6 +204,7 @@ pub fn build(inputs: &[PathBuf], opts: &ReportOptions) -> anyhow::Result<Built> 
         generated: now_utc(),
         seal_wear_limit: Some(aopts.cycles.seal_wear_decrement),
         condition: condition_rows(&analysis, &loaded, &params),
+        units: opts.units,
         ..Report::default()
     };
     for f in &files {
@@ -354,7 +363,7 @@ fn fill_runs(
         let plot = RunPlot::from_trace(&name, &data.trace, &phases, &peaks)?;
         report.figures.push(Figure {
             caption: format!("{} {name}", l.captions.run),
-            png: figures::run_pressures(&plot, lang)?,
+            png: figures::run_pressures_in(&plot, lang, report.units)?,
         });
     }
     Ok(())
@@ -393,7 +402,7 @@ fn fill_series(
     if let (true, Some(relief)) = (max_peak.is_finite(), relief_mpa) {
         report
             .flags
-            .push(Flag::relief_valve(max_peak, relief, lang));
+            .push(Flag::relief_valve_in(max_peak, relief, lang, report.units));
     }
     let peaks = |s: &str| -> Vec<f64> {
         report
@@ -405,7 +414,7 @@ fn fill_series(
     };
     let (without, with) = (peaks("without"), peaks("with"));
     if !without.is_empty() && !with.is_empty() {
-        let png = figures::peak_boxplots(&without, &with, lang)?;
+        let png = figures::peak_boxplots_in(&without, &with, lang, report.units)?;
         report.figures.push(Figure {
             caption: labels(lang).captions.peaks.into(),
             png,
@@ -480,10 +489,11 @@ fn fill_comparison(
         })
         .collect();
     if let Some((run, c)) = compared.last() {
-        let png = figures::model_vs_experiment(
+        let png = figures::model_vs_experiment_in(
             Xy::new(&c.t_s, &c.simulated_mpa),
             Xy::new(&c.t_s, &c.measured_mpa),
             lang,
+            report.units,
         )?;
         report.figures.push(Figure {
             caption: format!(
@@ -497,7 +507,7 @@ fn fill_comparison(
         });
     }
     if let Some(t2) = &report.table2 {
-        let png = figures::regression_scatter(&measured, &simulated, t2, lang)?;
+        let png = figures::regression_scatter_in(&measured, &simulated, t2, lang, report.units)?;
         report.figures.push(Figure {
             caption: labels(lang).captions.scatter.into(),
             png,
@@ -571,11 +581,12 @@ fn fill_model_figures(
     });
     report.figures.push(Figure {
         caption: captions.fig5.into(),
-        png: figures::pressure_with_without(
+        png: figures::pressure_with_without_in(
             Xy::from_trace(&without.trace, P_PISTON_MPA)?,
             Xy::from_trace(&with.trace, P_PISTON_MPA)?,
             None,
             lang,
+            report.units,
         )?,
     });
     let mut bench = Scenario::bench_series().context("built-in bench-series scenario")?;
@@ -657,7 +668,7 @@ fn key_figures(
         .iter()
         .filter_map(|s| s.table1.clone().map(|t| (s.name.to_string(), t)))
         .collect();
-    super::print::table1(out, &series, lang, Default::default())?;
+    super::print::table1(out, &series, lang, report.units)?;
     if let Some(r) = report.peak_ratio {
         writeln!(out, "{}: {}", l.peak_ratio, fixed(lang, r, 3))?;
     }

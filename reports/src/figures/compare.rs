@@ -11,16 +11,34 @@ use super::kit::{
 use crate::font::FAMILY;
 use crate::i18n::labels;
 use crate::number::fixed;
+use crate::units::PressureUnit;
 use crate::{Error, Lang, Result, Table2};
+
+/// `y` (MPa) in `unit`.
+fn in_unit(y: &[f64], unit: PressureUnit) -> Vec<f64> {
+    y.iter().map(|v| unit.from_mpa(*v)).collect()
+}
 
 /// Model and experiment piston-side pressure \[MPa\] over time \[s\], overlaid.
 pub fn model_vs_experiment(model: Xy<'_>, experiment: Xy<'_>, lang: Lang) -> Result<Vec<u8>> {
+    model_vs_experiment_in(model, experiment, lang, PressureUnit::MPa)
+}
+
+/// [`model_vs_experiment`] (pressures given in MPa) drawn in `unit`.
+pub fn model_vs_experiment_in(
+    model: Xy<'_>,
+    experiment: Xy<'_>,
+    lang: Lang,
+    unit: PressureUnit,
+) -> Result<Vec<u8>> {
     let tx = &labels(lang).figures;
+    let (my, ey) = (in_unit(model.y, unit), in_unit(experiment.y, unit));
+    let (model, experiment) = (Xy::new(model.x, &my), Xy::new(experiment.x, &ey));
     let chart = LineChart {
         what: "model vs experiment traces",
         title: tx.mve_title.to_owned(),
         x_desc: tx.time_s,
-        y_desc: tx.pressure_mpa,
+        y_desc: unit.relabel(tx.pressure_mpa, lang),
         lines: vec![
             // Wide and light underneath, so the model drawn on top stays visible.
             Line {
@@ -43,6 +61,20 @@ pub fn regression_scatter(
     table2: &Table2,
     lang: Lang,
 ) -> Result<Vec<u8>> {
+    regression_scatter_in(experiment_mpa, model_mpa, table2, lang, PressureUnit::MPa)
+}
+
+/// [`regression_scatter`] (pressures and Table 2 in MPa) drawn in `unit`: both axes and the
+/// line's intercept scale, its slope and R² do not.
+pub fn regression_scatter_in(
+    experiment_mpa: &[f64],
+    model_mpa: &[f64],
+    table2: &Table2,
+    lang: Lang,
+    unit: PressureUnit,
+) -> Result<Vec<u8>> {
+    let (experiment, model) = (in_unit(experiment_mpa, unit), in_unit(model_mpa, unit));
+    let (experiment_mpa, model_mpa) = (experiment.as_slice(), model.as_slice());
     let what = "regression scatter";
     let tx = &labels(lang).figures;
     check_len(what, "experiment", experiment_mpa, "model", model_mpa)?;
@@ -66,7 +98,7 @@ pub fn regression_scatter(
             detail: format!("value {} is not finite", i % n),
         });
     }
-    let (slope, intercept) = (table2.slope, table2.intercept);
+    let (slope, intercept) = (table2.slope, unit.from_mpa(table2.intercept));
     if n == 0 || !(slope.is_finite() && intercept.is_finite()) {
         return Err(Error::Input {
             what,
@@ -90,7 +122,12 @@ pub fn regression_scatter(
             .x_label_area_size(70)
             .y_label_area_size(90)
             .build_cartesian_2d(lo..hi, lo..hi)?;
-        mesh(&mut chart, tx.experiment_mpa, tx.model_mpa, lang)?;
+        mesh(
+            &mut chart,
+            &unit.relabel(tx.experiment_mpa, lang),
+            &unit.relabel(tx.model_mpa, lang),
+            lang,
+        )?;
         chart
             .draw_series(LineSeries::new([(lo, lo), (hi, hi)], GREY.stroke_width(2)))?
             .label(tx.identity)

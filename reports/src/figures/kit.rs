@@ -67,7 +67,7 @@ pub(super) struct LineChart<'a> {
     pub(super) title: String,
     pub(super) title_px: u32,
     pub(super) x_desc: &'static str,
-    pub(super) y_desc: &'static str,
+    pub(super) y_desc: String,
     pub(super) lines: Vec<Line<'a>>,
     pub(super) phases: &'a [Phase],
     pub(super) peaks: &'a [Peak],
@@ -83,7 +83,7 @@ impl Default for LineChart<'_> {
             title: String::new(),
             title_px: TITLE_PX,
             x_desc: "",
-            y_desc: "",
+            y_desc: String::new(),
             lines: Vec::new(),
             phases: &[],
             peaks: &[],
@@ -175,7 +175,7 @@ impl LineChart<'_> {
             .x_label_area_size(70)
             .y_label_area_size(90)
             .build_cartesian_2d(x0..x1, y0..y1)?;
-        mesh(&mut chart, self.x_desc, self.y_desc, lang)?;
+        mesh(&mut chart, self.x_desc, &self.y_desc, lang)?;
         let tx = &labels(lang).figures;
         for (kind, label, color) in [
             (PhaseKind::Lift, tx.lift, GREEN),

@@ -19,9 +19,13 @@ mod recording;
 mod sweep;
 mod trend;
 
-pub use compare::{model_vs_experiment, regression_scatter};
-pub use model::{phi_vs_time, pressure_with_without, sin_beta_vs_phi};
-pub use recording::{energy_per_cycle, peak_boxplots, run_pressures};
+pub use compare::{
+    model_vs_experiment, model_vs_experiment_in, regression_scatter, regression_scatter_in,
+};
+pub use model::{phi_vs_time, pressure_with_without, pressure_with_without_in, sin_beta_vs_phi};
+pub use recording::{
+    energy_per_cycle, peak_boxplots, peak_boxplots_in, run_pressures, run_pressures_in,
+};
 pub use sweep::design_sweep;
 pub use trend::{Trend, trend};
 

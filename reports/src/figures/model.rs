@@ -3,6 +3,7 @@
 use super::Xy;
 use super::kit::{BLUE, GREEN, Line, LineChart, RED, SIZE};
 use crate::i18n::labels;
+use crate::units::PressureUnit;
 use crate::{Lang, Result};
 
 /// The paper's Fig. 3: sin β of the boom cylinder against the boom angle φ \[rad\] (eq. 3).
@@ -39,7 +40,7 @@ fn one_line(
         what,
         title: title.to_owned(),
         x_desc,
-        y_desc,
+        y_desc: y_desc.to_owned(),
         lines: vec![line],
         legend: None,
         ..LineChart::default()
@@ -55,6 +56,22 @@ pub fn pressure_with_without(
     accumulator: Option<Xy<'_>>,
     lang: Lang,
 ) -> Result<Vec<u8>> {
+    pressure_with_without_in(without, with, accumulator, lang, PressureUnit::MPa)
+}
+
+/// [`pressure_with_without`] (pressures in MPa) drawn in `unit`.
+pub fn pressure_with_without_in(
+    without: Xy<'_>,
+    with: Xy<'_>,
+    accumulator: Option<Xy<'_>>,
+    lang: Lang,
+    unit: PressureUnit,
+) -> Result<Vec<u8>> {
+    let conv = |y: &[f64]| -> Vec<f64> { y.iter().map(|v| unit.from_mpa(*v)).collect() };
+    let (wo, wi) = (conv(without.y), conv(with.y));
+    let acc = accumulator.map(|a| (a.x, conv(a.y)));
+    let (without, with) = (Xy::new(without.x, &wo), Xy::new(with.x, &wi));
+    let accumulator = acc.as_ref().map(|(x, y)| Xy::new(x, y));
     let tx = &labels(lang).figures;
     let mut lines = vec![
         Line::new(without, tx.without_acc, RED),
@@ -67,7 +84,7 @@ pub fn pressure_with_without(
         what: "p(t) with and without accumulator",
         title: tx.fig5_title.to_owned(),
         x_desc: tx.time_s,
-        y_desc: tx.pressure_mpa,
+        y_desc: unit.relabel(tx.pressure_mpa, lang),
         lines,
         ..LineChart::default()
     };

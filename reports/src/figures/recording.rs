@@ -9,22 +9,35 @@ use super::kit::{
     AXIS_PX, BLUE, GREEN, GREY, LEGEND_PX, LegendAt, Line, LineChart, ORANGE, RED, SIZE, TICK_PX,
     TITLE_PX, finite_sorted, legend, padded, quantile_inc, render,
 };
-use super::{RunPlot, Xy};
+use super::{Peak, RunPlot, Xy};
 use crate::font::FAMILY;
 use crate::i18n::labels;
 use crate::number::fixed;
+use crate::units::PressureUnit;
 use crate::{CycleEnergy, Error, Lang, Result};
 
 /// Pressure traces of one run: piston side and accumulator \[MPa\] over time \[s\], the cycle
 /// phases shaded (lift, lower, hold) and the per-cycle peaks marked.
 pub fn run_pressures(run: &RunPlot<'_>, lang: Lang) -> Result<Vec<u8>> {
+    run_pressures_in(run, lang, PressureUnit::MPa)
+}
+
+/// [`run_pressures`] (pressures in MPa) drawn in `unit`.
+pub fn run_pressures_in(run: &RunPlot<'_>, lang: Lang, unit: PressureUnit) -> Result<Vec<u8>> {
     let tx = &labels(lang).figures;
-    let mut lines = vec![Line::new(
-        Xy::new(run.t_s, run.p_piston_mpa),
-        tx.piston,
-        RED,
-    )];
-    if let Some(acc) = run.p_accumulator_mpa {
+    let conv = |y: &[f64]| -> Vec<f64> { y.iter().map(|v| unit.from_mpa(*v)).collect() };
+    let piston = conv(run.p_piston_mpa);
+    let acc = run.p_accumulator_mpa.map(conv);
+    let peaks: Vec<Peak> = run
+        .peaks
+        .iter()
+        .map(|p| Peak {
+            t_s: p.t_s,
+            p_mpa: unit.from_mpa(p.p_mpa),
+        })
+        .collect();
+    let mut lines = vec![Line::new(Xy::new(run.t_s, &piston), tx.piston, RED)];
+    if let Some(acc) = &acc {
         lines.push(Line::new(Xy::new(run.t_s, acc), tx.accumulator, GREEN));
     }
     for p in run.phases {
@@ -42,10 +55,10 @@ pub fn run_pressures(run: &RunPlot<'_>, lang: Lang) -> Result<Vec<u8>> {
         what: "run pressures",
         title: format!("{} {}", tx.run_title, run.name),
         x_desc: tx.time_s,
-        y_desc: tx.pressure_mpa,
+        y_desc: unit.relabel(tx.pressure_mpa, lang),
         lines,
         phases: run.phases,
-        peaks: run.peaks,
+        peaks: &peaks,
         y_from_zero: true,
         ..LineChart::default()
     };
@@ -57,6 +70,19 @@ pub fn run_pressures(run: &RunPlot<'_>, lang: Lang) -> Result<Vec<u8>> {
 /// median line, whiskers to the minimum and maximum, mean as a diamond, every cycle's peak
 /// as a dot.
 pub fn peak_boxplots(without_mpa: &[f64], with_mpa: &[f64], lang: Lang) -> Result<Vec<u8>> {
+    peak_boxplots_in(without_mpa, with_mpa, lang, PressureUnit::MPa)
+}
+
+/// [`peak_boxplots`] (peaks in MPa) drawn in `unit`.
+pub fn peak_boxplots_in(
+    without_mpa: &[f64],
+    with_mpa: &[f64],
+    lang: Lang,
+    unit: PressureUnit,
+) -> Result<Vec<u8>> {
+    let conv = |y: &[f64]| -> Vec<f64> { y.iter().map(|v| unit.from_mpa(*v)).collect() };
+    let (without, with) = (conv(without_mpa), conv(with_mpa));
+    let (without_mpa, with_mpa) = (without.as_slice(), with.as_slice());
     let what = "peak box plots";
     let tx = &labels(lang).figures;
     let groups = [
@@ -80,7 +106,7 @@ pub fn peak_boxplots(without_mpa: &[f64], with_mpa: &[f64], lang: Lang) -> Resul
             .configure_mesh()
             .disable_x_mesh()
             .x_labels(0)
-            .y_desc(tx.peak_mpa)
+            .y_desc(unit.relabel(tx.peak_mpa, lang))
             .axis_desc_style((FAMILY, AXIS_PX))
             .label_style((FAMILY, TICK_PX))
             .y_label_formatter(&|v| fixed(lang, *v, 1))

@@ -94,7 +94,7 @@ fn sweep_panel<'a>(
         what: "design sweep",
         title: title.to_owned(),
         x_desc,
-        y_desc,
+        y_desc: y_desc.to_owned(),
         lines: xs
             .iter()
             .zip(ys)

@@ -75,7 +75,7 @@ pub fn trend(
         what,
         title: format!("{title} ({subtitle})"),
         x_desc: tx.days_since_first,
-        y_desc,
+        y_desc: y_desc.to_owned(),
         lines: chart_lines,
         markers: true,
         ..LineChart::default()

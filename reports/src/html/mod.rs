@@ -80,11 +80,11 @@ pub fn render(report: &Report) -> String {
     sections::key_figures(&mut h, report);
     sections::runs(&mut h, report);
     if let Some(t1) = &report.table1 {
-        sections::table1(&mut h, t1, lang);
+        sections::table1(&mut h, t1, lang, report.units);
     }
     if let Some(t2) = &report.table2 {
         sections::table2(&mut h, t2, lang);
-        sections::residuals(&mut h, &report.residuals, lang);
+        sections::residuals(&mut h, &report.residuals, lang, report.units);
     }
     if !report.cycles.is_empty() {
         sections::peaks(&mut h, report);

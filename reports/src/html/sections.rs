@@ -8,6 +8,7 @@ use base64::Engine as _;
 use super::escape;
 use crate::i18n::labels;
 use crate::number::{fixed, scientific, significant};
+use crate::units::PressureUnit;
 use crate::{CycleEnergy, DescriptiveStats, FlagStatus, Lang, Report, Table1, Table2};
 
 /// The peak ratio and the accumulator's energy share.
@@ -65,33 +66,43 @@ pub(super) fn runs(h: &mut String, report: &Report) {
 }
 
 /// The paper's Table 1, with as many significant digits as the paper prints.
-pub(super) fn table1(h: &mut String, t1: &Table1, lang: Lang) {
+pub(super) fn table1(h: &mut String, t1: &Table1, lang: Lang, unit: PressureUnit) {
     let all = labels(lang);
     let l = &all.report;
     let _ = writeln!(
         h,
         "<h2 id=\"table1\">{}</h2>\n<table id=\"table1-table\">\n<caption>{}</caption>\n\
          <tr><th></th><th>{}</th><th>{}</th></tr>\n<tr><th>{}</th><th colspan=\"2\">{}</th></tr>",
-        l.table1, l.table1_caption, l.without, l.with, all.name, all.value
+        l.table1,
+        unit.relabel(l.table1_caption, lang),
+        l.without,
+        l.with,
+        all.name,
+        all.value
     );
-    let na =
-        |v: Option<f64>, digits| v.map_or(l.excel_na.to_owned(), |v| significant(lang, v, digits));
+    // in the unit (a variance in its square, kurtosis and skewness as they are)
+    let u = |v: f64, power| unit.scale(v, power);
+    let na = |v: Option<f64>, power, digits| {
+        v.map_or(l.excel_na.to_owned(), |v| {
+            significant(lang, u(v, power), digits)
+        })
+    };
     let rows = |s: &DescriptiveStats| -> [String; 14] {
         [
-            significant(lang, s.mean, 5),
-            na(s.standard_error, 4),
-            significant(lang, s.median, 5),
-            na(s.mode, 5),
-            na(s.standard_deviation, 5),
-            na(s.sample_variance, 5),
-            na(s.kurtosis, 4),
-            na(s.skewness, 4),
-            significant(lang, s.range, 5),
-            significant(lang, s.minimum, 5),
-            significant(lang, s.maximum, 5),
-            significant(lang, s.sum, 6),
+            significant(lang, u(s.mean, 1), 5),
+            na(s.standard_error, 1, 4),
+            significant(lang, u(s.median, 1), 5),
+            na(s.mode, 1, 5),
+            na(s.standard_deviation, 1, 5),
+            na(s.sample_variance, 2, 5),
+            na(s.kurtosis, 0, 4),
+            na(s.skewness, 0, 4),
+            significant(lang, u(s.range, 1), 5),
+            significant(lang, u(s.minimum, 1), 5),
+            significant(lang, u(s.maximum, 1), 5),
+            significant(lang, u(s.sum, 1), 6),
             s.count.to_string(),
-            na(s.confidence_level_95, 4),
+            na(s.confidence_level_95, 1, 4),
         ]
     };
     let (a, b) = (rows(&t1.without), rows(&t1.with));
@@ -146,7 +157,12 @@ pub(super) fn condition(h: &mut String, report: &Report) {
 
 /// Where model and experiment differ: the residuals by phase, and the phase with the largest
 /// share with what the paper's model lacks there.
-pub(super) fn residuals(h: &mut String, rows: &[crate::ResidualRow], lang: Lang) {
+pub(super) fn residuals(
+    h: &mut String,
+    rows: &[crate::ResidualRow],
+    lang: Lang,
+    unit: PressureUnit,
+) {
     if rows.is_empty() {
         return;
     }
@@ -158,7 +174,7 @@ pub(super) fn residuals(h: &mut String, rows: &[crate::ResidualRow], lang: Lang)
         l.residuals_caption,
         l.residuals_columns
             .iter()
-            .map(|c| format!("<th>{c}</th>"))
+            .map(|c| format!("<th>{}</th>", unit.relabel(c, lang)))
             .collect::<String>()
     );
     for r in rows {
@@ -167,8 +183,8 @@ pub(super) fn residuals(h: &mut String, rows: &[crate::ResidualRow], lang: Lang)
             "<tr><th>{}</th><td class=\"num\">{}</td><td class=\"num\">{}</td><td class=\"num\">{}</td><td class=\"num\">{} %</td></tr>",
             l.phases[r.phase.index()],
             r.samples,
-            fixed(lang, r.rms_mpa, 3),
-            fixed(lang, r.mean_mpa, 3),
+            fixed(lang, unit.from_mpa(r.rms_mpa), 3),
+            fixed(lang, unit.from_mpa(r.mean_mpa), 3),
             fixed(lang, 100.0 * r.share, 1)
         );
     }
@@ -259,7 +275,7 @@ pub(super) fn peaks(h: &mut String, report: &Report) {
             "<th>{}<br>{}, {}</th>",
             escape(run),
             escape(&series_name(lang, series)),
-            l.peak_mpa
+            report.units.relabel(l.peak_mpa, lang)
         );
     }
     h.push_str("</tr>\n");
@@ -270,7 +286,9 @@ pub(super) fn peaks(h: &mut String, report: &Report) {
                 .cycles
                 .iter()
                 .find(|c| c.cycle == n && c.run == *run && c.series == *series)
-                .map_or(String::new(), |c| fixed(lang, c.peak_mpa, 3));
+                .map_or(String::new(), |c| {
+                    fixed(lang, report.units.from_mpa(c.peak_mpa), 3)
+                });
             let _ = write!(h, "<td class=\"num\">{cell}</td>");
         }
         h.push_str("</tr>\n");
