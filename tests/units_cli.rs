@@ -167,3 +167,20 @@ fn report_tables_and_figures_follow_the_unit() {
     let first = summary["cycles"][0]["peak_mpa"].as_f64().expect("peak_mpa");
     assert!((first - peaks[0]).abs() < 1e-12, "{first}");
 }
+
+#[test]
+fn an_unknown_unit_is_refused_with_the_choices() {
+    for command in ["analyse", "report"] {
+        let out = Command::new(env!("CARGO_BIN_EXE_hydrobench"))
+            .args([command, "x.mcap", "--out", "unused", "--units", "kPa"])
+            .output()
+            .expect("the hydrobench binary runs");
+        let err = String::from_utf8_lossy(&out.stderr);
+        assert_eq!(out.status.code(), Some(2), "{err}");
+        assert!(
+            err.contains("invalid value 'kPa' for '--units <UNITS>'")
+                && err.contains("[possible values: bar, MPa, psi]"),
+            "{err}"
+        );
+    }
+}

@@ -51,7 +51,7 @@ fn a_calibration_is_applied_recorded_and_the_raw_value_stays_recoverable() -> Te
         dir.path(),
     );
     assert_eq!(code, 0, "{err}");
-    let rec = Recording::open(&dir.path().join("cal.mcap"))?;
+    let rec = Recording::open(dir.path().join("cal.mcap"))?;
     let run_meta = &rec.metadata["run"];
     assert_eq!(run_meta["calibration.p_piston.serial"], "S20-1A2B3C");
     assert_eq!(
@@ -119,7 +119,7 @@ fn sim_tare_is_recorded_and_shown_by_info() -> TestResult {
         dir.path(),
     );
     assert_eq!(code, 0, "{err}");
-    let rec = Recording::open(&dir.path().join("t.mcap"))?;
+    let rec = Recording::open(dir.path().join("t.mcap"))?;
     let tare = &rec.metadata["tare"];
     assert_eq!(tare["tare.window_ms"], "1500");
     assert_eq!(tare["tare.p_piston_mpa.samples"], "1500");

@@ -240,6 +240,7 @@ pub fn sample_report(
             InputFile::hash(input).expect("hash fixture"),
             InputFile::from_bytes("params (in memory)", b"abc"),
         ],
+        units: Default::default(),
         runs: vec![
             RunMeta {
                 name: "without.mcap".into(),
