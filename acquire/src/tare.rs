@@ -347,8 +347,10 @@ mod tests {
         // pump running: 0.2 MPa SD ripple
         let e = measured(|_| 3.0, 0.2).expect_err("noisy").to_string();
         assert!(e.contains("p_piston is not still: SD 0.2"), "{e}");
-        // bleeding down 0.05 MPa over the window: the quarters' means differ by 0.0375 MPa
-        let e = measured(|i| 0.2 - 0.05 * i as f64 / 2000.0, 0.005)
+        // bleeding down 0.05 MPa over the window: the quarters' means differ by
+        // 0.05 * 1500 / 2000 = 0.0375 MPa (their centres are 1500 samples apart), give or take
+        // 0.001 * sqrt(8 / 2000) = 0.00006 of noise
+        let e = measured(|i| 0.2 - 0.05 * i as f64 / 2000.0, 0.001)
             .expect_err("drifting")
             .to_string();
         assert!(e.contains("drifts -0.037"), "{e}");
