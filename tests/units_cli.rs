@@ -170,9 +170,13 @@ fn report_tables_and_figures_follow_the_unit() {
 
 #[test]
 fn an_unknown_unit_is_refused_with_the_choices() {
-    for command in ["analyse", "report"] {
+    for args in [
+        &["analyse", "x.mcap"][..],
+        &["report", "x.mcap", "--out", "unused"][..],
+    ] {
         let out = Command::new(env!("CARGO_BIN_EXE_hydrobench"))
-            .args([command, "x.mcap", "--out", "unused", "--units", "kPa"])
+            .args(args)
+            .args(["--units", "kPa"])
             .output()
             .expect("the hydrobench binary runs");
         let err = String::from_utf8_lossy(&out.stderr);
