@@ -12,6 +12,9 @@
 //! - the signal is not still: its standard deviation is above [`MAX_SD_MPA`] or its drift
 //!   (the mean of the window's last quarter less the mean of its first quarter) above
 //!   [`MAX_DRIFT_MPA`] (the pump running, a valve moving, a line still bleeding down);
+//! - the signal does not change at all (every sample the same: a frozen value, or a signal
+//!   clipped at the bottom of its range, as an unsigned DBC signal or a 4-20 mA loop clips a
+//!   negative zero error: its zero would read 0);
 //! - the zero is implausibly large for a gauge transducer: more than [`MAX_ZERO_SHARE`] of
 //!   the role's `valid` span in stand.toml (a line that is still pressurised, or a broken
 //!   transducer; either way not a zero error to subtract).
@@ -250,7 +253,11 @@ impl Meter {
             let q = n / 4;
             let quarter_mean = |s: &[f64]| s.iter().sum::<f64>() / s.len() as f64;
             let drift = quarter_mean(&v[n - q..]) - quarter_mean(&v[..q]);
-            if sd > MAX_SD_MPA {
+            if sd == 0.0 {
+                refusals.push(format!(
+                    "{name} does not change at all over {window_ms} ms ({mean} MPa in all {n} samples): a frozen value, or a signal clipped at the bottom of its range (a negative zero error that an unsigned signal cannot carry); no transducer is free of noise"
+                ));
+            } else if sd > MAX_SD_MPA {
                 refusals.push(format!(
                     "{name} is not still: SD {sd:.4} MPa over {window_ms} ms, limit {MAX_SD_MPA} MPa"
                 ));
@@ -364,6 +371,9 @@ mod tests {
         );
         // the limits are just above a still signal's figures: 0.04 SD and 0.9 MPa pass
         assert!(measured(|_| 0.9, 0.04).is_ok());
+        // clipped at 0 (a negative zero error an unsigned signal cannot send): all samples 0
+        let e = measured(|_| 0.0, 0.0).expect_err("clipped").to_string();
+        assert!(e.contains("p_piston does not change at all"), "{e}");
     }
 
     #[test]

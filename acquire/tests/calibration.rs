@@ -236,3 +236,101 @@ fn a_bad_calibration_is_a_stand_error_naming_the_key() -> TestResult {
     }
     Ok(())
 }
+
+#[test]
+fn import_tare_goes_into_every_file_of_a_rotation() -> TestResult {
+    let dir = tempfile::tempdir()?;
+    let (code, _, err) = run(
+        &[
+            "sim",
+            "--candump",
+            "run.log",
+            "--cycles",
+            "1",
+            "--sensor-offset",
+            "p_rod=0.1",
+            "--pre-run-ms",
+            "2500",
+        ],
+        dir.path(),
+    );
+    assert_eq!(code, 0, "{err}");
+    let (code, _, err) = run(
+        &[
+            "import",
+            "run.log",
+            "--out",
+            "r.mcap",
+            "--rotate-duration",
+            "5s",
+            "--tare",
+            "p_rod",
+        ],
+        dir.path(),
+    );
+    assert_eq!(code, 0, "{err}");
+    let mut files: Vec<_> = std::fs::read_dir(dir.path())?
+        .filter_map(|e| e.ok().map(|e| e.path()))
+        .filter(|p| p.extension().is_some_and(|x| x == "mcap"))
+        .collect();
+    files.sort();
+    assert!(files.len() >= 3, "{files:?}");
+    let zeros: Vec<String> = files
+        .iter()
+        .map(|f| {
+            Recording::open(f).expect("a rotated file").metadata["tare"]["tare.p_rod_mpa"].clone()
+        })
+        .collect();
+    // the same record in each: 2000 samples with 0.02 MPa noise, within 5 SD / sqrt(n) =
+    // 0.0022 of the 0.1 MPa zero error
+    assert!(zeros.iter().all(|z| *z == zeros[0]), "{zeros:?}");
+    let zero: f64 = zeros[0].parse()?;
+    assert!((zero - 0.1).abs() < 0.0022, "{zero}");
+    // refused (the window is the bench run, not a depressurised start): every file removed
+    let (code, _, err) = run(
+        &[
+            "import",
+            "run.log",
+            "--out",
+            "bad.mcap",
+            "--rotate-duration",
+            "1s",
+            "--tare",
+            "p_piston",
+            "--tare-ms",
+            "4000",
+        ],
+        dir.path(),
+    );
+    assert_eq!(code, 2, "{err}");
+    assert!(
+        err.contains("p_piston is not still") && err.contains("bad-000.mcap, bad-001.mcap"),
+        "{err}"
+    );
+    assert!(!dir.path().join("bad-000.mcap").exists());
+    assert!(!dir.path().join("bad-003.mcap").exists());
+    // a negative zero error: stand.dbc's pressures are unsigned, so the transmitter clips
+    // at 0 and the tare sees a frozen 0 (refused rather than a zero of 0)
+    let (code, _, err) = run(
+        &[
+            "sim",
+            "--out",
+            "neg.mcap",
+            "--cycles",
+            "1",
+            "--sensor-offset",
+            "p_rod=-0.1",
+            "--pre-run-ms",
+            "2500",
+            "--tare",
+            "p_rod",
+        ],
+        dir.path(),
+    );
+    assert_eq!(code, 2, "{err}");
+    assert!(
+        err.contains("p_rod does not change at all over 2000 ms (0 MPa in all 2000 samples)"),
+        "{err}"
+    );
+    Ok(())
+}
