@@ -194,7 +194,31 @@ fn a_tare_removes_a_known_offset_from_the_peaks_and_the_energy() {
             ea[i]
         );
     }
-    // the analysis says it applied the tare (its metadata in the JSON)
+    // the analysis says it applied the tare: in its text (the zero in the unit asked for:
+    // 10 bar per MPa) and in its metadata in the JSON
+    let text = Command::new(env!("CARGO_BIN_EXE_hydrobench"))
+        .arg("analyse")
+        .arg(&b)
+        .args(["--units", "bar"])
+        .output()
+        .expect("the hydrobench binary runs");
+    let text = String::from_utf8_lossy(&text.stdout);
+    let head = format!(
+        "{}: tare subtracted (zero of the first 2000 ms): p_piston ",
+        b.display()
+    );
+    let printed: f64 = text
+        .lines()
+        .find_map(|l| l.strip_prefix(&head))
+        .and_then(|rest| rest.split(' ').next())
+        .unwrap_or_else(|| panic!("{head} not in {text}"))
+        .parse()
+        .expect("a number");
+    // 7 significant digits printed
+    assert!(
+        (printed / (zero * 10.0) - 1.0).abs() < 1e-6,
+        "{printed} vs {zero} MPa"
+    );
     assert_eq!(
         rb["metadata"]["tare.applied"], "p_piston_mpa,p_rod_mpa",
         "{}",

@@ -11,6 +11,7 @@ use std::process::ExitCode;
 use anyhow::Context;
 use hydrobench_analyse::analysis::{Analysis, Options, analyse_runs_with_progress, cycle_frame};
 use hydrobench_analyse::table::write_table;
+use hydrobench_model::bench::key;
 use hydrobench_model::params::Params;
 use hydrobench_reports::number::precise;
 use hydrobench_reports::units::PressureUnit;
@@ -136,6 +137,42 @@ pub fn run(args: Args, out: &mut impl Write) -> anyhow::Result<ExitCode> {
 /// The column names of the cycle table: the per-cycle table's (CSV) names, not translated.
 const CYCLE_COLUMNS: &str = "run  cycle  t_lift_s  peak_mpa  overshoot_mpa  rise_s  lift_s  angle_deg  p_acc_peak_mpa  log_dec  pump_kj  acc_returned_kj  acc_delivered_kj  acc_share";
 
+/// `<run>: tare subtracted (zero of the first 2000 ms): p_piston 0.1506 MPa, p_rod ...` for
+/// a run whose recording had a tare (the loader subtracted it).
+fn tare_line(
+    out: &mut impl Write,
+    r: &hydrobench_analyse::analysis::RunResult,
+    lang: Lang,
+    unit: PressureUnit,
+) -> io::Result<()> {
+    if !r.metadata.contains_key(key::TARE_APPLIED) {
+        return Ok(());
+    }
+    let zeros = hydrobench_acquire::tare::offsets(&r.metadata).unwrap_or_default();
+    let window = r
+        .metadata
+        .get(key::TARE_WINDOW_MS)
+        .map_or("?", String::as_str);
+    let list: Vec<String> = zeros
+        .iter()
+        .map(|(role, z)| {
+            format!(
+                "{} {} {}",
+                role.key(),
+                precise(lang, Some(unit.from_mpa(*z))),
+                unit.symbol(lang)
+            )
+        })
+        .collect();
+    writeln!(
+        out,
+        "{}: {} {window} ms): {}",
+        r.name,
+        labels(lang).analysis.tare_subtracted,
+        list.join(", ")
+    )
+}
+
 /// The analysis as text: the cycles, Table 1 per series, the mean energies and the
 /// with/without comparison.
 fn text(out: &mut impl Write, a: &Analysis, lang: Lang, unit: PressureUnit) -> io::Result<()> {
@@ -166,6 +203,9 @@ fn text(out: &mut impl Write, a: &Analysis, lang: Lang, unit: PressureUnit) -> i
                 n(c.accumulator_share),
             )?;
         }
+    }
+    for r in &a.runs {
+        tare_line(out, r, lang, unit)?;
     }
     let described: Vec<(String, hydrobench_analyse::stats::Descriptive)> = a
         .series

@@ -74,6 +74,7 @@ pub(super) static LABELS: Labels = Labels {
         delivered: "delivered",
         accumulator_share: "accumulator share",
         seal_wear_cycles: "seal-wear cycles",
+        tare_subtracted: "tare subtracted (zero of the first",
         peaks_compared: "Peaks compared",
         pump_energy_saved: "pump energy saved",
     },

@@ -145,6 +145,8 @@ pub struct AnalysisLabels {
     pub delivered: &'static str,
     pub accumulator_share: &'static str,
     pub seal_wear_cycles: &'static str,
+    /// A run whose tare the analysis subtracted: `<run>: tare subtracted: p_piston 0.1506 MPa`.
+    pub tare_subtracted: &'static str,
     pub peaks_compared: &'static str,
     pub pump_energy_saved: &'static str,
 }

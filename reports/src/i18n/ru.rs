@@ -74,6 +74,7 @@ pub(super) static LABELS: Labels = Labels {
         delivered: "отдано в линию",
         accumulator_share: "доля аккумулятора",
         seal_wear_cycles: "циклов с износом уплотнений",
+        tare_subtracted: "вычтен ноль датчиков (измерен за первые",
         peaks_compared: "Сравнение пиков",
         pump_energy_saved: "экономия энергии насоса",
     },
