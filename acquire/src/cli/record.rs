@@ -82,17 +82,21 @@ pub fn run(a: Args) -> Result<()> {
         progress::into_recording(&mut *source, &mut sink, &stop, &bar, true, hub.as_deref());
     bar.finish_and_clear();
     if let Some(counters) = source.acquisition() {
-        sink.add_acquisition(counters)?;
+        // a sink an error already closed has no file to add them to: the error says so
+        let _ = sink.add_acquisition(counters);
     }
-    let (files, counters) = sink
-        .finish()
-        .with_context(|| format!("finishing {}", out.display()))?;
-    result.with_context(|| {
-        format!(
-            "recording into {} (what was received so far is kept)",
-            out.display()
-        )
+    let finished = sink.finish();
+    result.map_err(|e| {
+        if super::setup::is_tare_refusal(&e) {
+            e
+        } else {
+            e.context(format!(
+                "recording into {} (what was received so far is kept)",
+                out.display()
+            ))
+        }
     })?;
+    let (files, counters) = finished.with_context(|| format!("finishing {}", out.display()))?;
     progress::report_written(&files, &counters);
     Ok(())
 }
