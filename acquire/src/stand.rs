@@ -54,6 +54,9 @@ pub struct StandConfig {
     pub markers_everywhere: bool,
     /// The `[canopen]` section: the nodes the recorder starts and watches.
     pub canopen: Option<crate::canopen::config::Canopen>,
+    /// The transducers' calibrations (`[calibration.<role>]`, see [`crate::calibration`]),
+    /// in [`Role::ALL`] order; applied by the decoder after the DBC scaling.
+    pub calibration: Vec<crate::calibration::Calibration>,
 }
 
 #[derive(Deserialize)]
@@ -64,6 +67,8 @@ struct RawStand {
     roles: BTreeMap<String, RawRole>,
     j1939: Option<RawJ1939>,
     canopen: Option<crate::canopen::config::RawCanopen>,
+    #[serde(default)]
+    calibration: BTreeMap<String, crate::calibration::RawCalibration>,
 }
 
 #[derive(Deserialize)]
@@ -157,6 +162,7 @@ impl StandConfig {
             });
         }
         roles.sort_by_key(|m| m.role.index());
+        let calibration = crate::calibration::parse(raw.calibration, &roles)?;
         Ok(StandConfig {
             name: raw.stand.name,
             description: raw.stand.description,
@@ -165,6 +171,7 @@ impl StandConfig {
             j1939: raw.j1939.map(|j| j.messages).unwrap_or_default(),
             markers_everywhere: false,
             canopen,
+            calibration,
         })
     }
 

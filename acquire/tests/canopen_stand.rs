@@ -718,3 +718,53 @@ fn sim_protocol_canopen_records_in_process_and_refuses_what_it_cannot() {
     );
     assert!(!d.join("y.mcap").exists() && !d.join("z.mcap").exists() && !d.join("x.log").exists());
 }
+
+#[test]
+fn a_tare_on_the_virtual_canopen_stand_measures_the_transmitters_zero_errors() {
+    let dir = tempfile::tempdir().expect("tempdir");
+    let d = dir.path();
+    std::fs::write(d.join("stand-canopen.toml"), STAND).expect("stand");
+    let lift = include_str!("../../data/scenarios/paper-lift.toml")
+        .replace("t_end_s = 10.0", "t_end_s = 1.0");
+    std::fs::write(d.join("lift.toml"), lift).expect("scenario");
+    // 2 s depressurised before the run; node 5's p_piston reads 0.15 MPa too high, node 6's
+    // p_accumulator 0.3 MPa; noise 0.02 MPa
+    let (code, err) = sim(
+        d,
+        &[
+            "--protocol",
+            "canopen",
+            "--stand",
+            "stand-canopen.toml",
+            "--scenario",
+            "lift.toml",
+            "--plant",
+            "model",
+            "--out",
+            "tare.mcap",
+            "--pre-run-ms",
+            "2000",
+            "--sensor-offset",
+            "p_piston=0.15",
+            "--sensor-offset",
+            "p_accumulator=0.3",
+            "--tare",
+            "p_piston,p_accumulator",
+        ],
+    );
+    assert_eq!(code, 0, "{err}");
+    let rec = Recording::open(d.join("tare.mcap")).expect("the recording");
+    let tare = &rec.metadata["tare"];
+    for (key, offset) in [("p_piston_mpa", 0.15), ("p_accumulator_mpa", 0.3)] {
+        let samples: f64 = tare[&format!("tare.{key}.samples")].parse().expect("count");
+        let got: f64 = tare[&format!("tare.{key}")].parse().expect("offset");
+        // the mean of n samples with SD 0.02: within 5 SD / sqrt(n) of the offset (plus
+        // node 5's quantisation, 0.05 kPa)
+        let bound = 5.0 * 0.02 / samples.sqrt() + 5e-5;
+        assert!(samples >= 1000.0, "{key}: {samples} samples");
+        assert!(
+            (got - offset).abs() < bound,
+            "{key}: {got} vs {offset} (+- {bound})"
+        );
+    }
+}

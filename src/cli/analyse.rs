@@ -11,8 +11,10 @@ use std::process::ExitCode;
 use anyhow::Context;
 use hydrobench_analyse::analysis::{Analysis, Options, analyse_runs_with_progress, cycle_frame};
 use hydrobench_analyse::table::write_table;
+use hydrobench_model::bench::key;
 use hydrobench_model::params::Params;
 use hydrobench_reports::number::precise;
+use hydrobench_reports::units::PressureUnit;
 use hydrobench_reports::{Lang, labels};
 
 use super::print;
@@ -44,6 +46,10 @@ pub struct Args {
     /// Language of the printed row names: en or ru.
     #[arg(long, default_value = "en", ignore_case = true, value_parser = super::lang_parser())]
     pub lang: Lang,
+    /// Pressure unit of the printed tables: bar, MPa or psi (the JSON, CSV and Parquet
+    /// outputs stay in MPa, as their `_mpa` names say).
+    #[arg(long, default_value = "MPa", ignore_case = true, value_parser = super::units_parser())]
+    pub units: PressureUnit,
     /// Detect phases from the boom rate even when the valve command is recorded.
     #[arg(long)]
     pub no_valve: bool,
@@ -119,7 +125,7 @@ pub fn run(args: Args, out: &mut impl Write) -> anyhow::Result<ExitCode> {
     if args.json {
         writeln!(out, "{}", serde_json::to_string_pretty(&a)?)?;
     } else {
-        text(out, &a, args.lang)?;
+        text(out, &a, args.lang, args.units)?;
     }
     Ok(if a.failed.is_empty() {
         ExitCode::SUCCESS
@@ -131,13 +137,50 @@ pub fn run(args: Args, out: &mut impl Write) -> anyhow::Result<ExitCode> {
 /// The column names of the cycle table: the per-cycle table's (CSV) names, not translated.
 const CYCLE_COLUMNS: &str = "run  cycle  t_lift_s  peak_mpa  overshoot_mpa  rise_s  lift_s  angle_deg  p_acc_peak_mpa  log_dec  pump_kj  acc_returned_kj  acc_delivered_kj  acc_share";
 
+/// `<run>: tare subtracted (zero of the first 2000 ms): p_piston 0.1506 MPa, p_rod ...` for
+/// a run whose recording had a tare (the loader subtracted it).
+fn tare_line(
+    out: &mut impl Write,
+    r: &hydrobench_analyse::analysis::RunResult,
+    lang: Lang,
+    unit: PressureUnit,
+) -> io::Result<()> {
+    if !r.metadata.contains_key(key::TARE_APPLIED) {
+        return Ok(());
+    }
+    let zeros = hydrobench_acquire::tare::offsets(&r.metadata).unwrap_or_default();
+    let window = r
+        .metadata
+        .get(key::TARE_WINDOW_MS)
+        .map_or("?", String::as_str);
+    let list: Vec<String> = zeros
+        .iter()
+        .map(|(role, z)| {
+            format!(
+                "{} {} {}",
+                role.key(),
+                precise(lang, Some(unit.from_mpa(*z))),
+                unit.symbol(lang)
+            )
+        })
+        .collect();
+    writeln!(
+        out,
+        "{}: {} {window} ms): {}",
+        r.name,
+        labels(lang).analysis.tare_subtracted,
+        list.join(", ")
+    )
+}
+
 /// The analysis as text: the cycles, Table 1 per series, the mean energies and the
 /// with/without comparison.
-fn text(out: &mut impl Write, a: &Analysis, lang: Lang) -> io::Result<()> {
+fn text(out: &mut impl Write, a: &Analysis, lang: Lang, unit: PressureUnit) -> io::Result<()> {
     let all = labels(lang);
     let l = &all.analysis;
     let n = |v: Option<f64>| precise(lang, v);
-    writeln!(out, "{}\n{CYCLE_COLUMNS}", l.cycles)?;
+    let p = |v: Option<f64>| precise(lang, v.map(|x| unit.from_mpa(x)));
+    writeln!(out, "{}\n{}", l.cycles, unit.relabel(CYCLE_COLUMNS, lang))?;
     for r in &a.runs {
         for c in &r.cycles {
             writeln!(
@@ -146,12 +189,12 @@ fn text(out: &mut impl Write, a: &Analysis, lang: Lang) -> io::Result<()> {
                 r.name,
                 c.cycle,
                 n(Some(c.t_lift_start_s)),
-                n(Some(c.peak_piston_mpa)),
-                n(Some(c.overshoot_mpa)),
+                p(Some(c.peak_piston_mpa)),
+                p(Some(c.overshoot_mpa)),
                 n(c.rise_time_s),
                 n(Some(c.lift_duration_s)),
                 n(Some(c.angle_range_rad.to_degrees())),
-                n(c.peak_accumulator_mpa),
+                p(c.peak_accumulator_mpa),
                 n(c.log_decrement),
                 if c.seal_wear { l.seal_wear_mark } else { "" },
                 n(Some(c.pump_energy_kj)),
@@ -161,14 +204,17 @@ fn text(out: &mut impl Write, a: &Analysis, lang: Lang) -> io::Result<()> {
             )?;
         }
     }
+    for r in &a.runs {
+        tare_line(out, r, lang, unit)?;
+    }
     let described: Vec<(String, hydrobench_analyse::stats::Descriptive)> = a
         .series
         .iter()
         .filter_map(|s| s.table1.clone().map(|t| (s.name.to_string(), t)))
         .collect();
     if !described.is_empty() {
-        writeln!(out, "\n{}", l.table1_heading)?;
-        print::table1(out, &described, lang)?;
+        writeln!(out, "\n{}", unit.relabel(l.table1_heading, lang))?;
+        print::table1(out, &described, lang, unit)?;
     }
     writeln!(out, "\n{}", l.energy_heading)?;
     let kj = all.kj;
@@ -199,6 +245,7 @@ fn text(out: &mut impl Write, a: &Analysis, lang: Lang) -> io::Result<()> {
             &c.with.to_string(),
             &c.peaks,
             lang,
+            unit,
         )?;
         writeln!(
             out,

@@ -19,6 +19,7 @@ use hydrobench_acquire::sink::{CandumpSink, FileSink, Rotation, SinkOptions};
 use hydrobench_acquire::source::socketcan::SocketCanSender;
 use hydrobench_acquire::source::{Bus, Source, SourceEvent, VirtualStand, VirtualStandOptions};
 use hydrobench_acquire::stand::{Role, StandConfig};
+use hydrobench_acquire::tare::Meter;
 use hydrobench_acquire::twin::TwinArgs;
 use hydrobench_acquire::virtual_stand::{
     self, CanopenOptions, CanopenStand, InjectedFault, NodeOutage, dbc_roles,
@@ -30,8 +31,8 @@ use indicatif::ProgressBar;
 
 use super::progress;
 use super::setup::{
-    LiveArgs, NoteArgs, StandArgs, StandFiles, accumulator_arg, apply_meta_pairs, run_meta,
-    start_canopen,
+    LiveArgs, NoteArgs, StandArgs, StandFiles, TareArgs, accumulator_arg, apply_meta_pairs,
+    is_tare_refusal, run_meta, start_canopen,
 };
 
 /// Arguments.
@@ -95,6 +96,18 @@ pub struct Args {
     /// (seconds of run time; silent meanwhile, then boot-up, pre-operational again).
     #[arg(long = "node-outage", value_name = "NODE:FROM..TO")]
     node_outages: Vec<String>,
+    /// Add a transducer zero error, repeatable: ROLE=VALUE in the role's column unit
+    /// (MPa for pressures; e.g. p_piston=0.15): its transmitter sends the true value plus
+    /// this, before the noise.
+    #[arg(long = "sensor-offset", value_name = "ROLE=VALUE")]
+    sensor_offsets: Vec<String>,
+    /// Start with a depressurised window of this length [ms] before the bench run (pump
+    /// off, valve closed, pressures at 0 gauge plus their offsets and noise): what a tare
+    /// (--tare) measures.
+    #[arg(long, default_value_t = 0)]
+    pre_run_ms: u64,
+    #[command(flatten)]
+    tare: TareArgs,
     #[command(flatten)]
     stand: StandArgs,
     #[command(flatten)]
@@ -209,6 +222,26 @@ pub fn run(a: Args) -> Result<()> {
                 .with_context(|| format!("--fault {f:?}"))
         })
         .collect::<Result<_>>()?;
+    for text in &a.sensor_offsets {
+        let bad = || format!("--sensor-offset {text:?}: expected ROLE=VALUE, e.g. p_piston=0.15");
+        let (k, v) = text.split_once('=').with_context(bad)?;
+        let role = Role::from_key(k.trim()).with_context(bad)?;
+        let v: f64 = v
+            .trim()
+            .parse()
+            .ok()
+            .filter(|v: &f64| v.is_finite())
+            .with_context(bad)?;
+        if options.sensor_offset.insert(role, v).is_some() {
+            bail!("--sensor-offset: {} given twice", role.key());
+        }
+    }
+    options.pre_run_ms = a.pre_run_ms;
+    // a CANopen stand's tare may name its transmitters' roles: the whole stand
+    let tare = a.tare.meter(full_stand.as_ref().unwrap_or(&files.stand))?;
+    if tare.is_some() && a.out.is_none() {
+        bail!("--tare needs --out: the recorder measures the tare while it writes the MCAP file");
+    }
     let canopen = match a.protocol {
         Protocol::Dbc => {
             if !a.node_outages.is_empty() {
@@ -299,7 +332,8 @@ pub fn run(a: Args) -> Result<()> {
                 }
                 apply_meta_pairs(&mut meta, &a.notes.meta)?;
                 let stand = full_stand.clone().context("the stand file")?;
-                record_canopen(bus, &a.stand, &files, stand, meta, &out, &stop, &bar)?
+                let sink = (meta, tare);
+                record_canopen(bus, &a.stand, &files, stand, sink, &out, &stop, &bar)?
             }
             Target::Bus(sender) => {
                 let iface = &options.iface;
@@ -353,6 +387,9 @@ pub fn run(a: Args) -> Result<()> {
                 Rotation::default(),
             )
             .context("starting the recording")?;
+            if let Some(t) = tare {
+                sink.set_tare(t);
+            }
             let hub = live
                 .map(|l| l.start(&mut sink, &meta, &files.decoder))
                 .transpose()?;
@@ -365,10 +402,13 @@ pub fn run(a: Args) -> Result<()> {
                 hub.as_deref(),
             );
             bar.finish_and_clear();
-            let (files_written, counters) = sink
-                .finish()
-                .with_context(|| format!("finishing {}", out.display()))?;
-            let outcome = result.with_context(|| format!("recording into {}", out.display()))?;
+            let finished = sink.finish();
+            let outcome = match result {
+                Err(e) if is_tare_refusal(&e) => return Err(e),
+                r => r.with_context(|| format!("recording into {}", out.display()))?,
+            };
+            let (files_written, counters) =
+                finished.with_context(|| format!("finishing {}", out.display()))?;
             if outcome.stopped {
                 status!("interrupted: the file holds what was sent so far");
             }
@@ -408,15 +448,15 @@ pub fn run(a: Args) -> Result<()> {
 /// Records the virtual CANopen bus into `out` with the recorder's master-lite, as `record`
 /// does on a real bus ([`start_canopen`]): the survey reads every node (identity, mapping,
 /// units into the run metadata), then the nodes are started and watched while the frames
-/// go into the file; the nodes' counters go into the `acquisition` record. Returns the
-/// frames recorded.
+/// go into the file (with `tare`, its zeros measured first); the nodes' counters go into
+/// the `acquisition` record. Returns the frames recorded.
 #[allow(clippy::too_many_arguments)]
 fn record_canopen(
     bus: CanopenStand,
     args: &StandArgs,
     files: &StandFiles,
     stand: StandConfig,
-    mut meta: BTreeMap<String, String>,
+    (mut meta, tare): (BTreeMap<String, String>, Option<Meter>),
     out: &Path,
     stop: &AtomicBool,
     bar: &ProgressBar,
@@ -439,15 +479,22 @@ fn record_canopen(
         Rotation::default(),
     )
     .context("starting the recording")?;
+    if let Some(t) = tare {
+        sink.set_tare(t);
+    }
     let result = progress::into_recording(&mut source, &mut sink, stop, bar, false, None);
     bar.finish_and_clear();
     if let Some(counters) = source.acquisition() {
-        sink.add_acquisition(counters)?;
+        // a sink an error already closed has no file to add them to: the error says so
+        let _ = sink.add_acquisition(counters);
     }
-    let (files_written, counters) = sink
-        .finish()
-        .with_context(|| format!("finishing {}", out.display()))?;
-    let outcome = result.with_context(|| format!("recording into {}", out.display()))?;
+    let finished = sink.finish();
+    let outcome = match result {
+        Err(e) if is_tare_refusal(&e) => return Err(e),
+        r => r.with_context(|| format!("recording into {}", out.display()))?,
+    };
+    let (files_written, counters) =
+        finished.with_context(|| format!("finishing {}", out.display()))?;
     if outcome.stopped {
         status!("interrupted: the file holds what was sent so far");
     }

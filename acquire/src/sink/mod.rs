@@ -18,8 +18,9 @@
 //! remote frames). Channel metadata `iface` and `iface_index` name the interface; a
 //! decoded channel's (`can_id`, `j1939_markers`, `unit.<Sig>`, …) describe its message.
 //!
-//! Metadata records: `run` (operator, stand, accumulator, load_kg, t_oil_c, notes and
-//! any `--meta` keys) first, `acquisition` (counters, see [`Counters::to_metadata`])
+//! Metadata records: `run` (operator, stand, accumulator, load_kg, t_oil_c, notes, the
+//! transducers' `calibration.*` and any `--meta` keys) first, `tare` when a tare's window
+//! closes ([`FileSink::set_tare`]), `acquisition` (counters, see [`Counters::to_metadata`])
 //! last. Attachments `stand.dbc` and `stand.toml`. Chunks are zstd-compressed and
 //! closed and flushed at least every `flush_ns` of frame time or wall time.
 //!
@@ -375,10 +376,10 @@ impl<W: Write + Seek + Send + 'static> McapSink<W> {
             tap.message(channel_id, frame.t_ns, data);
         }
         let key = self.counters.count_frame(frame);
+        self.samples.clear();
         if matches!(frame.kind, FrameKind::Error | FrameKind::Remote) {
             return Ok(());
         }
-        self.samples.clear();
         let samples = &mut self.samples;
         let msg = self.decoder.decode(frame, &mut |s| samples.push(s));
         if frame.extended
@@ -514,6 +515,21 @@ impl<W: Write + Seek + Send + 'static> McapSink<W> {
             }
         }
         Ok(())
+    }
+
+    /// The samples of the last frame written (empty for a frame the DBC does not know).
+    pub fn samples(&self) -> &[Sample] {
+        &self.samples
+    }
+
+    /// Writes a metadata record now (after the `run` record: e.g. the `tare` record when
+    /// its window closes; an MCAP file may hold several, the summary indexes them all).
+    pub fn write_metadata(
+        &mut self,
+        name: &str,
+        metadata: &BTreeMap<String, String>,
+    ) -> Result<()> {
+        self.writer.write_metadata(name, metadata)
     }
 
     /// What was counted so far.

@@ -69,6 +69,9 @@ pub fn labels(lang: Lang) -> &'static Labels {
 #[allow(missing_docs)]
 pub struct Labels {
     pub mpa: &'static str,
+    /// The pressure units of `--units` ([`crate::units::PressureUnit`]).
+    pub bar: &'static str,
+    pub psi: &'static str,
     pub kj: &'static str,
     /// An undefined statistic in the printed tables (never NaN).
     pub not_available: &'static str,
@@ -142,6 +145,8 @@ pub struct AnalysisLabels {
     pub delivered: &'static str,
     pub accumulator_share: &'static str,
     pub seal_wear_cycles: &'static str,
+    /// A run whose tare the analysis subtracted: `<run>: tare subtracted: p_piston 0.1506 MPa`.
+    pub tare_subtracted: &'static str,
     pub peaks_compared: &'static str,
     pub pump_energy_saved: &'static str,
 }

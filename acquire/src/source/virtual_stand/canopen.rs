@@ -5,13 +5,15 @@
 //! The bus is simulated, in time order, on one clock ([`Bus::now_ns`]: the time of the
 //! event handed out last):
 //!
-//! - every transmitter powers up [`BOOT_LEAD_NS`] (0.5 s) before the trace's t = 0 (node
+//! - every transmitter powers up [`BOOT_LEAD_NS`] (0.5 s) before the trace's t = 0 (before
+//!   its pre-run window, [`VirtualStandOptions::pre_run_ms`], when it has one; node
 //!   `i` of the list `i * 100 us` later) and sends its boot-up message, then heartbeats
 //!   every 0x1017 ms (100 ms) while the trace lasts;
-//! - its process values are sampled every millisecond of the trace (t = 0 .. the end,
-//!   node `i` `i * 100 us` after the tick, in the slots of the DBC pressure messages it
-//!   replaces), each the role's trace column interpolated plus the role's noise, as the
-//!   DBC stand samples; a sample goes out as TPDO 1 only when the node is operational (on
+//! - its process values are sampled every millisecond of the trace (t = 0, or the start
+//!   of the pre-run window, .. the end; node `i` `i * 100 us` after the tick, in the slots
+//!   of the DBC pressure messages it replaces), each what the DBC stand's transducer would
+//!   measure (the role's trace column interpolated, 0 gauge in the pre-run window, plus
+//!   the role's `sensor_offset` and noise); a sample goes out as TPDO 1 only when the node is operational (on
 //!   a real bus nobody sees the samples before NMT Start);
 //! - what the master sends ([`Bus::transmit`]) is on the bus at once: it comes out of the
 //!   source at that time (a real bus loops it back; `echo: false` leaves it out, for a bus
@@ -318,6 +320,8 @@ pub struct CanopenStand {
     pending: BTreeMap<(u64, u64), Frame>,
     seq: u64,
     now_ns: u64,
+    /// The first sample tick \[ns\]: the trace's t = 0 less the pre-run window.
+    first_ns: u64,
     start_ns: u64,
     end_ns: u64,
     iface: String,
@@ -418,7 +422,9 @@ impl CanopenStand {
         let dbc = VirtualStand::new(trace, decoder, &dbc_options)?;
         let start_ns = options.start_ns;
         let end_ns = at_ns(start_ns, dbc.end_s());
-        let boot_ns = start_ns
+        // the first sample: the trace's t = 0, or the start of its pre-run window
+        let first_ns = start_ns - options.pre_run_ms * 1_000_000;
+        let boot_ns = first_ns
             .checked_sub(BOOT_LEAD_NS)
             .ok_or_else(|| bad("the run starts before 1970 + 0.5 s".into()))?;
         for (i, node) in nodes.iter_mut().enumerate() {
@@ -479,7 +485,7 @@ impl CanopenStand {
         // once finds every node up
         let now_ns = boot_ns + nodes.len().saturating_sub(1) as u64 * PHASE_STEP_NS;
         for node in &mut nodes {
-            let span = end_ns - start_ns;
+            let span = end_ns - first_ns;
             node.samples = if node.phase_ns > span {
                 0
             } else {
@@ -492,6 +498,7 @@ impl CanopenStand {
             pending: BTreeMap::new(),
             seq: 0,
             now_ns,
+            first_ns,
             start_ns,
             end_ns,
             iface: options.iface.clone(),
@@ -505,7 +512,7 @@ impl CanopenStand {
     /// About how many frames a run sends when a master starts the nodes at once: the DBC
     /// messages, the TPDOs and the heartbeats (for progress bars).
     pub fn expected_frames(&self) -> u64 {
-        let span_ns = self.end_ns - self.start_ns + BOOT_LEAD_NS;
+        let span_ns = self.end_ns - self.first_ns + BOOT_LEAD_NS;
         let heartbeats: u64 = self
             .nodes
             .iter()
@@ -561,7 +568,7 @@ impl CanopenStand {
             }
             if node.next_k < node.samples {
                 offer(
-                    self.start_ns + node.phase_ns + node.next_k * SAMPLE_NS,
+                    self.first_ns + node.phase_ns + node.next_k * SAMPLE_NS,
                     Next::Sample(i),
                 );
             }
@@ -619,7 +626,8 @@ impl CanopenStand {
                 Next::Change(i) => self.apply_change(i),
                 Next::Heartbeat(i) => self.nodes[i].device.heartbeat(t),
                 Next::Sample(i) => {
-                    let trace_s = (t - self.start_ns) as f64 / 1e9;
+                    // negative in the pre-run window
+                    let trace_s = (t as i64 - self.start_ns as i64) as f64 / 1e9;
                     let mut values = [0.0f64; 8];
                     let n = self.nodes[i].channels.len().min(8);
                     for (v, c) in values.iter_mut().zip(&self.nodes[i].channels) {
