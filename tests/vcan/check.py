@@ -596,10 +596,16 @@ def check_canopen(s: Scenario) -> None:
                 "candump: a second NMT Start for node 6 after its boot-up (none)")
         first = [t for t in start6 if t < boot6[1]]
         s.check(bool(first), "candump: node 6 started once before its outage")
-        tpdo6 = [f.t_ns for f in std if f.can_id == 0x186]
-        gap = [t for t in tpdo6 if boot6[1] - 1100 * MS < t < boot6[1]]
-        s.check(len(tpdo6) > 0 and not gap, f"candump: no TPDO 0x186 during node 6's outage "
-                f"({len(gap)} in the second before its boot-up)")
+        # the outage in the bus's own order (the VM's wall clock stretches and, catching up,
+        # squeezes it): from node 6's last frame before its second boot-up to that boot-up,
+        # node 5 sends 1 s of TPDOs (3.5 .. 4.499 s: 1000) and node 6 nothing
+        k = max(i for i, f in enumerate(std) if f.can_id == 0x706 and f.t_ns == boot6[1])
+        j = max((i for i in range(k) if std[i].can_id in (0x186, 0x706, 0x586, 0x086)),
+                default=0)
+        n5 = sum(1 for f in std[j + 1:k] if f.can_id == 0x185)
+        s.check(std[j].can_id == 0x186 and n5 == 1000,
+                f"candump: node 6 silent for 1 s of bus time: {n5} TPDOs of node 5 between its "
+                f"last frame (0x{std[j].can_id:X}) and its boot-up, expected 1000")
     # TPDOs at 1 kHz in the bus's own time: exactly 100 of a node between two of its
     # heartbeats (every 100 ms) while it is operational. (The wall-clock rate is the
     # emulated CPU's: shown, not judged.)
