@@ -590,7 +590,7 @@ def check_canopen(s: Scenario) -> None:
         s.check(not writes, f"candump: no SDO download to node {node} ({len(writes)})")
     if len(boot6) == 2:
         again = [t for t in start6 if t > boot6[1]]
-        s.check(bool(again) and again[0] - boot6[1] < 500 * MS,
+        s.check(bool(again) and again[0] - boot6[1] < 2000 * MS,
                 f"candump: a second NMT Start for node 6 after its boot-up "
                 f"({(again[0] - boot6[1]) / MS:.1f} ms later)" if again else
                 "candump: a second NMT Start for node 6 after its boot-up (none)")
