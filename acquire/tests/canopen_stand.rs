@@ -663,6 +663,15 @@ fn sim_protocol_canopen_records_in_process_and_refuses_what_it_cannot() {
     assert_eq!(run["canopen.node5.serial_number"], "2026005");
     assert_eq!(run["canopen.node6.serial_number"], "2026006");
     assert_eq!(run["node_outages"], "6:0.5..1");
+    // NMT, SDO, heartbeats and EMCY decode by the generated DBC: no id is unknown, and
+    // the heartbeats have their channel
+    let acq = &rec.metadata["acquisition"];
+    assert_eq!(acq["unknown_id_frames"], "0", "{acq:?}");
+    assert!(
+        rec.channels
+            .iter()
+            .any(|c| c.topic == "/decoded/N6_Heartbeat" && c.messages > 0)
+    );
     // the NMT Starts on the bus: both nodes at the start, node 6 after its boot-up at 1.0 s
     let starts: Vec<(u64, Vec<u8>)> = rec
         .frames

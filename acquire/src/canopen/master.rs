@@ -469,7 +469,8 @@ impl Survey {
                 ),
             })
         };
-        let dbc = pdo::dbc_text(&all, &spec)?;
+        let ids: Vec<u8> = nodes.iter().map(|n| n.id).collect();
+        let dbc = pdo::dbc_text(&all, &ids, &spec)?;
         for n in &nodes {
             for p in &n.tpdos {
                 for o in p.objects.iter().filter(|o| is_process_value(o.index)) {
@@ -560,8 +561,11 @@ impl NodeSurvey {
                 self.info.silent = true;
                 self.queue.clear();
             }
-            // no such TPDO: the scan ends
-            Read::TpdoCob(_) => self.queue_units(),
+            // no such TPDO: the scan ends there, which is no failure
+            Read::TpdoCob(_) => {
+                self.queue_units();
+                return;
+            }
             _ => {}
         }
         self.info

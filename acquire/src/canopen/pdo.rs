@@ -157,16 +157,55 @@ pub struct SignalSpec {
     pub comment: String,
 }
 
-/// The DBC text of `tpdos`; `spec` tells how each mapped object decodes (`None`: the
-/// error names the object). Integer values get their raw range as the DBC range; floats
-/// are `SIG_VALTYPE_` 1 (REAL32) or 2 (REAL64).
+/// The DBC text of `tpdos`, and of the protocol messages of `nodes` (so that a
+/// recording decodes them too, and counts none as unknown: `NMT` on 0x000 with its
+/// command and node, per node `N5_EMCY` (error code, error register, vendor bytes),
+/// `N5_SDO_Response` / `N5_SDO_Request` (command specifier byte, index, subindex, data)
+/// and `N5_Heartbeat` (the NMT state, with CiA 301's names as value descriptions)).
+/// `spec` tells how each mapped object decodes (an error names the object). Integer
+/// values get their raw range as the DBC range; floats are `SIG_VALTYPE_` 1 (REAL32) or
+/// 2 (REAL64).
 pub fn dbc_text(
     tpdos: &[Tpdo],
+    nodes: &[u8],
     spec: &dyn Fn(u8, &Mapped) -> Result<SignalSpec, String>,
 ) -> Result<String, String> {
     let mut bo = String::new();
     let mut cm = String::new();
     let mut valtype = String::new();
+    let mut val = String::new();
+    if !nodes.is_empty() {
+        bo.push_str(
+            "BO_ 0 NMT: 2 Vector__XXX\n SG_ NMT_Command : 0|8@1+ (1,0) [0|255] \"\" Vector__XXX\n SG_ NMT_Node : 8|8@1+ (1,0) [0|127] \"\" Vector__XXX\n\n",
+        );
+        val.push_str("VAL_ 0 NMT_Command 1 \"start\" 2 \"stop\" 128 \"enter pre-operational\" 129 \"reset node\" 130 \"reset communication\" ;\n");
+    }
+    for &n in nodes {
+        let (emcy, resp, req, hb) = (
+            super::emcy_id(n),
+            super::sdo_response_id(n),
+            super::sdo_request_id(n),
+            super::heartbeat_id(n),
+        );
+        let _ = write!(
+            bo,
+            "BO_ {emcy} N{n}_EMCY: 8 Vector__XXX\n SG_ N{n}_EMCY_Code : 0|16@1+ (1,0) [0|65535] \"\" Vector__XXX\n SG_ N{n}_EMCY_Register : 16|8@1+ (1,0) [0|255] \"\" Vector__XXX\n SG_ N{n}_EMCY_Vendor : 24|40@1+ (1,0) [0|1099511627775] \"\" Vector__XXX\n\n"
+        );
+        for (id, what) in [(resp, "Response"), (req, "Request")] {
+            let _ = write!(
+                bo,
+                "BO_ {id} N{n}_SDO_{what}: 8 Vector__XXX\n SG_ N{n}_SDO_{what}_Command : 0|8@1+ (1,0) [0|255] \"\" Vector__XXX\n SG_ N{n}_SDO_{what}_Index : 8|16@1+ (1,0) [0|65535] \"\" Vector__XXX\n SG_ N{n}_SDO_{what}_Subindex : 24|8@1+ (1,0) [0|255] \"\" Vector__XXX\n SG_ N{n}_SDO_{what}_Data : 32|32@1+ (1,0) [0|4294967295] \"\" Vector__XXX\n\n"
+            );
+        }
+        let _ = write!(
+            bo,
+            "BO_ {hb} N{n}_Heartbeat: 1 Vector__XXX\n SG_ N{n}_NMT_State : 0|7@1+ (1,0) [0|127] \"\" Vector__XXX\n\n"
+        );
+        let _ = writeln!(
+            val,
+            "VAL_ {hb} N{n}_NMT_State 0 \"boot-up\" 4 \"stopped\" 5 \"operational\" 127 \"pre-operational\" ;"
+        );
+    }
     for p in tpdos {
         let dbc_id = if p.extended { p.id | 0x8000_0000 } else { p.id };
         let _ = writeln!(
@@ -239,7 +278,7 @@ pub fn dbc_text(
         bo.push('\n');
     }
     Ok(format!(
-        "VERSION \"\"\n\nNS_ :\n\nBS_:\n\nBU_:\n\n{bo}{cm}{valtype}"
+        "VERSION \"\"\n\nNS_ :\n\nBS_:\n\nBU_:\n\n{bo}{cm}{val}{valtype}"
     ))
 }
 
@@ -248,9 +287,10 @@ pub fn dbc_text(
 pub fn merge_dbc(base: &str, generated: &str) -> String {
     let body_start = generated.find("BO_ ").unwrap_or(generated.len());
     let rest = &generated[body_start..];
-    let attrs_at = rest
-        .find("\nCM_ ")
-        .or_else(|| rest.find("\nSIG_VALTYPE_ "))
+    let attrs_at = ["\nCM_ ", "\nVAL_ ", "\nSIG_VALTYPE_ "]
+        .iter()
+        .filter_map(|k| rest.find(k))
+        .min()
         .map_or(rest.len(), |i| i + 1);
     let (messages, tail) = rest.split_at(attrs_at);
     // The first line after the base's messages that starts another section.
@@ -357,7 +397,7 @@ mod tests {
     fn generated_dbc_decodes_a_tpdo_through_the_decoder() -> Result<(), Box<dyn std::error::Error>>
     {
         let tpdos = tpdos(&two_channel(), 5)?;
-        let text = dbc_text(&tpdos, &|_, m| {
+        let text = dbc_text(&tpdos, &[5], &|_, m| {
             Ok(SignalSpec {
                 data_type: DataType::INTEGER32,
                 factor: 0.1,
@@ -379,6 +419,33 @@ mod tests {
         assert!((got[0].1 - 12_345.6).abs() < 1e-9, "{got:?}");
         assert_eq!(got[1].0, Some(crate::stand::Role::PRod));
         assert!((got[1].1 - -0.0015).abs() < 1e-12, "{got:?}");
+        // the protocol messages decode too: 705#7F = node 5 pre-operational, 000#0105
+        let mut state = Vec::new();
+        for f in [
+            crate::frame::Frame::data(0, 0, 0x705, &[0x7F]),
+            crate::frame::Frame::data(0, 0, 0x000, &[0x01, 0x05]),
+            crate::frame::Frame::data(
+                0,
+                0,
+                0x585,
+                &[0x43, 0x00, 0x10, 0x00, 0x94, 0x01, 0x04, 0x00],
+            ),
+        ] {
+            decoder.decode(&f, &mut |s| {
+                state.push((decoder.signal_name(&s).to_owned(), s.value))
+            });
+        }
+        let want = [
+            ("N5_NMT_State", 127.0),
+            ("NMT_Command", 1.0),
+            ("NMT_Node", 5.0),
+            ("N5_SDO_Response_Command", 67.0),
+            ("N5_SDO_Response_Index", 4096.0),
+            ("N5_SDO_Response_Subindex", 0.0),
+            ("N5_SDO_Response_Data", 262_548.0),
+        ];
+        let want: Vec<(String, f64)> = want.iter().map(|(n, v)| ((*n).to_owned(), *v)).collect();
+        assert_eq!(state, want);
         // merged into the stand's DBC, both decode
         let merged = merge_dbc(crate::STAND_DBC, &text);
         let decoder = crate::decode::Decoder::new(&merged, &stand)?;
