@@ -129,6 +129,13 @@ fn compare(file: &str, node: u8) -> (usize, usize) {
         let limit = |l: Option<i128>| l.map_or(Json::Null, |v| json!(v as i64));
         assert_eq!(e["min"], limit(lo), "{at}: LowLimit");
         assert_eq!(e["max"], limit(hi), "{at}: HighLimit");
+        let (unit, factor) = eds
+            .scaling
+            .get(&(index, sub))
+            .cloned()
+            .unwrap_or((String::new(), 1.0));
+        assert_eq!(e["unit"], unit.as_str(), "{at}: Unit");
+        assert_eq!(e["factor"].as_f64(), Some(factor), "{at}: Factor");
     }
 
     // device information
@@ -217,7 +224,8 @@ fn configured_dcf_reads_as_the_canopen_package_reads_it() {
 
 #[test]
 fn the_eds_mapping_decodes_through_the_decoder() -> Result<(), Box<dyn std::error::Error>> {
-    // The DCF's TPDO1 on 0x190: 0x6130:02 REAL32 (MPa), 8 dummy bits, 0x6150:01 status.
+    // The DCF's TPDO1 on 0x190: 0x6130:02 REAL32 (MPa), 8 dummy bits, 0x6150:01 status,
+    // 0x2002 INTEGER16 with the EDS's Factor 0.001 and Unit MPa.
     let dir = tempfile::tempdir()?;
     std::fs::copy(
         format!(
@@ -236,17 +244,25 @@ fn the_eds_mapping_decodes_through_the_decoder() -> Result<(), Box<dyn std::erro
     let decoder = hydrobench_acquire::decode::Decoder::new(&network.dbc, &stand)?;
     let mut payload = 12.5f32.to_le_bytes().to_vec();
     payload.extend_from_slice(&[0xAA, 0x00]);
+    payload.extend_from_slice(&(-1500i16).to_le_bytes());
     let frame = hydrobench_acquire::frame::Frame::data(0, 0, 0x190, &payload);
     let mut got = Vec::new();
     decoder.decode(&frame, &mut |s| {
         got.push((decoder.signal_name(&s).to_owned(), s.value))
     });
-    assert_eq!(
-        got,
-        vec![
-            ("N6_6130_02".to_owned(), 12.5),
-            ("N6_6150_01".to_owned(), 0.0)
-        ]
+    assert_eq!(got.len(), 3);
+    assert_eq!(got[0], ("N6_6130_02".to_owned(), 12.5));
+    assert_eq!(got[1], ("N6_6150_01".to_owned(), 0.0));
+    assert_eq!(got[2].0, "N6_2002_00");
+    assert!((got[2].1 - -1.5).abs() < 1e-12, "{got:?}");
+    let signal = network
+        .dbc
+        .lines()
+        .find(|l| l.contains("SG_ N6_2002_00"))
+        .ok_or("signal")?;
+    assert!(
+        signal.contains("(0.001,0)") && signal.contains("\"MPa\""),
+        "{signal}"
     );
     Ok(())
 }

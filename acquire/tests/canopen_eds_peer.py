@@ -32,7 +32,7 @@ def main():
             "access": {"rwr": "rw", "rww": "rw"}.get(v.access_type, v.access_type),
             "pdo_mappable": bool(v.pdo_mappable),
             "default": plain(v.default), "value": plain(v.value),
-            "min": v.min, "max": v.max,
+            "min": v.min, "max": v.max, "unit": v.unit, "factor": v.factor,
         })
 
     for obj in d.values():

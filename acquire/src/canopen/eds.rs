@@ -62,6 +62,10 @@ pub struct Eds {
     pub parameter_values: BTreeMap<(u16, u8), Value>,
     /// `LowLimit` / `HighLimit` of the entries that have them.
     pub limits: BTreeMap<(u16, u8), (Option<i128>, Option<i128>)>,
+    /// The `Unit` and `Factor` keys (physical value = raw x factor) of the entries that
+    /// have either: not CiA 306, but written by vendors' tools and read by the `canopen`
+    /// package, so a vendor-specific object in a PDO decodes with its unit.
+    pub scaling: BTreeMap<(u16, u8), (String, f64)>,
     /// `[DeviceInfo]`.
     pub device: DeviceInfo,
 }
@@ -368,6 +372,13 @@ impl Eds {
             if lo.is_some() || hi.is_some() {
                 self.limits.insert(a, (lo, hi));
             }
+            // as the canopen package: a Factor that is no number is left out
+            let unit = f.get("unit").cloned();
+            let factor = f.get("factor").and_then(|v| v.trim().parse::<f64>().ok());
+            if unit.is_some() || factor.is_some() {
+                self.scaling
+                    .insert(a, (unit.unwrap_or_default(), factor.unwrap_or(1.0)));
+            }
         }
         Ok(Entry {
             name: pname.clone(),
@@ -393,6 +404,7 @@ impl Eds {
         self.defaults.remove(&(index, 0));
         let param = self.parameter_values.remove(&(index, 0));
         let limits = self.limits.remove(&(index, 0));
+        let scaling = self.scaling.remove(&(index, 0));
         self.od.entries.insert(
             (index, 0),
             Entry {
@@ -414,6 +426,9 @@ impl Eds {
             }
             if let Some(l) = limits {
                 self.limits.insert((index, k), l);
+            }
+            if let Some(sc) = &scaling {
+                self.scaling.insert((index, k), sc.clone());
             }
             if let Some(p) = &param {
                 self.parameter_values.insert((index, k), p.clone());

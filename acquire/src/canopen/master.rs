@@ -56,6 +56,8 @@ pub struct NodeInfo {
     pub silent: bool,
     /// What `--canopen-configure` wrote (`0x1017 = 100 (was 0)`).
     pub configured: Vec<String>,
+    /// The EDS's `Unit` and `Factor` of its entries (see [`Eds::scaling`]).
+    pub eds_scaling: BTreeMap<(u16, u8), (String, f64)>,
 }
 
 impl NodeInfo {
@@ -255,8 +257,10 @@ impl Survey {
                     queue.push_back((index, sub, Read::Optional));
                 }
                 let mut od = ObjectDictionary::default();
+                let mut eds_scaling = BTreeMap::new();
                 if let Some(e) = &eds {
                     od = e.od.clone();
+                    eds_scaling = e.scaling.clone();
                 } else {
                     queue.push_back((0x1800, 1, Read::TpdoCob(0)));
                 }
@@ -267,6 +271,7 @@ impl Survey {
                         name: n.name.clone(),
                         od,
                         mapping_source,
+                        eds_scaling,
                         ..NodeInfo::default()
                     },
                     queue,
@@ -433,13 +438,25 @@ impl Survey {
                         m.index, m.sub, m.bits
                     )
                 })?;
-            let mut factor = 1.0;
-            let mut unit = String::new();
+            let (mut unit, mut factor) = info
+                .eds_scaling
+                .get(&(m.index, m.sub))
+                .cloned()
+                .unwrap_or_default();
+            if factor == 0.0 || !factor.is_finite() {
+                factor = 1.0;
+            }
+            // a CiA 404 process value: its unit 0x6131 and digits 0x6132 rule; then the
+            // EDS's Unit, then stand.toml's
             if is_process_value(m.index) {
-                unit = match (info.unit(m.sub), declared_unit(node, m.index, m.sub)) {
-                    (Some(u), _) => u,
-                    (None, Some(d)) => d,
-                    (None, None) => String::new(),
+                factor = 1.0;
+                let eds_unit = std::mem::take(&mut unit);
+                let declared = declared_unit(node, m.index, m.sub);
+                unit = match (info.unit(m.sub), eds_unit, declared) {
+                    (Some(u), _, _) => u,
+                    (None, e, _) if !e.is_empty() => e,
+                    (None, _, Some(d)) => d,
+                    (None, _, None) => String::new(),
                 };
                 if !data_type.is_float()
                     && let Some(d) = info.u32_at(0x6132, m.sub)
@@ -474,7 +491,12 @@ impl Survey {
         for n in &nodes {
             for p in &n.tpdos {
                 for o in p.objects.iter().filter(|o| is_process_value(o.index)) {
+                    let eds_unit = n
+                        .eds_scaling
+                        .get(&(o.index, o.sub))
+                        .is_some_and(|(u, _)| !u.is_empty());
                     if n.unit(o.sub).is_none()
+                        && !eds_unit
                         && let Some(d) = declared_unit(n.id, o.index, o.sub)
                     {
                         warnings.push(format!(
