@@ -149,7 +149,9 @@ def load(path: Path):
     run = metadata.get("run", {})
     t0 = int(run["start_ns"]) if "start_ns" in run else int(times.min())
     base_t, base_v = cols["p_piston_mpa"]
-    trace = {"t_s": (base_t.astype(np.float64) - float(t0)) / 1e9, "p_piston_mpa": base_v}
+    # the difference in integers: a Unix time in ns as a float keeps only 256 ns
+    trace = {"t_s": (base_t.astype(np.int64) - np.int64(t0)).astype(np.float64) / 1e9,
+             "p_piston_mpa": base_v}
     for c, (t, v) in cols.items():
         if c == "p_piston_mpa":
             continue

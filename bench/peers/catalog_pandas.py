@@ -54,8 +54,15 @@ def one(args: tuple[Path, Path]) -> str:
     df = pd.DataFrame(cs)
     for k in ["pump_energy_kj", "cylinder_energy_kj", "accumulator_delivered_kj"]:
         row[k] = float(df[k].sum()) if k in df else None
-    pd.DataFrame([row]).to_parquet(part(lake, "runs", stand, date, sha), index=False)
+    # typed columns: a statistic that is None in one run (no value repeats, so no mode)
+    # must still be a double, or the dataset's files disagree on its type
+    numbers = {k: "float64" for k in row if k.startswith("peak_") or k.endswith("_kj")}
+    pd.DataFrame([row]).astype(numbers).to_parquet(part(lake, "runs", stand, date, sha), index=False)
     if cs:
+        # a quantity no cycle of this run has (None throughout) is still a double
+        for c in df.columns:
+            if df[c].isna().all():
+                df[c] = df[c].astype("float64")
         df.insert(0, "sha256", sha)
         df.to_parquet(part(lake, "cycles", stand, date, sha), index=False)
     t = trace["t_s"]
