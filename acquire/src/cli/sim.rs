@@ -152,6 +152,25 @@ fn with_cycles(mut scenario: Scenario, cycles: Option<usize>) -> Result<Scenario
     Ok(scenario)
 }
 
+/// The run metadata of a simulated recording, before `--meta`: who and what ran
+/// (`run_meta`), the virtual stand's options, the twin's run, and the parameter file.
+fn sim_meta(
+    a: &Args,
+    stand: &StandConfig,
+    scenario: &Scenario,
+    accumulator: bool,
+    options: &VirtualStandOptions,
+    twin_run: &BTreeMap<String, String>,
+) -> BTreeMap<String, String> {
+    let mut meta = run_meta(stand, "virtual-stand", &a.notes);
+    meta.extend(virtual_stand::run_metadata(scenario, accumulator, options));
+    meta.extend(twin_run.iter().map(|(k, v)| (k.clone(), v.clone())));
+    if let Some(p) = &a.params {
+        meta.insert("params".into(), p.display().to_string());
+    }
+    meta
+}
+
 /// `--start` in ns since the Unix epoch (default: now, to the ms).
 fn start_ns(start: Option<f64>) -> Result<u64> {
     Ok(match start {
@@ -318,13 +337,14 @@ pub fn run(a: Args) -> Result<()> {
         let t1 = Instant::now();
         let frames = match target {
             Target::Recording(out) => {
-                let mut meta = run_meta(&files.stand, "virtual-stand", &a.notes);
-                meta.extend(virtual_stand::run_metadata(
+                let mut meta = sim_meta(
+                    &a,
+                    &files.stand,
                     &scenario,
                     accumulator,
                     &options,
-                ));
-                meta.extend(run.metadata.clone());
+                    &run.metadata,
+                );
                 if !canopen.outages.is_empty() {
                     let list: Vec<String> =
                         canopen.outages.iter().map(ToString::to_string).collect();
@@ -362,16 +382,14 @@ pub fn run(a: Args) -> Result<()> {
     let t1 = Instant::now();
     let frames = match target {
         Target::Recording(out) => {
-            let mut meta = run_meta(&files.stand, "virtual-stand", &a.notes);
-            meta.extend(virtual_stand::run_metadata(
+            let mut meta = sim_meta(
+                &a,
+                &files.stand,
                 &scenario,
                 accumulator,
                 &options,
-            ));
-            meta.extend(run.metadata.clone());
-            if let Some(p) = &a.params {
-                meta.insert("params".into(), p.display().to_string());
-            }
+                &run.metadata,
+            );
             apply_meta_pairs(&mut meta, &a.notes.meta)?;
             let mut sink = FileSink::create(
                 &out,
