@@ -52,15 +52,11 @@ fn record(dir: &Path, name: &str, offset: f64, tare: bool) -> PathBuf {
     let spec = TareSpec::parse("p_piston,p_rod", 2000).expect("tare spec");
     let meta = virtual_stand::run_metadata(&bench, true, &options);
     let path = dir.join(name);
-    virtual_stand::record_run_with_tare(
-        &run.trace,
-        &options,
-        meta,
-        &path,
-        tare.then_some(&spec),
-        None,
-    )
-    .expect("records");
+    let how = virtual_stand::RecordOptions {
+        tare: tare.then_some(spec),
+        overwrite: false,
+    };
+    virtual_stand::record_run_with(&run.trace, &options, meta, &path, &how, None).expect("records");
     path
 }
 

@@ -131,6 +131,17 @@ pub enum Error {
     /// The paper's model failed (a virtual stand running the model as its plant).
     #[error(transparent)]
     Model(#[from] hydrobench_model::Error),
+    /// An output file exists: it is left as it was (`--force` overwrites it; a pattern
+    /// such as `--out 'run-{date}-{n}.mcap'` names each run anew, see
+    /// [`sink::output`]).
+    #[error(
+        "{} exists: refusing to overwrite it (--force overwrites it; --out 'run-{{date}}-{{n}}.mcap' names each run anew)",
+        path.display()
+    )]
+    Exists {
+        /// The file.
+        path: std::path::PathBuf,
+    },
     /// An I/O error (the caller adds the path).
     #[error(transparent)]
     Io(#[from] std::io::Error),

@@ -52,6 +52,7 @@ fn malformed_line_names_its_number_and_keeps_the_frames_before() -> TestResult {
         .arg("--out")
         .arg(&out)
         .arg("--skip-bad")
+        .arg("--force")
         .output()?;
     assert!(o.status.success(), "{}", stderr(&o));
     assert!(stderr(&o).contains("skipped line 3"), "{}", stderr(&o));
@@ -920,6 +921,189 @@ fn output_below_a_regular_file_is_named() -> TestResult {
         got.1
     );
     expect(got, 2, &["creating small.log/run.mcap", "Not a directory"]);
+    Ok(())
+}
+
+// An existing output is never overwritten without --force (docs/bad-input.md, "Existing
+// outputs").
+
+#[test]
+fn existing_out_is_refused_and_left_byte_identical() -> TestResult {
+    let dir = workdir()?;
+    let before = std::fs::read(dir.path().join("run.mcap"))?;
+    std::fs::write(
+        dir.path().join("one.log"),
+        "(1700000000.000000) can0 101#3930F401070F0000\n",
+    )?;
+    let got = run_in(dir.path(), &["import", "one.log", "--out", "run.mcap"])?;
+    expect(
+        got,
+        2,
+        &[
+            "run.mcap exists: refusing to overwrite it",
+            "--force",
+            "run-{date}-{n}.mcap",
+        ],
+    );
+    assert_eq!(std::fs::read(dir.path().join("run.mcap"))?, before);
+    // with --force the file is the new import: one frame, not two
+    let got = run_in(
+        dir.path(),
+        &["import", "one.log", "--out", "run.mcap", "--force"],
+    )?;
+    expect(got, 0, &["run.mcap"]);
+    assert_eq!(
+        Recording::open(dir.path().join("run.mcap"))?.frames.len(),
+        1
+    );
+    Ok(())
+}
+
+#[test]
+fn sim_refuses_an_existing_out_or_candump_before_simulating() -> TestResult {
+    let dir = workdir()?;
+    let before = std::fs::read(dir.path().join("run.mcap"))?;
+    let got = run_in(dir.path(), &["sim", "--out", "run.mcap", "--cycles", "1"])?;
+    expect(got, 2, &["run.mcap exists: refusing to overwrite it"]);
+    assert!(!got_simulated(dir.path())?);
+    assert_eq!(std::fs::read(dir.path().join("run.mcap"))?, before);
+    let got = run_in(
+        dir.path(),
+        &["sim", "--candump", "small.log", "--cycles", "1"],
+    )?;
+    expect(got, 2, &["small.log exists: refusing to overwrite it"]);
+    assert!(
+        std::fs::read_to_string(dir.path().join("small.log"))?
+            .starts_with("(1700000000.000000) can0 101#")
+    );
+    Ok(())
+}
+
+/// No file other than the workdir's two was written.
+fn got_simulated(dir: &std::path::Path) -> Result<bool, Box<dyn std::error::Error>> {
+    Ok(std::fs::read_dir(dir)?.count() != 2)
+}
+
+#[test]
+fn export_and_recover_refuse_their_input_and_an_existing_output() -> TestResult {
+    let dir = workdir()?;
+    let before = std::fs::read(dir.path().join("run.mcap"))?;
+    for force in [false, true] {
+        let mut args = vec!["export", "run.mcap", "--candump", "./run.mcap"];
+        if force {
+            args.push("--force");
+        }
+        let got = run_in(dir.path(), &args)?;
+        expect(got, 2, &["--candump ./run.mcap is the input file"]);
+        let mut args = vec!["recover", "run.mcap", "--out", "run.mcap"];
+        if force {
+            args.push("--force");
+        }
+        let got = run_in(dir.path(), &args)?;
+        expect(got, 2, &["--out run.mcap is the input file"]);
+    }
+    assert_eq!(std::fs::read(dir.path().join("run.mcap"))?, before);
+    let log = std::fs::read(dir.path().join("small.log"))?;
+    let got = run_in(
+        dir.path(),
+        &["export", "run.mcap", "--candump", "small.log"],
+    )?;
+    expect(got, 2, &["small.log exists: refusing to overwrite it"]);
+    assert_eq!(std::fs::read(dir.path().join("small.log"))?, log);
+    let got = run_in(
+        dir.path(),
+        &["export", "run.mcap", "--candump", "small.log", "--force"],
+    )?;
+    expect(got, 0, &["wrote 2 frames to small.log"]);
+    std::fs::write(dir.path().join("fixed.mcap"), b"kept")?;
+    let got = run_in(dir.path(), &["recover", "run.mcap", "--out", "fixed.mcap"])?;
+    expect(got, 2, &["fixed.mcap exists: refusing to overwrite it"]);
+    assert_eq!(std::fs::read(dir.path().join("fixed.mcap"))?, b"kept");
+    let got = run_in(
+        dir.path(),
+        &["recover", "run.mcap", "--out", "fixed.mcap", "--force"],
+    )?;
+    expect(got, 0, &["recovered"]);
+    assert_eq!(
+        Recording::open(dir.path().join("fixed.mcap"))?.frames.len(),
+        2
+    );
+    Ok(())
+}
+
+#[test]
+fn an_out_pattern_names_each_run_anew() -> TestResult {
+    let dir = workdir()?;
+    for _ in 0..2 {
+        let got = run_in(
+            dir.path(),
+            &["import", "small.log", "--out", "run-{date}-{n}.mcap"],
+        )?;
+        assert_eq!(got.0, 0, "{}", got.1);
+    }
+    let mut names: Vec<String> = std::fs::read_dir(dir.path())?
+        .map(|e| e.map(|e| e.file_name().to_string_lossy().into_owned()))
+        .collect::<Result<_, _>>()?;
+    names.retain(|n| n.starts_with("run-"));
+    names.sort();
+    assert_eq!(names.len(), 2, "{names:?}");
+    for (name, n) in names.iter().zip(["001", "002"]) {
+        // run-YYYY-MM-DD-NNN.mcap
+        let date = &name[4..14];
+        assert!(
+            date.as_bytes()
+                .iter()
+                .enumerate()
+                .all(|(i, b)| if i == 4 || i == 7 {
+                    *b == b'-'
+                } else {
+                    b.is_ascii_digit()
+                }),
+            "{name}"
+        );
+        assert_eq!(&name[14..], format!("-{n}.mcap"), "{names:?}");
+        assert_eq!(Recording::open(dir.path().join(name))?.frames.len(), 2);
+    }
+    Ok(())
+}
+
+#[test]
+fn an_existing_rotation_file_is_refused() -> TestResult {
+    let dir = workdir()?;
+    std::fs::write(dir.path().join("rot-001.mcap"), b"earlier")?;
+    let got = run_in(
+        dir.path(),
+        &[
+            "import",
+            "small.log",
+            "--out",
+            "rot.mcap",
+            "--rotate-size",
+            "1M",
+        ],
+    )?;
+    expect(got, 2, &["rot-001.mcap exists: refusing to overwrite it"]);
+    assert_eq!(std::fs::read(dir.path().join("rot-001.mcap"))?, b"earlier");
+    assert!(!dir.path().join("rot-000.mcap").exists());
+    let got = run_in(
+        dir.path(),
+        &[
+            "import",
+            "small.log",
+            "--out",
+            "rot.mcap",
+            "--rotate-size",
+            "1M",
+            "--force",
+        ],
+    )?;
+    expect(got, 0, &[]);
+    assert_eq!(
+        Recording::open(dir.path().join("rot-000.mcap"))?
+            .frames
+            .len(),
+        2
+    );
     Ok(())
 }
 

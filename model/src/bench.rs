@@ -122,6 +122,36 @@ pub fn ringing(p: &[f64], min_amplitude: f64) -> Option<Ringing> {
     })
 }
 
+/// The UTC calendar date `YYYY-MM-DD` and time `HH:MM:SS` of a Unix time \[ns\] (the
+/// proleptic Gregorian calendar, Howard Hinnant's `civil_from_days`): the catalog's date
+/// partitions, the report's timestamp and the recorder's `--out 'run-{date}-{n}.mcap'`.
+///
+/// ```
+/// // 2026-12-23 23:24:51 UTC (checked with `date -u -d @1798068291`)
+/// assert_eq!(
+///     hydrobench_model::bench::utc(1_798_068_291_000_000_000),
+///     ("2026-12-23".to_owned(), "23:24:51".to_owned())
+/// );
+/// ```
+pub fn utc(unix_ns: i128) -> (String, String) {
+    let secs = unix_ns.div_euclid(1_000_000_000) as i64;
+    let (days, rem) = (secs.div_euclid(86_400), secs.rem_euclid(86_400));
+    // Civil from days, days since 1970-01-01.
+    let z = days + 719_468;
+    let era = z.div_euclid(146_097);
+    let doe = z.rem_euclid(146_097);
+    let yoe = (doe - doe / 1460 + doe / 36_524 - doe / 146_096) / 365;
+    let doy = doe - (365 * yoe + yoe / 4 - yoe / 100);
+    let mp = (5 * doy + 2) / 153;
+    let d = doy - (153 * mp + 2) / 5 + 1;
+    let m = if mp < 10 { mp + 3 } else { mp - 9 };
+    let y = yoe + era * 400 + i64::from(m <= 2);
+    (
+        format!("{y:04}-{m:02}-{d:02}"),
+        format!("{:02}:{:02}:{:02}", rem / 3600, rem / 60 % 60, rem % 60),
+    )
+}
+
 /// The keys of a recording's `run` metadata.
 pub mod key {
     /// Whether the accumulator was connected: `on` or `off` ([`super::Accumulator`]).

@@ -153,8 +153,15 @@ fn record(
         bar.set_length(total);
         bar.set_position(sent);
     };
-    let counters = virtual_stand::record_run(trace, options, meta, path, Some(&mut progress))
-        .with_context(|| format!("recording {}", path.display()))?;
+    // The demo rewrites its own simulated runs (runs/bench-off.mcap, runs/bench-on.mcap)
+    // each time; it writes no other recording.
+    let how = virtual_stand::RecordOptions {
+        tare: None,
+        overwrite: true,
+    };
+    let counters =
+        virtual_stand::record_run_with(trace, options, meta, path, &how, Some(&mut progress))
+            .with_context(|| format!("recording {}", path.display()))?;
     bar.finish_and_clear();
     eprintln!(
         "demo: recorded {} ({} frames)",

@@ -7,22 +7,28 @@ use std::sync::atomic::AtomicBool;
 use anyhow::{Context, Result, bail};
 use hydrobench_acquire::pipeline;
 use hydrobench_acquire::reader::Recording;
-use hydrobench_acquire::sink::CandumpSink;
+use hydrobench_acquire::sink::{CandumpSink, output};
 use hydrobench_acquire::source::RecordingSource;
+
+use super::setup::ForceArgs;
 
 /// Arguments.
 #[derive(clap::Args)]
 pub struct Args {
     /// Recording.
     input: PathBuf,
-    /// Output candump log.
+    /// Output candump log (never the input; an existing file is refused unless --force).
     #[arg(long)]
     candump: PathBuf,
+    #[command(flatten)]
+    force: ForceArgs,
 }
 
 /// Writes the log; a damaged recording is exported as far as it reads, with a warning
 /// (an error when not one message could be read).
 pub fn run(a: Args) -> Result<()> {
+    output::refuse_input(&a.input, &a.candump, "--candump")?;
+    a.force.refuse_existing(&a.candump)?;
     let rec = Recording::open(&a.input)?;
     if let Some(d) = &rec.damage {
         status!("warning: {}: {d}", a.input.display());
@@ -31,8 +37,7 @@ pub fn run(a: Args) -> Result<()> {
         status!("warning: {}: {u}", a.input.display());
     }
     let writing = || format!("writing {}", a.candump.display());
-    let file = std::fs::File::create(&a.candump)
-        .with_context(|| format!("creating {}", a.candump.display()))?;
+    let file = a.force.create(&a.candump)?;
     let mut sink = CandumpSink::new(file);
     let never = AtomicBool::new(false);
     pipeline::pump(

@@ -2,6 +2,9 @@
 //! recording.
 
 use anyhow::{Context, Result};
+use std::path::Path;
+
+use hydrobench_acquire::sink::output;
 use hydrobench_acquire::source::CandumpSource;
 
 use super::progress;
@@ -21,10 +24,14 @@ pub struct Args {
 
 /// Imports the log; on an error the frames before it are kept in a finished file.
 pub fn run(a: Args) -> Result<()> {
+    a.run.force.refuse_existing(&a.run.out)?;
+    if a.input != "-" {
+        output::refuse_input(Path::new(&a.input), &a.run.out, "--out")?;
+    }
     let mut source = CandumpSource::open(&a.input, a.skip_bad)?;
     let stop = progress::stop_flag()?;
-    let out = &a.run.out;
     let (mut sink, hub) = a.run.create_sink(&format!("candump:{}", a.input), false)?;
+    let out = sink.out().to_owned();
     let total = if a.input == "-" {
         0
     } else {

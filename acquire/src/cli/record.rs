@@ -33,6 +33,7 @@ pub struct Args {
 
 /// Records until SIGINT/SIGTERM (or an interface fails), then finishes the file.
 pub fn run(a: Args) -> Result<()> {
+    a.run.force.refuse_existing(&a.run.out)?;
     let stop = progress::stop_flag()?;
     let live = a.run.live.open()?;
     let (dbc, stand_text, stand) = a.run.stand.load_text()?;
@@ -46,7 +47,6 @@ pub fn run(a: Args) -> Result<()> {
     }
     let source = SocketCanSource::open(&a.ifaces, opts)?;
     let origin = format!("socketcan:{}", a.ifaces.join(","));
-    let out = &a.run.out;
     let (mut source, files, extra): (Box<dyn Source>, _, _) = match &stand.canopen {
         None => {
             let files = a.run.stand.build(dbc, stand_text, stand)?;
@@ -72,6 +72,7 @@ pub fn run(a: Args) -> Result<()> {
     let (mut sink, hub) = a
         .run
         .create_sink_with(live, &files, &extra, &origin, true)?;
+    let out = sink.out().to_owned();
     status!(
         "recording {} into {} (Ctrl-C to stop)",
         a.ifaces.join(", "),

@@ -2,32 +2,32 @@
 //! indexed file.
 
 use std::io::BufWriter;
-use std::path::{Path, PathBuf};
+use std::path::PathBuf;
 
 use anyhow::{Context, Result, bail};
+use hydrobench_acquire::sink::output;
+
+use super::setup::ForceArgs;
 
 /// Arguments.
 #[derive(clap::Args)]
 pub struct Args {
     /// Damaged recording.
     input: PathBuf,
-    /// Output file.
+    /// Output file (never the input; an existing file is refused unless --force).
     #[arg(long)]
     out: PathBuf,
+    #[command(flatten)]
+    force: ForceArgs,
 }
 
 /// Copies what is readable into `--out` (never over the input).
 pub fn run(a: Args) -> Result<()> {
+    output::refuse_input(&a.input, &a.out, "--out")?;
+    a.force.refuse_existing(&a.out)?;
     let bytes =
         std::fs::read(&a.input).with_context(|| format!("reading {}", a.input.display()))?;
-    if same_file(&a.input, &a.out) {
-        bail!(
-            "--out {} is the input file; write the recovered copy elsewhere",
-            a.out.display()
-        );
-    }
-    let file =
-        std::fs::File::create(&a.out).with_context(|| format!("creating {}", a.out.display()))?;
+    let file = a.force.create(&a.out)?;
     let (report, w) = hydrobench_acquire::recover::recover(&bytes, BufWriter::new(file))
         .with_context(|| format!("recovering {} into {}", a.input.display(), a.out.display()))?;
     w.into_inner()
@@ -59,11 +59,4 @@ pub fn run(a: Args) -> Result<()> {
         }
     }
     Ok(())
-}
-
-fn same_file(a: &Path, b: &Path) -> bool {
-    match (a.canonicalize(), b.canonicalize()) {
-        (Ok(x), Ok(y)) => x == y,
-        _ => false,
-    }
 }

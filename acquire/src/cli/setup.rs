@@ -11,6 +11,7 @@ use hydrobench_acquire::canopen::eds::Eds;
 use hydrobench_acquire::canopen::pdo::merge_dbc;
 use hydrobench_acquire::decode::{DbcEncoding, Decoder, dbc_text};
 use hydrobench_acquire::live::{self, Hub, LiveTap, Server, SignalView};
+use hydrobench_acquire::sink::output::{self, Pattern};
 use hydrobench_acquire::sink::{FileSink, Rotation, SinkOptions};
 use hydrobench_acquire::source::Bus;
 use hydrobench_acquire::source::canopen::{self, CanopenSource, configure, read_eds, survey};
@@ -169,9 +170,13 @@ impl Live {
 /// The output file and run metadata of `record` and `import`.
 #[derive(clap::Args)]
 pub struct RunArgs {
-    /// Output MCAP file.
+    /// Output MCAP file. An existing file is refused (see --force); {date}, {time} and {n}
+    /// in the name make a new name per run: --out 'run-{date}-{n}.mcap' writes
+    /// run-2026-12-23-001.mcap, then -002, ... (UTC; {n} is the lowest free number).
     #[arg(long)]
     pub out: PathBuf,
+    #[command(flatten)]
+    pub force: ForceArgs,
     #[command(flatten)]
     pub stand: StandArgs,
     #[command(flatten)]
@@ -198,6 +203,31 @@ pub struct RunArgs {
     pub live: LiveArgs,
     #[command(flatten)]
     pub tare: TareArgs,
+}
+
+/// `--force`: overwrite an output that exists.
+#[derive(clap::Args, Clone, Copy)]
+pub struct ForceArgs {
+    /// Overwrite the output file (and with --rotate-* its numbered files) if it exists;
+    /// without it an existing file is refused and left as it was.
+    #[arg(long)]
+    pub force: bool,
+}
+
+impl ForceArgs {
+    /// Refuses an existing `out` before any work is done (the sink checks again as it
+    /// creates the file); a pattern always finds a free name.
+    pub fn refuse_existing(self, out: &Path) -> Result<()> {
+        if !Pattern::parse(out).is_pattern() {
+            output::refuse_existing(out, self.force)?;
+        }
+        Ok(())
+    }
+
+    /// Creates `out` (a candump log): see [`output::create`].
+    pub fn create(self, out: &Path) -> Result<std::fs::File> {
+        Ok(output::create(out, self.force)?)
+    }
 }
 
 /// The DBC and stand texts (files or the built-in ones), parsed.
@@ -469,6 +499,7 @@ impl RunArgs {
         let opts = SinkOptions {
             flush_ns: self.flush_ms * 1_000_000,
             fsync,
+            overwrite: self.force.force,
             ..SinkOptions::default()
         };
         let rotation = Rotation {

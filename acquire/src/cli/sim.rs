@@ -31,8 +31,8 @@ use indicatif::ProgressBar;
 
 use super::progress;
 use super::setup::{
-    LiveArgs, NoteArgs, StandArgs, StandFiles, TareArgs, accumulator_arg, apply_meta_pairs,
-    is_tare_refusal, run_meta, start_canopen,
+    ForceArgs, LiveArgs, NoteArgs, StandArgs, StandFiles, TareArgs, accumulator_arg,
+    apply_meta_pairs, is_tare_refusal, run_meta, start_canopen,
 };
 
 /// Arguments.
@@ -56,12 +56,17 @@ pub struct Args {
     /// Scenario file (default: data/scenarios/bench-series.toml, built in).
     #[arg(long)]
     scenario: Option<PathBuf>,
-    /// Write an MCAP recording (decoded in-process, as record/import do).
+    /// Write an MCAP recording (decoded in-process, as record/import do). An existing file
+    /// is refused (see --force); {date}, {time} and {n} in the name make a new name per
+    /// run, e.g. --out 'sim-{date}-{n}.mcap'.
     #[arg(long)]
     out: Option<PathBuf>,
-    /// Write a candump -l log (replayable with canplayer).
+    /// Write a candump -l log (replayable with canplayer; an existing file is refused
+    /// unless --force).
     #[arg(long)]
     candump: Option<PathBuf>,
+    #[command(flatten)]
+    force: ForceArgs,
     /// Send onto this SocketCAN interface, paced in real time.
     #[arg(long)]
     iface: Option<String>,
@@ -209,6 +214,10 @@ pub fn run(a: Args) -> Result<()> {
     let scenario = with_cycles(scenario, a.cycles)?;
     let accumulator = a.accumulator == Accumulator::On;
     let realtime = a.realtime || a.iface.is_some();
+    // Refuse an existing output before the simulation, not after it.
+    if let Some(out) = a.out.as_ref().or(a.candump.as_ref()) {
+        a.force.refuse_existing(out)?;
+    }
     if a.live.live.is_some() && !(realtime && a.out.is_some()) {
         bail!(
             "--live needs --out and --realtime: it shows a recording while it is written, in real time"
@@ -352,7 +361,11 @@ pub fn run(a: Args) -> Result<()> {
                 }
                 apply_meta_pairs(&mut meta, &a.notes.meta)?;
                 let stand = full_stand.clone().context("the stand file")?;
-                let sink = (meta, tare);
+                let opts = SinkOptions {
+                    overwrite: a.force.force,
+                    ..SinkOptions::default()
+                };
+                let sink = (meta, tare, opts);
                 record_canopen(bus, &a.stand, &files, stand, sink, &out, &stop, &bar)?
             }
             Target::Bus(sender) => {
@@ -400,11 +413,13 @@ pub fn run(a: Args) -> Result<()> {
                 // live (real time) runs sync every flush, as `record` does
                 SinkOptions {
                     fsync: realtime,
+                    overwrite: a.force.force,
                     ..SinkOptions::default()
                 },
                 Rotation::default(),
             )
             .context("starting the recording")?;
+            let out = sink.out().to_owned();
             if let Some(t) = tare {
                 sink.set_tare(t);
             }
@@ -435,8 +450,7 @@ pub fn run(a: Args) -> Result<()> {
         }
         Target::Candump(path) => {
             let writing = || format!("writing {}", path.display());
-            let file = std::fs::File::create(&path)
-                .with_context(|| format!("creating {}", path.display()))?;
+            let file = a.force.create(&path)?;
             let mut sink = CandumpSink::new(file);
             let result = progress::into_sink(&mut source, &mut sink, &stop, &bar);
             bar.finish_and_clear();
@@ -474,7 +488,7 @@ fn record_canopen(
     args: &StandArgs,
     files: &StandFiles,
     stand: StandConfig,
-    (mut meta, tare): (BTreeMap<String, String>, Option<Meter>),
+    (mut meta, tare, opts): (BTreeMap<String, String>, Option<Meter>, SinkOptions),
     out: &Path,
     stop: &AtomicBool,
     bar: &ProgressBar,
@@ -493,10 +507,11 @@ fn record_canopen(
         &files.dbc,
         &files.stand_text,
         &meta,
-        SinkOptions::default(),
+        opts,
         Rotation::default(),
     )
     .context("starting the recording")?;
+    let out = sink.out().to_owned();
     if let Some(t) = tare {
         sink.set_tare(t);
     }

@@ -41,6 +41,7 @@ mod candump;
 mod counters;
 mod json;
 mod mcap_writer;
+pub mod output;
 mod rotate;
 mod wire;
 
@@ -127,6 +128,9 @@ pub struct SinkOptions {
     /// [`FileSink`] only: `fsync` the file at every chunk flush, so that a power loss
     /// loses at most `flush_ns` (the recorder sets it; imports do not need it).
     pub fsync: bool,
+    /// [`FileSink`] only: overwrite a file that exists (`--force`); without it an existing
+    /// `out` or rotation file is refused ([`crate::Error::Exists`]) and left as it was.
+    pub overwrite: bool,
 }
 
 impl Default for SinkOptions {
@@ -135,6 +139,7 @@ impl Default for SinkOptions {
             flush_ns: 500_000_000,
             zstd_level: 1,
             fsync: false,
+            overwrite: false,
         }
     }
 }

@@ -8,7 +8,7 @@ use std::path::{Path, PathBuf};
 use std::sync::Arc;
 use std::sync::atomic::{AtomicU64, Ordering};
 
-use super::{Counters, McapSink, Sink, SinkOptions, Tap};
+use super::{Counters, McapSink, Sink, SinkOptions, Tap, output};
 use hydrobench_model::bench::key;
 
 use crate::decode::Decoder;
@@ -95,6 +95,16 @@ pub struct Rotation {
     pub duration_ns: Option<u64>,
 }
 
+/// The highest `{n}` a pattern is expanded to.
+const MAX_RUN_NUMBER: u32 = 99_999;
+
+/// The wall clock as Unix time \[ns\] (0 before 1970).
+fn now_unix_ns() -> i128 {
+    std::time::SystemTime::now()
+        .duration_since(std::time::UNIX_EPOCH)
+        .map_or(0, |d| d.as_nanos() as i128)
+}
+
 /// The MCAP sink of one file.
 type FileMcapSink = McapSink<Counting<BufWriter<SyncFile>>>;
 
@@ -121,7 +131,10 @@ pub struct FileSink {
 }
 
 impl FileSink {
-    /// Creates the first file.
+    /// Creates the first file. `out` may be a pattern ([`output::Pattern`]: `{date}`,
+    /// `{time}`, `{n}`); without [`SinkOptions::overwrite`] an existing `out`, or with
+    /// rotation any existing `stem-NNN.mcap`, is refused ([`Error::Exists`]) and left as
+    /// it was.
     pub fn create(
         out: &Path,
         decoder: Decoder,
@@ -147,26 +160,58 @@ impl FileSink {
             tare: None,
             tare_record: None,
         };
-        s.open_next(&[])?;
-        Ok(s)
+        let pattern = output::Pattern::parse(out);
+        if !pattern.numbered() {
+            s.out = pattern.expand(now_unix_ns(), 0);
+            s.refuse_rotation_files()?;
+            s.open_next(&[])?;
+            return Ok(s);
+        }
+        // `{n}`: the lowest number whose files are free; creating the file is the claim,
+        // so a second recorder started at the same moment takes the next number.
+        let now = now_unix_ns();
+        for n in 1..=MAX_RUN_NUMBER {
+            s.out = pattern.expand(now, n);
+            if s.rotated() && output::existing_rotation(&s.out).is_some() {
+                continue;
+            }
+            match s.open_next(&[]) {
+                Err(Error::Exists { .. }) if !s.opts.overwrite => continue,
+                r => return r.map(|()| s),
+            }
+        }
+        Err(Error::Recording(format!(
+            "{}: numbers 1 to {MAX_RUN_NUMBER} are all taken",
+            out.display()
+        )))
+    }
+
+    fn rotated(&self) -> bool {
+        self.rotation != Rotation::default()
+    }
+
+    /// With rotation and without `overwrite`, refuses an `out` whose rotation files exist.
+    fn refuse_rotation_files(&self) -> Result<()> {
+        if !self.rotated() || self.opts.overwrite {
+            return Ok(());
+        }
+        match output::existing_rotation(&self.out) {
+            Some(path) => Err(Error::Exists { path }),
+            None => Ok(()),
+        }
     }
 
     fn path_for(&self, n: usize) -> PathBuf {
-        if self.rotation == Rotation::default() {
-            return self.out.clone();
+        if self.rotated() {
+            output::rotation_name(&self.out, n)
+        } else {
+            self.out.clone()
         }
-        let stem = self
-            .out
-            .file_stem()
-            .map(|s| s.to_string_lossy().into_owned())
-            .unwrap_or_else(|| "run".into());
-        self.out.with_file_name(format!("{stem}-{n:03}.mcap"))
     }
 
     fn open_next(&mut self, interfaces: &[String]) -> Result<()> {
         let path = self.path_for(self.files.len());
-        let file = File::create(&path)
-            .map_err(|e| Error::file(format!("creating {}", path.display()), e))?;
+        let file = output::create(&path, self.opts.overwrite)?;
         let counting = Counting::new(BufWriter::new(SyncFile {
             file,
             sync: self.opts.fsync,
@@ -266,6 +311,12 @@ impl FileSink {
             }
             Err(e) => Err(self.refuse_tare(e)),
         }
+    }
+
+    /// The output name: `out` with its pattern expanded (with rotation, the files are
+    /// `stem-NNN.mcap` beside it).
+    pub fn out(&self) -> &Path {
+        &self.out
     }
 
     /// Counters of the current file.

@@ -77,7 +77,7 @@ pub use self::canopen::{
     dbc_roles, transmitters_of,
 };
 pub use self::fault::InjectedFault;
-pub use self::record::{record_run, record_run_with_tare, run_metadata};
+pub use self::record::{RecordOptions, record_run, record_run_with, run_metadata};
 
 /// Transmit phase between consecutive DBC messages \[ns\].
 pub const PHASE_STEP_NS: u64 = 100_000;

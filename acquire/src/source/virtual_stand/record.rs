@@ -74,7 +74,8 @@ pub fn run_metadata(
 /// `metadata` goes into the `run` record (e.g. from [`run_metadata`] plus `operator`);
 /// `source = virtual-stand`, `seed`, `stand` and `tool` are added when it lacks them.
 /// `progress(frames_sent, total_frames)` is called about every 200 ms. Returns the
-/// sink's counters.
+/// sink's counters. An existing `out` is refused ([`Error::Exists`]); see
+/// [`record_run_with`] to overwrite it.
 pub fn record_run(
     trace: &Trace,
     options: &VirtualStandOptions,
@@ -82,22 +83,37 @@ pub fn record_run(
     out: &Path,
     progress: Option<&mut dyn FnMut(u64, u64)>,
 ) -> Result<Counters> {
-    record_run_with_tare(trace, options, metadata, out, None, progress)
+    let how = RecordOptions::default();
+    record_run_with(trace, options, metadata, out, &how, progress)
 }
 
-/// [`record_run`] with the recorder measuring `tare` at the start, as `record --tare` does
-/// ([`FileSink::set_tare`]: a refused tare removes the file and is an [`Error::Tare`]).
-pub fn record_run_with_tare(
+/// How [`record_run_with`] records, beyond what [`record_run`] does.
+#[derive(Debug, Clone, Default)]
+pub struct RecordOptions {
+    /// The recorder measures this tare at the start, as `record --tare` does
+    /// ([`FileSink::set_tare`]: a refused tare removes the file and is an
+    /// [`Error::Tare`]).
+    pub tare: Option<TareSpec>,
+    /// Overwrite `out` if it exists (`--force`; `hydrobench demo` rewrites its own runs).
+    pub overwrite: bool,
+}
+
+/// [`record_run`] as `how` says.
+pub fn record_run_with(
     trace: &Trace,
     options: &VirtualStandOptions,
     metadata: BTreeMap<String, String>,
     out: &Path,
-    tare: Option<&TareSpec>,
+    how: &RecordOptions,
     progress: Option<&mut dyn FnMut(u64, u64)>,
 ) -> Result<Counters> {
     let stand = StandConfig::from_toml_str(&options.stand_toml)?;
     let decoder = Decoder::new(&options.dbc, &stand)?;
-    let meter = tare.map(|t| Meter::new(t.clone(), &stand)).transpose()?;
+    let meter = how
+        .tare
+        .as_ref()
+        .map(|t| Meter::new(t.clone(), &stand))
+        .transpose()?;
     let mut source = VirtualStand::new(trace, &decoder, options)?;
     let total = source.total_frames();
     let mut meta = metadata;
@@ -118,7 +134,10 @@ pub fn record_run_with_tare(
         &options.dbc,
         &options.stand_toml,
         &meta,
-        SinkOptions::default(),
+        SinkOptions {
+            overwrite: how.overwrite,
+            ..SinkOptions::default()
+        },
         Rotation::default(),
     )
     .map_err(|e| with_path(e, out))?;
