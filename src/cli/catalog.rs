@@ -10,7 +10,7 @@ use std::path::PathBuf;
 use std::process::ExitCode;
 
 use anyhow::Context;
-use hydrobench_analyse::catalog::{CatalogOptions, Lake, Status};
+use hydrobench_analyse::catalog::{CatalogOptions, Lake, Status, WhenLocked};
 
 use super::args::{ParamsFile, Recordings};
 use super::progress;
@@ -32,10 +32,14 @@ pub struct Args {
     /// the runs table's diag_* columns; a few seconds a run.
     #[arg(long)]
     pub diagnose: bool,
+    /// Fail at once when another catalog run is writing into LAKE, instead of waiting for it.
+    #[arg(long)]
+    pub no_wait: bool,
 }
 
 /// Runs the command: exit 0 when every file is in, 1 when one went in as a `failed` row or
-/// could not be catalogued (each named on stderr), 2 when LAKE cannot be used.
+/// could not be catalogued (each named on stderr), 2 when LAKE cannot be used (also when
+/// another run holds its lock and `--no-wait` is given; without it, the run waits).
 pub fn run(args: Args, out: &mut impl Write) -> anyhow::Result<ExitCode> {
     anyhow::ensure!(
         args.samples_hz.is_finite() && args.samples_hz > 0.0,
@@ -46,7 +50,19 @@ pub fn run(args: Args, out: &mut impl Write) -> anyhow::Result<ExitCode> {
     opts.analysis.params = args.params.load()?;
     opts.samples_hz = args.samples_hz;
     opts.diagnose = args.diagnose;
-    let mut lake = Lake::open(&args.out)?;
+    let lake_shown = args.out.display().to_string();
+    let waiting = |holder: Option<u32>| {
+        let pid = holder.map_or_else(String::new, |p| format!(" (pid {p})"));
+        eprintln!("waiting for another catalog run on {lake_shown}{pid} to finish ...");
+    };
+    let mut lake = Lake::open(
+        &args.out,
+        if args.no_wait {
+            WhenLocked::Fail
+        } else {
+            WhenLocked::Wait(&waiting)
+        },
+    )?;
     let bar = progress::bar("recordings catalogued");
     let outcome = lake.add(&args.recordings.inputs, &opts, &|p| progress::show(&bar, p))?;
     bar.finish_and_clear();
@@ -69,6 +85,12 @@ pub fn run(args: Args, out: &mut impl Write) -> anyhow::Result<ExitCode> {
     }
     for (_, why) in &outcome.errors {
         eprintln!("error: {why}");
+    }
+    if outcome.leftovers_removed > 0 {
+        eprintln!(
+            "note: {lake_shown}: removed {} temporary or unlisted files a stopped catalog run had left",
+            outcome.leftovers_removed
+        );
     }
     let count = |s: Status| outcome.added.iter().filter(|(_, e)| e.status == s).count();
     writeln!(

@@ -15,12 +15,19 @@
 //! and the manifest is written last (also renamed): a catalog stopped half-way holds whole
 //! parts, and the next run writes the missing ones again under the same names.
 //!
+//! One process writes into a LAKE at a time: [`Lake::open`] takes LAKE's advisory lock
+//! (`LAKE/.catalog.lock`, [`WhenLocked`]) and reads the manifest under it, and the lock is
+//! held until the [`Lake`] is dropped, so two runs never lose each other's entries. Under
+//! the lock, [`Lake::add`] removes what a run killed half-way left: temporary files, and
+//! parts that no manifest entry names.
+//!
 //! A file that cannot be analysed (not an MCAP file, no stand role, ...) gets a `runs` row
 //! with `status = failed` and the error; an unfinished recording that was read as far as it
 //! goes is `status = damaged` with what was cut. The partition columns `stand` and `date`
 //! are in the folder names only (Hive's layout; Spark refuses a file column of the same name).
 
 mod columns;
+mod lock;
 mod rows;
 
 use std::collections::BTreeMap;
@@ -36,6 +43,7 @@ use crate::batch::{self, OnProgress};
 use crate::load::expand_paths;
 use crate::{Error, Result, with_causes};
 
+pub use lock::{LOCK_FILE, WhenLocked};
 pub use rows::{CYCLES_TABLE, RUNS_TABLE, SAMPLES_TABLE, TrendRun, read_trend_runs};
 
 /// The version of the tables' columns and the layout; a LAKE of another version is refused
@@ -137,6 +145,9 @@ pub struct Outcome {
     /// Files that could not be read or whose rows could not be written: not in the
     /// catalog (path, error naming the file).
     pub errors: Vec<(String, String)>,
+    /// What a run stopped half-way (killed) had left and this one removed: temporary files
+    /// (`.<name>.<pid>-<n>.tmp`) and parts that no manifest entry names.
+    pub leftovers_removed: usize,
 }
 
 /// A catalog folder, opened for adding.
@@ -144,37 +155,27 @@ pub struct Outcome {
 pub struct Lake {
     root: PathBuf,
     manifest: Manifest,
+    /// Held while the Lake lives when it was opened for adding.
+    _lock: Option<lock::LakeLock>,
 }
 
 impl Lake {
-    /// Opens LAKE, creating it (and an empty manifest) when it does not exist. Refuses a
-    /// folder that holds files but no manifest (not a catalog), a manifest of another
-    /// [`SCHEMA_VERSION`], and a folder that cannot be written.
-    pub fn open(root: &Path) -> Result<Lake> {
-        let manifest_path = root.join(MANIFEST);
-        let manifest = if manifest_path.exists() {
-            read_manifest(&manifest_path)?
-        } else {
-            if root.is_dir()
-                && std::fs::read_dir(root)
-                    .map_err(io_at("listing", root))?
-                    .next()
-                    .is_some()
-            {
-                return Err(Error::NotACatalog {
-                    path: root.to_owned(),
-                });
-            }
-            Manifest {
-                schema_version: SCHEMA_VERSION,
-                runs: BTreeMap::new(),
-            }
-        };
+    /// Opens LAKE for adding, creating it (and an empty manifest) when it does not exist,
+    /// and holds its lock ([`LOCK_FILE`]) until the Lake is dropped; when another process
+    /// holds it, waits or fails as `when_locked` says. The manifest is read under the lock.
+    /// Refuses a folder that holds files but no manifest (not a catalog), a manifest of
+    /// another [`SCHEMA_VERSION`], and a folder that cannot be written.
+    pub fn open(root: &Path, when_locked: WhenLocked<'_>) -> Result<Lake> {
+        // Checked before anything is created in the folder (the lock file too), and again
+        // under the lock, where the answer counts.
+        manifest_or_empty(root)?;
+        std::fs::create_dir_all(root).map_err(io_at("creating", root))?;
+        let lock = lock::LakeLock::acquire(root, when_locked)?;
         let lake = Lake {
             root: root.to_owned(),
-            manifest,
+            manifest: manifest_or_empty(root)?,
+            _lock: Some(lock),
         };
-        std::fs::create_dir_all(root).map_err(io_at("creating", root))?;
         // Written now, so that an unwritable LAKE is said before any file is analysed.
         lake.write_manifest()?;
         Ok(lake)
@@ -186,6 +187,7 @@ impl Lake {
         Ok(Lake {
             root: root.to_owned(),
             manifest,
+            _lock: None,
         })
     }
 
@@ -278,7 +280,56 @@ impl Lake {
             }
         }
         self.write_manifest()?;
+        out.leftovers_removed = self.remove_leftovers()?;
         Ok(out)
+    }
+
+    /// Removes what a run killed half-way left in LAKE: temporary files (in LAKE and its
+    /// partition folders) and parts that no manifest entry names at their place (written
+    /// before that run could write its manifest; the next run of those files writes them
+    /// again). Only under the lock, where no other process writes. The count removed.
+    fn remove_leftovers(&self) -> Result<usize> {
+        let mut removed = 0;
+        let mut remove = |path: &Path| -> Result<()> {
+            match std::fs::remove_file(path) {
+                Err(e) if e.kind() != std::io::ErrorKind::NotFound => {
+                    Err(io_at("removing", path)(e))
+                }
+                _ => {
+                    removed += 1;
+                    Ok(())
+                }
+            }
+        };
+        for (name, path) in listing(&self.root)? {
+            if is_temporary(&name) && path.is_file() {
+                remove(&path)?;
+            }
+        }
+        for table in [RUNS_TABLE, CYCLES_TABLE, SAMPLES_TABLE] {
+            let folders = |dir: &Path| -> Result<Vec<(String, PathBuf)>> {
+                Ok(listing(dir)?
+                    .into_iter()
+                    .filter(|(_, p)| p.is_dir())
+                    .collect())
+            };
+            for (stand, stand_dir) in folders(&self.root.join(table))? {
+                for (date, date_dir) in folders(&stand_dir)? {
+                    for (name, path) in listing(&date_dir)? {
+                        let named = name.strip_suffix(".parquet").is_some_and(|sha| {
+                            self.manifest.runs.get(sha).is_some_and(|e| {
+                                stand == format!("stand={}", e.stand)
+                                    && date == format!("date={}", e.date)
+                            })
+                        });
+                        if is_temporary(&name) || (name.ends_with(".parquet") && !named) {
+                            remove(&path)?;
+                        }
+                    }
+                }
+            }
+        }
+        Ok(removed)
     }
 
     fn write_manifest(&self) -> Result<()> {
@@ -289,6 +340,30 @@ impl Lake {
         })?;
         write_atomic(&path, text.as_bytes())
     }
+}
+
+/// LAKE's manifest; an empty one when there is none and the folder is missing or holds
+/// nothing but the lock file and temporary files (a run killed before it wrote one).
+fn manifest_or_empty(root: &Path) -> Result<Manifest> {
+    let path = root.join(MANIFEST);
+    if path.exists() {
+        return read_manifest(&path);
+    }
+    if root.is_dir() {
+        for e in std::fs::read_dir(root).map_err(io_at("listing", root))? {
+            let name = e.map_err(io_at("listing", root))?.file_name();
+            let name = name.to_string_lossy();
+            if name != LOCK_FILE && !is_temporary(&name) {
+                return Err(Error::NotACatalog {
+                    path: root.to_owned(),
+                });
+            }
+        }
+    }
+    Ok(Manifest {
+        schema_version: SCHEMA_VERSION,
+        runs: BTreeMap::new(),
+    })
 }
 
 fn read_manifest(path: &Path) -> Result<Manifest> {
@@ -340,6 +415,25 @@ pub(crate) fn write_atomic(path: &Path, bytes: &[u8]) -> Result<()> {
     let tmp = temp_beside(path);
     std::fs::write(&tmp, bytes).map_err(io_at("writing", path))?;
     std::fs::rename(&tmp, path).map_err(io_at("writing", path))
+}
+
+/// The entries of a folder (name, path); none when it does not exist.
+fn listing(dir: &Path) -> Result<Vec<(String, PathBuf)>> {
+    let entries = match std::fs::read_dir(dir) {
+        Err(e) if e.kind() == std::io::ErrorKind::NotFound => return Ok(Vec::new()),
+        r => r.map_err(io_at("listing", dir))?,
+    };
+    entries
+        .map(|e| {
+            let e = e.map_err(io_at("listing", dir))?;
+            Ok((e.file_name().to_string_lossy().into_owned(), e.path()))
+        })
+        .collect()
+}
+
+/// Whether a file name is one [`temp_beside`] gives.
+fn is_temporary(name: &str) -> bool {
+    name.starts_with('.') && name.ends_with(".tmp")
 }
 
 /// `.<name>.<pid>-<n>.tmp` beside `path`: unique in the process, and no reader's glob of
@@ -459,6 +553,42 @@ mod tests {
         assert_eq!(partition_value("stand-2"), "stand-2");
         assert_eq!(partition_value("bay 2/a=b"), "bay%202%2Fa%3Db");
         assert_eq!(partition_value(""), UNKNOWN_STAND);
+    }
+
+    #[test]
+    fn a_second_open_fails_or_waits_while_the_first_holds_the_lake() {
+        let dir = tempfile::tempdir().expect("temp dir");
+        let root = dir.path().join("lake");
+        let first = Lake::open(&root, WhenLocked::Fail).expect("first");
+        // flock(2) locks an open file: a second open in the same process conflicts too.
+        let e = Lake::open(&root, WhenLocked::Fail).expect_err("locked");
+        let text = e.to_string();
+        let want = format!(
+            "catalog {}: another catalog run (pid {}) is writing into it",
+            root.display(),
+            std::process::id()
+        );
+        assert!(text.starts_with(&want), "{text}");
+        assert!(text.ends_with("not waiting (--no-wait)"), "{text}");
+        drop(first);
+        let said = std::cell::Cell::new(false);
+        let waiting = |_: Option<u32>| said.set(true);
+        Lake::open(&root, WhenLocked::Wait(&waiting)).expect("free again");
+        assert!(!said.get(), "nothing to wait for");
+    }
+
+    #[test]
+    fn a_lake_killed_before_its_first_manifest_is_still_a_catalog() {
+        let dir = tempfile::tempdir().expect("temp dir");
+        std::fs::write(dir.path().join(LOCK_FILE), b"123\n").expect("lock file");
+        std::fs::write(dir.path().join(".catalog.json.123-0.tmp"), b"{").expect("tmp");
+        let lake = Lake::open(dir.path(), WhenLocked::Fail).expect("a catalog");
+        assert!(lake.entries().is_empty());
+        std::fs::write(dir.path().join("notes.txt"), b"x").expect("a foreign file");
+        std::fs::remove_file(dir.path().join(MANIFEST)).expect("no manifest");
+        drop(lake);
+        let e = Lake::open(dir.path(), WhenLocked::Fail).expect_err("not a catalog");
+        assert!(matches!(e, Error::NotACatalog { .. }), "{e}");
     }
 
     #[test]
