@@ -3,8 +3,10 @@
 //! tests' venv (`read_parquet(..., hive_partitioning = true)`): the run counts, cycle counts
 //! and mean peaks are those of `hydrobench analyse --json` on the same files; a second run
 //! adds nothing, one new file (recorded through another stand's DBC) adds its rows only, a
-//! changed file replaces its rows; the trend report reads the catalog alone. Fails (does not
-//! skip) without the venv's duckdb: `bash tests/run` installs it.
+//! changed file replaces its rows; the trend report reads the catalog alone. Two runs into
+//! one LAKE at once wait for its lock and keep each other's entries, `--no-wait` fails, and a
+//! run killed with SIGKILL half-way is repaired by the next. Fails (does not skip) without
+//! the venv's duckdb: `bash tests/run` installs it.
 
 use std::collections::BTreeMap;
 use std::path::{Path, PathBuf};
@@ -626,4 +628,442 @@ print(json.dumps([dict(zip(names, r)) for r in cur.fetchall()]))
     assert_eq!(code, 0, "{out}\n{err}");
     let png = std::fs::read(report.join("trend-precharge.png")).expect("precharge trend");
     assert!(png.starts_with(b"\x89PNG"));
+}
+
+/// `LAKE/.catalog.lock` (the file `catalog` locks; docs/catalog.md) locked by the test, as a
+/// script would with flock(1): std's `File::lock` is the same flock(2) as fs4's. The test's
+/// process id is written into it, as a catalog run writes its own.
+fn hold_lake_lock(lake: &Path) -> std::fs::File {
+    use std::io::Write;
+    std::fs::create_dir_all(lake).expect("lake dir");
+    let mut file = std::fs::OpenOptions::new()
+        .read(true)
+        .write(true)
+        .create(true)
+        .truncate(false)
+        .open(lake.join(".catalog.lock"))
+        .expect("lock file");
+    file.try_lock().expect("nobody holds the new LAKE's lock");
+    writeln!(file, "{}", std::process::id()).expect("pid");
+    file
+}
+
+fn spawn_hydrobench(args: &[&str]) -> std::process::Child {
+    Command::new(env!("CARGO_BIN_EXE_hydrobench"))
+        .args(args)
+        .stdout(std::process::Stdio::piped())
+        .stderr(std::process::Stdio::piped())
+        .spawn()
+        .expect("the hydrobench binary runs")
+}
+
+/// Reads `child`'s stderr up to the line that contains `want` (the child blocks after
+/// saying it, so this waits for no clock); the lines read and the rest of the stream.
+fn stderr_until(
+    child: &mut std::process::Child,
+    want: &str,
+) -> (String, std::io::BufReader<std::process::ChildStderr>) {
+    use std::io::BufRead;
+    let mut err = std::io::BufReader::new(child.stderr.take().expect("piped stderr"));
+    let mut seen = String::new();
+    loop {
+        let mut line = String::new();
+        let n = err.read_line(&mut line).expect("stderr");
+        assert!(n > 0, "stderr ended before {want:?}: {seen}");
+        seen.push_str(&line);
+        if line.contains(want) {
+            return (seen, err);
+        }
+    }
+}
+
+/// Exit code, stdout and the whole stderr of a child whose stderr was read up to `seen`.
+fn finish(
+    mut child: std::process::Child,
+    seen: String,
+    mut rest: impl std::io::Read,
+) -> (i32, String, String) {
+    use std::io::Read;
+    let mut err = seen;
+    rest.read_to_string(&mut err).expect("stderr");
+    let mut out = String::new();
+    child
+        .stdout
+        .take()
+        .expect("piped stdout")
+        .read_to_string(&mut out)
+        .expect("stdout");
+    let code = child.wait().expect("waits").code().unwrap_or(-1);
+    assert!(!err.contains("panicked"), "panicked: {err}");
+    (code, out, err)
+}
+
+/// catalog.json's entries: file name -> (SHA-256, stand, status).
+fn manifest(lake: &Path) -> BTreeMap<String, (String, String, String)> {
+    let text = std::fs::read_to_string(lake.join("catalog.json")).expect("catalog.json");
+    let m: Value = serde_json::from_str(&text).expect("manifest JSON");
+    m["runs"]
+        .as_object()
+        .expect("runs")
+        .iter()
+        .map(|(sha, e)| {
+            let name = Path::new(e["path"].as_str().expect("path"))
+                .file_name()
+                .expect("file name")
+                .to_string_lossy()
+                .into_owned();
+            let text = |k: &str| e[k].as_str().expect(k).to_owned();
+            (name, (sha.clone(), text("stand"), text("status")))
+        })
+        .collect()
+}
+
+/// The parts' places below LAKE (`runs/stand=S/date=D/<sha>.parquet`), sorted.
+fn part_names(lake: &Path) -> Vec<String> {
+    parts(lake)
+        .iter()
+        .map(|p| {
+            p.strip_prefix(lake)
+                .expect("below LAKE")
+                .to_string_lossy()
+                .into_owned()
+        })
+        .collect()
+}
+
+/// Rows of LAKE's three tables by DuckDB, and the `runs` rows' (file name, SHA-256).
+fn table_counts(lake: &Path) -> Value {
+    let q = r#"
+import json, sys, duckdb
+lake = sys.argv[1]
+con = duckdb.connect()
+t = lambda n: f"read_parquet('{lake}/{n}/*/*/*.parquet', hive_partitioning = true)"
+count = lambda n: con.execute(f"SELECT count(*) FROM {t(n)}").fetchone()[0]
+print(json.dumps({
+    "runs": count("runs"), "cycles": count("cycles"), "samples": count("samples"),
+    "files": [list(r) for r in con.execute(
+        f"SELECT file_name, sha256 FROM {t('runs')} ORDER BY 1").fetchall()],
+}))
+"#;
+    let o = Command::new(python())
+        .args(["-c", q])
+        .arg(lake)
+        .output()
+        .expect("the tests' python runs (bash tests/run creates .venv)");
+    assert!(o.status.success(), "{}", String::from_utf8_lossy(&o.stderr));
+    serde_json::from_slice(&o.stdout).expect("JSON from the query")
+}
+
+/// Two catalogs of different recordings into one LAKE at once (a scheduled job and a
+/// technician): both wait while the LAKE is locked, then run one after the other, and
+/// catalog.json ends with every recording of both and its three parts (before the lock,
+/// each reported its own three and the manifest kept the last writer's).
+#[test]
+fn two_catalogs_at_once_into_one_lake_keep_every_recording() {
+    let dir = tempfile::tempdir().expect("temp dir");
+    let [off, on] = traces();
+    let (a, b) = (dir.path().join("a"), dir.path().join("b"));
+    for d in [&a, &b] {
+        std::fs::create_dir_all(d).expect("dir");
+    }
+    record(
+        &off,
+        false,
+        "stand-a",
+        "2026-11-02",
+        1,
+        &a.join("a1-off.mcap"),
+    );
+    record(&on, true, "stand-a", "2026-11-02", 2, &a.join("a2-on.mcap"));
+    record(&on, true, "stand-a", "2026-12-01", 3, &a.join("a3-on.mcap"));
+    record(
+        &off,
+        false,
+        "stand-b",
+        "2026-11-03",
+        4,
+        &b.join("b1-off.mcap"),
+    );
+    record(&on, true, "stand-b", "2026-11-03", 5, &b.join("b2-on.mcap"));
+    record(&on, true, "stand-b", "2026-12-02", 6, &b.join("b3-on.mcap"));
+    let lake = dir.path().join("lake");
+    let lake_s = lake.to_str().expect("UTF-8");
+
+    // Both start while the LAKE is locked, so both are in before either reads the manifest.
+    let held = hold_lake_lock(&lake);
+    let mut first = spawn_hydrobench(&["catalog", a.to_str().expect("UTF-8"), "--out", lake_s]);
+    let mut second = spawn_hydrobench(&["catalog", b.to_str().expect("UTF-8"), "--out", lake_s]);
+    let waiting = format!(
+        "waiting for another catalog run on {lake_s} (pid {}) to finish",
+        std::process::id()
+    );
+    let (seen1, rest1) = stderr_until(&mut first, &waiting);
+    let (seen2, rest2) = stderr_until(&mut second, &waiting);
+    drop(held);
+    let (code1, out1, err1) = finish(first, seen1, rest1);
+    let (code2, out2, err2) = finish(second, seen2, rest2);
+    assert_eq!((code1, code2), (0, 0), "{out1}\n{err1}\n{out2}\n{err2}");
+    for out in [&out1, &out2] {
+        assert!(
+            out.contains("3 added (0 damaged, 0 failed), 0 replaced, 0 unchanged"),
+            "{out}"
+        );
+    }
+    // The one that ran second saw the first's three.
+    let mut totals = [&out1, &out2].map(|o| {
+        ["3 recordings in the catalog", "6 recordings in the catalog"]
+            .iter()
+            .position(|t| o.contains(t))
+            .unwrap_or_else(|| panic!("{o}"))
+    });
+    totals.sort();
+    assert_eq!(totals, [0, 1], "{out1}\n{out2}");
+
+    let m = manifest(&lake);
+    let names: Vec<&str> = m.keys().map(String::as_str).collect();
+    assert_eq!(
+        names,
+        [
+            "a1-off.mcap",
+            "a2-on.mcap",
+            "a3-on.mcap",
+            "b1-off.mcap",
+            "b2-on.mcap",
+            "b3-on.mcap"
+        ]
+    );
+    for (name, (_, stand, status)) in &m {
+        assert_eq!(status, "ok", "{name}");
+        assert_eq!(
+            stand,
+            if name.starts_with('a') {
+                "stand-a"
+            } else {
+                "stand-b"
+            }
+        );
+    }
+    // Every entry's three parts, and no other part.
+    let mut want: Vec<String> = Vec::new();
+    for table in ["runs", "cycles", "samples"] {
+        for (sha, _, _) in m.values() {
+            want.push(format!("{table}/{sha}"));
+        }
+    }
+    want.sort();
+    let mut got: Vec<String> = part_names(&lake)
+        .iter()
+        .map(|p| {
+            let table = p.split('/').next().expect("table");
+            let sha = Path::new(p).file_stem().expect("stem").to_string_lossy();
+            format!("{table}/{sha}")
+        })
+        .collect();
+    got.sort();
+    assert_eq!(got, want);
+    let q = table_counts(&lake);
+    assert_eq!(q["runs"].as_u64(), Some(6), "{q}");
+    assert_eq!(q["cycles"].as_u64(), Some(12), "two cycles a run: {q}");
+}
+
+/// `catalog --no-wait` while the LAKE is locked fails at once naming the LAKE and the
+/// holder, exit 2, and writes nothing; without `--no-wait` the same run waits, and goes on
+/// once the lock is released.
+#[test]
+fn catalog_with_no_wait_fails_while_the_lake_is_locked() {
+    let dir = tempfile::tempdir().expect("temp dir");
+    let [off, _] = traces();
+    let run = dir.path().join("run.mcap");
+    record(&off, false, "stand-a", "2026-11-02", 1, &run);
+    let (run_s, lake) = (run.to_str().expect("UTF-8"), dir.path().join("lake"));
+    let lake_s = lake.to_str().expect("UTF-8");
+    let held = hold_lake_lock(&lake);
+
+    let (code, out, err) = hydrobench(&["catalog", run_s, "--out", lake_s, "--no-wait"]);
+    assert_eq!(code, 2, "{out}\n{err}");
+    assert!(out.is_empty(), "{out}");
+    let want = format!(
+        "error: catalog {lake_s}: another catalog run (pid {}) is writing into it (it holds \
+         {lake_s}/.catalog.lock); not waiting (--no-wait)",
+        std::process::id()
+    );
+    assert!(err.contains(&want), "{err}");
+    assert_eq!(err.matches(lake_s).count(), 2, "{err}");
+    assert!(!lake.join("catalog.json").exists() && !lake.join("runs").exists());
+
+    let mut waiter = spawn_hydrobench(&["catalog", run_s, "--out", lake_s]);
+    let (seen, rest) = stderr_until(&mut waiter, "waiting for another catalog run on");
+    assert!(
+        !lake.join("catalog.json").exists(),
+        "it waits before it reads"
+    );
+    drop(held);
+    let (code, out, err) = finish(waiter, seen, rest);
+    assert_eq!(code, 0, "{out}\n{err}");
+    assert!(out.contains("1 added"), "{out}");
+    assert_eq!(manifest(&lake).len(), 1);
+    // The lock is free again: --no-wait goes through, and finds the file in.
+    let (code, out, err) = hydrobench(&["catalog", run_s, "--out", lake_s, "--no-wait"]);
+    assert_eq!(code, 0, "{out}\n{err}");
+    assert!(
+        out.contains("0 added (0 damaged, 0 failed), 0 replaced, 1 unchanged"),
+        "{out}"
+    );
+}
+
+/// A catalog killed with SIGKILL half-way (parts written, its manifest not) leaves a LAKE
+/// whose parts the manifest does not list; the next run over the same recordings removes
+/// what was left (temporary files, a part no entry names) and ends with the LAKE of a
+/// clean run: the same manifest, parts and DuckDB counts.
+///
+/// The kill is made deterministic with a FIFO given as the last recording: the run hashes
+/// what the test writes into it once, then blocks opening it again to analyse it, after the
+/// other files' parts are written and before its manifest is.
+#[test]
+fn a_catalog_killed_mid_run_is_repaired_by_the_next_run() {
+    let dir = tempfile::tempdir().expect("temp dir");
+    let [off, on] = traces();
+    let (runs, hold) = (dir.path().join("runs"), dir.path().join("hold"));
+    for d in [&runs, &hold] {
+        std::fs::create_dir_all(d).expect("dir");
+    }
+    record(
+        &off,
+        false,
+        "stand-a",
+        "2026-11-02",
+        1,
+        &runs.join("a1-off.mcap"),
+    );
+    record(
+        &on,
+        true,
+        "stand-a",
+        "2026-11-02",
+        2,
+        &runs.join("a2-on.mcap"),
+    );
+    record(
+        &off,
+        false,
+        "stand-b",
+        "2026-11-03",
+        3,
+        &runs.join("b1-off.mcap"),
+    );
+    let last = dir.path().join("b2-on.mcap");
+    record(&on, true, "stand-b", "2026-11-03", 4, &last);
+    let last_bytes = std::fs::read(&last).expect("read");
+    let fifo = hold.join("zz-b2-on.mcap");
+    let made = Command::new("mkfifo")
+        .arg(&fifo)
+        .status()
+        .expect("mkfifo runs");
+    assert!(made.success());
+    let lake = dir.path().join("lake");
+    let (runs_s, fifo_s, lake_s) = (
+        runs.to_str().expect("UTF-8"),
+        fifo.to_str().expect("UTF-8"),
+        lake.to_str().expect("UTF-8"),
+    );
+
+    let mut killed = spawn_hydrobench(&["catalog", runs_s, fifo_s, "--out", lake_s]);
+    let feeder = {
+        let (fifo, bytes) = (fifo.clone(), last_bytes.clone());
+        // Opening the FIFO for writing blocks until the run opens it to hash it.
+        std::thread::spawn(move || {
+            use std::io::Write;
+            let mut w = std::fs::OpenOptions::new()
+                .write(true)
+                .open(&fifo)
+                .expect("FIFO");
+            w.write_all(&bytes).expect("into the FIFO");
+        })
+    };
+    // Until the run has hashed the FIFO and written a part of another file.
+    while !feeder.is_finished() || parts(&lake).is_empty() {
+        if let Some(status) = killed.try_wait().expect("try_wait") {
+            panic!("the catalog ended before it was killed: {status}");
+        }
+        std::thread::sleep(std::time::Duration::from_millis(20));
+    }
+    feeder.join().expect("fed");
+    killed.kill().expect("SIGKILL");
+    let status = killed.wait().expect("waits");
+    assert_eq!(
+        std::os::unix::process::ExitStatusExt::signal(&status),
+        Some(9),
+        "{status}"
+    );
+    // What the kill left: parts, and a manifest that lists none of them.
+    let left = part_names(&lake);
+    assert!(!left.is_empty());
+    assert!(manifest(&lake).is_empty(), "{:?}", manifest(&lake));
+    let temporaries = |lake: &Path| -> Vec<PathBuf> {
+        let mut out = Vec::new();
+        let mut stack = vec![lake.to_owned()];
+        while let Some(d) = stack.pop() {
+            for e in std::fs::read_dir(&d).expect("listing").flatten() {
+                let p = e.path();
+                let name = e.file_name().to_string_lossy().into_owned();
+                if p.is_dir() {
+                    stack.push(p);
+                } else if name.starts_with('.') && name.ends_with(".tmp") {
+                    out.push(p);
+                }
+            }
+        }
+        out
+    };
+    let killed_temporaries = temporaries(&lake).len();
+    // What a kill inside a part's or the manifest's write leaves (the writers' temporary
+    // names, pid 4194304 above Linux's pid_max), and a part of a file catalogued by a killed
+    // run and deleted since (no entry will name it).
+    let day = lake.join("runs/stand=stand-a/date=2026-11-02");
+    std::fs::create_dir_all(&day).expect("partition");
+    std::fs::write(day.join(".deadbeef.parquet.4194304-0.tmp"), b"half a part").expect("tmp");
+    std::fs::write(lake.join(".catalog.json.4194304-1.tmp"), b"{\"schema_ver").expect("tmp");
+    let a_runs_part = parts(&lake)
+        .into_iter()
+        .find(|p| p.starts_with(lake.join("runs")))
+        .expect("a runs part (each file's first)");
+    std::fs::copy(a_runs_part, day.join(format!("{}.parquet", "0".repeat(64))))
+        .expect("orphan part");
+
+    // The FIFO becomes the file it stood for; the same recordings again.
+    std::fs::remove_file(&fifo).expect("remove FIFO");
+    std::fs::write(&fifo, &last_bytes).expect("the last recording");
+    let (code, out, err) = hydrobench(&["catalog", runs_s, fifo_s, "--out", lake_s]);
+    assert_eq!(code, 0, "{out}\n{err}");
+    assert!(
+        out.contains("4 added (0 damaged, 0 failed), 0 replaced, 0 unchanged, 0 not catalogued; 4 recordings in the catalog"),
+        "{out}"
+    );
+    let removed = format!(
+        "note: {lake_s}: removed {} temporary or unlisted files a stopped catalog run had left",
+        3 + killed_temporaries
+    );
+    assert!(err.contains(&removed), "{err}");
+    assert!(temporaries(&lake).is_empty(), "{:?}", temporaries(&lake));
+
+    // A clean run of the same recordings into a new LAKE.
+    let clean = dir.path().join("clean");
+    let (code, out, err) = hydrobench(&[
+        "catalog",
+        runs_s,
+        fifo_s,
+        "--out",
+        clean.to_str().expect("UTF-8"),
+    ]);
+    assert_eq!(code, 0, "{out}\n{err}");
+    assert_eq!(manifest(&lake), manifest(&clean));
+    assert_eq!(part_names(&lake), part_names(&clean));
+    let (got, want) = (table_counts(&lake), table_counts(&clean));
+    assert_eq!(got, want);
+    assert_eq!(
+        (got["runs"].as_u64(), got["cycles"].as_u64()),
+        (Some(4), Some(8)),
+        "four runs of two cycles: {got}"
+    );
+    assert!(got["samples"].as_u64().is_some_and(|n| n > 0), "{got}");
 }
