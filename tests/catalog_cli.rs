@@ -108,7 +108,12 @@ fn record_with(
         key::RECORDING_STARTED_UNIX_NS.into(),
         noon_ns(date).to_string(),
     );
-    virtual_stand::record_run(trace, options, meta, path, None).expect("records");
+    // the incremental test records a4-off.mcap again on purpose (a changed file)
+    let how = virtual_stand::RecordOptions {
+        tare: None,
+        overwrite: true,
+    };
+    virtual_stand::record_run_with(trace, options, meta, path, &how, None).expect("records");
 }
 
 fn hydrobench(args: &[&str]) -> (i32, String, String) {

@@ -6,7 +6,7 @@ use criterion::{Criterion, Throughput, criterion_group, criterion_main};
 use hydrobench_acquire::decode::Decoder;
 use hydrobench_acquire::source::{Source, VirtualStand, VirtualStandOptions};
 use hydrobench_acquire::stand::StandConfig;
-use hydrobench_acquire::virtual_stand::{record_run, run_metadata};
+use hydrobench_acquire::virtual_stand::{RecordOptions, record_run_with, run_metadata};
 
 #[path = "support/one_cycle.rs"]
 mod one_cycle;
@@ -35,13 +35,19 @@ fn bench(c: &mut Criterion) {
     });
     let dir = tempfile::tempdir().expect("tempdir");
     let out = dir.path().join("bench.mcap");
+    // every iteration writes the same file again
+    let how = RecordOptions {
+        tare: None,
+        overwrite: true,
+    };
     g.bench_function("frames_to_mcap", |b| {
         b.iter(|| {
-            record_run(
+            record_run_with(
                 &trace,
                 &options,
                 run_metadata(&scenario, true, &options),
                 &out,
+                &how,
                 None,
             )
             .expect("records")

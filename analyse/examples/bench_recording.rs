@@ -12,7 +12,7 @@ use std::collections::BTreeMap;
 use std::path::PathBuf;
 use std::process::ExitCode;
 
-use hydrobench_acquire::virtual_stand::{VirtualStandOptions, record_run};
+use hydrobench_acquire::virtual_stand::{RecordOptions, VirtualStandOptions, record_run_with};
 use hydrobench_model::bench::{Accumulator, key};
 
 #[path = "../benches/support/hour_trace.rs"]
@@ -41,11 +41,17 @@ fn main() -> ExitCode {
         key::SCENARIO.to_owned(),
         format!("bench_recording {seconds} s"),
     );
-    match record_run(
+    // a scratch input of bench/run: a file left by an interrupted run is replaced
+    let how = RecordOptions {
+        tare: None,
+        overwrite: true,
+    };
+    match record_run_with(
         &hour_trace::trace(seconds),
         &VirtualStandOptions::default(),
         meta,
         &out,
+        &how,
         None,
     ) {
         Ok(c) => {

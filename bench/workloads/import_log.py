@@ -71,7 +71,7 @@ def prepare(ctx: Context) -> None:
     while True:
         subprocess.run(
             [str(ctx.bin("hydrobench-acquire")), "sim", "--cycles", str(cycles), "--seed", "1",
-             "--start", "1700000000", "--candump", str(full)],
+             "--start", "1700000000", "--candump", str(full), "--force"],
             check=True, capture_output=True,
         )
         if _count_lines(full) >= frames:
@@ -91,7 +91,7 @@ def contenders(ctx: Context) -> list[Contender]:
         Contender(
             name="hydrobench",
             argv=[str(ctx.bin("hydrobench-acquire")), "import", str(log),
-                  "--out", str(ctx.work / "hydrobench.mcap")],
+                  "--out", str(ctx.work / "hydrobench.mcap"), "--force"],
             out=ctx.work / "hydrobench.mcap",
             hydrobench=True,
         ),

@@ -87,7 +87,7 @@ MS = 1_000_000
 def exported(s: Scenario, mcap: Path) -> list[canlog.Frame]:
     """The frames of a recording as `hydrobench-acquire export --candump` writes them."""
     out = mcap.with_suffix(".export.log")
-    r = acquire("export", str(mcap), "--candump", str(out), check=False)
+    r = acquire("export", str(mcap), "--candump", str(out), "--force", check=False)
     if not s.check(r.returncode == 0, f"export {mcap.name} exit {r.returncode}"
                    + (f": {r.stderr[-300:].strip()}" if r.returncode else "")):
         return []
@@ -544,7 +544,7 @@ def check_stopping(s: Scenario) -> None:
             f"frames older than {FLUSH_S + 0.25:g} s before the kill read back by the python stream "
             f"reader ({len(msgs)} messages; stream ended: {end[:120]})")
     fixed = s.out / "fixed.mcap"
-    r = acquire("recover", str(kill), "--out", str(fixed), check=False)
+    r = acquire("recover", str(kill), "--out", str(fixed), "--force", check=False)
     if not s.check(r.returncode == 0, f"recover exit {r.returncode}: {r.stderr[-300:].strip()}"):
         return
     rec = py_read(s, fixed)
