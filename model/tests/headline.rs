@@ -5,7 +5,7 @@ use hydrobench_model::Error;
 use hydrobench_model::closed_form::{phi_closed_form, phi_recurrence};
 use hydrobench_model::params::Params;
 use hydrobench_model::scenario::{Scenario, SolverChoice, run};
-use hydrobench_model::solver::{DivergenceLimits, Ode, SolverStats, paper_scheme};
+use hydrobench_model::solver::{DivergenceLimits, Ode, SolveSpec, SolverStats, paper_scheme};
 use hydrobench_model::system::{Dynamics, N, NE, Valve};
 use hydrobench_model::trace::{self, P_PISTON_MPA, PHI_RAD};
 
@@ -235,21 +235,19 @@ fn closed_form_13_equals_the_iterated_recurrence() -> Result<(), Error> {
     };
     let mut st = SolverStats::default();
     let sys = Model(d);
-    paper_scheme(
-        &sys,
-        0.0,
+    let spec = SolveSpec {
+        sys: &sys,
+        t0: 0.0,
         y0,
-        [0.0; NE],
-        h,
-        n,
-        None,
-        &limits,
-        &mut st,
-        &mut |s| {
+        z0: [0.0; NE],
+        event: None,
+        stats: &mut st,
+        sink: &mut |s| {
             phis.push(s.y0[0]);
             big.push(h * h * s.f0[1]);
         },
-    )?;
+    };
+    paper_scheme(spec, h, n, &limits)?;
     let phi1 = y0[0] + h * y0[1];
     let iterated = phi_recurrence(phi0, phi1, &big, n - 1);
     for i in 2..n {

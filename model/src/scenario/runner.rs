@@ -6,7 +6,8 @@
 use crate::error::{Error, Result};
 use crate::params::Params;
 use crate::solver::{
-    DivergenceLimits, Event, Jacobian, Ode, Outcome, Rosenbrock, SolverStats, Step, paper_scheme,
+    DivergenceLimits, Event, Jacobian, Ode, Outcome, Rosenbrock, SolveSpec, SolverStats, Step,
+    paper_scheme,
 };
 use crate::system::{Dynamics, N, NE, PHI, Valve};
 
@@ -78,31 +79,29 @@ impl Runner {
         let (t, y, h) = (self.t, self.y, self.h);
         let (out_t, out_y, out_z, hit, h_next) = if rec.output == Output::StatesWithoutEnergies {
             let mut sink = |s: &Step<N, 0>| rec.take_states(dynamics, s);
-            let o = integrate(
-                self.solver,
-                &StatesModel(dynamics),
-                &dynamics.params,
-                (t, y, []),
-                t_end,
-                h,
+            let spec = SolveSpec {
+                sys: &StatesModel(dynamics),
+                t0: t,
+                y0: y,
+                z0: [],
                 event,
-                &mut self.stats,
-                &mut sink,
-            )?;
+                stats: &mut self.stats,
+                sink: &mut sink,
+            };
+            let o = integrate(self.solver, &dynamics.params, spec, t_end, h)?;
             (o.t, o.y, [f64::NAN; NE], o.event, o.h_next)
         } else {
             let mut sink = |s: &Step<N, NE>| rec.take(dynamics, s);
-            let o = integrate(
-                self.solver,
-                &Model(dynamics),
-                &dynamics.params,
-                (t, y, self.z),
-                t_end,
-                h,
+            let spec = SolveSpec {
+                sys: &Model(dynamics),
+                t0: t,
+                y0: y,
+                z0: self.z,
                 event,
-                &mut self.stats,
-                &mut sink,
-            )?;
+                stats: &mut self.stats,
+                sink: &mut sink,
+            };
+            let o = integrate(self.solver, &dynamics.params, spec, t_end, h)?;
             (o.t, o.y, o.z, o.event, o.h_next)
         };
         if let Some((t_s, s_m, phi_rad)) = self.rec.stroke_violation {
@@ -178,21 +177,15 @@ impl Runner {
     }
 }
 
-/// Integrates `sys` (the model with `params`) from `start` = (t, y, z) to `t_end` or the
-/// event with `solver`, passing every step to `sink`; `h` is the first step to try.
-#[allow(clippy::too_many_arguments)]
+/// Integrates `spec` (the model with `params`) to `t_end` or its event with `solver`; `h`
+/// is the first step to try.
 fn integrate<S: Ode<N, Q>, const Q: usize>(
     solver: SolverChoice,
-    sys: &S,
     params: &Params,
-    start: (f64, [f64; N], [f64; Q]),
+    spec: SolveSpec<'_, S, N, Q>,
     t_end: f64,
     h: f64,
-    event: Option<Event<'_, N>>,
-    stats: &mut SolverStats,
-    sink: &mut dyn FnMut(&Step<N, Q>),
 ) -> Result<Outcome<N, Q>> {
-    let (t, y, z) = start;
     match solver {
         SolverChoice::Adaptive { rtol } => {
             let rb = Rosenbrock {
@@ -202,10 +195,10 @@ fn integrate<S: Ode<N, Q>, const Q: usize>(
                 max_steps: 2_000_000,
                 scale: SCALE,
             };
-            rb.integrate(sys, t, y, z, t_end, h, event, stats, sink)
+            rb.solve(spec, t_end, h)
         }
         SolverChoice::Paper { h } => {
-            let n = (((t_end - t) / h).round() as usize).max(1);
+            let n = (((t_end - spec.t0) / h).round() as usize).max(1);
             let p = params;
             let limits = DivergenceLimits {
                 max_abs: [
@@ -215,7 +208,7 @@ fn integrate<S: Ode<N, Q>, const Q: usize>(
                     10.0 * p.p_relief,
                 ],
             };
-            paper_scheme(sys, t, y, z, h, n, event, &limits, stats, sink)
+            paper_scheme(spec, h, n, &limits)
         }
     }
 }

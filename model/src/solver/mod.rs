@@ -93,6 +93,27 @@ impl SolverStats {
 /// An event: integration stops where `g(y)` crosses zero from below.
 pub type Event<'a, const N: usize> = &'a dyn Fn(&[f64; N]) -> f64;
 
+/// One integration as both integrators take it: the system, where it starts, the event that
+/// may end it, the counters it adds to and the sink that takes every step. What ends it
+/// besides the event is the integrator's own ([`Rosenbrock::solve`]: an end time and a
+/// first step; [`paper_scheme`]: a step and a number of steps).
+pub struct SolveSpec<'a, S, const N: usize, const Q: usize> {
+    /// The system.
+    pub sys: &'a S,
+    /// Start time \[s\].
+    pub t0: f64,
+    /// Start state.
+    pub y0: [f64; N],
+    /// Start values of the quadratures.
+    pub z0: [f64; Q],
+    /// Stop where this crosses zero from below (`None`: no event).
+    pub event: Option<Event<'a, N>>,
+    /// Counters, added to.
+    pub stats: &'a mut SolverStats,
+    /// Takes every accepted step.
+    pub sink: &'a mut dyn FnMut(&Step<N, Q>),
+}
+
 /// Where an integration ended.
 #[derive(Debug, Clone, Copy, PartialEq)]
 pub struct Outcome<const N: usize, const Q: usize> {

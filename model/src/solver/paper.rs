@@ -11,7 +11,7 @@ use crate::error::{Error, Result};
 
 use super::dense::End;
 use super::linalg::eigenvalues;
-use super::{Event, Ode, Outcome, SolverStats, Step, derivatives, linearise};
+use super::{Ode, Outcome, SolveSpec, Step, derivatives, linearise};
 
 /// Limits beyond which the explicit scheme is declared diverged.
 #[derive(Debug, Clone, Copy, PartialEq)]
@@ -28,19 +28,21 @@ pub struct DivergenceLimits<const N: usize> {
 /// relations: this is the consistency condition (7). Runs `n_steps` steps or stops at the
 /// first grid point where the event is reached. Errors with [`Error::Diverged`] when a
 /// state leaves `limits` or is not finite.
-#[allow(clippy::too_many_arguments)]
 pub fn paper_scheme<S: Ode<N, Q>, const N: usize, const Q: usize>(
-    sys: &S,
-    t0: f64,
-    y0: [f64; N],
-    z0: [f64; Q],
+    spec: SolveSpec<'_, S, N, Q>,
     h: f64,
     n_steps: usize,
-    event: Option<Event<'_, N>>,
     limits: &DivergenceLimits<N>,
-    stats: &mut SolverStats,
-    sink: &mut dyn FnMut(&Step<N, Q>),
 ) -> Result<Outcome<N, Q>> {
+    let SolveSpec {
+        sys,
+        t0,
+        y0,
+        z0,
+        event,
+        stats,
+        sink,
+    } = spec;
     let started = Instant::now();
     // Recurrence variables: phi_i and phi_{i+1} (the pair a second-order recurrence carries),
     // the other states at i.
@@ -194,6 +196,7 @@ fn stability_limit<const N: usize>(jy: &[[f64; N]; N]) -> f64 {
 #[cfg(test)]
 mod tests {
     use super::*;
+    use crate::solver::SolverStats;
 
     /// x' = v, v' = lambda v: exact v = e^(lambda t), x = (e^(lambda t) - 1) / lambda.
     struct Second {
@@ -214,18 +217,16 @@ mod tests {
         let limits = DivergenceLimits { max_abs: [10.0; 2] };
         let solve = |sys: &Second, h: f64, n: usize| {
             let mut st = SolverStats::default();
-            paper_scheme(
+            let spec = SolveSpec {
                 sys,
-                0.0,
-                [0.0, 1.0],
-                [0.0],
-                h,
-                n,
-                None,
-                &limits,
-                &mut st,
-                &mut |_| {},
-            )
+                t0: 0.0,
+                y0: [0.0, 1.0],
+                z0: [0.0],
+                event: None,
+                stats: &mut st,
+                sink: &mut |_| {},
+            };
+            paper_scheme(spec, h, n, &limits)
         };
         let run = |n: usize| {
             let out = solve(&sys, 1.0 / n as f64, n).expect("stable");

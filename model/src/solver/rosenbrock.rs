@@ -11,7 +11,7 @@ use crate::error::{Error, Result};
 
 use super::dense::{End, locate};
 use super::linalg::{invert, mat_vec};
-use super::{Event, Jacobian, Ode, Outcome, SolverStats, Step, derivatives, linearise};
+use super::{Event, Jacobian, Ode, Outcome, SolveSpec, SolverStats, Step, derivatives, linearise};
 
 /// Settings of the adaptive Rosenbrock integrator.
 #[derive(Debug, Clone, Copy, PartialEq)]
@@ -55,8 +55,8 @@ const A2X: f64 = 1.0;
 const A3X: f64 = 3.0 / 5.0;
 
 impl<const N: usize> Rosenbrock<N> {
-    /// Integrates from (`t0`, `y0`, `z0`) to `t_end` or to the event, passing each accepted
-    /// step to `sink`. `h0` is the first step to try.
+    /// [`Rosenbrock::solve`] with the parts of its [`SolveSpec`] as arguments (kept for the
+    /// stand twin's caller in `acquire/src/twin/run.rs`; new code builds a `SolveSpec`).
     #[allow(clippy::too_many_arguments)]
     pub fn integrate<S: Ode<N, Q>, const Q: usize>(
         &self,
@@ -70,6 +70,35 @@ impl<const N: usize> Rosenbrock<N> {
         stats: &mut SolverStats,
         sink: &mut dyn FnMut(&Step<N, Q>),
     ) -> Result<Outcome<N, Q>> {
+        let spec = SolveSpec {
+            sys,
+            t0,
+            y0,
+            z0,
+            event,
+            stats,
+            sink,
+        };
+        self.solve(spec, t_end, h0)
+    }
+
+    /// Integrates `spec` from its start to `t_end` or to its event, passing each accepted
+    /// step to its sink. `h0` is the first step to try.
+    pub fn solve<S: Ode<N, Q>, const Q: usize>(
+        &self,
+        spec: SolveSpec<'_, S, N, Q>,
+        t_end: f64,
+        h0: f64,
+    ) -> Result<Outcome<N, Q>> {
+        let SolveSpec {
+            sys,
+            t0,
+            y0,
+            z0,
+            event,
+            stats,
+            sink,
+        } = spec;
         let started = Instant::now();
         let mut t = t0;
         let mut y = y0;
@@ -356,17 +385,16 @@ mod tests {
         sink: &mut dyn FnMut(&Step<2, 1>),
     ) -> Result<(Outcome<2, 1>, SolverStats)> {
         let mut stats = SolverStats::default();
-        let out = s.integrate(
+        let spec = SolveSpec {
             sys,
-            0.0,
-            [1.0, 1.0],
-            [0.0],
-            t_end,
-            h0,
+            t0: 0.0,
+            y0: [1.0, 1.0],
+            z0: [0.0],
             event,
-            &mut stats,
+            stats: &mut stats,
             sink,
-        )?;
+        };
+        let out = s.solve(spec, t_end, h0)?;
         Ok((out, stats))
     }
 
