@@ -6,7 +6,7 @@
 
 use criterion::{Criterion, criterion_group, criterion_main};
 use hydrobench_model::params::Params;
-use hydrobench_model::scenario::{Output, Scenario, SolverChoice, run, run_with_output};
+use hydrobench_model::scenario::{Output, RunOptions, Scenario, SolverChoice, run, run_with};
 
 /// The full-trace and states-only runs of one case, benchmarked as `<name>` and
 /// `<name>_states_only`.
@@ -18,12 +18,12 @@ fn both_outputs(c: &mut Criterion, name: &str, scenario: &Scenario) {
     });
     c.bench_function(&format!("{name}_states_only"), |b| {
         b.iter(|| {
-            run_with_output(
+            run_with(
                 &params,
                 scenario,
-                true,
-                solver,
-                Output::StatesWithoutEnergies,
+                &RunOptions::new(true)
+                    .solver(solver)
+                    .output(Output::StatesWithoutEnergies),
             )
             .expect("runs")
         })

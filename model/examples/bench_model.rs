@@ -13,7 +13,7 @@
 //! accumulator) and `bench-cycle` (the first cycle of data/scenarios/bench-series.toml:
 //! lower with the 560 kg load, lift, with the accumulator). Solvers: `rosenbrock --rtol R`
 //! (adaptive) or `paper --step H` (the paper's scheme at step H [s]). The timed work is
-//! [`run_with_output`]: integration plus the trace on the scenario's 2 ms output grid,
+//! [`run_with`]: integration plus the trace on the scenario's 2 ms output grid,
 //! either every column as `hydrobench simulate` writes it (`--output full`, the default:
 //! states, flows, valve command, cumulative and stored energies at every sample), the four
 //! states only (`--output states`, the energy integrals still carried for the summary) or
@@ -27,7 +27,7 @@ use std::process::ExitCode;
 use std::time::Instant;
 
 use hydrobench_model::params::Params;
-use hydrobench_model::scenario::{Output, Run, Scenario, SolverChoice, run_with_output};
+use hydrobench_model::scenario::{Output, Run, RunOptions, Scenario, SolverChoice, run_with};
 use hydrobench_model::trace::{OMEGA_RAD_S, P_ACCUMULATOR_MPA, P_PISTON_MPA, PHI_RAD};
 
 const USAGE: &str = "usage: bench_model --case paper-lift|bench-cycle \
@@ -166,7 +166,13 @@ fn bench() -> Result<(), Box<dyn Error>> {
     let cpu_start = thread_cpu_s();
     for _ in 0..args.repeats {
         let started = Instant::now();
-        let r = run_with_output(&params, &scenario, true, args.solver, args.output)?;
+        let r = run_with(
+            &params,
+            &scenario,
+            &RunOptions::new(true)
+                .solver(args.solver)
+                .output(args.output),
+        )?;
         times.push(started.elapsed().as_secs_f64());
         last = Some(r);
     }

@@ -11,7 +11,7 @@ use rayon::prelude::*;
 
 use crate::error::Result;
 use crate::params::Params;
-use crate::scenario::{Output, Scenario, SolverChoice, run_with_output};
+use crate::scenario::{Output, RunOptions, Scenario, SolverChoice, run_with};
 
 /// The grid: every combination of the three lists (SI: m^3, Pa, m).
 #[derive(Debug, Clone, PartialEq)]
@@ -112,7 +112,12 @@ fn point(
         p.set("P0", p0)?;
         p.set("d_ak", d)?;
         // Only the summary is kept: no per-sample flows and energies.
-        let r = run_with_output(&p, scenario, true, solver, Output::States)?.summary;
+        let r = run_with(
+            &p,
+            scenario,
+            &RunOptions::new(true).solver(solver).output(Output::States),
+        )?
+        .summary;
         Ok(SweepPoint {
             v0_m3: v0,
             p0_pa: p0,

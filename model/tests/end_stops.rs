@@ -6,7 +6,7 @@ use hydrobench_model::Error;
 use hydrobench_model::params::Params;
 use hydrobench_model::physics::{moment_arm, piston_area, stroke_angles};
 use hydrobench_model::scenario::{
-    InitialState, Load, Scenario, SolverChoice, run, simulate_inputs,
+    InitialState, Load, RunOptions, Scenario, SolverChoice, run, simulate_inputs,
 };
 use hydrobench_model::system::{Dynamics, STOP_STIFFNESS_RATIO};
 use hydrobench_model::trace::{P_PISTON_MPA, PHI_RAD};
@@ -28,7 +28,13 @@ fn lift_into_the_stop(solver: SolverChoice, accumulator: bool) -> Result<(f64, f
         load: Load::Mass(500.0),
     };
     let valve = [(0.0, 0.0), (0.2, 1.0), (4.2, 1.0), (4.4, 0.0)];
-    let r = simulate_inputs(&p, &initial, &valve, 6.0, accumulator, solver)?;
+    let r = simulate_inputs(
+        &p,
+        &initial,
+        &valve,
+        6.0,
+        &RunOptions::new(accumulator).solver(solver),
+    )?;
     let t = r.trace.t_s();
     let phi = r.trace.column(PHI_RAD).expect("phi");
     let pl = r.trace.column(P_PISTON_MPA).expect("p");

@@ -4,7 +4,8 @@
 
 use hydrobench_model::params::Params;
 use hydrobench_model::scenario::{
-    self, InitialState, Load, Scenario, SolverChoice, simulate_inputs_at, valve_breakpoints,
+    self, InitialState, Load, RunOptions, Scenario, SolverChoice, simulate_inputs_at,
+    valve_breakpoints,
 };
 use hydrobench_model::system::Dynamics;
 use hydrobench_model::trace::{OMEGA_RAD_S, P_ACCUMULATOR_MPA, P_PISTON_MPA, PHI_RAD, VALVE_PCT};
@@ -38,14 +39,7 @@ fn replayed_cycle_matches_the_scenario_run() -> Result<(), hydrobench_model::Err
         load: Load::Mass(c3.load_kg),
     };
     let v: Vec<(f64, f64)> = (i0..i1).map(|i| (t[i], valve[i] / 100.0)).collect();
-    let replay = simulate_inputs_at(
-        &params,
-        &initial,
-        &v,
-        &t[i0..i1],
-        true,
-        SolverChoice::default(),
-    )?;
+    let replay = simulate_inputs_at(&params, &initial, &v, &t[i0..i1], &RunOptions::new(true))?;
     assert_eq!(replay.trace.t_s(), &t[i0..i1], "sampled at the given times");
     let rp = replay.trace.column(P_PISTON_MPA).expect("p");
     let rpa = replay.trace.column(P_ACCUMULATOR_MPA).expect("pa");

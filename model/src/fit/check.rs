@@ -5,7 +5,7 @@ use rayon::prelude::*;
 
 use crate::error::{Error, Result};
 use crate::params::Params;
-use crate::scenario::{self, Output, SolverChoice};
+use crate::scenario::{self, Output, RunOptions, SolverChoice};
 use crate::trace::Trace;
 
 use super::{FitCycle, FitOptions, fit};
@@ -39,14 +39,14 @@ pub fn replay(params: &Params, cycles: &[FitCycle], solver: SolverChoice) -> Res
         .map(|(c, initial)| {
             let delay = report.valve_delay.estimate;
             let valve: Vec<(f64, f64)> = c.valve.iter().map(|&(t, u)| (t + delay, u)).collect();
-            scenario::simulate_inputs_at_with_output(
+            scenario::simulate_inputs_at(
                 params,
                 initial,
                 &valve,
                 &c.t_s,
-                c.accumulator,
-                solver,
-                Output::StatesWithoutEnergies,
+                &RunOptions::new(c.accumulator)
+                    .solver(solver)
+                    .output(Output::StatesWithoutEnergies),
             )
             .map(|r| r.trace)
             .map_err(|e| Error::FitCycle {

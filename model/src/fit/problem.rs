@@ -13,7 +13,7 @@ use rayon::prelude::*;
 
 use crate::error::{Error, Result};
 use crate::params::Params;
-use crate::scenario::{self, InitialState, Load, Output, SolverChoice};
+use crate::scenario::{self, InitialState, Load, Output, RunOptions, SolverChoice};
 use crate::trace::{P_ACCUMULATOR_MPA, P_PISTON_MPA};
 
 use super::{FitCycle, FitProgress, MPA};
@@ -139,14 +139,14 @@ impl Core<'_> {
         let delay = theta[self.delay_index()];
         let valve: Vec<(f64, f64)> = cycle.valve.iter().map(|&(t, u)| (t + delay, u)).collect();
         // The residuals need the two pressures only: no flows, no energy integrals.
-        let run = scenario::simulate_inputs_at_with_output(
+        let run = scenario::simulate_inputs_at(
             params,
             &initial,
             &valve,
             &sel.times,
-            cycle.accumulator,
-            self.solver,
-            Output::StatesWithoutEnergies,
+            &RunOptions::new(cycle.accumulator)
+                .solver(self.solver)
+                .output(Output::StatesWithoutEnergies),
         )
         .map_err(|e| Error::FitCycle {
             label: cycle.label.clone(),

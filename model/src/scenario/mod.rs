@@ -16,9 +16,10 @@
 //! - `record`: what a run records on its output grid (the trace's columns, the peak, the
 //!   stroke check);
 //! - `runner`: one solver driving the model through valve segments, moves and dwells;
-//! - `moves`: a scenario's run, its moves and cycles ([`run`], [`run_with_output`]);
+//! - `moves`: a scenario's run, its moves and cycles ([`run_with`], [`RunOptions`], and the
+//!   shorthand [`run`]);
 //! - `replay`: a recorded stretch driven by its own valve command from its own initial
-//!   state ([`simulate_inputs`] and its variants), for the fit and model-vs-experiment.
+//!   state ([`simulate_inputs`], [`simulate_inputs_at`]), for the fit and model-vs-experiment.
 
 use serde::Serialize;
 
@@ -36,11 +37,11 @@ mod runner;
 
 pub use energy::Energies;
 pub use file::{BENCH_SERIES_TOML, Kind, PAPER_LIFT_TOML, Scenario};
-pub use moves::{run, run_with_output};
+pub use moves::{run, run_with};
 pub use record::STOP_OVERTRAVEL_M;
 pub use replay::{
     INPUT_OUTPUT_DT_S, InitialState, Load, load_mass_for_holding, simulate_inputs,
-    simulate_inputs_at, simulate_inputs_at_with_output, valve_breakpoints,
+    simulate_inputs_at, valve_breakpoints,
 };
 
 /// Pa per MPa.
@@ -90,6 +91,50 @@ fn below_precharge(field: &str, p_a_mpa: f64, params: &Params) -> Error {
             "{p_a_mpa} MPa is below the precharge P0 = {} MPa (the gas law holds for P_A >= P0)",
             params.p0 / MPA
         ),
+    }
+}
+
+/// How to run a simulation: with or without the accumulator, which integrator, which
+/// columns to record. One set of options for a scenario ([`run_with`]) and for a recorded
+/// stretch driven by its inputs ([`simulate_inputs`], [`simulate_inputs_at`]).
+///
+/// ```
+/// use hydrobench_model::scenario::{Output, RunOptions, SolverChoice};
+/// let options = RunOptions::new(true)
+///     .solver(SolverChoice::Adaptive { rtol: 1e-8 })
+///     .output(Output::StatesWithoutEnergies);
+/// assert!(options.accumulator);
+/// ```
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct RunOptions {
+    /// True with the accumulator connected.
+    pub accumulator: bool,
+    /// The integrator (default: [`SolverChoice::default`]).
+    pub solver: SolverChoice,
+    /// The columns recorded (default: [`Output::Full`]).
+    pub output: Output,
+}
+
+impl RunOptions {
+    /// With (`true`) or without the accumulator, the default solver, every column.
+    pub fn new(accumulator: bool) -> RunOptions {
+        RunOptions {
+            accumulator,
+            solver: SolverChoice::default(),
+            output: Output::Full,
+        }
+    }
+
+    /// The integrator.
+    pub fn solver(mut self, solver: SolverChoice) -> RunOptions {
+        self.solver = solver;
+        self
+    }
+
+    /// The columns recorded.
+    pub fn output(mut self, output: Output) -> RunOptions {
+        self.output = output;
+        self
     }
 }
 

@@ -9,28 +9,32 @@ use super::energy::Energies;
 use super::record::Recorder;
 use super::runner::Runner;
 use super::{
-    CycleSummary, Kind, MPA, Output, Run, RunSummary, Scenario, SolverChoice, below_precharge,
+    CycleSummary, Kind, MPA, Run, RunOptions, RunSummary, Scenario, SolverChoice, below_precharge,
 };
 
 /// Simulates `scenario` with or without the accumulator, recording every column
-/// ([`Output::Full`]).
+/// ([`Output::Full`]): shorthand for [`run_with`].
 pub fn run(
     params: &Params,
     scenario: &Scenario,
     accumulator: bool,
     solver: SolverChoice,
 ) -> Result<Run> {
-    run_with_output(params, scenario, accumulator, solver, Output::Full)
+    run_with(
+        params,
+        scenario,
+        &RunOptions::new(accumulator).solver(solver),
+    )
 }
 
-/// [`run`] recording the columns `output` selects; the summary is the same.
-pub fn run_with_output(
-    params: &Params,
-    scenario: &Scenario,
-    accumulator: bool,
-    solver: SolverChoice,
-    output: Output,
-) -> Result<Run> {
+/// Simulates `scenario` as `options` say (accumulator, solver, recorded columns); the
+/// summary is the same whatever the columns.
+pub fn run_with(params: &Params, scenario: &Scenario, options: &RunOptions) -> Result<Run> {
+    let RunOptions {
+        accumulator,
+        solver,
+        output,
+    } = *options;
     solver.check()?;
     if accumulator && scenario.p_accumulator_start_mpa * MPA < params.p0 {
         return Err(below_precharge(
@@ -165,6 +169,7 @@ fn highest(peaks: impl IntoIterator<Item = (f64, f64)>) -> (f64, f64) {
 #[cfg(test)]
 mod tests {
     use super::*;
+    use crate::scenario::Output;
     use crate::trace;
 
     #[test]
@@ -174,8 +179,7 @@ mod tests {
         bench.cycles = 2;
         bench.loads_kg.truncate(2);
         let solve = |output| {
-            run_with_output(&params, &bench, true, SolverChoice::default(), output)
-                .expect("simulates")
+            run_with(&params, &bench, &RunOptions::new(true).output(output)).expect("simulates")
         };
         let full = solve(Output::Full);
         let states = solve(Output::States);

@@ -11,7 +11,7 @@ use crate::system::{Dynamics, NE, Valve};
 use super::energy::Energies;
 use super::record::Recorder;
 use super::runner::Runner;
-use super::{MPA, Output, Run, RunSummary, SolverChoice, below_precharge};
+use super::{MPA, Run, RunOptions, RunSummary, below_precharge};
 
 /// The load in the grab of an input-driven run ([`simulate_inputs`]).
 #[derive(Debug, Clone, Copy, PartialEq, Serialize)]
@@ -107,14 +107,14 @@ pub fn valve_breakpoints(valve: &[(f64, f64)], tol: f64) -> Vec<(f64, f64)> {
 /// Simulates a recorded stretch (one bench cycle, say) from its own initial state with its
 /// recorded valve command `valve` = (t \[s\], u in [-1, 1]) samples, interpolated linearly and
 /// held before the first and after the last sample, to `t_end_s`; output every
-/// [`INPUT_OUTPUT_DT_S`] from `initial.t_s`. Same equations and solvers as [`super::run`].
+/// [`INPUT_OUTPUT_DT_S`] from `initial.t_s`. Same equations and solvers as [`super::run_with`],
+/// with `options` (accumulator, solver, recorded columns).
 pub fn simulate_inputs(
     params: &Params,
     initial: &InitialState,
     valve: &[(f64, f64)],
     t_end_s: f64,
-    accumulator: bool,
-    solver: SolverChoice,
+    options: &RunOptions,
 ) -> Result<Run> {
     if !(t_end_s.is_finite() && t_end_s > initial.t_s) {
         return Err(Error::Scenario {
@@ -129,42 +129,24 @@ pub fn simulate_inputs(
     if times.last().is_some_and(|&t| t < t_end_s - 1e-9) {
         times.push(t_end_s);
     }
-    simulate_inputs_at(params, initial, valve, &times, accumulator, solver)
+    simulate_inputs_at(params, initial, valve, &times, options)
 }
 
 /// As [`simulate_inputs`], with the trace sampled exactly at `times` (increasing, the first
 /// at or after `initial.t_s`; the run ends at the last), from the solver's dense output:
-/// the model evaluated at a recording's own sample times, nothing resampled. Records every
-/// column ([`Output::Full`]).
+/// the model evaluated at a recording's own sample times, nothing resampled.
 pub fn simulate_inputs_at(
     params: &Params,
     initial: &InitialState,
     valve: &[(f64, f64)],
     times: &[f64],
-    accumulator: bool,
-    solver: SolverChoice,
+    options: &RunOptions,
 ) -> Result<Run> {
-    simulate_inputs_at_with_output(
-        params,
-        initial,
-        valve,
-        times,
+    let RunOptions {
         accumulator,
         solver,
-        Output::Full,
-    )
-}
-
-/// [`simulate_inputs_at`] recording the columns `output` selects.
-pub fn simulate_inputs_at_with_output(
-    params: &Params,
-    initial: &InitialState,
-    valve: &[(f64, f64)],
-    times: &[f64],
-    accumulator: bool,
-    solver: SolverChoice,
-    output: Output,
-) -> Result<Run> {
+        output,
+    } = *options;
     let scenario_err = |field: &str, reason: String| Error::Scenario {
         field: field.to_owned(),
         reason,
