@@ -144,6 +144,12 @@ pub enum Error {
         #[source]
         source: Option<Box<Error>>,
     },
+    /// The data cannot tell two free parameters apart (found on the fit's first Jacobian,
+    /// with [`crate::fit::FitOptions::stop_if_correlated`]): the verdict carries the
+    /// combination the data determine, its value, and what data would separate the two. No
+    /// estimate of either parameter alone is made.
+    #[error("fit: {0}")]
+    NotIdentifiable(Box<crate::fit::NotIdentifiable>),
     /// Reading a file failed. The message is the OS error alone: the caller names the file
     /// (as for every error of a file's contents), so that the path is said once.
     #[error("{cause}")]

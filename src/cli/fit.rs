@@ -1,5 +1,8 @@
 //! `hydrobench fit`: fits free model parameters to recorded pressure traces
 //! (Levenberg-Marquardt, `hydrobench_model::fit`) and writes the fitted parameter file.
+//! Exit 0 with the file written; [`NOT_IDENTIFIABLE`] (3) when two free parameters cannot be
+//! told apart from the data (seen on the first Jacobian): the combination they determine is
+//! printed and no file is written; 2 on bad input or a fit that fails.
 //! Also home of what `check` shares with it: the command-line side of
 //! `hydrobench_analyse::replay` (a recording loaded, its warnings printed, cut into
 //! replayable cycles).
@@ -15,12 +18,15 @@ use hydrobench_analyse::cycles::{CycleOptions, segment};
 use hydrobench_analyse::load::{LoadOptions, LoadedRun, expand_paths, load_recording};
 use hydrobench_analyse::replay::{ReplayCycles, replay_cycles};
 use hydrobench_model::bench::Accumulator;
-use hydrobench_model::fit::{FitOptions, FitReport, fit};
+use hydrobench_model::fit::{FitOptions, FitReport, NotIdentifiable, STOP_IF_CORRELATED, fit};
 use hydrobench_model::params::Params;
 use indicatif::{ProgressBar, ProgressStyle};
 use serde_json::json;
 
 use super::args::{ParamsFile, Recordings};
+
+/// Exit code of a fit whose free parameters the data cannot tell apart.
+pub const NOT_IDENTIFIABLE: u8 = 3;
 
 /// Arguments.
 #[derive(clap::Args)]
@@ -247,6 +253,51 @@ fn print_report(out: &mut impl Write, r: &FitReport, written: &Path) -> std::io:
     writeln!(out, "fitted parameters -> {}", written.display())
 }
 
+fn print_not_identifiable(
+    out: &mut impl Write,
+    v: &NotIdentifiable,
+    not_written: &Path,
+) -> std::io::Result<()> {
+    let c = &v.combination;
+    let [a, b] = &v.parameters;
+    writeln!(
+        out,
+        "not identifiable: {a} and {b} cannot be told apart from these data \
+         (correlation {:.4} on the first Jacobian, limit {})",
+        v.correlation, v.limit
+    )?;
+    writeln!(
+        out,
+        "the data determine {} = {:.5e} {}{}",
+        c.expression,
+        c.value,
+        c.unit,
+        c.standard_error
+            .map_or(String::new(), |se| format!(" (se {se:.2e})"))
+    )?;
+    writeln!(
+        out,
+        "  exponent {:.4} (measured on the Jacobian: {:.4}); with {} held at {:.5e}: {} = {:.5e}{}",
+        c.exponent,
+        c.exponent_from_data,
+        c.held,
+        c.held_value,
+        c.parameter,
+        c.at_held.estimate,
+        c.at_held
+            .standard_error
+            .map_or(String::new(), |se| format!(" (se {se:.2e})"))
+    )?;
+    writeln!(out, "to separate them: {}", v.separate_with)?;
+    writeln!(
+        out,
+        "{} simulations, {:.2} s; no parameter file written ({})",
+        v.simulations,
+        v.wall_time_s,
+        not_written.display()
+    )
+}
+
 /// Runs the command.
 pub fn run(args: Args, out: &mut impl Write) -> anyhow::Result<ExitCode> {
     let params = args.params.load()?;
@@ -267,16 +318,35 @@ pub fn run(args: Args, out: &mut impl Write) -> anyhow::Result<ExitCode> {
         "{spinner} fit {msg} [{elapsed}]",
     )?);
     let free_refs: Vec<&str> = free.iter().map(String::as_str).collect();
-    let options = FitOptions::new(&free_refs);
-    let report = fit(&params, &cycles, &options, &mut |p| {
+    let options = FitOptions {
+        stop_if_correlated: Some(STOP_IF_CORRELATED),
+        ..FitOptions::new(&free_refs)
+    };
+    let fitted = fit(&params, &cycles, &options, &mut |p| {
         bar.set_message(format!(
             "iteration {}, evaluation {}, weighted RMS {:.3}",
             p.iterations, p.evaluations, p.rms
         ));
         bar.tick();
-    })
-    .context("fitting")?;
+    });
     bar.finish_and_clear();
+    let report = match fitted {
+        Err(hydrobench_model::Error::NotIdentifiable(verdict)) => {
+            // No file: one of the two would be an arbitrary point of a line.
+            if args.json {
+                let v = json!({
+                    "out": null,
+                    "verdict": "not_identifiable",
+                    "not_identifiable": verdict,
+                });
+                writeln!(out, "{}", serde_json::to_string_pretty(&v)?)?;
+            } else {
+                print_not_identifiable(out, &verdict, &args.out)?;
+            }
+            return Ok(ExitCode::from(NOT_IDENTIFIABLE));
+        }
+        other => other.context("fitting")?,
+    };
     let header = format!(
         "Fitted by hydrobench fit ({}) to {} cycles of {}\nfree: {}; weighted residual RMS {:.4}, {} iterations, {}",
         env!("CARGO_PKG_VERSION"),
@@ -294,7 +364,11 @@ pub fn run(args: Args, out: &mut impl Write) -> anyhow::Result<ExitCode> {
     std::fs::write(&args.out, report.fitted.to_toml_string(&header))
         .with_context(|| format!("writing {}", args.out.display()))?;
     if args.json {
-        let v = json!({ "out": args.out.display().to_string(), "fit": report });
+        let v = json!({
+            "out": args.out.display().to_string(),
+            "verdict": "fitted",
+            "fit": report,
+        });
         writeln!(out, "{}", serde_json::to_string_pretty(&v)?)?;
     } else {
         print_report(out, &report, &args.out)?;

@@ -65,15 +65,18 @@ use crate::params::Params;
 use crate::scenario::SolverChoice;
 
 mod check;
+mod combination;
 mod cycle;
 mod problem;
 mod report;
 
 pub use check::{Replay, replay};
+pub use combination::{Combination, NotIdentifiable};
 pub use cycle::{FitCycle, valve_corners};
 pub use problem::noise_sigma;
 pub use report::{ChannelFit, FitReport, FittedParameter, Unidentifiable, t_975};
 
+use combination::{Pair, collinear_pair};
 use problem::{Core, Free, Problem, select};
 use report::identifiability;
 
@@ -94,11 +97,22 @@ pub struct FitOptions {
     pub correlation_limit: f64,
     /// Largest number of Jacobian evaluations (LM iterations).
     pub max_iterations: usize,
+    /// Stop after the first Jacobian when two free parameters' estimates correlate beyond
+    /// this |r| (the other unknowns free), with [`Error::NotIdentifiable`]: the
+    /// combination the data determine (fitted with one of the two held), no estimate of
+    /// either alone. `None`: fit on and mark them in [`FitReport::unidentifiable`].
+    /// `hydrobench fit` uses [`STOP_IF_CORRELATED`].
+    pub stop_if_correlated: Option<f64>,
 }
+
+/// The |correlation| on the first Jacobian beyond which `hydrobench fit` stops
+/// ([`FitOptions::stop_if_correlated`]): P0 and V0 of runs that never empty the accumulator
+/// correlate -1.000 to three digits.
+pub const STOP_IF_CORRELATED: f64 = 0.99;
 
 impl FitOptions {
     /// Defaults (adaptive solver at rtol 1e-8, 100 Hz, correlation limit 0.98, 50
-    /// iterations) for the free parameters `free`.
+    /// iterations, no stop on the first Jacobian) for the free parameters `free`.
     pub fn new(free: &[&str]) -> FitOptions {
         FitOptions {
             free: free.iter().map(|s| (*s).to_owned()).collect(),
@@ -106,6 +120,7 @@ impl FitOptions {
             max_rate_hz: 100.0,
             correlation_limit: 0.98,
             max_iterations: 50,
+            stop_if_correlated: None,
         }
     }
 }
@@ -229,6 +244,29 @@ pub fn fit(
     let start_flat: Vec<f64> = start.iter().flatten().copied().collect();
     let start_norm = start_flat.iter().map(|r| r * r).sum::<f64>().sqrt();
     problem.penalty = 10.0 * start_norm.max(1.0);
+    if let Some(limit) = options.stop_if_correlated
+        && free.len() >= 2
+    {
+        // The free columns in log units, d r / d ln x = (d r / d theta) x / (d x / d theta):
+        // a * b^c then shows as L_b = c L_a.
+        let mut jac = problem.jacobian_theta(&theta)?;
+        for (j, f) in free.iter().enumerate() {
+            jac.column_mut(j)
+                .scale_mut(f.value(theta[j]) / f.dvalue(theta[j]));
+        }
+        if let Some(pair) = collinear_pair(&jac, free.len(), limit) {
+            let first = problem.simulations.get();
+            drop(problem);
+            let verdict = Held {
+                params,
+                cycles,
+                options,
+                free: &free,
+                limit,
+            };
+            return Err(verdict.not_identifiable(pair, first, started, progress));
+        }
+    }
     let lm = LevenbergMarquardt::new()
         .with_ftol(1e-8)
         .with_xtol(1e-8)
@@ -402,4 +440,115 @@ pub fn fit(
         converged,
         fitted,
     })
+}
+
+/// What a fit stopped on the first Jacobian needs to state its verdict.
+struct Held<'a> {
+    params: &'a Params,
+    cycles: &'a [FitCycle],
+    options: &'a FitOptions,
+    free: &'a [Free],
+    limit: f64,
+}
+
+impl Held<'_> {
+    /// The verdict on `pair`: a fitted with b held at its start (every other unknown
+    /// free), the combination a * b^c and what would separate the two; or the error of
+    /// that fit. `simulations` were run before.
+    fn not_identifiable(
+        &self,
+        pair: Pair,
+        simulations: usize,
+        started: Instant,
+        progress: &mut dyn FnMut(&FitProgress),
+    ) -> Error {
+        let (mut a, mut b, mut c) = (
+            self.free[pair.a].key.as_str(),
+            self.free[pair.b].key.as_str(),
+            pair.exponent,
+        );
+        let gas = [a, b] == ["P0", "V0"] || [a, b] == ["V0", "P0"];
+        if gas && a == "P0" {
+            (a, b, c) = (b, a, 1.0 / c);
+        }
+        let held_value = self.params.get(b).unwrap_or(f64::NAN);
+        let reduced = FitOptions {
+            free: self
+                .options
+                .free
+                .iter()
+                .filter(|k| k.as_str() != b)
+                .cloned()
+                .collect(),
+            ..self.options.clone()
+        };
+        let report = match fit(self.params, self.cycles, &reduced, progress) {
+            Ok(r) => r,
+            Err(e) => return e,
+        };
+        let Some(at_held) = report.parameters.iter().find(|p| p.name == a).cloned() else {
+            return Error::Fit(format!("{a} is missing from the fit with {b} held"));
+        };
+        // The gas law (eq. 1, third line): V_gas = V0 (P0 / P_A)^(1/K), so above P0 the
+        // pressures see V0 P0^(1/K) alone.
+        let exponent = if gas { 1.0 / self.params.k } else { c };
+        let scale = held_value.powf(exponent);
+        let unit = |key: &str| {
+            self.params
+                .entries()
+                .get(key)
+                .map(|e| e.unit.clone())
+                .unwrap_or_default()
+        };
+        let separate_with = if gas {
+            let lowest = self
+                .cycles
+                .iter()
+                .filter_map(|c| c.p_accumulator_mpa.as_ref())
+                .flatten()
+                .copied()
+                .filter(|v| v.is_finite())
+                .fold(f64::INFINITY, f64::min);
+            format!(
+                "a run that empties the accumulator below its precharge P0: above P0 the gas \
+                 law (eq. 1) sees only V0 P0^(1/K), and the recorded accumulator pressure \
+                 never fell below {lowest:.2} MPa (P0 held at {:.2} MPa)",
+                held_value / MPA
+            )
+        } else if [a, b] == ["V_sum", "E_red"] || [a, b] == ["E_red", "V_sum"] {
+            "no recording can: only V_sum / E_red enters the equations (eq. 1, the line's \
+             compliance); fix one of them in the parameter file and fit the other"
+                .to_owned()
+        } else {
+            format!(
+                "a recording in which {a} and {b} change the pressures differently (other \
+                 moves, loads or pressures than these), or {b} fixed in the parameter file"
+            )
+        };
+        let exp_text = format!("{exponent:.4}");
+        Error::NotIdentifiable(Box::new(NotIdentifiable {
+            parameters: [a.to_owned(), b.to_owned()],
+            correlation: pair.correlation,
+            limit: self.limit,
+            combination: Combination {
+                expression: if gas {
+                    "V0 * P0^(1/K)".to_owned()
+                } else {
+                    format!("{a} * {b}^{exp_text}")
+                },
+                parameter: a.to_owned(),
+                held: b.to_owned(),
+                exponent,
+                exponent_from_data: c,
+                value: at_held.estimate * scale,
+                standard_error: at_held.standard_error.map(|se| se * scale),
+                unit: format!("{} {}^{exp_text}", unit(a), unit(b)),
+                held_value,
+                at_held,
+            },
+            separate_with,
+            simulations: simulations + report.simulations,
+            wall_time_s: started.elapsed().as_secs_f64(),
+        }))
+    }
 }
