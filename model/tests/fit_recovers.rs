@@ -17,7 +17,15 @@ fn perturbed(truth: &Params, values: &[(&str, f64)]) -> Params {
     p
 }
 
+/// The fit converged, every free parameter is identifiable and its 95 % interval holds the
+/// truth.
 fn assert_recovered(report: &FitReport, truth: &Params) {
+    assert!(report.converged, "{}", report.termination);
+    assert!(
+        report.unidentifiable.is_empty(),
+        "{:?}",
+        report.unidentifiable
+    );
     for p in &report.parameters {
         let true_value = truth.get(&p.name).expect("known key");
         let (lo, hi) = (
@@ -44,12 +52,6 @@ fn fit_recovers_three_parameters_within_their_intervals() {
     );
     let options = FitOptions::new(&["E_red", "d_ak", "c_visc"]);
     let report = fit(&start, &cycles, &options, &mut |_| {}).expect("fits");
-    assert!(report.converged, "{}", report.termination);
-    assert!(
-        report.unidentifiable.is_empty(),
-        "{:?}",
-        report.unidentifiable
-    );
     assert_recovered(&report, &truth);
     // The noise estimate finds the 0.02 MPa that was added, and the fit explains the data
     // down to it (weighted RMS ~1).
@@ -142,12 +144,6 @@ fn precharge_and_volume_are_both_estimated_when_the_accumulator_empties() {
     let start = perturbed(&truth, &[("P0", 11.0e6), ("V0", 0.011)]);
     let report = fit(&start, &cycles, &stopping(&["P0", "V0"]), &mut |_| {})
         .expect("P0 and V0 both identifiable");
-    assert!(report.converged, "{}", report.termination);
-    assert!(
-        report.unidentifiable.is_empty(),
-        "{:?}",
-        report.unidentifiable
-    );
     assert_recovered(&report, &truth);
 }
 

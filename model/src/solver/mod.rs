@@ -114,6 +114,25 @@ pub struct SolveSpec<'a, S, const N: usize, const Q: usize> {
     pub sink: &'a mut dyn FnMut(&Step<N, Q>),
 }
 
+/// The fields of a [`SolveSpec`] in order (system, t0, y0, z0, event, counters, sink).
+type SpecParts<'a, S, const N: usize, const Q: usize> = (
+    &'a S,
+    f64,
+    [f64; N],
+    [f64; Q],
+    Option<Event<'a, N>>,
+    &'a mut SolverStats,
+    &'a mut dyn FnMut(&Step<N, Q>),
+);
+
+impl<'a, S, const N: usize, const Q: usize> SolveSpec<'a, S, N, Q> {
+    /// The fields, for an integrator's loop.
+    fn into_parts(self) -> SpecParts<'a, S, N, Q> {
+        let s = self;
+        (s.sys, s.t0, s.y0, s.z0, s.event, s.stats, s.sink)
+    }
+}
+
 /// Where an integration ended.
 #[derive(Debug, Clone, Copy, PartialEq)]
 pub struct Outcome<const N: usize, const Q: usize> {

@@ -34,15 +34,7 @@ pub fn paper_scheme<S: Ode<N, Q>, const N: usize, const Q: usize>(
     n_steps: usize,
     limits: &DivergenceLimits<N>,
 ) -> Result<Outcome<N, Q>> {
-    let SolveSpec {
-        sys,
-        t0,
-        y0,
-        z0,
-        event,
-        stats,
-        sink,
-    } = spec;
+    let (sys, t0, y0, z0, event, stats, sink) = spec.into_parts();
     let started = Instant::now();
     // Recurrence variables: phi_i and phi_{i+1} (the pair a second-order recurrence carries),
     // the other states at i.

@@ -90,15 +90,7 @@ impl<const N: usize> Rosenbrock<N> {
         t_end: f64,
         h0: f64,
     ) -> Result<Outcome<N, Q>> {
-        let SolveSpec {
-            sys,
-            t0,
-            y0,
-            z0,
-            event,
-            stats,
-            sink,
-        } = spec;
+        let (sys, t0, y0, z0, event, stats, sink) = spec.into_parts();
         let started = Instant::now();
         let mut t = t0;
         let mut y = y0;
