@@ -338,3 +338,127 @@ fn report_keeps_what_needs_no_model_when_the_model_cannot_replay_a_run() {
     assert_eq!(flag["status"], "warning");
     assert!(std::fs::metadata(out.join("index.html")).is_ok_and(|m| m.len() > 1000));
 }
+
+/// Records the first `cycles` cycles of the bench series simulated with `params` (with the
+/// accumulator) as `name`.
+fn record_params(dir: &Path, params: &Params, cycles: usize, name: &str) -> PathBuf {
+    let mut bench = Scenario::bench_series().expect("bench scenario");
+    bench.cycles = cycles;
+    bench.loads_kg.truncate(cycles);
+    let run = scenario::run(params, &bench, true, SolverChoice::default()).expect("simulates");
+    let options = VirtualStandOptions {
+        seed: 7,
+        ..VirtualStandOptions::default()
+    };
+    let meta = virtual_stand::run_metadata(&bench, true, &options);
+    let path = dir.join(name);
+    virtual_stand::record_run(&run.trace, &options, meta, &path, None).expect("records");
+    path
+}
+
+/// `hydrobench fit <args> --free P0,V0 --json`: the exit code and the JSON on stdout (the
+/// stderr as a string when stdout is no JSON).
+fn fit_json(args: &[&std::ffi::OsStr]) -> (Option<i32>, serde_json::Value) {
+    let o = hydrobench()
+        .arg("fit")
+        .args(args)
+        .args(["--free", "P0,V0", "--json"])
+        .output()
+        .expect("runs");
+    let v = serde_json::from_slice(&o.stdout)
+        .unwrap_or_else(|_| String::from_utf8_lossy(&o.stderr).into_owned().into());
+    (o.status.code(), v)
+}
+
+#[test]
+fn fit_of_precharge_and_volume_says_they_are_not_identifiable_with_exit_3() {
+    // The default P0 = 8 MPa: the recorded accumulator pressure stays above 10.8 MPa, where
+    // the gas law (eq. 1) sees V0 P0^(1/K) only.
+    let dir = tempfile::tempdir().expect("temp dir");
+    let rec = record(dir.path(), 2);
+    let out = dir.path().join("f.toml");
+    let (code, v) = fit_json(&[rec.as_os_str(), "--out".as_ref(), out.as_os_str()]);
+    assert_eq!(code, Some(3), "{v}");
+    assert!(!out.exists(), "no parameter file with an arbitrary P0");
+    assert_eq!(v["verdict"], "not_identifiable");
+    assert!(v["out"].is_null());
+    let n = &v["not_identifiable"];
+    assert_eq!(n["parameters"], serde_json::json!(["V0", "P0"]));
+    assert!(n["correlation"].as_f64().expect("number") < -0.99, "{n}");
+    let c = &n["combination"];
+    assert_eq!(c["expression"], "V0 * P0^(1/K)");
+    // 0.010 m^3 * (8e6 Pa)^(1/1.41) = 780.03 (python3), P0 held at the file's 8 MPa.
+    let value = c["value"].as_f64().expect("number");
+    assert!((value / 780.03 - 1.0).abs() < 0.01, "{c}");
+    assert!(c["standard_error"].as_f64().expect("se") > 0.0, "{c}");
+    assert!(
+        n["separate_with"]
+            .as_str()
+            .expect("text")
+            .contains("empties the accumulator below its precharge"),
+        "{n}"
+    );
+    // The text report says the same.
+    let o = hydrobench()
+        .arg("fit")
+        .arg(&rec)
+        .args(["--free", "p0,v0", "--out"])
+        .arg(&out)
+        .output()
+        .expect("runs");
+    assert_eq!(o.status.code(), Some(3));
+    let text = String::from_utf8_lossy(&o.stdout);
+    assert!(
+        text.contains("not identifiable: V0 and P0") && text.contains("V0 * P0^(1/K) = 7.8"),
+        "{text}"
+    );
+    assert!(!out.exists());
+}
+
+#[test]
+fn fit_estimates_precharge_and_volume_from_a_run_that_empties_the_accumulator() {
+    // P0 = 11.3 MPa: every lift draws the accumulator down to its precharge (hydrobench
+    // simulate of bench-series.toml with this P0: P_A 11.31-11.34 MPa at the lifts' ends).
+    let dir = tempfile::tempdir().expect("temp dir");
+    let mut truth = Params::lv184a10().expect("default");
+    truth.set("P0", 11.3e6).expect("inside the bounds");
+    let rec = record_params(dir.path(), &truth, 3, "empties.mcap");
+    let mut start = truth.clone();
+    start.set("P0", 11.0e6).expect("inside the bounds");
+    start.set("V0", 0.011).expect("inside the bounds");
+    let params = dir.path().join("start.toml");
+    std::fs::write(&params, start.to_toml_string("start")).expect("writes");
+    let out = dir.path().join("f.toml");
+    let (code, v) = fit_json(&[
+        rec.as_os_str(),
+        "--params".as_ref(),
+        params.as_os_str(),
+        "--out".as_ref(),
+        out.as_os_str(),
+    ]);
+    assert_eq!(code, Some(0), "{v}");
+    assert_eq!(v["verdict"], "fitted");
+    // Both estimated, with their standard errors: P0 to 0.1 % and V0 to 1 % of the truth
+    // (the intervals of a model fitted to its own trace are tighter than the transducer
+    // path's quantisation bias: P0 came out 11.3011 +- 0.0004 MPa).
+    for (p, (truth, tol)) in v["fit"]["parameters"]
+        .as_array()
+        .expect("list")
+        .iter()
+        .zip([(11.3e6, 1e-3), (0.010, 1e-2)])
+    {
+        let estimate = p["estimate"].as_f64().expect("number");
+        assert!((estimate / truth - 1.0).abs() < tol, "{p}");
+        assert!(p["standard_error"].as_f64().is_some(), "{p}");
+    }
+    let fitted =
+        Params::from_toml_str(&std::fs::read_to_string(&out).expect("written")).expect("valid");
+    let (written, printed) = (
+        fitted.get("P0").expect("P0"),
+        v["fit"]["parameters"][0]["estimate"].as_f64().expect("P0"),
+    );
+    assert!(
+        (written / printed - 1.0).abs() < 1e-12,
+        "{written} vs {printed}"
+    );
+}
