@@ -17,6 +17,26 @@ fn hydrobench(args: &[&str]) -> (String, String, bool) {
     )
 }
 
+/// The paper's Table 1 peaks (tests/data/README.md).
+const FIXTURE: &str = "tests/data/table1-peaks.csv";
+
+/// Table 2 of the fixture: the "with" peaks against the "without" peaks.
+const TABLE2: [&str; 6] = [
+    "table2",
+    FIXTURE,
+    "--x",
+    "without_accumulator_mpa",
+    "--y",
+    "with_accumulator_mpa",
+];
+
+/// The JSON a command prints with `--json` (it must succeed).
+fn json_of(args: &[&str]) -> serde_json::Value {
+    let (out, err, ok) = hydrobench(&[args, &["--json"]].concat());
+    assert!(ok, "{args:?} --json failed: {err}");
+    serde_json::from_str(&out).expect("valid JSON")
+}
+
 /// The value cells of the printed row `name` (the last `ncols` whitespace-separated tokens).
 fn row<'a>(text: &'a str, name: &str, ncols: usize) -> Vec<&'a str> {
     let line = text
@@ -71,7 +91,7 @@ const PAPER_TABLE1: [(&str, &str, usize, &str, usize, &str); 7] = [
 
 #[test]
 fn table1_prints_every_value_of_the_papers_table1() {
-    let (out, err, ok) = hydrobench(&["table1", "tests/data/table1-peaks.csv"]);
+    let (out, err, ok) = hydrobench(&["table1", FIXTURE]);
     assert!(ok, "table1 failed: {err}");
     for (en, _, dw, without, da, with) in PAPER_TABLE1 {
         let cells = row(&out, en, 3);
@@ -86,7 +106,7 @@ fn table1_prints_every_value_of_the_papers_table1() {
 fn table1_in_russian_uses_the_papers_row_names_and_decimal_comma() {
     let (out, err, ok) = hydrobench(&[
         "table1",
-        "tests/data/table1-peaks.csv",
+        FIXTURE,
         "--column",
         "without_accumulator_mpa",
         "--column",
@@ -105,15 +125,7 @@ fn table1_in_russian_uses_the_papers_row_names_and_decimal_comma() {
 
 #[test]
 fn table1_json_is_keyed_by_column_with_snake_case_fields() {
-    let (out, err, ok) = hydrobench(&[
-        "table1",
-        "tests/data/table1-peaks.csv",
-        "--column",
-        "with_accumulator_mpa",
-        "--json",
-    ]);
-    assert!(ok, "table1 --json failed: {err}");
-    let v: serde_json::Value = serde_json::from_str(&out).expect("valid JSON");
+    let v = json_of(&["table1", FIXTURE, "--column", "with_accumulator_mpa"]);
     let t = &v["with_accumulator_mpa"];
     assert_eq!(t["count"], 11);
     assert_eq!(t["mode"], serde_json::Value::Null);
@@ -140,17 +152,7 @@ fn table1_json_is_keyed_by_column_with_snake_case_fields() {
 /// slope 0.9742154877250876 (the fixture's two columns are both sorted, so Spearman is 1).
 #[test]
 fn table2_json_has_the_regression_of_two_columns() {
-    let (out, err, ok) = hydrobench(&[
-        "table2",
-        "tests/data/table1-peaks.csv",
-        "--x",
-        "without_accumulator_mpa",
-        "--y",
-        "with_accumulator_mpa",
-        "--json",
-    ]);
-    assert!(ok, "table2 --json failed: {err}");
-    let v: serde_json::Value = serde_json::from_str(&out).expect("valid JSON");
+    let v = json_of(&TABLE2);
     let r = v["multiple_r"].as_f64().expect("a number");
     assert!((r - 0.9416521562630394).abs() < 1e-12, "{r}");
     let slope = v["slope"].as_f64().expect("a number");
@@ -163,16 +165,7 @@ fn table2_json_has_the_regression_of_two_columns() {
 
 #[test]
 fn table2_prints_russian_names() {
-    let (out, err, ok) = hydrobench(&[
-        "table2",
-        "tests/data/table1-peaks.csv",
-        "--x",
-        "without_accumulator_mpa",
-        "--y",
-        "with_accumulator_mpa",
-        "--lang",
-        "ru",
-    ]);
+    let (out, err, ok) = hydrobench(&[&TABLE2[..], &["--lang", "ru"]].concat());
     assert!(ok, "table2 failed: {err}");
     assert_eq!(rounded(row(&out, "R-квадрат", 1)[0], 4), "0.8867");
     assert_eq!(rounded(row(&out, "Коэффициент Пирсона", 1)[0], 4), "0.9417");
@@ -181,7 +174,7 @@ fn table2_prints_russian_names() {
 
 #[test]
 fn table1_of_a_missing_column_names_the_columns_there_are() {
-    let (_, err, ok) = hydrobench(&["table1", "tests/data/table1-peaks.csv", "--column", "peak"]);
+    let (_, err, ok) = hydrobench(&["table1", FIXTURE, "--column", "peak"]);
     assert!(!ok);
     assert!(
         err.contains("\"peak\"") && err.contains("with_accumulator_mpa"),

@@ -6,22 +6,11 @@
 use std::path::{Path, PathBuf};
 use std::process::Command;
 
-use hydrobench_acquire::virtual_stand::{self, VirtualStandOptions};
-use hydrobench_model::params::Params;
-use hydrobench_model::scenario::{self, Scenario, SolverChoice};
+mod common;
 
 /// The first two cycles of the bench series with the accumulator, through the virtual stand.
 fn record(dir: &Path) -> PathBuf {
-    let params = Params::lv184a10().expect("default parameters");
-    let mut bench = Scenario::bench_series().expect("bench scenario");
-    bench.cycles = 2;
-    bench.loads_kg.truncate(2);
-    let run = scenario::run(&params, &bench, true, SolverChoice::default()).expect("simulates");
-    let options = VirtualStandOptions::default();
-    let meta = virtual_stand::run_metadata(&bench, true, &options);
-    let path = dir.join("with.mcap");
-    virtual_stand::record_run(&run.trace, &options, meta, &path, None).expect("records");
-    path
+    common::record_two_cycles(dir, "with.mcap")
 }
 
 fn analyse(args: &[&str]) -> (i32, String, String) {

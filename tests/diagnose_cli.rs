@@ -57,6 +57,25 @@ fn diagnose(files: &[PathBuf]) -> (Output, Value) {
     (o, v)
 }
 
+/// `diagnose --save-baseline` of `files` into `dir/base.toml` (it must succeed): the file.
+fn save_baseline(files: &[PathBuf], dir: &Path) -> PathBuf {
+    let base = dir.join("base.toml");
+    let o = hydrobench()
+        .arg("diagnose")
+        .args(files)
+        .arg("--save-baseline")
+        .arg(&base)
+        .output()
+        .expect("runs");
+    assert_eq!(
+        o.status.code(),
+        Some(0),
+        "{}",
+        String::from_utf8_lossy(&o.stderr)
+    );
+    base
+}
+
 /// The finding `key` of the run with (`true`) or without the accumulator.
 fn finding(v: &Value, accumulator: bool, key: &str) -> Value {
     v["runs"]
@@ -112,20 +131,7 @@ fn diagnose_tells_each_condition_of_the_twin_and_the_baseline_gate_catches_each(
         .expect("d_ak");
 
     // A baseline of the healthy pair.
-    let base = dir.path().join("base.toml");
-    let o = hydrobench()
-        .arg("diagnose")
-        .args(&healthy)
-        .arg("--save-baseline")
-        .arg(&base)
-        .output()
-        .expect("runs");
-    assert_eq!(
-        o.status.code(),
-        Some(0),
-        "{}",
-        String::from_utf8_lossy(&o.stderr)
-    );
+    let base = save_baseline(&healthy, dir.path());
     let check = |files: &[PathBuf]| {
         // Loose model thresholds: this test is about the baseline's drift gate.
         let o = hydrobench()
@@ -216,20 +222,7 @@ fn diagnose_refuses_what_it_cannot_judge_naming_the_file() {
     assert_eq!(o.status.code(), Some(2), "{err}");
     assert!(err.contains("cut.mcap") && err.contains("damaged"), "{err}");
     // A baseline diagnosed with another parameter file: exit 2, saying which.
-    let base = dir.path().join("base.toml");
-    let o = hydrobench()
-        .arg("diagnose")
-        .arg(&off)
-        .arg("--save-baseline")
-        .arg(&base)
-        .output()
-        .expect("runs");
-    assert_eq!(
-        o.status.code(),
-        Some(0),
-        "{}",
-        String::from_utf8_lossy(&o.stderr)
-    );
+    let base = save_baseline(std::slice::from_ref(&off), dir.path());
     let mut p = Params::lv184a10().expect("params");
     p.set("V0", 0.008).expect("inside bounds");
     let params = dir.path().join("v0.toml");

@@ -22,8 +22,9 @@ use hydrobench_acquire::virtual_stand::{self, VirtualStandOptions};
 use hydrobench_analyse::load::{LoadOptions, load_recording};
 use hydrobench_model::params::Params;
 use hydrobench_model::physics;
-use hydrobench_model::scenario::{self, Scenario, SolverChoice};
 use hydrobench_model::trace::PHI_RAD;
+
+mod common;
 
 const OFFSET_MPA: f64 = 0.15;
 
@@ -33,11 +34,7 @@ const CERTIFICATE: &str = "\n[calibration.p_piston]\nserial = \"S20-1A2B3C\"\nca
 /// stand with a 2.5 s depressurised start, `offset` on p_piston and p_rod, and a 2 s tare
 /// of both when `tare`.
 fn record(dir: &Path, name: &str, offset: f64, tare: bool) -> PathBuf {
-    let params = Params::lv184a10().expect("default parameters");
-    let mut bench = Scenario::bench_series().expect("bench scenario");
-    bench.cycles = 2;
-    bench.loads_kg.truncate(2);
-    let run = scenario::run(&params, &bench, true, SolverChoice::default()).expect("simulates");
+    let (bench, trace) = common::two_cycles();
     let mut options = VirtualStandOptions {
         pre_run_ms: 2500,
         ..VirtualStandOptions::default()
@@ -52,15 +49,8 @@ fn record(dir: &Path, name: &str, offset: f64, tare: bool) -> PathBuf {
     let spec = TareSpec::parse("p_piston,p_rod", 2000).expect("tare spec");
     let meta = virtual_stand::run_metadata(&bench, true, &options);
     let path = dir.join(name);
-    virtual_stand::record_run_with_tare(
-        &run.trace,
-        &options,
-        meta,
-        &path,
-        tare.then_some(&spec),
-        None,
-    )
-    .expect("records");
+    virtual_stand::record_run_with_tare(&trace, &options, meta, &path, tare.then_some(&spec), None)
+        .expect("records");
     path
 }
 
@@ -72,12 +62,7 @@ fn analysed(path: &Path) -> serde_json::Value {
         .arg("--json")
         .output()
         .expect("the hydrobench binary runs");
-    assert!(
-        out.status.success(),
-        "{}",
-        String::from_utf8_lossy(&out.stderr)
-    );
-    let v: serde_json::Value = serde_json::from_slice(&out.stdout).expect("JSON");
+    let v: serde_json::Value = serde_json::from_slice(common::succeeded(&out)).expect("JSON");
     v["runs"][0].clone()
 }
 
@@ -242,11 +227,7 @@ fn the_reports_run_table_shows_the_calibration_and_the_tare() {
         .arg(&out)
         .output()
         .expect("the hydrobench binary runs");
-    assert!(
-        run.status.success(),
-        "{}",
-        String::from_utf8_lossy(&run.stderr)
-    );
+    common::succeeded(&run);
     let html = std::fs::read_to_string(out.join("index.html")).expect("index.html");
     for row in [
         "<tr><th>calibration.p_piston.serial</th><td>S20-1A2B3C</td></tr>".to_owned(),

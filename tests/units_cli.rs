@@ -5,35 +5,33 @@
 use std::path::{Path, PathBuf};
 use std::process::Command;
 
-use hydrobench_acquire::virtual_stand::{self, VirtualStandOptions};
-use hydrobench_model::params::Params;
-use hydrobench_model::scenario::{self, Scenario, SolverChoice};
-
-/// Two cycles of the bench series with the accumulator, through the virtual stand.
-fn record(dir: &Path) -> PathBuf {
-    let params = Params::lv184a10().expect("default parameters");
-    let mut bench = Scenario::bench_series().expect("bench scenario");
-    bench.cycles = 2;
-    bench.loads_kg.truncate(2);
-    let run = scenario::run(&params, &bench, true, SolverChoice::default()).expect("simulates");
-    let options = VirtualStandOptions::default();
-    let meta = virtual_stand::run_metadata(&bench, true, &options);
-    let path = dir.join("run.mcap");
-    virtual_stand::record_run(&run.trace, &options, meta, &path, None).expect("records");
-    path
-}
+mod common;
 
 fn hydrobench(args: &[&str]) -> String {
     let out = Command::new(env!("CARGO_BIN_EXE_hydrobench"))
         .args(args)
         .output()
         .expect("the hydrobench binary runs");
-    assert!(
-        out.status.success(),
-        "{}",
-        String::from_utf8_lossy(&out.stderr)
-    );
-    String::from_utf8(out.stdout).expect("UTF-8")
+    String::from_utf8(common::succeeded(&out).to_vec()).expect("UTF-8")
+}
+
+/// A two-cycle recording in `dir` and its per-cycle peaks as `analyse --json` gives them
+/// [MPa].
+fn recorded_peaks(dir: &Path) -> (PathBuf, Vec<f64>) {
+    let rec = common::record_two_cycles(dir, "run.mcap");
+    let json: serde_json::Value = serde_json::from_str(&hydrobench(&[
+        "analyse",
+        rec.to_str().expect("UTF-8"),
+        "--json",
+    ]))
+    .expect("JSON");
+    let peaks = json["runs"][0]["cycles"]
+        .as_array()
+        .expect("cycles")
+        .iter()
+        .map(|c| c["peak_piston_mpa"].as_f64().expect("peak"))
+        .collect();
+    (rec, peaks)
 }
 
 /// The cycle table's column `name` (by its header) and the Table 1 row `row`.
@@ -71,16 +69,8 @@ fn printed(text: &str, name: &str, row: &str) -> (Vec<f64>, f64) {
 #[test]
 fn analyse_prints_pressures_in_the_unit_asked_for() {
     let dir = tempfile::tempdir().expect("temp dir");
-    let rec = record(dir.path());
+    let (rec, peaks) = recorded_peaks(dir.path());
     let rec = rec.to_str().expect("UTF-8");
-    let json: serde_json::Value =
-        serde_json::from_str(&hydrobench(&["analyse", rec, "--json"])).expect("JSON");
-    let peaks: Vec<f64> = json["runs"][0]["cycles"]
-        .as_array()
-        .expect("cycles")
-        .iter()
-        .map(|c| c["peak_piston_mpa"].as_f64().expect("peak"))
-        .collect();
     assert_eq!(peaks.len(), 2);
     // Table 1's sample variance of two peaks: (a - b)^2 / 2 in MPa^2
     let var_mpa = (peaks[0] - peaks[1]).powi(2) / 2.0;
@@ -115,16 +105,8 @@ fn analyse_prints_pressures_in_the_unit_asked_for() {
 #[test]
 fn report_tables_and_figures_follow_the_unit() {
     let dir = tempfile::tempdir().expect("temp dir");
-    let rec = record(dir.path());
+    let (rec, peaks) = recorded_peaks(dir.path());
     let rec = rec.to_str().expect("UTF-8");
-    let json: serde_json::Value =
-        serde_json::from_str(&hydrobench(&["analyse", rec, "--json"])).expect("JSON");
-    let peaks: Vec<f64> = json["runs"][0]["cycles"]
-        .as_array()
-        .expect("cycles")
-        .iter()
-        .map(|c| c["peak_piston_mpa"].as_f64().expect("peak"))
-        .collect();
     for (unit, per_mpa) in [("psi", 1e6 / 6894.757293168), ("bar", 10.0)] {
         let out = dir.path().join(unit);
         hydrobench(&[

@@ -17,6 +17,10 @@
 //! The stand's condition (seals, leakage, precharge, damper), each with a verdict and its
 //! evidence, and the baseline a drift gate compares against: [`diagnose`].
 //!
+//! The report of recordings, from loading to `index.html` (each run's replay and diagnosis
+//! done once, every stage timed by [`timings`]), mapped into the plain data of
+//! hydrobench-reports: [`report`].
+//!
 //! ```
 //! use hydrobench_analyse::stats::descriptive;
 //!
@@ -38,9 +42,11 @@ pub mod cycles;
 pub mod diagnose;
 pub mod load;
 pub mod replay;
+pub mod report;
 pub mod residuals;
 pub mod stats;
 pub mod table;
+pub mod timings;
 
 /// Everything that can go wrong in this crate; messages carry the evidence.
 ///
@@ -216,6 +222,27 @@ pub enum Error {
         /// The folder.
         path: std::path::PathBuf,
     },
+    /// A step of a report failed (the step named: `analysing`, `hashing FILE`, ...; the
+    /// cause as source).
+    #[error("{step}")]
+    Report {
+        /// What the report was doing.
+        step: String,
+        /// Why it failed.
+        #[source]
+        source: Box<dyn std::error::Error + Send + Sync>,
+    },
+    /// A report of which no recording could be read (each file's reason, naming it).
+    #[error("no recording could be read: {}", .0.join("; "))]
+    NoRecording(Vec<String>),
+    /// A trend report of a catalog without an analysed run in the dates and stand asked
+    /// for (the message says how many were catalogued and failed).
+    #[error("{0}")]
+    NoTrendRuns(String),
+    /// Drawing a figure or writing the report (hydrobench-reports' error, whose messages
+    /// name the figure or the file).
+    #[error(transparent)]
+    Reports(#[from] hydrobench_reports::Error),
     /// A statistic that is undefined for this data (constant series, non-finite values...).
     #[error("{statistic} is undefined: {reason}")]
     Undefined {

@@ -28,7 +28,7 @@ fn close(found: f64, expected: f64, tol: f64, what: &str) {
 }
 
 /// Every value of the paper's Table 1 at its printed precision (decimal comma in the paper).
-/// The "without" SD prints 1.0256, not the paper's 1.0255: sqrt(1.0518) = 1.02557 (NOTES.md).
+/// The "without" SD prints 1.0256, not the paper's 1.0255: sqrt(1.0518) = 1.02557 (docs/model.md).
 #[test]
 fn table1_reproduces_the_paper_at_printed_precision() -> Result<(), Error> {
     let (without, with) = table1_series();

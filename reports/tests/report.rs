@@ -3,7 +3,7 @@
 mod common;
 
 use base64::Engine as _;
-use hydrobench_reports::{Lang, html, summary_json, write_report, write_summary};
+use hydrobench_reports::{Lang, html, labels, summary_json, write_report, write_summary};
 
 fn fixture_input(dir: &std::path::Path) -> std::path::PathBuf {
     let p = dir.join("run.mcap");
@@ -16,26 +16,18 @@ fn russian_report_has_the_papers_table_rows_and_values() {
     let dir = tempfile::tempdir().expect("tempdir");
     let report = common::sample_report(Lang::Ru, &fixture_input(dir.path()));
     let h = html::render(&report);
-    for row in [
-        "Среднее",
-        "Стандартная ошибка",
-        "Медиана",
-        "Мода",
-        "Стандартное отклонение",
-        "Дисперсия выборки",
-        "Эксцесс",
-        "Асимметричность",
+    // Every Table 1 row under its label; the paper's names (docs/model.md: Excel's Russian
+    // Descriptive Statistics) of the rows tests/analyse_cli.rs does not print, and Table 2's.
+    let rows = labels(Lang::Ru).stats.table1_rows;
+    for row in rows.iter().chain(&[
         "Интервал",
-        "Минимум",
-        "Максимум",
-        "Сумма",
         "Счет",
         "Уровень надежности(95,0%)",
         "Коэффициент регрессии",
         "R-квадрат",
         "Коэффициент Спирмена",
         "Коэффициент Пирсона",
-    ] {
+    ]) {
         assert!(h.contains(&format!("<th>{row}</th>")), "row {row} missing");
     }
     // The paper's Table 1 as printed (decimal comma): mean 17,933 / 10,460, standard error

@@ -6,6 +6,8 @@ use std::path::PathBuf;
 use anyhow::Context;
 use hydrobench_model::params::Params;
 use hydrobench_model::scenario::Scenario;
+use hydrobench_reports::Lang;
+use hydrobench_reports::units::PressureUnit;
 
 /// The recordings a command reads: MCAP files, or folders of them (positional).
 #[derive(clap::Args)]
@@ -26,11 +28,20 @@ pub struct ParamsFile {
 impl ParamsFile {
     /// The parameters of the file, or the built-in ones.
     pub fn load(&self) -> anyhow::Result<Params> {
-        match &self.params {
-            Some(p) => Params::load(p).with_context(|| format!("parameters {}", p.display())),
-            None => Params::lv184a10().context("built-in parameters"),
-        }
+        Ok(hydrobench_analyse::report::load_params(
+            self.params.as_deref(),
+        )?)
     }
+}
+
+/// The recordings a model command reads and the parameters it starts from (`fit`, `check`,
+/// `diagnose`).
+#[derive(clap::Args)]
+pub struct ModelInputs {
+    #[command(flatten)]
+    pub recordings: Recordings,
+    #[command(flatten)]
+    pub params: ParamsFile,
 }
 
 /// `--params FILE --scenario FILE`: what the model runs.
@@ -52,4 +63,17 @@ impl ModelFiles {
             .with_context(|| format!("scenario {}", self.scenario.display()))?;
         Ok((params, scenario))
     }
+}
+
+/// `--lang` and `--units`: how a command shows its numbers (computation stays in MPa).
+#[derive(clap::Args, Clone, Copy)]
+pub struct Shown {
+    /// Language of the printed tables and of the report: en or ru.
+    #[arg(long, default_value = "en", ignore_case = true, value_parser = super::lang_parser())]
+    pub lang: Lang,
+    /// Pressure unit of the printed tables and of the report's tables and figures: bar, MPa
+    /// or psi (JSON, CSV, Parquet and summary.json stay in MPa, as their `_mpa` names say;
+    /// so does the trend report of a catalog).
+    #[arg(long, default_value = "MPa", ignore_case = true, value_parser = super::units_parser())]
+    pub units: PressureUnit,
 }

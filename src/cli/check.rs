@@ -11,22 +11,22 @@ use std::path::PathBuf;
 use std::process::ExitCode;
 
 use anyhow::Context;
-use hydrobench_analyse::compare::{Agreement, ModelComparison, Thresholds};
+use hydrobench_analyse::compare::Thresholds;
 use hydrobench_analyse::diagnose::baseline::Baseline;
+use hydrobench_analyse::diagnose::diagnose_with;
 use hydrobench_analyse::replay::{RunComparison, compare_run};
 use hydrobench_model::bench::Accumulator;
 use serde_json::json;
 
-use super::args::{ParamsFile, Recordings};
+use super::args::ModelInputs;
 use super::fit::{accumulator_arg, input_files, load_cycles};
+use super::print;
 
 /// Arguments.
 #[derive(clap::Args)]
 pub struct Args {
     #[command(flatten)]
-    pub recordings: Recordings,
-    #[command(flatten)]
-    pub params: ParamsFile,
+    pub input: ModelInputs,
     /// Smallest R^2 (model vs measured piston-side pressure) of every cycle and overall.
     #[arg(long, default_value_t = 0.9)]
     pub min_r2: f64,
@@ -52,40 +52,6 @@ pub struct Args {
     pub json: bool,
 }
 
-fn row(name: &str, a: &Agreement) -> String {
-    let t = &a.table2;
-    format!(
-        "{name:<8} {:>8.4} {:>8.4} {:>8.4} {:>8.4} {:>8.4} {:>+9.2} {:>+9.3}",
-        t.multiple_r,
-        t.r_squared,
-        t.pearson,
-        t.spearman,
-        a.nrmse,
-        a.peak_error_pct,
-        a.peak_time_error_s
-    )
-}
-
-fn print_comparison(
-    out: &mut impl Write,
-    path: &str,
-    c: &ModelComparison,
-    loads: &[f64],
-) -> std::io::Result<()> {
-    writeln!(out, "{path}")?;
-    writeln!(
-        out,
-        "{:<8} {:>8} {:>8} {:>8} {:>8} {:>8} {:>9} {:>9}",
-        "cycle", "mult. R", "R^2", "Pearson", "Spearman", "NRMSE", "peak [%]", "t_pk [s]"
-    )?;
-    for cy in &c.cycles {
-        writeln!(out, "{}", row(&cy.span.cycle.to_string(), &cy.agreement))?;
-    }
-    writeln!(out, "{}", row("overall", &c.overall))?;
-    let l: Vec<String> = loads.iter().map(|m| format!("{m:.1}")).collect();
-    writeln!(out, "cycle loads [kg]: {}", l.join(", "))
-}
-
 /// True when `e` is the model failing on valid input (it diverged, the solver could not go
 /// on, it left the physical state space) rather than bad input.
 fn model_failure(e: &anyhow::Error) -> bool {
@@ -99,7 +65,7 @@ fn model_failure(e: &anyhow::Error) -> bool {
 
 /// Runs the command.
 pub fn run(args: Args, out: &mut impl Write) -> anyhow::Result<ExitCode> {
-    let params = args.params.load()?;
+    let params = args.input.params.load()?;
     let limits = Thresholds {
         min_r2: args.min_r2,
         max_peak_error_pct: args.max_peak_error_pct,
@@ -109,7 +75,7 @@ pub fn run(args: Args, out: &mut impl Write) -> anyhow::Result<ExitCode> {
         Some(p) => Some(Baseline::load(p)?),
         None => None,
     };
-    let files = input_files(&args.recordings.inputs)?;
+    let files = input_files(&args.input.recordings.inputs)?;
     let mut bad_input = false;
     let mut failed = 0usize;
     let mut results = Vec::new();
@@ -120,9 +86,9 @@ pub fn run(args: Args, out: &mut impl Write) -> anyhow::Result<ExitCode> {
                 .with_context(|| format!("{}: model vs experiment", path.display()))?;
             let drift = match &baseline {
                 Some(b) => {
-                    let d = super::diagnose::diagnose_loaded(&run, &params, Some(b)).with_context(
-                        || format!("{}: diagnosing against the baseline", path.display()),
-                    )?;
+                    let d = diagnose_with(&run, &params, Some(b)).with_context(|| {
+                        format!("{}: diagnosing against the baseline", path.display())
+                    })?;
                     b.drift(&d, args.k)
                 }
                 None => Vec::new(),
@@ -143,7 +109,7 @@ pub fn run(args: Args, out: &mut impl Write) -> anyhow::Result<ExitCode> {
                 failures.extend(drift.into_iter().map(|d| format!("baseline: {d}")));
                 failed += failures.len();
                 if !args.json {
-                    print_comparison(out, &path.display().to_string(), &cmp, &loads)?;
+                    print::model_comparison(out, &path.display().to_string(), &cmp, &loads)?;
                     for f in &failures {
                         writeln!(out, "FAIL {}: {f}", path.display())?;
                     }

@@ -28,7 +28,7 @@ use hydrobench_model::scenario::Scenario;
 use hydrobench_reports::Lang;
 use indicatif::{ProgressBar, ProgressDrawTarget, ProgressStyle};
 
-use super::report::{self, ReportOptions};
+use super::report;
 
 /// Arguments.
 #[derive(clap::Args)]
@@ -108,10 +108,12 @@ pub fn run(args: Args, out: &mut impl Write) -> anyhow::Result<ExitCode> {
         FIT_FREE.join(", ")
     )?;
     let fit_args = super::fit::Args {
-        recordings: super::args::Recordings {
-            inputs: recordings.clone(),
+        input: super::args::ModelInputs {
+            recordings: super::args::Recordings {
+                inputs: recordings.clone(),
+            },
+            params: super::args::ParamsFile { params: None },
         },
-        params: super::args::ParamsFile { params: None },
         free: FIT_FREE.iter().map(|s| (*s).to_owned()).collect(),
         cycles: Some(FIT_CYCLES.to_owned()),
         accumulator: None,
@@ -119,14 +121,12 @@ pub fn run(args: Args, out: &mut impl Write) -> anyhow::Result<ExitCode> {
         json: false,
     };
     super::fit::run(fit_args, out).context("fitting the paper's model to the demo's runs")?;
-    let opts = ReportOptions {
+    let shown = super::args::Shown {
         lang: args.lang,
-        params: Some(fitted),
-        out: args.out.clone(),
         units: Default::default(),
     };
-    let summary = report::build(&recordings, &opts)?;
-    out.write_all(&summary.text)?;
+    let opts = report::options(args.out.clone(), Some(fitted), shown);
+    let summary = report::build(&recordings, &opts, out, false)?;
     writeln!(
         out,
         "demo: report {} ({:.1} s)",

@@ -5,27 +5,25 @@
 //! the accepted condition for `hydrobench check --baseline`.
 
 use std::io::Write;
-use std::path::{Path, PathBuf};
+use std::path::PathBuf;
 use std::process::ExitCode;
 
 use anyhow::{Context, bail};
 use hydrobench_analyse::diagnose::baseline::{Baseline, file_digest};
-use hydrobench_analyse::diagnose::{Nominal, RunDiagnosis, Verdict, diagnose_run};
-use hydrobench_analyse::load::{LoadOptions, LoadedRun, load_recording};
+use hydrobench_analyse::diagnose::{RunDiagnosis, Verdict, diagnose_path};
+use hydrobench_analyse::timings::Timings;
 use hydrobench_model::bench::key;
-use hydrobench_model::params::Params;
 use serde_json::json;
 
-use super::args::{ParamsFile, Recordings};
+use super::args::ModelInputs;
 use super::fit::input_files;
+use super::print;
 
 /// Arguments.
 #[derive(clap::Args)]
 pub struct Args {
     #[command(flatten)]
-    pub recordings: Recordings,
-    #[command(flatten)]
-    pub params: ParamsFile,
+    pub input: ModelInputs,
     /// Judge against this baseline (from `--save-baseline`) instead of the parameter file's
     /// nominal values.
     #[arg(long, value_name = "BASE.toml")]
@@ -39,79 +37,39 @@ pub struct Args {
     /// Print the diagnosis as JSON on stdout.
     #[arg(long)]
     pub json: bool,
-}
-
-/// Loads `path` and diagnoses it against `nominal`, refusing a baseline of another stand
-/// or parameter file. Errors name the file.
-pub fn diagnose_path(
-    path: &Path,
-    params: &Params,
-    baseline: Option<&Baseline>,
-) -> anyhow::Result<(LoadedRun, RunDiagnosis)> {
-    let run = load_recording(path, &LoadOptions::default())?;
-    let d = diagnose_loaded(&run, params, baseline).with_context(|| path.display().to_string())?;
-    Ok((run, d))
-}
-
-/// [`diagnose_path`] for a run already loaded.
-pub fn diagnose_loaded(
-    run: &LoadedRun,
-    params: &Params,
-    baseline: Option<&Baseline>,
-) -> anyhow::Result<RunDiagnosis> {
-    if let Some(b) = baseline {
-        b.check_compatible(run.metadata.get(key::STAND).map(String::as_str), params)?;
-    }
-    let nominal: &dyn Nominal = match baseline {
-        Some(b) => b,
-        None => params,
-    };
-    Ok(diagnose_run(run, params, nominal)?)
-}
-
-/// Prints one run's diagnosis.
-pub fn print_diagnosis(out: &mut impl Write, d: &RunDiagnosis) -> std::io::Result<()> {
-    writeln!(
-        out,
-        "{} ({} the accumulator, {} cycles): {}",
-        d.path,
-        if d.accumulator { "with" } else { "without" },
-        d.cycles,
-        d.worst().label()
-    )?;
-    for f in &d.findings {
-        writeln!(
-            out,
-            "  {:<7} {:<13} {}",
-            f.verdict.label(),
-            f.key,
-            f.evidence
-        )?;
-        if !f.rule.is_empty() {
-            writeln!(out, "  {:<7} {:<13} rule: {}", "", "", f.rule)?;
-        }
-        if !f.action.is_empty() {
-            writeln!(out, "  {:<7} {:<13} do: {}", "", "", f.action)?;
-        }
-    }
-    Ok(())
+    /// Print on stderr where the time went, stage by stage (load, cycles, fits).
+    #[arg(long)]
+    pub timings: bool,
 }
 
 /// Runs the command.
 pub fn run(args: Args, out: &mut impl Write) -> anyhow::Result<ExitCode> {
-    let params = args.params.load()?;
+    let params = args.input.params.load()?;
     let baseline = match &args.baseline {
         Some(p) => Some(Baseline::load(p)?),
         None => None,
     };
-    let files = input_files(&args.recordings.inputs)?;
+    let files = input_files(&args.input.recordings.inputs)?;
+    let started = std::time::Instant::now();
+    // One file per task on all cores; printed in the order given.
+    let results = hydrobench_analyse::batch::for_each_file(
+        &files,
+        &hydrobench_analyse::batch::no_progress,
+        |path| {
+            let mut timings = Timings::default();
+            let d = diagnose_path(path, &params, baseline.as_ref(), &mut timings);
+            (d, timings)
+        },
+    );
+    let mut timings = Timings::default();
     let mut bad_input = false;
     let mut done: Vec<(RunDiagnosis, String, Option<String>)> = Vec::new();
-    for path in &files {
-        match diagnose_path(path, &params, baseline.as_ref()) {
+    for (path, (result, took)) in files.iter().zip(results) {
+        timings.merge(&took);
+        match result {
             Ok((run, d)) => {
                 if !args.json {
-                    print_diagnosis(out, &d)?;
+                    print::diagnosis(out, &d)?;
                 }
                 let sha = if args.save_baseline.is_some() {
                     file_digest(path)?
@@ -122,9 +80,17 @@ pub fn run(args: Args, out: &mut impl Write) -> anyhow::Result<ExitCode> {
             }
             Err(e) => {
                 bad_input = true;
-                eprintln!("error: {e:#}");
+                eprintln!("error: {:#}", anyhow::Error::new(e));
             }
         }
+    }
+    if args.timings {
+        print::timings(&timings);
+        eprintln!(
+            "timings: {} files in {:.3} s of wall time (a stage adds up its files', which run on all cores)",
+            files.len(),
+            started.elapsed().as_secs_f64()
+        );
     }
     let worst = done
         .iter()

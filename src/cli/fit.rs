@@ -20,16 +20,14 @@ use hydrobench_model::params::Params;
 use indicatif::{ProgressBar, ProgressStyle};
 use serde_json::json;
 
-use super::args::{ParamsFile, Recordings};
+use super::args::ModelInputs;
 
 /// Arguments.
 #[derive(clap::Args)]
 pub struct Args {
+    /// The recordings and the parameters the fit starts from.
     #[command(flatten)]
-    pub recordings: Recordings,
-    /// The parameters the fit starts from.
-    #[command(flatten)]
-    pub params: ParamsFile,
+    pub input: ModelInputs,
     /// Free parameters, comma-separated keys of the parameter file (case does not matter):
     /// e.g. E_red,d_ak,c_visc. The others stay fixed.
     #[arg(long, required = true, value_delimiter = ',')]
@@ -249,7 +247,7 @@ fn print_report(out: &mut impl Write, r: &FitReport, written: &Path) -> std::io:
 
 /// Runs the command.
 pub fn run(args: Args, out: &mut impl Write) -> anyhow::Result<ExitCode> {
-    let params = args.params.load()?;
+    let params = args.input.params.load()?;
     let free: Vec<String> = args
         .free
         .iter()
@@ -257,7 +255,7 @@ pub fn run(args: Args, out: &mut impl Write) -> anyhow::Result<ExitCode> {
         .collect::<anyhow::Result<_>>()?;
     let wanted = args.cycles.as_deref().map(parse_cycles).transpose()?;
     let mut cycles = Vec::new();
-    let files = input_files(&args.recordings.inputs)?;
+    let files = input_files(&args.input.recordings.inputs)?;
     for path in &files {
         let (_, rec) = load_cycles(path, args.accumulator, wanted.as_ref())?;
         cycles.extend(rec.cycles);

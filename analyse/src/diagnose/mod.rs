@@ -37,7 +37,8 @@ use serde::Serialize;
 
 use crate::analysis::{Options, RunResult, analyse_loaded_run};
 use crate::load::LoadedRun;
-use crate::replay::replay_cycles;
+use crate::replay::{ReplayCycles, replay_cycles};
+use crate::timings::Timings;
 use crate::{Error, Result};
 
 pub mod baseline;
@@ -265,12 +266,32 @@ pub fn diagnose_analysed(
     params: &Params,
     nominal: &dyn Nominal,
 ) -> Result<RunDiagnosis> {
-    if let Some(damage) = &run.damage {
-        return Err(Error::Diagnose(format!(
-            "damaged recording ({damage}): its cycles are incomplete; recover it or leave it out"
-        )));
-    }
+    refuse_damaged(run)?;
     let replay = replay_cycles(run, &result.segments, None, None)?;
+    diagnose_replayed(run, result, &replay, params, nominal)
+}
+
+/// A damaged recording's cycles are incomplete: diagnose judges none of them.
+fn refuse_damaged(run: &LoadedRun) -> Result<()> {
+    match &run.damage {
+        Some(damage) => Err(Error::Diagnose(format!(
+            "damaged recording ({damage}): its cycles are incomplete; recover it or leave it out"
+        ))),
+        None => Ok(()),
+    }
+}
+
+/// [`diagnose_analysed`] for a run already cut into its replay cycles (`replay`, from
+/// [`replay_cycles`] of `result`'s segments without a flag): the report cuts them once for
+/// its model comparison and its diagnosis.
+pub fn diagnose_replayed(
+    run: &LoadedRun,
+    result: &RunResult,
+    replay: &ReplayCycles,
+    params: &Params,
+    nominal: &dyn Nominal,
+) -> Result<RunDiagnosis> {
+    refuse_damaged(run)?;
     let accumulator = replay.decision.accumulator.is_connected();
     let trace = &run.trace;
     let column = |name: &str| {
@@ -385,6 +406,59 @@ pub fn diagnose_analysed(
         cycles: result.cycles.len(),
         findings,
     })
+}
+
+/// [`diagnose_run`] against `baseline` when one is given (refusing a baseline of another
+/// stand or parameter file), else against the parameter file's nominal values.
+pub fn diagnose_with(
+    run: &LoadedRun,
+    params: &Params,
+    baseline: Option<&baseline::Baseline>,
+) -> Result<RunDiagnosis> {
+    timed_diagnosis(run, params, baseline, &mut Timings::default())
+}
+
+/// [`diagnose_with`], its stages (cycles, fits) timed into `timings`.
+fn timed_diagnosis(
+    run: &LoadedRun,
+    params: &Params,
+    baseline: Option<&baseline::Baseline>,
+    timings: &mut Timings,
+) -> Result<RunDiagnosis> {
+    if let Some(b) = baseline {
+        b.check_compatible(
+            run.metadata
+                .get(hydrobench_model::bench::key::STAND)
+                .map(String::as_str),
+            params,
+        )?;
+    }
+    let nominal: &dyn Nominal = match baseline {
+        Some(b) => b,
+        None => params,
+    };
+    let opts = Options {
+        params: params.clone(),
+        ..Options::new(Vec::new())?
+    };
+    let result = timings.time("cycles", || analyse_loaded_run(run, &opts))?;
+    timings.time("fits", || diagnose_analysed(run, &result, params, nominal))
+}
+
+/// Loads the recording at `path` and diagnoses it ([`diagnose_with`]); the stages (load,
+/// cycles, fits) timed into `timings`. Errors name the file.
+pub fn diagnose_path(
+    path: &Path,
+    params: &Params,
+    baseline: Option<&baseline::Baseline>,
+    timings: &mut Timings,
+) -> Result<(LoadedRun, RunDiagnosis)> {
+    let run = timings.time("load", || {
+        crate::load::load_recording(path, &crate::load::LoadOptions::default())
+    })?;
+    let d =
+        timed_diagnosis(&run, params, baseline, timings).map_err(|e| Error::in_file(path, e))?;
+    Ok((run, d))
 }
 
 /// Diagnoses the recording at `path` ([`crate::load::load_recording`], then
