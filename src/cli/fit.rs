@@ -23,7 +23,7 @@ use hydrobench_model::params::Params;
 use indicatif::{ProgressBar, ProgressStyle};
 use serde_json::json;
 
-use super::args::{ParamsFile, Recordings};
+use super::args::ModelInputs;
 
 /// Exit code of a fit whose free parameters the data cannot tell apart.
 pub const NOT_IDENTIFIABLE: u8 = 3;
@@ -31,11 +31,9 @@ pub const NOT_IDENTIFIABLE: u8 = 3;
 /// Arguments.
 #[derive(clap::Args)]
 pub struct Args {
+    /// The recordings and the parameters the fit starts from.
     #[command(flatten)]
-    pub recordings: Recordings,
-    /// The parameters the fit starts from.
-    #[command(flatten)]
-    pub params: ParamsFile,
+    pub input: ModelInputs,
     /// Free parameters, comma-separated keys of the parameter file (case does not matter):
     /// e.g. E_red,d_ak,c_visc. The others stay fixed.
     #[arg(long, required = true, value_delimiter = ',')]
@@ -300,7 +298,7 @@ fn print_not_identifiable(
 
 /// Runs the command.
 pub fn run(args: Args, out: &mut impl Write) -> anyhow::Result<ExitCode> {
-    let params = args.params.load()?;
+    let params = args.input.params.load()?;
     let free: Vec<String> = args
         .free
         .iter()
@@ -308,7 +306,7 @@ pub fn run(args: Args, out: &mut impl Write) -> anyhow::Result<ExitCode> {
         .collect::<anyhow::Result<_>>()?;
     let wanted = args.cycles.as_deref().map(parse_cycles).transpose()?;
     let mut cycles = Vec::new();
-    let files = input_files(&args.recordings.inputs)?;
+    let files = input_files(&args.input.recordings.inputs)?;
     for path in &files {
         let (_, rec) = load_cycles(path, args.accumulator, wanted.as_ref())?;
         cycles.extend(rec.cycles);
