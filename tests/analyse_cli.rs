@@ -186,9 +186,9 @@ fn table1_of_a_missing_column_names_the_columns_there_are() {
 /// series (11 cycles each, without and with the accumulator).
 #[test]
 fn analyse_groups_a_folder_by_accumulator() -> Result<(), Box<dyn std::error::Error>> {
-    use hydrobench_acquire::virtual_stand::{VirtualStandOptions, record_run, run_metadata};
     use hydrobench_model::params::Params;
     use hydrobench_model::scenario::{Scenario, SolverChoice, run};
+    use hydrobench_stand::virtual_stand::{VirtualStandOptions, record_run, run_metadata};
 
     let params = Params::lv184a10()?;
     let scenario = Scenario::bench_series()?;

@@ -12,11 +12,11 @@ use std::collections::BTreeMap;
 use std::path::{Path, PathBuf};
 use std::process::Command;
 
-use hydrobench_acquire::virtual_stand::{self, VirtualStandOptions};
 use hydrobench_model::bench::key;
 use hydrobench_model::params::Params;
 use hydrobench_model::scenario::{self, Scenario, SolverChoice};
 use hydrobench_model::trace::Trace;
+use hydrobench_stand::virtual_stand::{self, VirtualStandOptions};
 use serde_json::Value;
 
 fn python() -> PathBuf {

@@ -6,9 +6,9 @@
 
 use std::process::Command;
 
-use hydrobench_acquire::twin::{self, Condition, TwinParams};
 use hydrobench_model::params::Params;
 use hydrobench_model::scenario::Scenario;
+use hydrobench_stand::twin::{self, Condition, TwinParams};
 
 #[test]
 fn demo_writes_recordings_report_and_the_models_peaks() {

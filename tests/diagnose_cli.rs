@@ -7,11 +7,11 @@
 use std::path::{Path, PathBuf};
 use std::process::{Command, Output};
 
-use hydrobench_acquire::twin::{self, Condition, TwinParams};
-use hydrobench_acquire::virtual_stand::{self, VirtualStandOptions};
 use hydrobench_model::bench::key;
 use hydrobench_model::params::Params;
 use hydrobench_model::scenario::Scenario;
+use hydrobench_stand::twin::{self, Condition, TwinParams};
+use hydrobench_stand::virtual_stand::{self, VirtualStandOptions};
 use serde_json::Value;
 
 fn hydrobench() -> Command {

@@ -7,11 +7,11 @@
 use std::path::{Path, PathBuf};
 use std::process::Command;
 
-use hydrobench_acquire::virtual_stand::{self, VirtualStandOptions};
 use hydrobench_model::bench::key;
 use hydrobench_model::params::Params;
 use hydrobench_model::scenario::{self, Scenario, SolverChoice};
 use hydrobench_model::trace::P_ACCUMULATOR_MPA;
+use hydrobench_stand::virtual_stand::{self, VirtualStandOptions};
 
 fn hydrobench() -> Command {
     Command::new(env!("CARGO_BIN_EXE_hydrobench"))

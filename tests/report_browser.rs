@@ -7,10 +7,10 @@
 use std::path::PathBuf;
 use std::process::Command;
 
-use hydrobench_acquire::virtual_stand::{self, VirtualStandOptions};
 use hydrobench_model::bench::key;
 use hydrobench_model::params::Params;
 use hydrobench_model::scenario::{self, Scenario, SolverChoice};
+use hydrobench_stand::virtual_stand::{self, VirtualStandOptions};
 
 const HOSTILE_NOTE: &str = "<script>alert('note')</script><img src=x onerror=alert(1)>";
 

@@ -15,14 +15,14 @@ use std::collections::BTreeMap;
 use std::path::{Path, PathBuf};
 use std::process::Command;
 
-use hydrobench_acquire::reader::Recording;
-use hydrobench_acquire::stand::Role;
-use hydrobench_acquire::tare::TareSpec;
-use hydrobench_acquire::virtual_stand::{self, VirtualStandOptions};
 use hydrobench_analyse::load::{LoadOptions, load_recording};
+use hydrobench_can::stand::Role;
 use hydrobench_model::params::Params;
 use hydrobench_model::physics;
 use hydrobench_model::trace::PHI_RAD;
+use hydrobench_stand::virtual_stand::{self, VirtualStandOptions};
+use hydrobench_store::reader::Recording;
+use hydrobench_store::tare::TareSpec;
 
 mod common;
 

@@ -1,26 +1,21 @@
-//! hydrobench-acquire: CAN frames from the test stand -> decoded signals -> MCAP.
+//! hydrobench-acquire: the recorder on the bench PC, CAN bus -> MCAP.
 //!
-//! The data path, one module per arrow:
+//! The crate that does the acquisition's I/O (bus -> frames -> **the recorder** -> MCAP):
+//! its sources, the live view and the `hydrobench-acquire` binary. It links neither
+//! polars nor plotters nor the stand twin's physics, so it builds and runs on a small
+//! bench PC.
 //!
-//! - [`source`]: a [`source::Source`] yields timestamped [`frame::Frame`]s (candump
-//!   logs, SocketCAN, the [`virtual_stand`] that turns a model trace into the frames a
-//!   real stand sends) and events such as kernel drops.
-//! - [`decode`]: the stand's DBC (or a foreign one, decoded as cantools decodes it) turns
-//!   a frame into [`decode::Sample`]s in engineering units, flagged when a J1939 message
-//!   says error/not available, the value is out of range or a multiplexor value unknown;
-//!   [`stand`] maps DBC signals to the trace roles (`p_piston`, `phi`, ...).
-//! - [`sink`]: a [`sink::Sink`] takes the events: the MCAP sink writes raw frames,
-//!   decoded signals, metadata and the stand files into a file with chunks closed every
-//!   500 ms (others write a candump log or send onto a bus); [`reader`] reads a recording
-//!   back (also unfinished files, saying what is damaged), [`recover`] rewrites a damaged
-//!   one as a valid indexed file.
-//! - [`pipeline`]: the one loop that moves a source's events into a sink.
+//! - [`source`]: the recorder's sources: SocketCAN with its receive thread, a candump log,
+//!   a recording played back, and the CANopen master-lite on any bus
+//!   ([`source::canopen`]); each is a [`hydrobench_can::source::Source`].
 //! - [`live`]: watching a recording while it is written: the Foxglove WebSocket protocol
-//!   and a live page on one port, fed by the MCAP sink through a [`sink::Tap`].
-//! - [`encode`]: the inverse of [`decode`] (value -> quantised raw -> payload).
-//! - [`candump`]: the `candump -l` text format, parsed and written byte-level.
+//!   and a live page on one port, fed by the MCAP sink through a `sink::Tap`.
+//! - [`command`]: the command-line parts that `hydrobench-acquire` and `hydrobench-sim`
+//!   share (the stand files, the run metadata, the flags that make a file sink, progress).
 //!
-//! Byte-level code ([`candump`], [`decode`], the MCAP mapping) does no I/O.
+//! The byte-level protocols ([`decode`], [`canopen`], ...) are `hydrobench-can`'s and the
+//! recording store ([`sink`], [`reader`], ...) is `hydrobench-store`'s; both are
+//! re-exported here under their old paths.
 //!
 //! ```
 //! use hydrobench_acquire::{decode::Decoder, frame::Frame, stand::{Role, StandConfig}};
@@ -36,154 +31,22 @@
 //! ```
 #![warn(missing_docs)]
 
-pub mod calibration;
-pub mod candump;
-pub mod canopen;
-pub mod decode;
-pub mod encode;
-pub mod frame;
+/// `eprintln!` that cannot panic: a message for a closed stderr is dropped, the command
+/// goes on and its exit code says how it ended.
+#[macro_export]
+macro_rules! status {
+    ($($arg:tt)*) => {{
+        use std::io::Write as _;
+        let _ = writeln!(std::io::stderr(), $($arg)*);
+    }};
+}
+
+pub mod command;
 pub mod live;
-pub mod pipeline;
-pub mod reader;
-pub mod recover;
-pub mod sink;
 pub mod source;
-pub mod stand;
-pub mod tare;
-pub mod twin;
 
-pub use source::virtual_stand;
-
-/// The repository's `data/stand.dbc`, embedded as the default stand description.
-pub const STAND_DBC: &str = include_str!("../../data/stand.dbc");
-/// The repository's `data/stand.toml`, embedded as the default role mapping.
-pub const STAND_TOML: &str = include_str!("../../data/stand.toml");
-
-/// Everything that can go wrong in this crate; messages carry the evidence, and an error
-/// that has a cause (the OS error of a file or socket, the MCAP crate's error) carries it as
-/// its [`source`](std::error::Error::source): print the chain (`{:#}` of `anyhow`).
-#[derive(Debug, thiserror::Error)]
-pub enum Error {
-    /// A candump line was rejected.
-    #[error("candump line {line}, {reason}")]
-    Candump {
-        /// 1-based line number.
-        line: u64,
-        /// The column and what was expected there.
-        reason: String,
-    },
-    /// `stand.toml` is invalid or does not fit the DBC.
-    #[error("stand.toml: {0}")]
-    Stand(String),
-    /// The DBC is inconsistent or does not fit what this crate decodes.
-    #[error("DBC: {0}")]
-    Dbc(String),
-    /// The DBC text does not parse (the parser's error says where).
-    #[error("DBC")]
-    DbcSyntax(#[from] can_dbc::DbcError),
-    /// The MCAP library failed (its I/O errors hold the OS error, e.g. "No space left on
-    /// device", in their source).
-    #[error("MCAP")]
-    Mcap(#[from] mcap::McapError),
-    /// A recording is not what this crate writes, or is damaged beyond reading.
-    #[error("recording: {0}")]
-    Recording(String),
-    /// A fault to inject is not `ROLE:FROM..TO[:error|na]` (see
-    /// [`virtual_stand::InjectedFault`]).
-    #[error("{reason} (expected ROLE:FROM..TO[:error|na], e.g. p_piston:10..12:error)")]
-    FaultSpec {
-        /// What is wrong with it.
-        reason: String,
-    },
-    /// A tare was refused or cannot be set up (the message names the role and the figure).
-    #[error("tare refused: {0}")]
-    Tare(String),
-    /// SocketCAN is unavailable or refused what was asked.
-    #[error("SocketCAN: {0}")]
-    SocketCan(String),
-    /// A SocketCAN call failed.
-    #[error("SocketCAN: {context}")]
-    SocketCanIo {
-        /// The interface and the call (`vcan0: SO_RXQ_OVFL`).
-        context: String,
-        /// The OS error.
-        #[source]
-        source: std::io::Error,
-    },
-    /// Opening, reading or writing a file (or a stream) failed.
-    #[error("{context}")]
-    File {
-        /// What was done to which file (`opening run.log`, `reading candump line 7`).
-        context: String,
-        /// The OS error.
-        #[source]
-        source: std::io::Error,
-    },
-    /// The stand twin's parameters, condition or run are wrong (`file` names the file or
-    /// the option).
-    #[error("{file}: {reason}")]
-    Twin {
-        /// The file or option.
-        file: String,
-        /// What is wrong.
-        reason: String,
-    },
-    /// The paper's model failed (a virtual stand running the model as its plant).
-    #[error(transparent)]
-    Model(#[from] hydrobench_model::Error),
-    /// An output file exists: it is left as it was (`--force` overwrites it; a pattern
-    /// such as `--out 'run-{date}-{n}.mcap'` names each run anew, see
-    /// [`sink::output`]).
-    #[error(
-        "{} exists: refusing to overwrite it (--force overwrites it; --out 'run-{{date}}-{{n}}.mcap' names each run anew)",
-        path.display()
-    )]
-    Exists {
-        /// The file.
-        path: std::path::PathBuf,
-    },
-    /// An I/O error (the caller adds the path).
-    #[error(transparent)]
-    Io(#[from] std::io::Error),
-    /// A `--live` address is not `PORT` or `ADDR:PORT`.
-    #[error("{0}")]
-    Live(String),
-    /// The live server could not listen (port in use, address not on this machine).
-    #[error("{context}")]
-    LiveIo {
-        /// The address and what was done.
-        context: String,
-        /// The OS error.
-        #[source]
-        source: std::io::Error,
-    },
-}
-
-impl Error {
-    /// `source` with what was done to which file (see [`Error::File`]).
-    pub(crate) fn file(context: impl Into<String>, source: std::io::Error) -> Error {
-        Error::File {
-            context: context.into(),
-            source,
-        }
-    }
-
-    /// The kind of the first I/O error in this error's chain, if there is one (a closed
-    /// pipe is [`std::io::ErrorKind::BrokenPipe`]).
-    pub fn io_kind(&self) -> Option<std::io::ErrorKind> {
-        let mut cause: Option<&(dyn std::error::Error + 'static)> = Some(self);
-        while let Some(e) = cause {
-            if let Some(io) = e.downcast_ref::<std::io::Error>() {
-                return Some(io.kind());
-            }
-            if let Some(Error::Io(io)) = e.downcast_ref::<Error>() {
-                return Some(io.kind());
-            }
-            cause = e.source();
-        }
-        None
-    }
-}
-
-/// Result with this crate's [`Error`].
-pub type Result<T> = std::result::Result<T, Error>;
+pub use hydrobench_can::{
+    Error, Result, STAND_DBC, STAND_TOML, calibration, candump, canopen, decode, encode, frame,
+    stand,
+};
+pub use hydrobench_store::{pipeline, reader, recover, sink, tare};

@@ -6,6 +6,9 @@ use std::process::ExitCode;
 
 use clap::Parser;
 
+#[macro_use]
+extern crate hydrobench_acquire;
+
 mod cli;
 
 fn main() -> ExitCode {

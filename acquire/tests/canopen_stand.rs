@@ -19,11 +19,11 @@ use hydrobench_acquire::reader::Recording;
 use hydrobench_acquire::source::canopen::{CanopenSource, survey};
 use hydrobench_acquire::source::{Bus, Source, SourceEvent};
 use hydrobench_acquire::stand::{Role, StandConfig};
-use hydrobench_acquire::virtual_stand::{
+use hydrobench_model::trace::{self, Trace};
+use hydrobench_stand::virtual_stand::{
     BOOT_LEAD_NS, CanopenOptions, CanopenStand, DEFAULT_START_NS, InjectedFault, NodeOutage,
     RESPONSE_NS, VirtualStandOptions, dbc_roles, transmitters_of,
 };
-use hydrobench_model::trace::{self, Trace};
 
 /// The stand the transmitters emulate: node 5 (p_piston, p_rod on 0x9130 INTEGER32 in
 /// kPa), node 6 (p_accumulator, p_pump on 0x6130 REAL32 in MPa).

@@ -10,6 +10,7 @@
 
 mod common;
 
+use hydrobench_model::noise::Rng;
 use std::collections::BTreeMap;
 use std::io::Write;
 use std::process::{Command, Stdio};
@@ -19,18 +20,6 @@ use hydrobench_acquire::frame::Frame;
 use hydrobench_acquire::stand::StandConfig;
 
 const PAYLOADS_PER_MESSAGE: usize = 400;
-
-/// xorshift64*: the same payloads on every run.
-struct Rng(u64);
-
-impl Rng {
-    fn next(&mut self) -> u64 {
-        self.0 ^= self.0 >> 12;
-        self.0 ^= self.0 << 25;
-        self.0 ^= self.0 >> 27;
-        self.0.wrapping_mul(0x2545_F491_4F6C_DD1D)
-    }
-}
 
 fn hex(bytes: &[u8]) -> String {
     bytes.iter().map(|b| format!("{b:02x}")).collect()
@@ -55,19 +44,20 @@ fn differential(file: &str, encoding: &str) -> Covered {
     let text = dbc_text(&bytes, DbcEncoding::Auto).expect("DBC text");
     let stand = StandConfig::from_toml_str("[stand]\nname = \"foreign\"\n").expect("no roles");
     let decoder = Decoder::new(&text, &stand).unwrap_or_else(|e| panic!("{file}: {e}"));
-    let mut rng = Rng(0x9E37_79B9_7F4A_7C15 ^ file.len() as u64);
+    // seeded: the same payloads on every run
+    let mut rng = Rng::new(0x9E37_79B9_7F4A_7C15 ^ file.len() as u64);
     let mut frames = Vec::new();
     let mut cases = Vec::new();
     for (index, m) in decoder.messages().iter().enumerate() {
         for _ in 0..PAYLOADS_PER_MESSAGE {
             let mut payload = vec![0u8; usize::from(m.len)];
             for b in payload.iter_mut() {
-                *b = rng.next() as u8;
+                *b = rng.next_u64() as u8;
             }
             let mut id = m.id;
             if m.j1939 && m.extended {
                 // another priority and source address, and for PDU1 another destination
-                let r = rng.next() as u32;
+                let r = rng.next_u64() as u32;
                 let pdu1 = m.id >> 16 & 0xFF < 240;
                 id = (r & 0x7) << 26 | (m.id & 0x03FF_FF00) | (r >> 8 & 0xFF);
                 if pdu1 {

@@ -9,6 +9,7 @@
 
 mod common;
 
+use hydrobench_model::noise::Rng;
 use std::io::{Read, Write};
 use std::path::{Path, PathBuf};
 use std::process::{Child, ChildStdin, Command, ExitStatus, Stdio};
@@ -78,20 +79,10 @@ fn frames_of(lines: &[String]) -> Vec<Frame> {
         .collect()
 }
 
-/// A small PRNG (xorshift64*) so that the "random" moments are the same on every run.
-struct Rng(u64);
-
-impl Rng {
-    fn next(&mut self) -> u64 {
-        self.0 ^= self.0 >> 12;
-        self.0 ^= self.0 << 25;
-        self.0 ^= self.0 >> 27;
-        self.0.wrapping_mul(0x2545_F491_4F6C_DD1D)
-    }
-    /// Uniform in [lo, hi) milliseconds.
-    fn ms(&mut self, lo: u64, hi: u64) -> Duration {
-        Duration::from_millis(lo + self.next() % (hi - lo))
-    }
+/// Uniform in [lo, hi) milliseconds, from a seeded generator so that the "random" moments
+/// are the same on every run.
+fn ms(rng: &mut Rng, lo: u64, hi: u64) -> Duration {
+    Duration::from_millis(lo + rng.next_u64() % (hi - lo))
 }
 
 /// `hydrobench-acquire import - --out <out>` with stdin piped and stderr captured.
@@ -219,7 +210,7 @@ fn sigkill_loses_at_most_the_flush_window() -> TestResult {
     let dir = tempfile::tempdir()?;
     let lines = source_log(2_000);
     let source = frames_of(&lines);
-    let mut rng = Rng(0x9E37_79B9_7F4A_7C15);
+    let mut rng = Rng::new(0x9E37_79B9_7F4A_7C15);
     let (mut worst_ms, mut damaged, mut frames_total) = (0.0f64, 0, 0usize);
     for run in 0..RUNS {
         let what = format!("SIGKILL run {run}");
@@ -227,7 +218,7 @@ fn sigkill_loses_at_most_the_flush_window() -> TestResult {
         let mut child = spawn_import(&out, &[])?;
         let stdin = child.stdin.take().ok_or("stdin")?;
         let writer = slow_writer(stdin, lines.clone(), Duration::ZERO);
-        std::thread::sleep(rng.ms(20, 1_600));
+        std::thread::sleep(ms(&mut rng, 20, 1_600));
         let killed_at = Instant::now();
         child.kill()?;
         let (status, _) = wait(child, &what);
@@ -314,10 +305,10 @@ fn stop_run(sig: &str, run: usize, delay: Duration, dir: &Path) -> TestResult {
 #[test]
 fn sigterm_and_sigint_lose_no_frame() -> TestResult {
     let dir = tempfile::tempdir()?;
-    let mut rng = Rng(0xD1B5_4A32_D192_ED03);
+    let mut rng = Rng::new(0xD1B5_4A32_D192_ED03);
     for sig in ["TERM", "INT"] {
         for run in 0..RUNS {
-            stop_run(sig, run, rng.ms(150, 900), dir.path())?;
+            stop_run(sig, run, ms(&mut rng, 150, 900), dir.path())?;
         }
         eprintln!("SIG{sig}: {RUNS} of {RUNS} runs complete, no frame lost");
     }

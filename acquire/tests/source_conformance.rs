@@ -12,12 +12,12 @@ use hydrobench_acquire::decode::Decoder;
 use hydrobench_acquire::pipeline;
 use hydrobench_acquire::reader::read_recording;
 use hydrobench_acquire::source::canopen::{CanopenSource, survey};
-use hydrobench_acquire::source::{
-    CandumpSource, RecordingSource, Source, SourceEvent, VirtualStand, VirtualStandOptions,
-};
+use hydrobench_acquire::source::{CandumpSource, RecordingSource, Source, SourceEvent};
 use hydrobench_acquire::stand::StandConfig;
-use hydrobench_acquire::virtual_stand::{CanopenOptions, CanopenStand, dbc_roles};
 use hydrobench_model::trace::{self, Trace};
+use hydrobench_stand::virtual_stand::{
+    CanopenOptions, CanopenStand, VirtualStand, VirtualStandOptions, dbc_roles,
+};
 
 /// What a source yielded, checked.
 #[derive(Debug, Default)]

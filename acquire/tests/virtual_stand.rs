@@ -10,12 +10,10 @@ use hydrobench_acquire::encode::Marker;
 use hydrobench_acquire::reader::Recording;
 use hydrobench_acquire::source::{CandumpSource, Source, SourceEvent};
 use hydrobench_acquire::stand::Role;
-use hydrobench_acquire::virtual_stand::{
-    self, DEFAULT_START_NS, InjectedFault, VirtualStandOptions,
-};
 use hydrobench_model::params::Params;
 use hydrobench_model::scenario::{Run, Scenario, SolverChoice, run};
 use hydrobench_model::trace;
+use hydrobench_stand::virtual_stand::{self, DEFAULT_START_NS, InjectedFault, VirtualStandOptions};
 
 type Res = Result<(), Box<dyn std::error::Error>>;
 
@@ -377,7 +375,7 @@ fn a_role_missing_from_the_trace_is_sent_as_not_available() -> Res {
     }
     let stand = StandConfig::from_toml_str(hydrobench_acquire::STAND_TOML)?;
     let decoder = Decoder::new(hydrobench_acquire::STAND_DBC, &stand)?;
-    let mut src = hydrobench_acquire::source::VirtualStand::new(
+    let mut src = hydrobench_stand::virtual_stand::VirtualStand::new(
         &tr,
         &decoder,
         &VirtualStandOptions::default(),
@@ -402,7 +400,7 @@ fn a_role_missing_from_the_trace_is_sent_as_not_available() -> Res {
     // is refused, naming the column
     let mut tr = Trace::new(t.clone());
     tr.set_column(trace::P_PISTON_MPA, vec![1.0; t.len()]);
-    let err = hydrobench_acquire::source::VirtualStand::new(
+    let err = hydrobench_stand::virtual_stand::VirtualStand::new(
         &tr,
         &decoder,
         &VirtualStandOptions::default(),
@@ -472,7 +470,7 @@ fn an_unknown_condition_lists_the_known_ones_and_a_bad_twin_file_names_its_key()
 
     let dir = tempfile::tempdir()?;
     let file = dir.path().join("twin.toml");
-    let text = hydrobench_acquire::twin::LV184A10_STAND_TOML
+    let text = hydrobench_stand::twin::LV184A10_STAND_TOML
         .replace("F_c0 = { value = 3000.0,", "F_c0 = { value = 9000.0,");
     std::fs::write(&file, text)?;
     let o = common::bin()

@@ -10,9 +10,9 @@ use std::collections::BTreeMap;
 use std::path::PathBuf;
 
 use criterion::{Criterion, criterion_group, criterion_main};
-use hydrobench_acquire::virtual_stand::{VirtualStandOptions, record_run};
 use hydrobench_analyse::analysis::{Options, analyse_runs};
 use hydrobench_model::bench::{Accumulator, key};
+use hydrobench_stand::virtual_stand::{VirtualStandOptions, record_run};
 
 #[path = "support/hour_trace.rs"]
 mod hour_trace;

@@ -12,8 +12,8 @@ use std::collections::BTreeMap;
 use std::path::PathBuf;
 use std::process::ExitCode;
 
-use hydrobench_acquire::virtual_stand::{RecordOptions, VirtualStandOptions, record_run_with};
 use hydrobench_model::bench::{Accumulator, key};
+use hydrobench_stand::virtual_stand::{RecordOptions, VirtualStandOptions, record_run_with};
 
 #[path = "../benches/support/hour_trace.rs"]
 mod hour_trace;

@@ -9,10 +9,10 @@
 use std::path::PathBuf;
 use std::process::ExitCode;
 
-use hydrobench_acquire::virtual_stand::{VirtualStandOptions, record_run, run_metadata};
 use hydrobench_model::bench::key;
 use hydrobench_model::params::Params;
 use hydrobench_model::scenario::{self, Scenario, SolverChoice};
+use hydrobench_stand::virtual_stand::{VirtualStandOptions, record_run, run_metadata};
 use rayon::prelude::*;
 
 /// 2026-01-01 12:00 UTC [s] (`date -u -d "2026-01-01 12:00" +%s`).

@@ -111,7 +111,7 @@ pub enum Error {
     /// name the file). Transparent: the acquire crate's errors expose their causes (the OS
     /// error, the mcap crate's) as sources, so the chain says each cause once.
     #[error(transparent)]
-    Acquire(hydrobench_acquire::Error),
+    Acquire(hydrobench_can::Error),
     /// A run-metadata value that does not parse (the model crate's `bench` vocabulary).
     #[error(transparent)]
     RunMeta(hydrobench_model::Error),
@@ -272,8 +272,8 @@ impl From<polars::error::PolarsError> for Error {
     }
 }
 
-impl From<hydrobench_acquire::Error> for Error {
-    fn from(e: hydrobench_acquire::Error) -> Error {
+impl From<hydrobench_can::Error> for Error {
+    fn from(e: hydrobench_can::Error) -> Error {
         Error::Acquire(e)
     }
 }

@@ -25,12 +25,12 @@
 use std::collections::BTreeMap;
 use std::path::{Path, PathBuf};
 
-use hydrobench_acquire::decode::{Decoder, SampleStatus};
-use hydrobench_acquire::frame::Frame;
-use hydrobench_acquire::reader::Recording;
-use hydrobench_acquire::stand::Role;
+use hydrobench_can::decode::{Decoder, SampleStatus};
+use hydrobench_can::frame::Frame;
+use hydrobench_can::stand::Role;
 use hydrobench_model::bench::key;
 use hydrobench_model::trace::{P_PISTON_MPA, Trace};
+use hydrobench_store::reader::Recording;
 use serde::Serialize;
 
 use crate::{Error, Result};
@@ -95,7 +95,7 @@ pub struct LoadedRun {
 /// samples of the role columns, not 88 bytes per frame.
 pub fn load_recording(path: &Path, opts: &LoadOptions) -> Result<LoadedRun> {
     let mut columns = Columns::default();
-    let mut decoder: Option<hydrobench_acquire::Result<Decoder>> = None;
+    let mut decoder: Option<hydrobench_can::Result<Decoder>> = None;
     // Frames read before both stand files were (none in the recorder's files, which attach
     // them first): decoded once the decoder exists.
     let mut early: Vec<Frame> = Vec::new();
@@ -290,7 +290,7 @@ impl Columns {
     }
 }
 
-/// The tare (see [`hydrobench_acquire::tare`]), the one place it is applied: the zeros of
+/// The tare (see [`hydrobench_store::tare`]), the one place it is applied: the zeros of
 /// the recording's `tare` metadata record are subtracted from their role columns' samples,
 /// the record's keys (`tare.*`) join the run's metadata, and `tare.applied` names the
 /// columns it was subtracted from. A recording without the record is left as it is.
@@ -303,7 +303,7 @@ fn apply_tare(
         return Ok(());
     };
     let mut applied = Vec::new();
-    for (role, zero) in hydrobench_acquire::tare::offsets(record)? {
+    for (role, zero) in hydrobench_store::tare::offsets(record)? {
         if let Some(s) = samples.get_mut(role.column()) {
             for x in s.iter_mut() {
                 x.1 -= zero;

@@ -4,12 +4,12 @@
 
 use std::collections::BTreeMap;
 
-use hydrobench_acquire::virtual_stand::{VirtualStandOptions, record_run, run_metadata};
 use hydrobench_analyse::analysis::{Options, analyse_runs};
 use hydrobench_model::bench::key;
 use hydrobench_model::params::Params;
 use hydrobench_model::scenario::{Scenario, SolverChoice, run};
 use hydrobench_model::trace::P_PISTON_MPA;
+use hydrobench_stand::virtual_stand::{VirtualStandOptions, record_run, run_metadata};
 
 #[test]
 fn bench_series_through_mcap_gives_its_cycles_and_peaks() -> Result<(), Box<dyn std::error::Error>>
@@ -85,11 +85,11 @@ fn bench_series_through_mcap_gives_its_cycles_and_peaks() -> Result<(), Box<dyn 
 #[test]
 fn flagged_samples_are_counted_and_a_cut_file_is_reported() -> Result<(), Box<dyn std::error::Error>>
 {
-    use hydrobench_acquire::encode::Marker;
-    use hydrobench_acquire::stand::Role;
-    use hydrobench_acquire::virtual_stand::InjectedFault;
     use hydrobench_analyse::load::{LoadOptions, load_recording};
+    use hydrobench_can::encode::Marker;
+    use hydrobench_can::stand::Role;
     use hydrobench_model::trace::{P_ACCUMULATOR_MPA, PHI_RAD, Trace, VALVE_PCT};
+    use hydrobench_stand::virtual_stand::InjectedFault;
 
     let t: Vec<f64> = (0..4000).map(|i| i as f64 * 0.001).collect();
     let mut trace = Trace::new(t.clone());

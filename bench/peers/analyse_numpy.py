@@ -44,7 +44,7 @@ ROLES = {
     "phi_rad": "phi",
     "valve_pct": "valve",
 }
-# stand.toml unit -> trace column unit factor (acquire/src/stand.rs).
+# stand.toml unit -> trace column unit factor (acquire/can/src/stand.rs).
 TO_COLUMN = {"MPa": 1.0, "bar": 0.1, "kPa": 1e-3, "Pa": 1e-6, "rad": 1.0,
              "deg": math.pi / 180.0, "%": 1.0, "degC": 1.0}
 STALE_NS = int(0.5 * 1e9)
@@ -94,7 +94,7 @@ def frames_table(datas: list[bytes]):
 
 
 def extract(payload, dlen, sig):
-    """Raw bits of a signal, and whether it fits in the frame (acquire/src/decode.rs)."""
+    """Raw bits of a signal, and whether it fits in the frame (acquire/can/src/decode/)."""
     start, size = sig.start, sig.length
     mask = np.uint64((1 << size) - 1)
     if sig.byte_order == "little_endian":

@@ -4,7 +4,7 @@
 
 The tools a user would otherwise pick: python-can's candump log reader
 (can.CanutilsLogReader), cantools decoding with the stand's DBC, and the Python `mcap`
-writer. It does the work acquire/src/sink.rs does and writes what it writes:
+writer. It does the work acquire/store/src/sink/ does and writes what it writes:
 
 - one raw channel per interface (`/can/<iface>`, schema hydrobench.CanFrame, the 8-byte
   header + payload layout of sink::encode_raw);
@@ -55,7 +55,7 @@ EVENTS_SCHEMA = (
     '"required":["kind"]}'
 )
 
-# role key -> (trace column, column unit), as acquire/src/stand.rs
+# role key -> (trace column, column unit), as acquire/can/src/stand.rs
 ROLES = {
     "phi": ("phi_rad", "rad"),
     "p_piston": ("p_piston_mpa", "MPa"),
@@ -94,7 +94,7 @@ def id_text(key: int) -> str:
 
 
 class SignalPlan:
-    """What the sink's decoder knows of one signal (acquire/src/decode.rs)."""
+    """What the sink's decoder knows of one signal (acquire/can/src/decode/)."""
 
     def __init__(self, sig, role, j1939):
         self.name = sig.name

@@ -72,6 +72,7 @@ pub mod closed_form;
 mod error;
 pub mod figures;
 pub mod fit;
+pub mod noise;
 pub mod params;
 pub mod physics;
 pub mod scenario;

@@ -20,12 +20,12 @@ use std::process::ExitCode;
 use std::time::Instant;
 
 use anyhow::Context;
-use hydrobench_acquire::twin::TwinArgs;
-use hydrobench_acquire::virtual_stand::{self, VirtualStandOptions};
 use hydrobench_model::bench::{Accumulator, RunMeta};
 use hydrobench_model::params::Params;
 use hydrobench_model::scenario::Scenario;
 use hydrobench_reports::Lang;
+use hydrobench_stand::twin::TwinArgs;
+use hydrobench_stand::virtual_stand::{self, VirtualStandOptions};
 use indicatif::{ProgressBar, ProgressDrawTarget, ProgressStyle};
 
 use super::report;

@@ -243,7 +243,7 @@ fn tare_line(
     if !r.metadata.contains_key(key::TARE_APPLIED) {
         return Ok(());
     }
-    let zeros = hydrobench_acquire::tare::offsets(&r.metadata).unwrap_or_default();
+    let zeros = hydrobench_store::tare::offsets(&r.metadata).unwrap_or_default();
     let window = r
         .metadata
         .get(key::TARE_WINDOW_MS)

@@ -5,10 +5,10 @@
 use std::path::{Path, PathBuf};
 use std::process::Output;
 
-use hydrobench_acquire::virtual_stand::{self, VirtualStandOptions};
 use hydrobench_model::params::Params;
 use hydrobench_model::scenario::{self, Scenario, SolverChoice};
 use hydrobench_model::trace::Trace;
+use hydrobench_stand::virtual_stand::{self, VirtualStandOptions};
 
 /// The first two cycles of the bench series with the accumulator, simulated by the paper's
 /// model with the built-in parameters: the scenario and the trace.

@@ -164,7 +164,7 @@ def py_stream(path: Path) -> tuple[list, str]:
     return msgs, end
 
 
-RAW_TOPIC = "/can/"  # acquire/src/sink/wire.rs: one raw channel per interface, /can/<iface>
+RAW_TOPIC = "/can/"  # acquire/store/src/sink/wire.rs: one raw channel per interface, /can/<iface>
 RAW_SCHEMA = "hydrobench.CanFrame"
 
 
@@ -225,7 +225,7 @@ def recorder_exit(s: Scenario, name: str = "acquire") -> None:
 
 def counters(s: Scenario, mcap: Path) -> dict:
     """The final `acquisition` counters two ways: the metadata record as the python reader
-    sees it (strings, acquire/src/sink/counters.rs Counters::to_metadata) and `info --json`'s
+    sees it (strings, acquire/store/src/sink/counters.rs Counters::to_metadata) and `info --json`'s
     "counters" object (the project's reader)."""
     rec = py_read(s, mcap)
     meta = rec.metadata.get("acquisition") if rec else None
@@ -288,7 +288,7 @@ def check_replay(s: Scenario) -> None:
             if not cands:  # recorder log_time may be rounded differently: nearest within 1 ms
                 near = [t for t in by_time if abs(t - f.t_ns) <= MS]
                 cands = [m for t in near for m in by_time[t]]
-            # /decoded/<Msg>: {"Sig": value|null, "invalid": {...}} (acquire/src/sink/json.rs)
+            # /decoded/<Msg>: {"Sig": value|null, "invalid": {...}} (acquire/store/src/sink/json.rs)
             got = [v for m in cands if isinstance(v := m.get(sig.name), (int, float))]
             checked += 1
             if not any(abs(g - want) <= 0.0005 for g in got):  # MPa, the role column unit
@@ -358,7 +358,7 @@ def check_errors(s: Scenario) -> None:
         s.check(nerr == 3, f"{src}: error frames counted {nerr}, expected 3")
         nbo = counter(c, src, "bus_off")
         s.check(nbo == 1, f"{src}: bus-off events {nbo}, expected 1")
-    # The gap: the recorder's notice on stderr (acquire/src/cli/progress.rs prints "notice: ...").
+    # The gap: the recorder's notice on stderr (acquire/src/command/progress.rs prints "notice: ...").
     log = (s.out / "acquire.log").read_text(errors="replace")
     notice = [ln for ln in log.splitlines() if "vcan0" in ln and "down" in ln.lower()]
     s.check(bool(notice), f"the gap is logged by the recorder: {notice[:1] or log[-300:]}")

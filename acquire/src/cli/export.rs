@@ -10,7 +10,7 @@ use hydrobench_acquire::reader::Recording;
 use hydrobench_acquire::sink::{CandumpSink, output};
 use hydrobench_acquire::source::RecordingSource;
 
-use super::setup::ForceArgs;
+use hydrobench_acquire::command::setup::ForceArgs;
 
 /// Arguments.
 #[derive(clap::Args)]

@@ -7,8 +7,8 @@ use std::path::Path;
 use hydrobench_acquire::sink::output;
 use hydrobench_acquire::source::CandumpSource;
 
-use super::progress;
-use super::setup::RunArgs;
+use hydrobench_acquire::command::progress;
+use hydrobench_acquire::command::setup::RunArgs;
 
 /// Arguments.
 #[derive(clap::Args)]
@@ -44,7 +44,7 @@ pub fn run(a: Args) -> Result<()> {
     bar.finish_and_clear();
     let outcome = match result {
         Ok(outcome) => outcome,
-        Err(e) if super::setup::is_tare_refusal(&e) => {
+        Err(e) if hydrobench_acquire::command::setup::is_tare_refusal(&e) => {
             // the sink removed the file; finishing it has nothing left to do
             let _ = sink.finish();
             return Err(e.context(format!("importing {}", a.input)));

@@ -5,22 +5,11 @@ use std::process::ExitCode;
 
 use clap::{Parser, Subcommand};
 
-/// `eprintln!` that cannot panic: a message for a closed stderr is dropped, the command
-/// goes on and its exit code says how it ended.
-macro_rules! status {
-    ($($arg:tt)*) => {{
-        use std::io::Write as _;
-        let _ = writeln!(std::io::stderr(), $($arg)*);
-    }};
-}
-
 mod export;
 mod import;
 mod info;
-mod progress;
 mod record;
 mod recover;
-mod setup;
 mod sim;
 
 /// CAN acquisition for the hydrobench test stand.
@@ -45,7 +34,8 @@ enum Command {
     Recover(recover::Args),
     /// Virtual stand: simulate the bench series and send the frames a real stand would
     /// send (DBC rates, noise, quantisation) into an MCAP file (the same decode path as
-    /// record/import), a candump log, or onto a SocketCAN interface (in real time).
+    /// record/import), a candump log, or onto a SocketCAN interface (in real time). Runs
+    /// the hydrobench-sim binary with these arguments (hydrobench-sim --help).
     Sim(sim::Args),
 }
 
@@ -60,53 +50,6 @@ impl Cli {
             Command::Recover(args) => recover::run(args),
             Command::Sim(args) => sim::run(args),
         };
-        Outcome::from(result).exit_code()
+        hydrobench_acquire::command::exit_code(result)
     }
-}
-
-/// How a command ended.
-enum Outcome {
-    /// It did its work (an interrupted recording is finished and kept: that is done too).
-    Done,
-    /// The reader of its output went away (`info x.mcap | head -1`): what it wanted was
-    /// written, so the command ends quietly, as ripgrep does.
-    ClosedPipe,
-    /// Bad input or a failure to run; the error and its causes are printed.
-    Failed(anyhow::Error),
-}
-
-impl From<anyhow::Result<()>> for Outcome {
-    fn from(result: anyhow::Result<()>) -> Outcome {
-        match result {
-            Ok(()) => Outcome::Done,
-            Err(e) if is_closed_pipe(&e) => Outcome::ClosedPipe,
-            Err(e) => Outcome::Failed(e),
-        }
-    }
-}
-
-impl Outcome {
-    /// 0 done (also for a closed pipe), 2 failed (clap's code for bad arguments too).
-    fn exit_code(self) -> ExitCode {
-        match self {
-            Outcome::Done | Outcome::ClosedPipe => ExitCode::SUCCESS,
-            Outcome::Failed(e) => {
-                status!("error: {e:#}");
-                ExitCode::from(2)
-            }
-        }
-    }
-}
-
-/// True when an I/O error in `e`'s chain is a broken pipe.
-fn is_closed_pipe(e: &anyhow::Error) -> bool {
-    e.chain().any(|cause| {
-        let kind = match cause.downcast_ref::<std::io::Error>() {
-            Some(io) => Some(io.kind()),
-            None => cause
-                .downcast_ref::<hydrobench_acquire::Error>()
-                .and_then(hydrobench_acquire::Error::io_kind),
-        };
-        kind == Some(std::io::ErrorKind::BrokenPipe)
-    })
 }

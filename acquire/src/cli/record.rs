@@ -9,8 +9,8 @@ use hydrobench_acquire::source::canopen::SocketCanBus;
 use hydrobench_acquire::source::socketcan::SocketCanSender;
 use hydrobench_acquire::source::{SocketCanOptions, SocketCanSource, Source};
 
-use super::progress;
-use super::setup::{RunArgs, start_canopen};
+use hydrobench_acquire::command::progress;
+use hydrobench_acquire::command::setup::{RunArgs, start_canopen};
 
 /// Arguments.
 #[derive(clap::Args)]
@@ -88,7 +88,7 @@ pub fn run(a: Args) -> Result<()> {
     }
     let finished = sink.finish();
     result.map_err(|e| {
-        if super::setup::is_tare_refusal(&e) {
+        if hydrobench_acquire::command::setup::is_tare_refusal(&e) {
             e
         } else {
             e.context(format!(

@@ -7,7 +7,7 @@ use std::path::PathBuf;
 use anyhow::{Context, Result, bail};
 use hydrobench_acquire::sink::output;
 
-use super::setup::ForceArgs;
+use hydrobench_acquire::command::setup::ForceArgs;
 
 /// Arguments.
 #[derive(clap::Args)]

@@ -21,7 +21,7 @@ use tungstenite::{Message, WebSocket};
 
 use super::http::{Request, send};
 use super::{Hub, Item, Viewer, lock};
-use crate::sink::ChannelInfo;
+use hydrobench_store::sink::ChannelInfo;
 
 /// The subprotocol.
 pub(super) const SUBPROTOCOL: &str = "foxglove.websocket.v1";

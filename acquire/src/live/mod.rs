@@ -30,9 +30,9 @@ use std::sync::atomic::{AtomicU32, AtomicU64, AtomicUsize, Ordering};
 use std::sync::{Arc, Condvar, Mutex, MutexGuard};
 use std::time::Duration;
 
-use crate::decode::Decoder;
-use crate::sink::{ChannelInfo, Counters, Tap};
 use crate::{Error, Result};
+use hydrobench_can::decode::Decoder;
+use hydrobench_store::sink::{ChannelInfo, Counters, Tap};
 
 mod client;
 mod http;
@@ -67,7 +67,7 @@ impl SignalView {
             .iter()
             .flat_map(|m| {
                 m.signals.iter().map(move |s| SignalView {
-                    topic: format!("{}{}", crate::sink::DECODED_TOPIC_PREFIX, m.name),
+                    topic: format!("{}{}", hydrobench_store::sink::DECODED_TOPIC_PREFIX, m.name),
                     name: s.name.clone(),
                     unit: s.unit.clone(),
                     role: s.role.map(|r| r.key().to_owned()),
@@ -297,7 +297,7 @@ impl Hub {
     }
 }
 
-/// The sink's side of a [`Hub`] (see [`crate::sink::McapSink::set_tap`]).
+/// The sink's side of a [`Hub`] (see [`hydrobench_store::sink::McapSink::set_tap`]).
 pub struct LiveTap {
     hub: Arc<Hub>,
 }

@@ -6,9 +6,9 @@ use std::io::{self, BufRead, BufReader};
 use std::sync::mpsc::{Receiver, RecvTimeoutError, SyncSender, sync_channel};
 use std::time::Duration;
 
-use super::{Source, SourceEvent};
-use crate::candump::{Line, parse_line};
 use crate::{Error, Result};
+use hydrobench_can::candump::{Line, parse_line};
+use hydrobench_can::source::{Source, SourceEvent};
 
 /// How long a piped input may stay quiet before the source reports [`SourceEvent::Idle`].
 const IDLE_AFTER: Duration = Duration::from_millis(100);

@@ -1,4 +1,4 @@
-//! A CANopen bus as a source: the master-lite ([`crate::canopen::master`]) runs on a
+//! A CANopen bus as a source: the master-lite ([`hydrobench_can::canopen::master`]) runs on a
 //! [`Bus`] while its frames are recorded. [`survey`] reads the nodes before the
 //! recording exists (the frames seen meanwhile are kept and come out first);
 //! [`CanopenSource`] then starts the nodes and watches them, turning lost nodes, restarts
@@ -9,16 +9,16 @@ use std::collections::{BTreeMap, VecDeque};
 use std::path::Path;
 use std::sync::atomic::{AtomicBool, Ordering};
 
-use super::{Bus, Source, SourceEvent};
-use crate::canopen::config::Canopen;
-use crate::canopen::eds::Eds;
-use crate::canopen::master::{Action, Network, Survey, Watch};
-use crate::canopen::sdo::{self, Download, Step};
-use crate::canopen::{Cob, sdo_request_id};
-use crate::frame::Frame;
-use crate::source::socketcan::{SocketCanSender, SocketCanSource};
-use crate::stand::StandConfig;
+use super::socketcan::{SocketCanSender, SocketCanSource};
 use crate::{Error, Result};
+use hydrobench_can::canopen::config::Canopen;
+use hydrobench_can::canopen::eds::Eds;
+use hydrobench_can::canopen::master::{Action, Network, Survey, Watch};
+use hydrobench_can::canopen::sdo::{self, Download, Step};
+use hydrobench_can::canopen::{Cob, sdo_request_id};
+use hydrobench_can::frame::Frame;
+use hydrobench_can::source::{Bus, Source, SourceEvent};
+use hydrobench_can::stand::StandConfig;
 
 /// Reads the EDS files stand.toml names, relative to `base` (stand.toml's folder).
 pub fn read_eds(config: &Canopen, base: &Path) -> Result<BTreeMap<u8, Eds>> {

@@ -1,9 +1,9 @@
 //! [`RecordingSource`]: a recording read back, played as a source (what `export` writes
 //! as a candump log).
 
-use super::{Source, SourceEvent};
 use crate::Result;
-use crate::reader::{EventKind, Recording};
+use hydrobench_can::source::{Source, SourceEvent};
+use hydrobench_store::reader::{EventKind, Recording};
 
 /// The interfaces, raw frames and drop reports of a [`Recording`], in time order: every
 /// interface first, then the frames, each drop report before the first frame later than

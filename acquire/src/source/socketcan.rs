@@ -23,10 +23,10 @@ use std::time::Duration;
 
 use socketcan::{CanFdSocket, Socket, SocketOptions};
 
-use super::{Source, SourceEvent};
-use crate::frame::{Frame, FrameKind};
-use crate::sink::Sink;
 use crate::{Error, Result};
+use hydrobench_can::frame::{Frame, FrameKind};
+use hydrobench_can::source::{Source, SourceEvent};
+use hydrobench_store::sink::Sink;
 
 const CAN_EFF_FLAG: u32 = 0x8000_0000;
 const CAN_RTR_FLAG: u32 = 0x4000_0000;
@@ -486,7 +486,7 @@ impl Source for SocketCanSource {
 
 /// Sends frames onto one SocketCAN interface (the virtual stand as a fake bench:
 /// `hydrobench-acquire sim --iface vcan0`). Not a source but a [`Sink`]: it lives here
-/// with the socket code, and [`crate::pipeline::pump`] connects it.
+/// with the socket code, and [`hydrobench_store::pipeline::pump`] connects it.
 pub struct SocketCanSender {
     socket: CanFdSocket,
     name: String,

@@ -473,25 +473,9 @@ pub fn partition_value(text: &str) -> String {
     out
 }
 
-/// The UTC calendar date and time of `unix_ns`: (`YYYY-MM-DD`, `HH:MM:SS`).
-pub fn utc(unix_ns: i128) -> (String, String) {
-    let secs = unix_ns.div_euclid(1_000_000_000) as i64;
-    let (days, rem) = (secs.div_euclid(86_400), secs.rem_euclid(86_400));
-    // Civil from days (Howard Hinnant's algorithm), days since 1970-01-01.
-    let z = days + 719_468;
-    let era = z.div_euclid(146_097);
-    let doe = z.rem_euclid(146_097);
-    let yoe = (doe - doe / 1460 + doe / 36_524 - doe / 146_096) / 365;
-    let doy = doe - (365 * yoe + yoe / 4 - yoe / 100);
-    let mp = (5 * doy + 2) / 153;
-    let d = doy - (153 * mp + 2) / 5 + 1;
-    let m = if mp < 10 { mp + 3 } else { mp - 9 };
-    let y = yoe + era * 400 + i64::from(m <= 2);
-    (
-        format!("{y:04}-{m:02}-{d:02}"),
-        format!("{:02}:{:02}:{:02}", rem / 3600, rem / 60 % 60, rem % 60),
-    )
-}
+/// The UTC calendar date and time of `unix_ns`: (`YYYY-MM-DD`, `HH:MM:SS`) (one home for
+/// the calendar: the model's run vocabulary, which the recorder's `--out` patterns use too).
+pub use hydrobench_model::bench::utc;
 
 /// Days since 1970-01-01 of a date `YYYY-MM-DD` (None when [`is_date`] says no).
 pub fn day_number(date: &str) -> Option<i64> {

@@ -13,7 +13,7 @@ use super::{
 };
 
 /// Simulates `scenario` with or without the accumulator, recording every column
-/// ([`Output::Full`]): shorthand for [`run_with`].
+/// ([`super::Output::Full`]): shorthand for [`super::run_with`].
 pub fn run(
     params: &Params,
     scenario: &Scenario,

@@ -56,7 +56,7 @@ const A3X: f64 = 3.0 / 5.0;
 
 impl<const N: usize> Rosenbrock<N> {
     /// [`Rosenbrock::solve`] with the parts of its [`SolveSpec`] as arguments (kept for the
-    /// stand twin's caller in `acquire/src/twin/run.rs`; new code builds a `SolveSpec`).
+    /// stand twin's caller in `acquire/stand/src/twin/run.rs`; new code builds a `SolveSpec`).
     #[allow(clippy::too_many_arguments)]
     pub fn integrate<S: Ode<N, Q>, const Q: usize>(
         &self,

@@ -162,6 +162,121 @@ impl Valve {
     }
 }
 
+/// The circuit's constants that set its flows (Fig. 1 of the paper): the paper's model
+/// ([`Dynamics`]) and the stand twin's plant share one flow balance through it.
+#[derive(Debug, Clone, Copy)]
+pub struct Circuit {
+    /// The accumulator branch and the recuperation cylinder are connected.
+    pub accumulator: bool,
+    /// The pump's nominal flow \[m^3/s\].
+    pub q_nominal: f64,
+    /// The damper's throttle coefficient (eq. 2).
+    pub k_throttle: f64,
+    /// The boom cylinder's piston area \[m^2\].
+    pub area: f64,
+    /// The recuperation cylinder's piston area \[m^2\].
+    pub area_p: f64,
+}
+
+/// Where the circuit is at one instant.
+#[derive(Debug, Clone, Copy)]
+pub struct CircuitPoint {
+    /// The directional valve's opening, -1 (lowering) .. 1 (lifting).
+    pub opening: f64,
+    /// Moment arm r(phi) \[m\] (eq. 3).
+    pub arm: f64,
+    /// The boom's angular velocity \[rad/s\].
+    pub omega: f64,
+    /// Piston-side line pressure \[Pa\].
+    pub pl: f64,
+    /// Accumulator pressure \[Pa\].
+    pub pa: f64,
+    /// Leakage conductance \[m^3/(s Pa)\] (`a_y`; the twin scales it with the viscosity).
+    pub leak_conductance: f64,
+}
+
+/// The circuit's flows at one instant \[m^3/s\] (and the pump's outlet pressure \[Pa\]).
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct CircuitFlows {
+    /// Pump flow into the line.
+    pub q_pump: f64,
+    /// From the accumulator through the damper into the line (negative: charging).
+    pub q_acc: f64,
+    /// Swept by the boom cylinder, A r phi'.
+    pub q_cyl: f64,
+    /// From the recuperation cylinder into the accumulator.
+    pub q_recup: f64,
+    /// Opening of the recuperation delivery check valve, 0..1.
+    pub recup_open: f64,
+    /// Through the relief valve.
+    pub q_relief: f64,
+    /// From the line to tank through the directional valve (lowering).
+    pub q_valve: f64,
+    /// Leakage.
+    pub q_leak: f64,
+    /// Pump outlet pressure \[Pa\].
+    pub p_pump: f64,
+}
+
+impl Circuit {
+    /// The flows at `at` with the parameters `p` (the balance of eq. 1, line 2, with the
+    /// sign error of the paper corrected: docs/model.md).
+    pub fn flows(&self, p: &Params, at: CircuitPoint) -> CircuitFlows {
+        let CircuitPoint {
+            opening,
+            arm,
+            omega,
+            pl,
+            pa,
+            leak_conductance,
+        } = at;
+        let lift = opening.max(0.0);
+        let lower = (-opening).max(0.0);
+        let q_pump = self.q_nominal * lift;
+        // Accumulator branch: open with the lift spool; signed, regularised throttle law
+        // (eq. 2 with sign), discharge only while gas law region P_A > P0 holds.
+        let q_acc = if self.accumulator && lift > 0.0 {
+            let q = self.k_throttle * lift * signed_sqrt(pa - pl, p.p_cr);
+            if q > 0.0 {
+                q * empty_factor(pa, p.p0, p.p_cr)
+            } else {
+                q
+            }
+        } else {
+            0.0
+        };
+        let q_cyl = self.area * arm * omega;
+        // Recuperation cylinder: compressed when lowering (omega < 0), delivers through its
+        // check valve into the accumulator; the opening is regularised over omega_check.
+        let recup_open = if self.accumulator && omega < 0.0 {
+            let w = -omega;
+            w * w / (w * w + p.omega_check * p.omega_check)
+        } else {
+            0.0
+        };
+        let q_recup = recup_open * self.area_p * arm * (-omega).max(0.0);
+        let q_relief = p.k_relief * soft_ramp(pl - p.p_relief, p.relief_band);
+        let q_valve = if lower > 0.0 {
+            p.k_valve * lower * signed_sqrt(pl - p.p_return, p.p_cr)
+        } else {
+            0.0
+        };
+        let q_leak = leak_conductance * pl;
+        let p_pump = p.p_standby + (pl.max(p.p_standby) - p.p_standby) * lift;
+        CircuitFlows {
+            q_pump,
+            q_acc,
+            q_cyl,
+            q_recup,
+            recup_open,
+            q_relief,
+            q_valve,
+            q_leak,
+            p_pump,
+        }
+    }
+}
+
 /// Every flow and pressure of the circuit at one instant (SI).
 #[derive(Debug, Clone, Copy, PartialEq, Default)]
 pub struct Flows {
@@ -307,39 +422,35 @@ impl Dynamics {
         // eq. (3): s and sin(beta) from one cosine rule; r = l sin(beta).
         let (s, sin_beta) = cylinder_length_and_sin_beta(p.l, p.b1, p.gamma, phi);
         let arm = p.l * sin_beta;
-        let lift = u.max(0.0);
-        let lower = (-u).max(0.0);
-        let q_pump = self.q_nominal * lift;
-        // Accumulator branch: open with the lift spool; signed, regularised throttle law
-        // (eq. 2 with sign), discharge only while gas law region P_A > P0 holds.
-        let q_acc = if self.accumulator && lift > 0.0 {
-            let q = self.k_throttle * lift * signed_sqrt(pa - pl, p.p_cr);
-            if q > 0.0 {
-                q * empty_factor(pa, p.p0, p.p_cr)
-            } else {
-                q
-            }
-        } else {
-            0.0
-        };
-        let q_cyl = self.area * arm * omega;
-        // Recuperation cylinder: compressed when lowering (omega < 0), delivers through its
-        // check valve into the accumulator; the opening is regularised over omega_check.
-        let recup_open = if self.accumulator && omega < 0.0 {
-            let w = -omega;
-            w * w / (w * w + p.omega_check * p.omega_check)
-        } else {
-            0.0
-        };
-        let q_recup = recup_open * self.area_p * arm * (-omega).max(0.0);
-        let q_relief = p.k_relief * soft_ramp(pl - p.p_relief, p.relief_band);
-        let q_valve = if lower > 0.0 {
-            p.k_valve * lower * signed_sqrt(pl - p.p_return, p.p_cr)
-        } else {
-            0.0
-        };
-        let q_leak = p.a_y * pl;
-        let p_pump = p.p_standby + (pl.max(p.p_standby) - p.p_standby) * lift;
+        let c = Circuit {
+            accumulator: self.accumulator,
+            q_nominal: self.q_nominal,
+            k_throttle: self.k_throttle,
+            area: self.area,
+            area_p: self.area_p,
+        }
+        .flows(
+            p,
+            CircuitPoint {
+                opening: u,
+                arm,
+                omega,
+                pl,
+                pa,
+                leak_conductance: p.a_y,
+            },
+        );
+        let CircuitFlows {
+            q_pump,
+            q_acc,
+            q_cyl,
+            q_recup,
+            recup_open,
+            q_relief,
+            q_valve,
+            q_leak,
+            p_pump,
+        } = c;
         Flows {
             u,
             q_pump,
