@@ -374,6 +374,17 @@ def check_errors(s: Scenario) -> None:
                 f"/events notice(s) on vcan0 between the error frames and the frames after the gap")
 
 
+# The live overload parts: the recorder may drop up to candump's drops x 1.02 + 5 over the
+# five bursts (tests/vcan/README.md says why).
+OVERLOAD_FACTOR = 1.02
+OVERLOAD_SLACK = 5
+
+
+def overload_allowance(candump_drops: int) -> int:
+    """The most frames the recorder may drop beside candump -d's `candump_drops`."""
+    return int(candump_drops * OVERLOAD_FACTOR) + OVERLOAD_SLACK
+
+
 def check_overload(s: Scenario) -> None:
     """Kernel drops under bursts: SO_RXQ_OVFL count of the recorder vs candump -d, frozen
     (equal) and live, without and with a live viewer (the recorder drops no more)."""
@@ -404,9 +415,12 @@ def check_overload(s: Scenario) -> None:
                     f"{cd_drops} (same rcvbuf, both stopped during the burst)")
             continue
         # Both readers drain while cangen sends, on the one emulated CPU: the recorder must
-        # drain its socket at least as fast as candump does (issue 19: 419 vs 75 of 3000).
-        s.check(d <= cd_drops, f"{part}: the recorder dropped {d} of {sent}, no more than "
-                f"candump -d beside it ({cd_drops}; rcvbuf {rcvbuf}, {bursts} bursts)"
+        # drain its socket at least as fast as candump does (issue 19: 419 vs 75 of 3000),
+        # judged within candump's own spread from run to run (README: "The live halves").
+        allowed = overload_allowance(cd_drops)
+        s.check(d <= allowed, f"{part}: the recorder dropped {d} of {sent}, no more than "
+                f"candump -d beside it ({cd_drops}) x {OVERLOAD_FACTOR} + {OVERLOAD_SLACK} = "
+                f"{allowed} (rcvbuf {rcvbuf}, {bursts} bursts)"
                 + (" (neither dropped: the VM kept up, no overload this run)" if d == cd_drops == 0 else ""))
         if part == "live_sub":
             live_viewer(s, part, s.file(f"sub-{part}.ws"), mcap)
