@@ -921,9 +921,9 @@ fn catalog_with_no_wait_fails_while_the_lake_is_locked() {
 /// what was left (temporary files, a part no entry names) and ends with the LAKE of a
 /// clean run: the same manifest, parts and DuckDB counts.
 ///
-/// The kill is made deterministic with a FIFO given as the last recording: the run hashes
-/// what the test writes into it once, then blocks opening it again to analyse it, after the
-/// other files' parts are written and before its manifest is.
+/// The kill is made deterministic with a FIFO given as the last recording: the test writes
+/// the recording into it and keeps it open, so the run, which reads each file once to its
+/// end, blocks on it after the other files' parts are written and before its manifest is.
 #[test]
 fn a_catalog_killed_mid_run_is_repaired_by_the_next_run() {
     let dir = tempfile::tempdir().expect("temp dir");
@@ -973,9 +973,12 @@ fn a_catalog_killed_mid_run_is_repaired_by_the_next_run() {
     );
 
     let mut killed = spawn_hydrobench(&["catalog", runs_s, fifo_s, "--out", lake_s]);
+    let (fed_tx, fed) = std::sync::mpsc::channel();
+    let (close, closed) = std::sync::mpsc::channel::<()>();
     let feeder = {
         let (fifo, bytes) = (fifo.clone(), last_bytes.clone());
-        // Opening the FIFO for writing blocks until the run opens it to hash it.
+        // Opening the FIFO for writing blocks until the run opens it to read it; the run
+        // waits for its end (the writer closing it) once it has read the bytes.
         std::thread::spawn(move || {
             use std::io::Write;
             let mut w = std::fs::OpenOptions::new()
@@ -983,18 +986,24 @@ fn a_catalog_killed_mid_run_is_repaired_by_the_next_run() {
                 .open(&fifo)
                 .expect("FIFO");
             w.write_all(&bytes).expect("into the FIFO");
+            fed_tx.send(()).expect("fed");
+            let _ = closed.recv();
         })
     };
-    // Until the run has hashed the FIFO and written a part of another file.
-    while !feeder.is_finished() || parts(&lake).is_empty() {
+    // Until the run has read the FIFO's bytes and written the other three files' parts
+    // (runs, cycles, samples of each).
+    let mut all_fed = false;
+    while !all_fed || parts(&lake).len() < 9 {
+        all_fed = all_fed || fed.try_recv().is_ok();
         if let Some(status) = killed.try_wait().expect("try_wait") {
             panic!("the catalog ended before it was killed: {status}");
         }
         std::thread::sleep(std::time::Duration::from_millis(20));
     }
-    feeder.join().expect("fed");
     killed.kill().expect("SIGKILL");
     let status = killed.wait().expect("waits");
+    close.send(()).expect("close the FIFO");
+    feeder.join().expect("fed");
     assert_eq!(
         std::os::unix::process::ExitStatusExt::signal(&status),
         Some(9),
@@ -1071,4 +1080,83 @@ fn a_catalog_killed_mid_run_is_repaired_by_the_next_run() {
         "four runs of two cycles: {got}"
     );
     assert!(got["samples"].as_u64().is_some_and(|n| n > 0), "{got}");
+}
+
+/// Of two files with the same content, the first given is the one catalogued (its path in
+/// the rows and the manifest, the other a duplicate), also when the second is read first:
+/// the files are read on all cores in any order. Made deterministic with a FIFO as the
+/// first file, fed only once the copy's parts are written.
+#[test]
+fn the_first_of_two_copies_is_catalogued_when_the_copy_is_read_first() {
+    let dir = tempfile::tempdir().expect("temp dir");
+    let [_, on] = traces();
+    let (first_dir, second_dir) = (dir.path().join("first"), dir.path().join("second"));
+    for d in [&first_dir, &second_dir] {
+        std::fs::create_dir_all(d).expect("dir");
+    }
+    let copy = second_dir.join("copy.mcap");
+    record(&on, true, "stand-a", "2026-11-02", 1, &copy);
+    let bytes = std::fs::read(&copy).expect("read");
+    let fifo = first_dir.join("a.mcap");
+    let made = Command::new("mkfifo")
+        .arg(&fifo)
+        .status()
+        .expect("mkfifo runs");
+    assert!(made.success());
+    let lake = dir.path().join("lake");
+    let (fifo_s, copy_s, lake_s) = (
+        fifo.to_str().expect("UTF-8"),
+        copy.to_str().expect("UTF-8"),
+        lake.to_str().expect("UTF-8"),
+    );
+    // Two workers: one waits on the FIFO while the other catalogues the copy.
+    let mut child = Command::new(env!("CARGO_BIN_EXE_hydrobench"))
+        .args(["catalog", fifo_s, copy_s, "--out", lake_s])
+        .env("RAYON_NUM_THREADS", "2")
+        .stdout(std::process::Stdio::piped())
+        .stderr(std::process::Stdio::piped())
+        .spawn()
+        .expect("the hydrobench binary runs");
+    while !lake.is_dir() || parts(&lake).len() < 3 {
+        if let Some(status) = child.try_wait().expect("try_wait") {
+            panic!("the catalog ended before the FIFO was fed: {status}");
+        }
+        std::thread::sleep(std::time::Duration::from_millis(20));
+    }
+    {
+        use std::io::Write;
+        let mut w = std::fs::OpenOptions::new()
+            .write(true)
+            .open(&fifo)
+            .expect("FIFO");
+        w.write_all(&bytes).expect("into the FIFO");
+    }
+    let err = child.stderr.take().expect("piped stderr");
+    let (code, out, err) = finish(child, String::new(), err);
+    assert_eq!(code, 0, "{out}\n{err}");
+    assert!(
+        out.contains("1 added (0 damaged, 0 failed), 0 replaced, 0 unchanged, 0 not catalogued; 1 recordings in the catalog"),
+        "{out}"
+    );
+    let canonical = |p: &Path| {
+        std::fs::canonicalize(p)
+            .expect("canonical")
+            .display()
+            .to_string()
+    };
+    let warning = format!(
+        "warning: {}: same content as {}, catalogued once",
+        canonical(&copy),
+        canonical(&fifo)
+    );
+    assert!(err.contains(&warning), "{err}");
+    let m = manifest(&lake);
+    assert_eq!(m.keys().collect::<Vec<_>>(), ["a.mcap"], "{m:?}");
+    assert_eq!(parts(&lake).len(), 3, "runs, cycles, samples of one file");
+    let q = duckdb(&lake);
+    let runs = by_name(&q["runs"]);
+    assert_eq!(runs.keys().collect::<Vec<_>>(), ["a.mcap"], "{q}");
+    assert_eq!(runs["a.mcap"]["status"], "ok");
+    let cycles = by_name(&q["cycles"]);
+    assert_eq!(cycles["a.mcap"]["n"].as_u64(), Some(2), "{q}");
 }

@@ -33,6 +33,16 @@ pub fn for_each_file<T: Send>(
     progress: OnProgress<'_>,
     task: impl Fn(&Path) -> T + Sync,
 ) -> Vec<T> {
+    for_each_indexed_file(files, progress, |_, f| task(f))
+}
+
+/// [`for_each_file`] with each file's index in `files` (the catalog tells the first of two
+/// files with the same content by it).
+pub fn for_each_indexed_file<T: Send>(
+    files: &[PathBuf],
+    progress: OnProgress<'_>,
+    task: impl Fn(usize, &Path) -> T + Sync,
+) -> Vec<T> {
     let sizes: Vec<u64> = files
         .iter()
         .map(|f| std::fs::metadata(f).map_or(0, |m| m.len()))
@@ -43,8 +53,9 @@ pub fn for_each_file<T: Send>(
     files
         .par_iter()
         .zip(&sizes)
-        .map(|(f, &size)| {
-            let out = task(f);
+        .enumerate()
+        .map(|(i, (f, &size))| {
+            let out = task(i, f);
             let files_done = files_done.fetch_add(1, Ordering::Relaxed) + 1;
             let bytes_done = bytes_done.fetch_add(size, Ordering::Relaxed) + size;
             progress(Progress {

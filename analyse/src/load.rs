@@ -25,9 +25,10 @@
 use std::collections::BTreeMap;
 use std::path::{Path, PathBuf};
 
+use hydrobench_acquire::Error as AcquireError;
 use hydrobench_acquire::decode::{Decoder, SampleStatus};
 use hydrobench_acquire::frame::Frame;
-use hydrobench_acquire::reader::Recording;
+use hydrobench_acquire::reader::{Recording, read_recording_with};
 use hydrobench_acquire::stand::Role;
 use hydrobench_model::bench::key;
 use hydrobench_model::trace::{P_PISTON_MPA, Trace};
@@ -94,13 +95,38 @@ pub struct LoadedRun {
 /// The frames are decoded while the file is read, not kept: memory holds the file and the
 /// samples of the role columns, not 88 bytes per frame.
 pub fn load_recording(path: &Path, opts: &LoadOptions) -> Result<LoadedRun> {
+    load_with(path, opts, &mut |on_frame| {
+        Recording::open_with(path, on_frame)
+    })
+}
+
+/// [`load_recording`] of a file already read into memory: `bytes` is the content of
+/// `path` (the catalog reads each file once, hashing it as it reads). Its errors name the
+/// file as [`load_recording`]'s do.
+pub fn load_recording_bytes(path: &Path, bytes: &[u8], opts: &LoadOptions) -> Result<LoadedRun> {
+    load_with(path, opts, &mut |on_frame| {
+        read_recording_with(bytes, on_frame).map_err(|e| match e {
+            AcquireError::Recording(m) => {
+                AcquireError::Recording(format!("{}: {m}", path.display()))
+            }
+            e => e,
+        })
+    })
+}
+
+/// How [`load_with`] reads the recording: hands each raw frame to the closure it is given.
+type ReadFrames<'a> =
+    dyn FnMut(&mut dyn FnMut(&Recording, &Frame)) -> hydrobench_acquire::Result<Recording> + 'a;
+
+/// The trace of the recording `read` reads (the file `path`).
+fn load_with(path: &Path, opts: &LoadOptions, read: &mut ReadFrames<'_>) -> Result<LoadedRun> {
     let mut columns = Columns::default();
     let mut decoder: Option<hydrobench_acquire::Result<Decoder>> = None;
     // Frames read before both stand files were (none in the recorder's files, which attach
     // them first): decoded once the decoder exists.
     let mut early: Vec<Frame> = Vec::new();
     // The reader's errors name the file; the others get its name here.
-    let rec = Recording::open_with(path, &mut |rec, frame| {
+    let rec = read(&mut |rec, frame| {
         if decoder.is_none()
             && ["stand.dbc", "stand.toml"]
                 .iter()

@@ -30,10 +30,11 @@ mod columns;
 mod lock;
 mod rows;
 
-use std::collections::BTreeMap;
+use std::collections::{BTreeMap, BTreeSet};
 use std::io::Read;
 use std::path::{Path, PathBuf};
 use std::sync::atomic::{AtomicU64, Ordering};
+use std::sync::{Condvar, Mutex, PoisonError};
 
 use serde::{Deserialize, Serialize};
 use sha2::{Digest, Sha256};
@@ -203,6 +204,10 @@ impl Lake {
 
     /// Catalogs the MCAP files (and folders of them) in `inputs` that are not in yet, one
     /// file per task on all cores; `progress` after each file hashed and catalogued.
+    ///
+    /// Each file is read once: hashed as it is read, then analysed from memory when its hash
+    /// is new. Of two files given with the same content, the first in `inputs` is the one
+    /// catalogued (its path in the rows), the other a duplicate.
     pub fn add(
         &mut self,
         inputs: &[PathBuf],
@@ -211,48 +216,68 @@ impl Lake {
     ) -> Result<Outcome> {
         let files = expand_paths(inputs)?;
         let mut out = Outcome::default();
-        // Pass 1: the hashes (cheap next to the analysis; every file is read once more
-        // below, from the page cache).
-        let hashed = batch::for_each_file(&files, &batch::no_progress, |f| {
+        let root = self.root.clone();
+        let known = &self.manifest.runs;
+        let claims = Claims::default();
+        let mut read = batch::for_each_indexed_file(&files, progress, |i, f| {
             let path = std::fs::canonicalize(f).unwrap_or_else(|_| f.to_owned());
-            sha256_file(f).map(|(sha, bytes)| (path, sha, bytes))
+            let (bytes, sha) = read_hashed(f)?;
+            let rows = (!known.contains_key(&sha) && claims.take(&sha, i)).then(|| {
+                let _done = Done(&claims, i);
+                rows::catalog_file(&root, &path, &bytes, &sha, opts)
+            });
+            Ok::<_, Error>(FileRead { path, sha, rows })
         });
-        let mut todo: Vec<(PathBuf, String)> = Vec::new();
-        let mut taken: BTreeMap<String, String> = BTreeMap::new();
-        for (f, h) in files.iter().zip(hashed) {
-            match h {
-                Err(e) => out.errors.push((f.display().to_string(), with_causes(&e))),
-                Ok((path, sha, _)) => {
-                    let shown = path.display().to_string();
-                    if let Some(first) = taken.get(&sha) {
-                        out.duplicates.push((shown, first.clone()));
-                    } else if let Some(e) = self.manifest.runs.get(&sha) {
-                        if e.path != shown {
-                            out.duplicates.push((shown.clone(), e.path.clone()));
-                        } else {
-                            out.unchanged += 1;
-                        }
-                        taken.insert(sha, shown);
-                    } else {
-                        taken.insert(sha.clone(), shown);
-                        todo.push((path, sha));
-                    }
-                }
+        // A later file that catalogued a hash before the first one with it took over: its
+        // parts were overwritten by the first one's where they have the same partition (an
+        // analysed file's comes from its content), and go here where they do not.
+        let mut first: BTreeMap<String, (usize, Option<(String, String)>)> = BTreeMap::new();
+        for (i, r) in read.iter().enumerate() {
+            if let Ok(r) = r {
+                let partition = match &r.rows {
+                    Some(Ok((e, _))) => Some((e.stand.clone(), e.date.clone())),
+                    _ => None,
+                };
+                first.entry(r.sha.clone()).or_insert((i, partition));
             }
         }
-        // Pass 2: analyse and write, one file per task.
-        let paths: Vec<PathBuf> = todo.iter().map(|(p, _)| p.clone()).collect();
-        let sha_of: BTreeMap<&Path, &str> = todo
-            .iter()
-            .map(|(p, s)| (p.as_path(), s.as_str()))
-            .collect();
-        let root = self.root.clone();
-        let results = batch::for_each_file(&paths, progress, |p| {
-            let sha = sha_of.get(p).copied().unwrap_or_default();
-            rows::catalog_file(&root, p, sha, opts)
-        });
-        for ((path, sha), r) in todo.into_iter().zip(results) {
-            match r {
+        for (i, r) in read.iter_mut().enumerate() {
+            let Ok(r) = r else { continue };
+            let (owner, partition) = &first[&r.sha];
+            if *owner == i {
+                continue;
+            }
+            if let Some(Ok((e, _))) = r.rows.take()
+                && partition.as_ref() != Some(&(e.stand.clone(), e.date.clone()))
+            {
+                rows::remove_parts(&self.root, &r.sha, &e)?;
+            }
+        }
+        let mut taken: BTreeMap<String, String> = BTreeMap::new();
+        for (f, r) in files.iter().zip(read) {
+            let FileRead { path, sha, rows } = match r {
+                Err(e) => {
+                    out.errors.push((f.display().to_string(), with_causes(&e)));
+                    continue;
+                }
+                Ok(r) => r,
+            };
+            let shown = path.display().to_string();
+            if let Some(first) = taken.get(&sha) {
+                out.duplicates.push((shown, first.clone()));
+                continue;
+            }
+            taken.insert(sha.clone(), shown.clone());
+            let Some(rows) = rows else {
+                // In the manifest before this run (a file of this run is never: `known`
+                // is the manifest as it was).
+                match self.manifest.runs.get(&sha) {
+                    Some(e) if e.path != shown => out.duplicates.push((shown, e.path.clone())),
+                    _ => out.unchanged += 1,
+                }
+                continue;
+            };
+            match rows {
                 Ok((entry, error)) => {
                     if let Some(e) = error {
                         out.failed.push((entry.path.clone(), e));
@@ -274,9 +299,7 @@ impl Lake {
                     self.manifest.runs.insert(sha.clone(), entry.clone());
                     out.added.push((sha, entry));
                 }
-                Err(e) => out
-                    .errors
-                    .push((path.display().to_string(), with_causes(&e))),
+                Err(e) => out.errors.push((shown, with_causes(&e))),
             }
         }
         self.write_manifest()?;
@@ -388,26 +411,100 @@ fn read_manifest(path: &Path) -> Result<Manifest> {
     })
 }
 
-/// The SHA-256 (lowercase hex) and size of a file, read 64 KiB at a time.
-pub fn sha256_file(path: &Path) -> Result<(String, u64)> {
+/// What the one read of a file gave [`Lake::add`].
+struct FileRead {
+    /// The file's absolute path (as given when it has none).
+    path: PathBuf,
+    /// Its content's SHA-256.
+    sha: String,
+    /// Its manifest entry and error ([`rows::catalog_file`]) when this file was catalogued;
+    /// `None` when its hash was in already (the manifest, or a file given before it).
+    rows: Option<Result<(Entry, Option<String>)>>,
+}
+
+/// Which file of [`Lake::add`] catalogues each new hash: the first (by index) that has it.
+/// The tasks run in any order, so a later file may take a hash first; the first one then
+/// takes it over, waits until that file's parts are written, and writes its own over them.
+#[derive(Default)]
+struct Claims {
+    state: Mutex<ClaimState>,
+    changed: Condvar,
+}
+
+#[derive(Default)]
+struct ClaimState {
+    /// The file (index) that catalogues each hash so far.
+    owner: BTreeMap<String, usize>,
+    /// The files whose cataloguing has ended.
+    done: BTreeSet<usize>,
+}
+
+impl Claims {
+    /// Whether file `i` catalogues `sha`: no file before it has taken it. When a later file
+    /// had, waits until that one is done.
+    fn take(&self, sha: &str, i: usize) -> bool {
+        let mut state = self.state.lock().unwrap_or_else(PoisonError::into_inner);
+        let before = state.owner.get(sha).copied();
+        match before {
+            Some(j) if j < i => return false,
+            _ => {
+                state.owner.insert(sha.to_owned(), i);
+            }
+        }
+        if let Some(j) = before {
+            // `j` is running (only a running task takes a hash), so this wait ends.
+            while !state.done.contains(&j) {
+                state = self
+                    .changed
+                    .wait(state)
+                    .unwrap_or_else(PoisonError::into_inner);
+            }
+        }
+        true
+    }
+}
+
+/// Says file `.1` done with its hash when dropped: its parts are written (or it failed, or
+/// panicked: a waiting task never hangs).
+struct Done<'a>(&'a Claims, usize);
+
+impl Drop for Done<'_> {
+    fn drop(&mut self) {
+        let mut state = self.0.state.lock().unwrap_or_else(PoisonError::into_inner);
+        state.done.insert(self.1);
+        self.0.changed.notify_all();
+    }
+}
+
+/// Blocks of this size are read and hashed in turn, so each is hashed while it is in the
+/// cache.
+const READ_BLOCK_BYTES: usize = 1 << 20;
+
+/// A file's content and its SHA-256 (lowercase hex), hashed as it is read: one pass over
+/// the file.
+pub fn read_hashed(path: &Path) -> Result<(Vec<u8>, String)> {
     let mut file = std::fs::File::open(path).map_err(io_at("reading", path))?;
+    // The size is a hint: a file that grows or shrinks meanwhile is read as it is.
+    let hint = file.metadata().map_or(0, |m| m.len() as usize);
+    let mut bytes = Vec::with_capacity(hint + 1);
     let mut hasher = Sha256::new();
-    let mut buf = vec![0u8; 64 * 1024];
-    let mut bytes = 0u64;
     loop {
-        let n = file.read(&mut buf).map_err(io_at("reading", path))?;
+        let done = bytes.len();
+        let n = Read::by_ref(&mut file)
+            .take(READ_BLOCK_BYTES as u64)
+            .read_to_end(&mut bytes)
+            .map_err(io_at("reading", path))?;
         if n == 0 {
             break;
         }
-        hasher.update(&buf[..n]);
-        bytes += n as u64;
+        hasher.update(&bytes[done..]);
     }
     let hex = hasher
         .finalize()
         .iter()
         .map(|b| format!("{b:02x}"))
         .collect();
-    Ok((hex, bytes))
+    Ok((bytes, hex))
 }
 
 /// Writes `bytes` to a temporary file beside `path` and renames it over `path`.

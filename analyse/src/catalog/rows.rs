@@ -14,7 +14,7 @@ use super::{CatalogOptions, Entry, SCHEMA_VERSION, Status, UNKNOWN_STAND, io_at}
 use super::{is_date, partition_value, utc};
 use crate::analysis::{RunResult, analyse_loaded_run};
 use crate::diagnose::{Quantity, RunDiagnosis};
-use crate::load::{LoadedRun, load_recording};
+use crate::load::{LoadedRun, load_recording_bytes};
 use crate::stats::descriptive;
 use crate::{Error, Result, with_causes};
 
@@ -60,6 +60,7 @@ struct FileFacts<'a> {
 pub(super) fn catalog_file(
     root: &Path,
     path: &Path,
+    bytes: &[u8],
     sha: &str,
     opts: &CatalogOptions,
 ) -> Result<(Entry, Option<String>)> {
@@ -67,14 +68,14 @@ pub(super) fn catalog_file(
     let facts = FileFacts {
         path,
         sha,
-        bytes: meta.len(),
+        bytes: bytes.len() as u64,
         modified_ns: meta
             .modified()
             .ok()
             .and_then(|t| t.duration_since(std::time::UNIX_EPOCH).ok())
             .map(|d| d.as_nanos() as i128),
     };
-    let analysed = load_recording(path, &opts.analysis.load).and_then(|run| {
+    let analysed = load_recording_bytes(path, bytes, &opts.analysis.load).and_then(|run| {
         let result =
             analyse_loaded_run(&run, &opts.analysis).map_err(|e| Error::in_file(path, e))?;
         Ok((run, result))
