@@ -916,6 +916,31 @@ fn catalog_with_no_wait_fails_while_the_lake_is_locked() {
     );
 }
 
+/// Makes a FIFO at `path`: a recording the test feeds when it chooses.
+fn mkfifo(path: &Path) {
+    let made = Command::new("mkfifo")
+        .arg(path)
+        .status()
+        .expect("mkfifo runs");
+    assert!(made.success());
+}
+
+/// Waits until `ready()` and LAKE holds `n` parts (asked only once `ready()`); fails when
+/// the catalog `child` ends before.
+fn wait_for_parts(
+    child: &mut std::process::Child,
+    lake: &Path,
+    n: usize,
+    ready: &mut dyn FnMut() -> bool,
+) {
+    while !ready() || parts(lake).len() < n {
+        if let Some(status) = child.try_wait().expect("try_wait") {
+            panic!("the catalog ended before LAKE held {n} parts: {status}");
+        }
+        std::thread::sleep(std::time::Duration::from_millis(20));
+    }
+}
+
 /// A catalog killed with SIGKILL half-way (parts written, its manifest not) leaves a LAKE
 /// whose parts the manifest does not list; the next run over the same recordings removes
 /// what was left (temporary files, a part no entry names) and ends with the LAKE of a
@@ -960,11 +985,7 @@ fn a_catalog_killed_mid_run_is_repaired_by_the_next_run() {
     record(&on, true, "stand-b", "2026-11-03", 4, &last);
     let last_bytes = std::fs::read(&last).expect("read");
     let fifo = hold.join("zz-b2-on.mcap");
-    let made = Command::new("mkfifo")
-        .arg(&fifo)
-        .status()
-        .expect("mkfifo runs");
-    assert!(made.success());
+    mkfifo(&fifo);
     let lake = dir.path().join("lake");
     let (runs_s, fifo_s, lake_s) = (
         runs.to_str().expect("UTF-8"),
@@ -993,13 +1014,10 @@ fn a_catalog_killed_mid_run_is_repaired_by_the_next_run() {
     // Until the run has read the FIFO's bytes and written the other three files' parts
     // (runs, cycles, samples of each).
     let mut all_fed = false;
-    while !all_fed || parts(&lake).len() < 9 {
+    wait_for_parts(&mut killed, &lake, 9, &mut || {
         all_fed = all_fed || fed.try_recv().is_ok();
-        if let Some(status) = killed.try_wait().expect("try_wait") {
-            panic!("the catalog ended before it was killed: {status}");
-        }
-        std::thread::sleep(std::time::Duration::from_millis(20));
-    }
+        all_fed
+    });
     killed.kill().expect("SIGKILL");
     let status = killed.wait().expect("waits");
     close.send(()).expect("close the FIFO");
@@ -1098,11 +1116,7 @@ fn the_first_of_two_copies_is_catalogued_when_the_copy_is_read_first() {
     record(&on, true, "stand-a", "2026-11-02", 1, &copy);
     let bytes = std::fs::read(&copy).expect("read");
     let fifo = first_dir.join("a.mcap");
-    let made = Command::new("mkfifo")
-        .arg(&fifo)
-        .status()
-        .expect("mkfifo runs");
-    assert!(made.success());
+    mkfifo(&fifo);
     let lake = dir.path().join("lake");
     let (fifo_s, copy_s, lake_s) = (
         fifo.to_str().expect("UTF-8"),
@@ -1117,12 +1131,7 @@ fn the_first_of_two_copies_is_catalogued_when_the_copy_is_read_first() {
         .stderr(std::process::Stdio::piped())
         .spawn()
         .expect("the hydrobench binary runs");
-    while !lake.is_dir() || parts(&lake).len() < 3 {
-        if let Some(status) = child.try_wait().expect("try_wait") {
-            panic!("the catalog ended before the FIFO was fed: {status}");
-        }
-        std::thread::sleep(std::time::Duration::from_millis(20));
-    }
+    wait_for_parts(&mut child, &lake, 3, &mut || lake.is_dir());
     {
         use std::io::Write;
         let mut w = std::fs::OpenOptions::new()

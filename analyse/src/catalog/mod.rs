@@ -253,6 +253,12 @@ impl Lake {
                 rows::remove_parts(&self.root, &r.sha, &e)?;
             }
         }
+        // The hashes catalogued before under each path (one lookup per file added, not a
+        // walk of the manifest).
+        let mut by_path: BTreeMap<String, Vec<String>> = BTreeMap::new();
+        for (s, e) in &self.manifest.runs {
+            by_path.entry(e.path.clone()).or_default().push(s.clone());
+        }
         let mut taken: BTreeMap<String, String> = BTreeMap::new();
         for (f, r) in files.iter().zip(read) {
             let FileRead { path, sha, rows } = match r {
@@ -283,14 +289,7 @@ impl Lake {
                         out.failed.push((entry.path.clone(), e));
                     }
                     // The same path with other content before: that content is gone.
-                    let old: Vec<String> = self
-                        .manifest
-                        .runs
-                        .iter()
-                        .filter(|(s, e)| e.path == entry.path && **s != sha)
-                        .map(|(s, _)| s.clone())
-                        .collect();
-                    for s in old {
+                    for s in by_path.remove(&entry.path).unwrap_or_default() {
                         if let Some(e) = self.manifest.runs.remove(&s) {
                             rows::remove_parts(&self.root, &s, &e)?;
                             out.replaced.push(e);
