@@ -31,7 +31,8 @@
 //!
 //! The parts: the options and the driver [`fit`] (here), a recorded cycle as the fit takes
 //! it (`cycle`: [`FitCycle`], [`valve_corners`]), the least-squares problem (`problem`: the
-//! unknowns' transforms, the residuals and their Jacobian, [`noise_sigma`]), the report and
+//! unknowns' transforms, the residuals and their Jacobian, [`noise_sigma`]), that problem
+//! reduced cycle by cycle to a few rows before LM factors it (`reduced`), the report and
 //! the identifiability check (`report`), and the replay of cycles for a check (`check`:
 //! [`replay`]).
 //!
@@ -68,6 +69,7 @@ mod check;
 mod combination;
 mod cycle;
 mod problem;
+mod reduced;
 mod report;
 
 pub use check::{Replay, replay};
@@ -226,6 +228,8 @@ pub fn fit(
         iterations: Cell::new(0),
         evaluations: Cell::new(0),
         simulations: Cell::new(0),
+        seen: RefCell::new(Vec::new()),
+        last_jacobian: RefCell::new(None),
         last_error: RefCell::new(None),
         progress: RefCell::new(&mut progress),
     };
@@ -249,7 +253,8 @@ pub fn fit(
     {
         // The free columns in log units, d r / d ln x = (d r / d theta) x / (d x / d theta):
         // a * b^c then shows as L_b = c L_a.
-        let mut jac = problem.jacobian_theta(&theta)?;
+        // The reduced S has J's Gram matrix, all the check takes from J.
+        let mut jac = problem.reduced(&theta)?.s;
         for (j, f) in free.iter().enumerate() {
             jac.column_mut(j)
                 .scale_mut(f.value(theta[j]) / f.dvalue(theta[j]));
@@ -283,9 +288,9 @@ pub fn fit(
     }
     let theta = problem.theta.clone();
     let residuals = problem.all_residuals(&theta)?;
-    let jac_theta = problem.jacobian_theta(&theta)?;
-    // Jacobian in the parameters' own units: d r / d x = (d r / d theta) / (d x / d theta).
-    let mut jac = jac_theta;
+    // Jacobian in the parameters' own units: d r / d x = (d r / d theta) / (d x / d theta);
+    // the reduced S has J's Gram matrix, all the identifiability check takes from J.
+    let mut jac = problem.reduced(&theta)?.s;
     let mut estimates = Vec::with_capacity(n_par);
     for (j, f) in free.iter().enumerate() {
         let dx = f.dvalue(theta[j]);

@@ -16,6 +16,7 @@ use crate::params::Params;
 use crate::scenario::{self, InitialState, Load, Output, RunOptions, SolverChoice};
 use crate::trace::{P_ACCUMULATOR_MPA, P_PISTON_MPA};
 
+use super::reduced::{Block, Reduced, reduce, reduced_rows};
 use super::{FitCycle, FitProgress, MPA};
 
 /// A free parameter with its bounds.
@@ -62,6 +63,9 @@ pub(super) struct Core<'a> {
     pub(super) starts: Vec<(usize, usize)>,
 }
 
+/// The weighted residuals of every cycle at a theta.
+pub(super) type Evaluated = (DVector<f64>, Vec<Vec<f64>>);
+
 /// The least-squares problem handed to the LM solver.
 pub(super) struct Problem<'a> {
     pub(super) core: Core<'a>,
@@ -71,6 +75,10 @@ pub(super) struct Problem<'a> {
     pub(super) iterations: Cell<usize>,
     pub(super) evaluations: Cell<usize>,
     pub(super) simulations: Cell<usize>,
+    /// The last two residual evaluations.
+    pub(super) seen: RefCell<Vec<Evaluated>>,
+    /// The last Jacobian (theta, blocks).
+    pub(super) last_jacobian: RefCell<Option<(DVector<f64>, Vec<Block>)>>,
     pub(super) last_error: RefCell<Option<Error>>,
     pub(super) progress: RefCell<&'a mut dyn FnMut(&FitProgress)>,
 }
@@ -184,18 +192,26 @@ impl Core<'_> {
         self.selected.iter().map(|s| s.points.len()).sum()
     }
 
-    fn offsets(&self) -> Vec<usize> {
-        let mut off = Vec::with_capacity(self.cycles.len());
-        let mut o = 0;
-        for s in &self.selected {
-            off.push(o);
-            o += s.points.len();
-        }
-        off
+    /// The unknowns that move cycle `c`, increasing: the free parameters, its load and
+    /// start values, the valve delay.
+    fn columns_of(&self, c: usize) -> Vec<usize> {
+        (0..=self.delay_index())
+            .filter(|&k| self.cycle_of(k).is_none_or(|cc| cc == c))
+            .collect()
     }
 
-    /// Jacobian of the weighted residuals in theta by central differences.
-    fn jacobian_theta(&self, theta: &DVector<f64>) -> Result<DMatrix<f64>> {
+    /// Length of the residual vector LM is handed ([`reduced`](super::reduced)): the rows
+    /// the cycles' blocks keep, and one.
+    pub(super) fn reduced_len(&self) -> usize {
+        (0..self.cycles.len())
+            .map(|c| reduced_rows(self.selected[c].points.len(), self.columns_of(c).len()))
+            .sum::<usize>()
+            + 1
+    }
+
+    /// Jacobian of the weighted residuals in theta by central differences, a block per
+    /// cycle with the columns of the unknowns that move it (the others are zero).
+    fn jacobian_blocks(&self, theta: &DVector<f64>) -> Result<Vec<Block>> {
         let nf = self.n_free();
         let nc = self.cycles.len();
         let n_par = self.delay_index() + 1;
@@ -229,30 +245,64 @@ impl Core<'_> {
                 Ok((j, c, d))
             })
             .collect::<Result<_>>()?;
-        let off = self.offsets();
-        let mut jac = DMatrix::zeros(self.residual_len(), n_par);
+        let mut blocks: Vec<Block> = (0..nc)
+            .map(|c| {
+                let cols = self.columns_of(c);
+                Block {
+                    values: DMatrix::zeros(self.selected[c].points.len(), cols.len()),
+                    columns: cols,
+                }
+            })
+            .collect();
         for (j, c, d) in columns {
-            for (k, v) in d.into_iter().enumerate() {
-                jac[(off[c] + k, j)] = v;
-            }
+            let b = &mut blocks[c];
+            let at = b.columns.iter().position(|&k| k == j).unwrap_or(0);
+            b.values.column_mut(at).copy_from_slice(&d);
         }
-        Ok(jac)
+        Ok(blocks)
     }
 }
 
 impl Problem<'_> {
+    /// The weighted residuals of every cycle at `theta` (the last two evaluations are
+    /// kept: LM asks again for the point it accepted, the fit for its optimum).
     pub(super) fn all_residuals(&self, theta: &DVector<f64>) -> Result<Vec<Vec<f64>>> {
+        if let Some((_, r)) = self.seen.borrow().iter().find(|(t, _)| t == theta) {
+            return Ok(r.clone());
+        }
         self.simulations
             .set(self.simulations.get() + self.core.cycles.len());
-        self.core.all_residuals(theta)
+        let r = self.core.all_residuals(theta)?;
+        let mut seen = self.seen.borrow_mut();
+        if seen.len() == 2 {
+            seen.remove(0);
+        }
+        seen.push((theta.clone(), r.clone()));
+        Ok(r)
     }
 
-    pub(super) fn jacobian_theta(&self, theta: &DVector<f64>) -> Result<DMatrix<f64>> {
+    /// The Jacobian's blocks at `theta` (the last one is kept: the fit asks again at
+    /// LM's last point).
+    pub(super) fn jacobian_blocks(&self, theta: &DVector<f64>) -> Result<Vec<Block>> {
+        if let Some((t, b)) = &*self.last_jacobian.borrow()
+            && t == theta
+        {
+            return Ok(b.clone());
+        }
         let n = self.core.cycles.len();
         let own = n + self.core.starts.len();
         self.simulations
             .set(self.simulations.get() + 2 * (n * (self.core.free.len() + 1) + own));
-        self.core.jacobian_theta(theta)
+        let blocks = self.core.jacobian_blocks(theta)?;
+        *self.last_jacobian.borrow_mut() = Some((theta.clone(), blocks.clone()));
+        Ok(blocks)
+    }
+
+    /// The reduced problem at `theta` ([`reduce`]): S with S^T S = J^T J, v with |v| = |r|.
+    pub(super) fn reduced(&self, theta: &DVector<f64>) -> Result<Reduced> {
+        let blocks = self.jacobian_blocks(theta)?;
+        let r = self.all_residuals(theta)?;
+        Ok(reduce(&blocks, &r, theta.len()))
     }
 }
 
@@ -272,16 +322,18 @@ impl LeastSquaresProblem<f64, Dyn, Dyn> for Problem<'_> {
     fn residuals(&self) -> Option<DVector<f64>> {
         self.evaluations.set(self.evaluations.get() + 1);
         let m = self.core.residual_len();
-        let r = match self.all_residuals(&self.theta) {
-            Ok(r) => DVector::from_iterator(m, r.into_iter().flatten()),
+        // LM sees |r| e_1 (see `reduced`); a trial point where the model fails gets a large
+        // norm, which makes LM reject the step and shrink its trust region.
+        let norm = match self.all_residuals(&self.theta) {
+            Ok(r) => r.iter().flatten().map(|x| x * x).sum::<f64>().sqrt(),
             Err(e) => {
-                // A trial point where the model fails: a large residual makes LM reject
-                // the step and shrink its trust region.
                 *self.last_error.borrow_mut() = Some(e);
-                DVector::from_element(m, self.penalty / (m as f64).sqrt())
+                self.penalty
             }
         };
-        let rms = r.norm() / (m as f64).sqrt();
+        let mut r = DVector::zeros(self.core.reduced_len());
+        r[0] = norm;
+        let rms = norm / (m as f64).sqrt();
         let p = FitProgress {
             iterations: self.iterations.get(),
             evaluations: self.evaluations.get(),
@@ -293,8 +345,8 @@ impl LeastSquaresProblem<f64, Dyn, Dyn> for Problem<'_> {
 
     fn jacobian(&self) -> Option<DMatrix<f64>> {
         self.iterations.set(self.iterations.get() + 1);
-        match self.jacobian_theta(&self.theta) {
-            Ok(j) => Some(j),
+        match self.reduced(&self.theta) {
+            Ok(red) => Some(red.rotated()),
             Err(e) => {
                 *self.last_error.borrow_mut() = Some(e);
                 None
