@@ -1,57 +1,81 @@
-//! The small dense linear algebra of the integrators: the Rosenbrock stages' matrix inverse
-//! and product, and the eigenvalues the paper scheme's stability checks need.
+//! The small dense linear algebra of the integrators: the Rosenbrock stages' LU solves, and
+//! the eigenvalues the paper scheme's stability checks need.
 
 // Small dense linear algebra reads best with explicit indices.
 #![allow(clippy::needless_range_loop)]
 
-/// The inverse of an N x N matrix by Gauss-Jordan elimination with partial pivoting (one
-/// pass, the rows' updates independent of each other), or None when a pivot is zero or not
-/// finite.
-pub(super) fn invert<const N: usize>(mut a: [[f64; N]; N]) -> Option<[[f64; N]; N]> {
-    let mut inv = [[0.0; N]; N];
-    for (i, row) in inv.iter_mut().enumerate() {
-        row[i] = 1.0;
-    }
-    for col in 0..N {
-        let mut piv = col;
-        for row in col + 1..N {
-            if a[row][col].abs() > a[piv][col].abs() {
-                piv = row;
-            }
-        }
-        if a[piv][col] == 0.0 || !a[piv][col].is_finite() {
-            return None;
-        }
-        a.swap(col, piv);
-        inv.swap(col, piv);
-        let d = 1.0 / a[col][col];
-        for c in 0..N {
-            a[col][c] *= d;
-            inv[col][c] *= d;
-        }
-        for row in 0..N {
-            if row == col {
-                continue;
-            }
-            let f = a[row][col];
-            for c in 0..N {
-                a[row][c] -= f * a[col][c];
-                inv[row][c] -= f * inv[col][c];
-            }
-        }
-    }
-    Some(inv)
+/// The LU factors of an N x N matrix with partial pivoting, P A = L U: the Rosenbrock
+/// stages solve with one factorisation (about N^3 / 3 multiplications, then N^2 a solve,
+/// where Gauss-Jordan's inverse costs N^3 and each product with it N^2).
+#[derive(Debug, Clone, Copy)]
+pub(super) struct Lu<const N: usize> {
+    /// L below the diagonal (its unit diagonal not stored), U on and above it, rows in
+    /// pivot order.
+    lu: [[f64; N]; N],
+    /// 1 / U's diagonal.
+    inv_diag: [f64; N],
+    /// The row of A in each row of the factors.
+    perm: [usize; N],
 }
 
-/// The product of a matrix and a vector.
-pub(super) fn mat_vec<const N: usize>(a: &[[f64; N]; N], x: &[f64; N]) -> [f64; N] {
-    let mut y = [0.0; N];
-    for i in 0..N {
-        for j in 0..N {
-            y[i] += a[i][j] * x[j];
+impl<const N: usize> Lu<N> {
+    /// Factors `a`, or None when a pivot is zero or not finite (singular, or NaN inside).
+    pub(super) fn new(mut a: [[f64; N]; N]) -> Option<Lu<N>> {
+        let mut perm = [0; N];
+        for (i, p) in perm.iter_mut().enumerate() {
+            *p = i;
         }
+        let mut inv_diag = [0.0; N];
+        for col in 0..N {
+            let mut piv = col;
+            for row in col + 1..N {
+                if a[row][col].abs() > a[piv][col].abs() {
+                    piv = row;
+                }
+            }
+            if a[piv][col] == 0.0 || !a[piv][col].is_finite() {
+                return None;
+            }
+            if piv != col {
+                a.swap(col, piv);
+                perm.swap(col, piv);
+            }
+            let d = 1.0 / a[col][col];
+            inv_diag[col] = d;
+            for row in col + 1..N {
+                let f = a[row][col] * d;
+                a[row][col] = f;
+                for c in col + 1..N {
+                    a[row][c] -= f * a[col][c];
+                }
+            }
+        }
+        Some(Lu {
+            lu: a,
+            inv_diag,
+            perm,
+        })
     }
-    y
+
+    /// x with A x = b.
+    pub(super) fn solve(&self, b: &[f64; N]) -> [f64; N] {
+        let mut x = [0.0; N];
+        for i in 0..N {
+            let mut s = b[self.perm[i]];
+            for j in 0..i {
+                s -= self.lu[i][j] * x[j];
+            }
+            x[i] = s;
+        }
+        for i in (0..N).rev() {
+            let mut s = x[i];
+            for j in i + 1..N {
+                s -= self.lu[i][j] * x[j];
+            }
+            x[i] = s * self.inv_diag[i];
+        }
+        x
+    }
 }
 
 /// Eigenvalues (re, im) of a small matrix.
@@ -129,19 +153,22 @@ mod tests {
     use super::*;
 
     #[test]
-    fn gauss_jordan_inverts_and_refuses_a_singular_matrix() {
+    fn lu_solves_with_a_row_swap_and_refuses_a_singular_matrix() {
         // Needs a row swap (zero first pivot); the inverse by hand (python3 numpy.linalg.inv):
         // [[0, 2, 1], [1, 0, 0], [4, 1, 3]]^-1 = [[0, 1, 0], [0.6, 0.8, -0.2],
-        // [-0.2, -1.6, 0.4]].
+        // [-0.2, -1.6, 0.4]], whose column j solves A x = e_j.
         let a = [[0.0, 2.0, 1.0], [1.0, 0.0, 0.0], [4.0, 1.0, 3.0]];
-        let inv = invert(a).expect("regular");
+        let lu = Lu::new(a).expect("regular");
         let want = [[0.0, 1.0, 0.0], [0.6, 0.8, -0.2], [-0.2, -1.6, 0.4]];
-        for i in 0..3 {
-            for j in 0..3 {
-                assert!((inv[i][j] - want[i][j]).abs() < 1e-14, "{inv:?}");
+        for j in 0..3 {
+            let mut e = [0.0; 3];
+            e[j] = 1.0;
+            let x = lu.solve(&e);
+            for i in 0..3 {
+                assert!((x[i] - want[i][j]).abs() < 1e-14, "{x:?}");
             }
         }
-        assert_eq!(invert([[1.0, 2.0], [2.0, 4.0]]), None);
+        assert!(Lu::new([[1.0, 2.0], [2.0, 4.0]]).is_none());
     }
 
     #[test]

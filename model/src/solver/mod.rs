@@ -3,8 +3,8 @@
 //! - [`Rosenbrock`]: an adaptive, linearly implicit (stiff) 4th-order Rosenbrock method with
 //!   an embedded 3rd-order error estimate (Kaps-Rentrop form with Shampine's 1982
 //!   coefficients, as in Numerical Recipes' `stiff`), the system's closed-form Jacobian
-//!   ([`Ode::jacobian`]) or finite differences, stage solves with the iteration matrix's
-//!   inverse (Gauss-Jordan, partial pivoting), cubic Hermite dense output and event
+//!   ([`Ode::jacobian`]) or finite differences, stage solves with one LU factorisation of the
+//!   iteration matrix per step (partial pivoting), cubic Hermite dense output and event
 //!   location. The accurate reference and the default.
 //! - [`paper_scheme`]: the paper's forward differences on a uniform grid (eq. 6) iterated as
 //!   second-order recurrences, with divergence detection.

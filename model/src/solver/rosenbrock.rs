@@ -10,7 +10,7 @@ use std::time::Instant;
 use crate::error::{Error, Result};
 
 use super::dense::{End, locate};
-use super::linalg::{invert, mat_vec};
+use super::linalg::Lu;
 use super::{Event, Jacobian, Ode, Outcome, SolveSpec, SolverStats, Step, derivatives, linearise};
 
 /// Settings of the adaptive Rosenbrock integrator.
@@ -148,13 +148,13 @@ impl<const N: usize> Rosenbrock<N> {
                 }
                 w[i][i] += 1.0 / (GAM * h_step);
             }
-            let Some(w_inv) = invert(w) else {
+            let Some(w_lu) = Lu::new(w) else {
                 break Err(Error::SolverFailed {
                     t_s: t,
                     reason: format!("singular iteration matrix at h = {h_step:e} s"),
                 });
             };
-            match self.attempt(sys, &w_inv, &lin, t, h_step, &y, &z, &f, &g, stats) {
+            match self.attempt(sys, &w_lu, &lin, t, h_step, &y, &z, &f, &g, stats) {
                 Some((y1, z1, err)) if err <= 1.0 => {
                     let t1 = t + h_step;
                     let mut f1 = [0.0; N];
@@ -236,7 +236,7 @@ impl<const N: usize> Rosenbrock<N> {
     fn attempt<S: Ode<N, Q>, const Q: usize>(
         &self,
         sys: &S,
-        w_inv: &[[f64; N]; N],
+        w_lu: &Lu<N>,
         lin: &Jacobian<N, Q>,
         t: f64,
         h: f64,
@@ -249,7 +249,7 @@ impl<const N: usize> Rosenbrock<N> {
         // Stage i solves W k_i = r_i with W = I/(gam h) - J for the states; for the
         // quadratures (whose Jacobian column block is zero) k_z = gam h (r_z + Jz k_y).
         let stage = |ry: [f64; N], rz: [f64; Q]| -> ([f64; N], [f64; Q]) {
-            let ky = mat_vec(w_inv, &ry);
+            let ky = w_lu.solve(&ry);
             let mut kz = [0.0; Q];
             for i in 0..Q {
                 let mut s = rz[i];
