@@ -6,7 +6,8 @@
 //! DEFSTRUCT are skipped), `DataType`, `AccessType`, `PDOMapping`, `DefaultValue`,
 //! `ParameterValue` (a DCF's configured value, which wins over the default), `LowLimit`,
 //! `HighLimit`; subindex sections `[1018sub2]`; `CompactSubObj` arrays with their
-//! `[6130Name]` section; `$NODEID` in integer values (`$NODEID+0x180`,
+//! `[6130Name]` section and a DCF's `[6130Value]` section (the configured values DCF
+//! generators such as lely's dcfgen write there); `$NODEID` in integer values (`$NODEID+0x180`,
 //! `0x180+$NODEID`). Keys and section names are case-insensitive (CiA 306 4.1); `;` and
 //! `#` start a comment line, ` ;` an end-of-line comment. Integers are written as
 //! Python's `int(text, 0)` reads them (decimal, `0x`, `0o`, `0b`), since that is how the
@@ -216,6 +217,14 @@ fn address(name: &str) -> Option<(u16, Option<u8>)> {
     Some((hex4(name)?, None))
 }
 
+/// The object a section `[xxxxValue]` holds values of.
+fn value_section(name: &str) -> Option<u16> {
+    let index = name.strip_suffix("value")?;
+    (index.len() == 4)
+        .then(|| u16::from_str_radix(index, 16).ok())
+        .flatten()
+}
+
 impl Eds {
     /// Reads EDS/DCF text; `node` resolves `$NODEID` (the file's
     /// `[DeviceComissioning] NodeID` when `None`). An error names the section or line.
@@ -267,6 +276,7 @@ impl Eds {
             }
         }
         // objects first, then their subindexes (a file may list them in any order)
+        let mut compact = Vec::new();
         for (name, fields) in &sections {
             let Some((index, None)) = address(name) else {
                 continue;
@@ -298,13 +308,21 @@ impl Eds {
                     if otype == 8
                         && let Some(n) = fields.get("compactsubobj")
                     {
+                        // sub-indexes 1..=n; 0xFF is reserved (CiA 301: the object's
+                        // structure), so an array holds at most 254
                         let n = int0(n)
                             .and_then(|n| u8::try_from(n).ok())
-                            .filter(|n| *n > 0)
+                            .filter(|n| (1..=254).contains(n))
                             .ok_or_else(|| {
-                                format!("[{name}] CompactSubObj = {n}: expected 1..=254")
+                                format!(
+                                    "[{name}] CompactSubObj = {n}: expected 1..=254 \
+                                     (sub-index 255 is reserved)"
+                                )
                             })?;
-                        eds.compact(index, name, fields, n, find(&format!("{name}name")), node)?;
+                        let names = find(&format!("{name}name"));
+                        let values = find(&format!("{name}value"));
+                        eds.compact(index, name, fields, n, names, values, node)?;
+                        compact.push(index);
                     }
                 }
                 // DEFTYPE, DEFSTRUCT (type definitions): not part of the dictionary
@@ -314,6 +332,18 @@ impl Eds {
                         "[{name}] ObjectType = 0x{other:X}: not a CiA 301 object type"
                     ));
                 }
+            }
+        }
+        // a `[xxxxValue]` section belongs to a CompactSubObj array (CiA 306); elsewhere
+        // its values would be dropped without a word
+        for (name, _) in &sections {
+            if let Some(index) = value_section(name)
+                && !compact.contains(&index)
+            {
+                return Err(format!(
+                    "[{name}]: 0x{index:04X} is no CompactSubObj array \
+                     (a value section belongs to one; other objects take ParameterValue)"
+                ));
             }
         }
         for (name, fields) in &sections {
@@ -389,8 +419,13 @@ impl Eds {
         })
     }
 
-    /// A `CompactSubObj` array: sub 0 = the count, subs 1..=n alike, named by its
-    /// `[indexName]` section (CiA 306 4.5.2.3) or `name` + number.
+    /// A `CompactSubObj` array (CiA 306 4.5.2.3): sub 0 = the count, read-only; subs
+    /// 1..=n alike, named by the `[indexName]` section, else the object's
+    /// `ParameterName` followed by the sub-index in decimal (`Pre-defined error field10`,
+    /// as lely's dcf.c forms them); configured by the `[indexValue]` section of a DCF
+    /// (`NrOfEntries=`, then `k=value` for sub-index k, decimal), which wins over
+    /// `ParameterValue` and `DefaultValue`.
+    #[allow(clippy::too_many_arguments)]
     fn compact(
         &mut self,
         index: u16,
@@ -398,6 +433,7 @@ impl Eds {
         fields: &Section,
         n: u8,
         names: Option<&Section>,
+        values: Option<&Section>,
         node: Option<u8>,
     ) -> Result<(), String> {
         let template = self.entry(name, fields, node)?;
@@ -441,6 +477,59 @@ impl Eds {
                 },
             );
         }
+        if let Some(values) = values {
+            self.compact_values(index, name, n, template.data_type, values, node)?;
+        }
+        Ok(())
+    }
+
+    /// The `[indexValue]` section of a CompactSubObj array: `NrOfEntries` = the number
+    /// of `k=value` lines that follow, k the sub-index in decimal, 1..=n.
+    fn compact_values(
+        &mut self,
+        index: u16,
+        name: &str,
+        n: u8,
+        t: DataType,
+        values: &Section,
+        node: Option<u8>,
+    ) -> Result<(), String> {
+        let section = format!("{name}value");
+        let mut listed = 0usize;
+        for (key, text) in values {
+            if key == "nrofentries" {
+                continue;
+            }
+            let k = key
+                .parse::<u8>()
+                .ok()
+                .filter(|k| (1..=n).contains(k) && *key == k.to_string())
+                .ok_or_else(|| {
+                    format!(
+                        "[{section}] {key} = {text}: expected a sub-index 1..={n} \
+                         (CompactSubObj = {n}) in decimal"
+                    )
+                })?;
+            let v = value_of(t, text, node).ok_or_else(|| {
+                format!(
+                    "[{section}] {k} = {text}: not a value of data type 0x{:04X}",
+                    t.0
+                )
+            })?;
+            self.parameter_values.insert((index, k), v.clone());
+            if let Some(e) = self.od.entries.get_mut(&(index, k)) {
+                e.value = Some(v);
+            }
+            listed += 1;
+        }
+        let count = values
+            .get("nrofentries")
+            .ok_or_else(|| format!("[{section}]: no NrOfEntries"))?;
+        if int0(count) != Some(listed as i128) {
+            return Err(format!(
+                "[{section}] NrOfEntries = {count}, but the section lists {listed} values"
+            ));
+        }
         Ok(())
     }
 }
@@ -475,6 +564,85 @@ mod tests {
         assert_eq!(eds.od.value(0x9130, 0), Some(&Value::UInt(2)));
         assert_eq!(eds.limits[&(0x9130, 1)], (Some(-2_147_483_648), None));
         Ok(())
+    }
+
+    const COMPACT: &str = "[1A00]\nParameterName=TPDO mapping parameter 1\nObjectType=0x8\n\
+CompactSubObj=2\nDataType=0x0007\nAccessType=rw\nDefaultValue=0\n\n\
+[1003]\nParameterName=Pre-defined error field\nObjectType=0x8\nCompactSubObj=10\n\
+DataType=0x0007\nAccessType=ro\n";
+
+    #[test]
+    fn compact_value_section_configures_its_sub_indexes() -> Result<(), String> {
+        let text =
+            format!("{COMPACT}\n[1A00Value]\nNrOfEntries=2\n1=0x61300220\n2=$NODEID+0x61500100\n");
+        let eds = Eds::parse(&text, Some(8))?;
+        assert_eq!(eds.od.value(0x1A00, 0), Some(&Value::UInt(2)));
+        assert_eq!(eds.od.value(0x1A00, 1), Some(&Value::UInt(0x6130_0220)));
+        assert_eq!(eds.od.value(0x1A00, 2), Some(&Value::UInt(0x6150_0108)));
+        assert_eq!(eds.defaults[&(0x1A00, 2)], Value::UInt(0));
+        assert_eq!(eds.parameter_values[&(0x1A00, 1)], Value::UInt(0x6130_0220));
+        // no Name section: ParameterName and the sub-index in decimal
+        assert_eq!(
+            eds.od.get(0x1003, 10).map(|e| e.name.as_str()),
+            Some("Pre-defined error field10")
+        );
+        assert_eq!(eds.od.value(0x1003, 10), None);
+        Ok(())
+    }
+
+    #[test]
+    fn broken_value_sections_are_refused() {
+        let cases = [
+            (
+                "[1A00Value]\nNrOfEntries=2\n1=0x61300220\n",
+                "NrOfEntries = 2, but the section lists 1 values",
+            ),
+            (
+                "[1A00Value]\nNrOfEntries=1\n3=0x61300220\n",
+                "3 = 0x61300220: expected a sub-index 1..=2",
+            ),
+            (
+                "[1A00Value]\nNrOfEntries=1\n01=0x61300220\n",
+                "01 = 0x61300220: expected a sub-index 1..=2",
+            ),
+            ("[1A00Value]\n1=0x61300220\n", "[1a00value]: no NrOfEntries"),
+            (
+                "[1A00Value]\nNrOfEntries=1\n1=sixty\n",
+                "1 = sixty: not a value of data type 0x0007",
+            ),
+            (
+                "[1000]\nParameterName=Device type\nDataType=7\nAccessType=ro\n[1000Value]\nNrOfEntries=0\n",
+                "[1000value]: 0x1000 is no CompactSubObj array",
+            ),
+            ("[1003Value]\nNrOfEntries=0\n", ""),
+        ];
+        for (extra, want) in cases {
+            let got = Eds::parse(&format!("{COMPACT}\n{extra}"), Some(8));
+            match (want, got) {
+                ("", got) => assert!(got.is_ok(), "{extra}: {got:?}"),
+                (want, Err(e)) => assert!(e.contains(want), "{extra}: {e}"),
+                (_, Ok(_)) => panic!("{extra}: accepted"),
+            }
+        }
+    }
+
+    #[test]
+    fn compact_sub_obj_is_1_to_254() {
+        let array = |n: &str| {
+            format!(
+                "[1003]\nParameterName=e\nObjectType=0x8\nCompactSubObj={n}\nDataType=7\nAccessType=ro\n"
+            )
+        };
+        let eds = Eds::parse(&array("254"), None).expect("254 sub-indexes");
+        assert_eq!(eds.od.value(0x1003, 0), Some(&Value::UInt(254)));
+        assert!(eds.od.get(0x1003, 254).is_some());
+        for n in ["255", "0", "256"] {
+            let e = Eds::parse(&array(n), None).expect_err(n);
+            assert!(
+                e.contains(&format!("CompactSubObj = {n}: expected 1..=254")),
+                "{e}"
+            );
+        }
     }
 
     #[test]
