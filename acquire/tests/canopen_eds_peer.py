@@ -2,9 +2,12 @@
 
 Usage: canopen_eds_peer.py FILE NODE_ID
 Prints {"objects": {index: {"name", "kind"}}, "entries": [...], "device": {...},
-"tpdos": [...]}: every entry the package's object dictionary holds (index, subindex,
-name, data type, access, PDO mapping, default, configured value, limits) and every TPDO
-map as `node.tpdo.read(from_od=True)` reads it.
+"tpdos": [...], "unread_tpdos": {number: error}, "on_demand": {index: [...]}}: every
+entry the package's object dictionary holds (index, subindex, name, data type, access,
+PDO mapping, default, configured value, limits), every TPDO map as
+`read(from_od=True)` reads it (or the package's error for a map it cannot read), and
+for a CompactSubObj array without a Name section the entries 2..=254 the package makes
+when asked.
 """
 import json
 import sys
@@ -22,10 +25,10 @@ def plain(v):
 def main():
     path, node_id = sys.argv[1], int(sys.argv[2])
     d = canopen.import_od(path, node_id)
-    objects, entries = {}, []
+    objects, entries, on_demand = {}, [], {}
 
-    def var(v):
-        entries.append({
+    def var(v, into=None):
+        (entries if into is None else into).append({
             "index": v.index, "sub": v.subindex, "name": v.name,
             "data_type": v.data_type,
             # the package keeps "rwr"/"rww"; CiA 306 reads both as read-write
@@ -44,6 +47,12 @@ def main():
             objects[obj.index] = {"name": obj.name, "kind": kind}
             for sub in obj.values():
                 var(sub)
+            # a CompactSubObj array without a Name section: the package keeps sub 0 and
+            # sub 1 and makes the others when asked (ODArray.__getitem__)
+            if kind == "array" and sorted(obj.subindices) == [0, 1]:
+                made = on_demand[str(obj.index)] = []
+                for k in range(2, 255):
+                    var(obj[k], made)
     info = d.device_information
     device = {
         "vendor_name": info.vendor_name, "vendor_number": info.vendor_number,
@@ -52,9 +61,15 @@ def main():
     }
     network = canopen.Network()  # never connected: read() only subscribes
     node = network.add_node(node_id, d)
-    node.tpdo.read(from_od=True)
-    tpdos = []
+    tpdos, unread = [], {}
     for number, m in node.tpdo.map.items():
+        # one map at a time: the package cannot read a map whose count has no value
+        # (it does not read [xxxxValue] sections), and says so by an exception
+        try:
+            m.read(from_od=True)
+        except Exception as e:  # noqa: BLE001 - reported to the Rust side
+            unread[str(number)] = "%s: %s" % (type(e).__name__, e)
+            continue
         tpdos.append({
             "number": number, "cob_id": m.cob_id, "enabled": m.enabled,
             "trans_type": m.trans_type,
@@ -62,7 +77,8 @@ def main():
             "map": [[v.index, v.subindex, v.length] for v in m.map],
         })
     print(json.dumps({"objects": {str(k): v for k, v in objects.items()}, "entries": entries,
-                      "device": device, "tpdos": tpdos}))
+                      "device": device, "tpdos": tpdos, "unread_tpdos": unread,
+                      "on_demand": on_demand}))
 
 
 main()
