@@ -353,41 +353,60 @@ fn generated_dcf_with_value_sections_configures_its_tpdo() {
     );
 }
 
-#[test]
-fn the_eds_mapping_decodes_through_the_decoder() -> Result<(), Box<dyn std::error::Error>> {
-    // The DCF's TPDO1 on 0x190: 0x6130:02 REAL32 (MPa), 8 dummy bits, 0x6150:01 status,
-    // 0x2002 INTEGER16 with the EDS's Factor 0.001 and Unit MPa.
+/// The decoder a stand of one node (`node`, `eds =` the fixture `file`) with one role
+/// (`role` on the node's 0x6130:02, MPa) builds offline; and the merged DBC text.
+fn offline_decoder(
+    file: &str,
+    node: u8,
+    role: &str,
+) -> Result<(hydrobench_acquire::decode::Decoder, String), Box<dyn std::error::Error>> {
+    let stand = format!(
+        "[stand]\nname = \"x\"\n[canopen]\n[[canopen.nodes]]\nid = {node}\neds = \"pt.dcf\"\n\
+         [roles.{role}]\nnode = {node}\nobject = 0x6130\nsubindex = 2\nunit = \"MPa\"\n\
+         valid = [0.0, 40.0]\n"
+    );
     let dir = tempfile::tempdir()?;
     std::fs::copy(
-        format!(
-            "{}/tests/data/eds/pt-real32.dcf",
-            env!("CARGO_MANIFEST_DIR")
-        ),
+        format!("{}/tests/data/eds/{file}", env!("CARGO_MANIFEST_DIR")),
         dir.path().join("pt.dcf"),
     )?;
-    let stand = hydrobench_acquire::stand::StandConfig::from_toml_str(
-        "[stand]\nname = \"x\"\n[canopen]\n[[canopen.nodes]]\nid = 6\neds = \"pt.dcf\"\n\
-         [roles.p_pump]\nnode = 6\nobject = 0x6130\nsubindex = 2\nunit = \"MPa\"\nvalid = [0.0, 40.0]\n",
-    )?;
+    let stand = hydrobench_acquire::stand::StandConfig::from_toml_str(&stand)?;
     let config = stand.canopen.clone().ok_or("canopen")?;
     let eds = hydrobench_acquire::source::canopen::read_eds(&config, dir.path())?;
     let network = hydrobench_acquire::source::canopen::offline(&stand, eds)?;
     let decoder = hydrobench_acquire::decode::Decoder::new(&network.dbc, &stand)?;
-    let mut payload = 12.5f32.to_le_bytes().to_vec();
-    payload.extend_from_slice(&[0xAA, 0x00]);
-    payload.extend_from_slice(&(-1500i16).to_le_bytes());
-    let frame = hydrobench_acquire::frame::Frame::data(0, 0, 0x190, &payload);
+    Ok((decoder, network.dbc))
+}
+
+/// The signals `decoder` decodes from one frame, by name.
+fn decode(
+    decoder: &hydrobench_acquire::decode::Decoder,
+    id: u32,
+    payload: &[u8],
+) -> Vec<(String, f64)> {
+    let frame = hydrobench_acquire::frame::Frame::data(0, 0, id, payload);
     let mut got = Vec::new();
     decoder.decode(&frame, &mut |s| {
         got.push((decoder.signal_name(&s).to_owned(), s.value))
     });
+    got
+}
+
+#[test]
+fn the_eds_mapping_decodes_through_the_decoder() -> Result<(), Box<dyn std::error::Error>> {
+    // The DCF's TPDO1 on 0x190: 0x6130:02 REAL32 (MPa), 8 dummy bits, 0x6150:01 status,
+    // 0x2002 INTEGER16 with the EDS's Factor 0.001 and Unit MPa.
+    let (decoder, dbc) = offline_decoder("pt-real32.dcf", 6, "p_pump")?;
+    let mut payload = 12.5f32.to_le_bytes().to_vec();
+    payload.extend_from_slice(&[0xAA, 0x00]);
+    payload.extend_from_slice(&(-1500i16).to_le_bytes());
+    let got = decode(&decoder, 0x190, &payload);
     assert_eq!(got.len(), 3);
     assert_eq!(got[0], ("N6_6130_02".to_owned(), 12.5));
     assert_eq!(got[1], ("N6_6150_01".to_owned(), 0.0));
     assert_eq!(got[2].0, "N6_2002_00");
     assert!((got[2].1 - -1.5).abs() < 1e-12, "{got:?}");
-    let signal = network
-        .dbc
+    let signal = dbc
         .lines()
         .find(|l| l.contains("SG_ N6_2002_00"))
         .ok_or("signal")?;
@@ -401,31 +420,11 @@ fn the_eds_mapping_decodes_through_the_decoder() -> Result<(), Box<dyn std::erro
 #[test]
 fn generated_dcf_configures_the_stand() -> Result<(), Box<dyn std::error::Error>> {
     // the DCF's TPDO1 on 0x187 (node 7), configured in [1A00Value]: 0x6130:01 and :02
-    let dir = tempfile::tempdir()?;
-    std::fs::copy(
-        format!(
-            "{}/tests/data/eds/pt-generated.dcf",
-            env!("CARGO_MANIFEST_DIR")
-        ),
-        dir.path().join("pt.dcf"),
-    )?;
-    let stand = hydrobench_acquire::stand::StandConfig::from_toml_str(
-        "[stand]\nname = \"x\"\n[canopen]\n[[canopen.nodes]]\nid = 7\neds = \"pt.dcf\"\n\
-         [roles.p_rod]\nnode = 7\nobject = 0x6130\nsubindex = 2\nunit = \"MPa\"\nvalid = [0.0, 40.0]\n",
-    )?;
-    let config = stand.canopen.clone().ok_or("canopen")?;
-    let eds = hydrobench_acquire::source::canopen::read_eds(&config, dir.path())?;
-    let network = hydrobench_acquire::source::canopen::offline(&stand, eds)?;
-    let decoder = hydrobench_acquire::decode::Decoder::new(&network.dbc, &stand)?;
+    let (decoder, _) = offline_decoder("pt-generated.dcf", 7, "p_rod")?;
     let mut payload = 3.25f32.to_le_bytes().to_vec();
     payload.extend_from_slice(&17.5f32.to_le_bytes());
-    let frame = hydrobench_acquire::frame::Frame::data(0, 0, 0x187, &payload);
-    let mut got = Vec::new();
-    decoder.decode(&frame, &mut |s| {
-        got.push((decoder.signal_name(&s).to_owned(), s.value))
-    });
     assert_eq!(
-        got,
+        decode(&decoder, 0x187, &payload),
         vec![
             ("N7_6130_01".to_owned(), 3.25),
             ("N7_6130_02".to_owned(), 17.5)
