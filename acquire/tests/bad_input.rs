@@ -654,6 +654,28 @@ fn dbc_message_longer_than_64_bytes_is_named() -> TestResult {
 }
 
 #[test]
+fn dbc_multiplexor_not_marked_m_skips_the_signal_with_a_warning() -> TestResult {
+    // cantools loads such a DBC and never decodes the signal: so do we, and say so
+    let mut dbc = stand_dbc_with(
+        "BO_ 258 PressuresSupply",
+        "BO_ 1000 Paged: 8 DAQ\n SG_ MuxA M : 0|2@1+ (1,0) [0|3] \"\" DAQ\n SG_ MuxB m1M : 2|2@1+ (1,0) [0|3] \"\" DAQ\n SG_ Level : 4|4@1+ (1,0) [0|15] \"\" DAQ\n SG_ Orphan m1 : 8|8@1+ (1,0) [0|255] \"\" DAQ\n\nBO_ 258 PressuresSupply",
+    );
+    dbc.extend_from_slice(
+        b"\nSG_MUL_VAL_ 1000 MuxB MuxA 1-1;\nSG_MUL_VAL_ 1000 Orphan Level 1-1;\n",
+    );
+    let got = import_with("paged.dbc", &dbc, "--dbc")?;
+    expect(
+        got,
+        0,
+        &[
+            "warning: DBC paged.dbc: signal Paged.Orphan (id 0x3E8): its multiplexor Level (SG_MUL_VAL_) is not marked M; the signal is never decoded (as cantools)",
+            "wrote out.mcap",
+        ],
+    );
+    Ok(())
+}
+
+#[test]
 fn dbc_signal_of_zero_bits_is_named() -> TestResult {
     let got = import_with(
         "size.dbc",

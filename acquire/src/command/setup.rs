@@ -313,6 +313,9 @@ impl StandArgs {
                 format!("DBC {}", Self::name(&self.dbc))
             }
         })?;
+        for w in decoder.warnings() {
+            status!("warning: DBC {}: {w}", Self::name(&self.dbc));
+        }
         if !stand.j1939_section {
             // A stand.toml from before the section (its recorder read markers everywhere):
             // say what changed for the roles, once, where the user can fix it.

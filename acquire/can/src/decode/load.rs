@@ -13,7 +13,7 @@ use crate::stand::StandConfig;
 use crate::{Error, Result};
 
 use super::j1939::{ANY_SOURCE, is_j1939, key, pgn};
-use super::mux::{multiplexing, mux_order};
+use super::mux::{Plan, multiplexing, mux_order};
 use super::text::{INDEPENDENT_SIGNALS, check_ids};
 use super::types::*;
 
@@ -32,6 +32,15 @@ fn string_attribute(value: Option<&AttributeValue>) -> Option<String> {
     }
 }
 
+/// What an error about a stand.toml name adds when the name is a `BO_`/`SG_` name whose
+/// long name (`long`) the DBC uses instead.
+fn long_name_hint(long: Option<&str>) -> String {
+    long.map(|l| {
+        format!(" (that is the DBC's short name; stand.toml names it by its long name \"{l}\")")
+    })
+    .unwrap_or_default()
+}
+
 impl Decoder {
     /// Parses `dbc_text` and checks every role of `stand` against it (message and
     /// signal exist, the declared unit matches the DBC's).
@@ -41,6 +50,7 @@ impl Decoder {
         let mut messages = Vec::new();
         let mut by_key = HashMap::new();
         let mut by_pgn = HashMap::new();
+        let mut warnings = Vec::new();
         for m in dbc
             .messages
             .iter()
@@ -74,8 +84,27 @@ impl Decoder {
                     .filter_map(|d| u64::try_from(d.id).ok().map(|v| (v, v)))
                     .collect()
             };
+            // index of each DBC signal among the decoded ones (a skipped signal has none)
+            let mut next = 0;
+            let kept: Vec<Option<usize>> = plans
+                .iter()
+                .map(|plan| match plan {
+                    Plan::Decoded(..) => {
+                        next += 1;
+                        Some(next - 1)
+                    }
+                    Plan::Skipped(_) => None,
+                })
+                .collect();
             let mut signals = Vec::with_capacity(m.signals.len());
-            for (s, (parent, values)) in m.signals.iter().zip(&plans) {
+            for (s, plan) in m.signals.iter().zip(&plans) {
+                let (parent, values) = match plan {
+                    Plan::Decoded(parent, values) => (parent.and_then(|p| kept[p]), values),
+                    Plan::Skipped(why) => {
+                        warnings.push(why.clone());
+                        continue;
+                    }
+                };
                 let where_ = || format!("signal {name}.{} (id 0x{id:X})", s.name);
                 if s.size == 0 || s.size > 64 {
                     return Err(Error::Dbc(format!(
@@ -130,6 +159,7 @@ impl Decoder {
                         "SystemSignalLongSymbol",
                     ))
                     .unwrap_or_else(|| s.name.clone()),
+                    short_name: s.name.clone(),
                     unit: s.unit.clone(),
                     role: None,
                     start_bit: s.start_bit as u16,
@@ -186,6 +216,7 @@ impl Decoder {
             .filter(|ms| *ms > 0);
             messages.push(MessageInfo {
                 name,
+                short_name: m.name.clone(),
                 id,
                 extended,
                 len,
@@ -205,6 +236,12 @@ impl Decoder {
         }
         for map in &stand.roles {
             let role_key = map.role.key();
+            let message_hint = long_name_hint(
+                messages
+                    .iter()
+                    .find(|m| m.short_name == map.message && m.name != map.message)
+                    .map(|m| m.name.as_str()),
+            );
             // A CANopen role's signal sits in whichever TPDO maps it.
             let msg = messages
                 .iter_mut()
@@ -222,18 +259,24 @@ impl Decoder {
                         ));
                     }
                     Error::Stand(format!(
-                        "[roles.{role_key}] message \"{}\" is not in the DBC",
+                        "[roles.{role_key}] message \"{}\" is not in the DBC{message_hint}",
                         map.message
                     ))
                 })?;
             let msg_name = msg.name.clone();
+            let signal_hint = long_name_hint(
+                msg.signals
+                    .iter()
+                    .find(|s| s.short_name == map.signal && s.name != map.signal)
+                    .map(|s| s.name.as_str()),
+            );
             let sig = msg
                 .signals
                 .iter_mut()
                 .find(|s| s.name == map.signal)
                 .ok_or_else(|| {
                     Error::Stand(format!(
-                        "[roles.{role_key}] signal \"{}\" is not in DBC message {msg_name}",
+                        "[roles.{role_key}] signal \"{}\" is not in DBC message {msg_name}{signal_hint}",
                         map.signal
                     ))
                 })?;
@@ -280,6 +323,7 @@ impl Decoder {
             by_std_id,
             by_pgn,
             stand: stand.clone(),
+            warnings,
         })
     }
 }

@@ -17,9 +17,16 @@
 //!   several multiplexors (`M`, `m<k>M`) each signal's multiplexor and values come from
 //!   `SG_MUL_VAL_` only (extended and cascaded multiplexing); an `m<k>` signal that no
 //!   multiplexor claims is plain. A signal is decoded when its multiplexor is decoded and
-//!   its raw value is one of the signal's values.
+//!   its raw value is one of the signal's values. A signal whose `SG_MUL_VAL_` names a
+//!   multiplexor not marked `M`, or one the message does not have, is skipped (cantools
+//!   loads it and never decodes it), and so is what depends on it; [`Decoder::warnings`]
+//!   names each.
 //! - **Long names**: `SystemMessageLongSymbol` and `SystemSignalLongSymbol` replace the
-//!   32-character names (stand.toml names the long ones).
+//!   32-character names, as in cantools and Vector's tools (stand.toml names the long
+//!   ones); the `BO_`/`SG_` names stay in [`MessageInfo::short_name`] and
+//!   [`SignalInfo::short_name`]. A long-named multiplexor selects its signals here as in
+//!   CANdb++; cantools 45.1 never decodes them (it looks the multiplexor up by its long
+//!   name, its signals by the short one).
 //! - **J1939** messages: `VFrameFormat` is `J1939PG`, or the database's `ProtocolType` is
 //!   `"J1939"` and the DBC defines no `VFrameFormat` (then every 29-bit message), or
 //!   stand.toml lists the message under `[j1939] messages`. A 29-bit J1939 message
@@ -78,6 +85,13 @@ impl Decoder {
     /// The DBC's messages (indexed by [`Sample::message`]).
     pub fn messages(&self) -> &[MessageInfo] {
         &self.messages
+    }
+
+    /// What loading the DBC skipped, one text per signal (message, signal, why): a
+    /// multiplexed signal whose multiplexor is not marked `M` or not in the message, which
+    /// cantools loads and never decodes. `record` and `import` print them as warnings.
+    pub fn warnings(&self) -> &[String] {
+        &self.warnings
     }
 
     /// The stand configuration this decoder was built with.

@@ -29,12 +29,19 @@ pub(super) fn contains(ranges: &[(u64, u64)], v: u64) -> bool {
 /// Inclusive ranges of raw multiplexor values.
 pub(super) type Ranges = Vec<(u64, u64)>;
 
+/// A signal's place in its message's multiplexing: its multiplexor (index) and the values
+/// that select it, or why it is never decoded.
+pub(super) enum Plan {
+    /// Decoded when its multiplexor (`None`: always) has one of these values.
+    Decoded(Option<usize>, Ranges),
+    /// Never decoded, as cantools never decodes it (its multiplexor is not marked `M`,
+    /// is not in the message, or is skipped itself): the load warning's text.
+    Skipped(String),
+}
+
 /// Each signal's multiplexor (index) and the values that select it, as cantools' DBC
 /// loader assigns them.
-pub(super) fn multiplexing(
-    dbc: &Dbc,
-    m: &can_dbc::Message,
-) -> Result<Vec<(Option<usize>, Ranges)>> {
+pub(super) fn multiplexing(dbc: &Dbc, m: &can_dbc::Message) -> Result<Vec<Plan>> {
     let where_ = |s: &str| {
         format!(
             "signal {}.{s} (id 0x{:X})",
@@ -85,6 +92,12 @@ pub(super) fn multiplexing(
         extended.insert(&e.signal_name, (&e.multiplexor_signal_name, ranges));
     }
     let index_of = |name: &str| m.signals.iter().position(|s| s.name == name);
+    let skipped = |s: &str, why: String| {
+        Plan::Skipped(format!(
+            "{}: {why}; the signal is never decoded (as cantools)",
+            where_(s)
+        ))
+    };
     let mut out = Vec::with_capacity(m.signals.len());
     for (i, s) in m.signals.iter().enumerate() {
         let ext = extended.get(s.name.as_str());
@@ -94,38 +107,45 @@ pub(super) fn multiplexing(
                 .unwrap_or_default()
         };
         let plan = match (s.multiplexer_indicator, single) {
-            (MultiplexIndicator::Plain, _) => (None, Vec::new()),
-            (_, Some(sm)) if sm == i => (None, Vec::new()),
+            (MultiplexIndicator::Plain, _) => Plan::Decoded(None, Vec::new()),
+            (_, Some(sm)) if sm == i => Plan::Decoded(None, Vec::new()),
             (indicator, Some(sm)) => {
                 let mut ids = ext_for(&m.signals[sm].name);
                 if let MultiplexIndicator::MultiplexedSignal(v) = indicator {
                     ids.push((v, v));
                 }
-                (Some(sm), ids)
+                Plan::Decoded(Some(sm), merged(ids))
             }
             (_, None) => match ext {
-                None => (None, Vec::new()),
-                Some((mux, ranges)) => {
-                    let parent = index_of(mux).ok_or_else(|| {
-                        Error::Dbc(format!(
-                            "{}: SG_MUL_VAL_ names multiplexor {mux}, which the message does not have",
-                            where_(&s.name)
-                        ))
-                    })?;
-                    (Some(parent), ranges.clone())
-                }
+                None => Plan::Decoded(None, Vec::new()),
+                Some((mux, ranges)) => match index_of(mux) {
+                    None => skipped(
+                        &s.name,
+                        format!(
+                            "SG_MUL_VAL_ names multiplexor {mux}, which the message does not have"
+                        ),
+                    ),
+                    Some(p) if !ends_m(&m.signals[p].multiplexer_indicator) => skipped(
+                        &s.name,
+                        format!("its multiplexor {mux} (SG_MUL_VAL_) is not marked M"),
+                    ),
+                    Some(p) => Plan::Decoded(Some(p), merged(ranges.clone())),
+                },
             },
         };
-        if let (Some(p), _) = plan
-            && !ends_m(&m.signals[p].multiplexer_indicator)
-        {
-            return Err(Error::Dbc(format!(
-                "{}: its multiplexor {} is not marked M (cantools would never decode it)",
-                where_(&s.name),
-                m.signals[p].name
-            )));
-        }
-        out.push((plan.0, merged(plan.1)));
+        out.push(plan);
+    }
+    // what depends on a skipped multiplexor is never decoded either
+    loop {
+        let orphan = (0..out.len()).find_map(|i| match &out[i] {
+            Plan::Decoded(Some(p), _) if matches!(out[*p], Plan::Skipped(_)) => Some((i, *p)),
+            _ => None,
+        });
+        let Some((i, p)) = orphan else { break };
+        out[i] = skipped(
+            &m.signals[i].name,
+            format!("its multiplexor {} is never decoded", m.signals[p].name),
+        );
     }
     Ok(out)
 }

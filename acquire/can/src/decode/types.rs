@@ -94,8 +94,12 @@ pub enum Encoding {
 /// One signal's extraction plan.
 #[derive(Debug, Clone, PartialEq)]
 pub struct SignalInfo {
-    /// DBC signal name (its `SystemSignalLongSymbol` when it has one).
+    /// DBC signal name: its `SystemSignalLongSymbol` when it has one (as cantools and
+    /// Vector's tools name it), else the `SG_` name.
     pub name: String,
+    /// The `SG_` name as written (at most 32 characters in Vector's files; `VAL_`,
+    /// `SIG_VALTYPE_` and `SG_MUL_VAL_` refer to it); equal to `name` without a long name.
+    pub short_name: String,
     /// Unit of [`Sample::value`]: the role's column unit, else the DBC unit.
     pub unit: String,
     /// The role it feeds.
@@ -137,8 +141,10 @@ pub struct SignalInfo {
 /// One DBC message.
 #[derive(Debug, Clone, PartialEq)]
 pub struct MessageInfo {
-    /// DBC message name (its `SystemMessageLongSymbol` when it has one).
+    /// DBC message name: its `SystemMessageLongSymbol` when it has one, else the `BO_` name.
     pub name: String,
+    /// The `BO_` name as written; equal to `name` without a long name.
+    pub short_name: String,
     /// CAN id without flags (for J1939: as the DBC writes it, priority and address included).
     pub id: u32,
     /// 29-bit id.
@@ -185,4 +191,5 @@ pub struct Decoder {
     /// 29-bit J1939 messages: `pgn << 8 | source address`, and `ANY_SOURCE | pgn`.
     pub(super) by_pgn: HashMap<u32, u16>,
     pub(super) stand: StandConfig,
+    pub(super) warnings: Vec<String>,
 }
