@@ -2,8 +2,9 @@
 //! check their DBCs with: random payloads for every message of the DBCs under
 //! `tests/data/` (each written to exercise one part of the DBC format: J1939 by
 //! attribute, careless ranges, floats and doubles, extended / cascaded / several
-//! multiplexors, `m<k>` without a multiplexor, long names, a 29-bit id by bit 31,
-//! Windows-1252 text), decoded by both. Every value must equal cantools', the same
+//! multiplexors, `m<k>` without a multiplexor, long names as Vector CANdb++ writes them,
+//! a multiplexor not marked `M`, a 29-bit id by bit 31, Windows-1252 text), decoded by
+//! both. Every value must equal cantools', the same
 //! signals must be present, a frame cantools refuses for its multiplexor value must carry
 //! an `unknown_mux` flag, and each status must be the one `cantools_peer.py` derives
 //! from the rules the DBC states.
@@ -205,4 +206,136 @@ fn cp1252_dbc_decodes_as_cantools() {
     let stand = StandConfig::from_toml_str("[stand]\nname = \"x\"\n").expect("stand");
     let d = Decoder::new(&text, &stand).expect("DBC");
     assert_eq!(d.messages()[0].signals[0].unit, "\u{b0}/s");
+}
+
+#[test]
+fn long_names_decode_as_cantools() {
+    // 32-character SG_/BO_ names with SystemSignalLongSymbol/SystemMessageLongSymbol,
+    // on 11- and 29-bit messages, a float, a VAL_ and multiplexed signals: cantools names
+    // every one by its long name (the differential compares the names of each frame)
+    let c = differential("longnames.dbc", "utf-8");
+    // Page 3 selects nothing (1/4 of 400); 5 + 3 + 1 values per payload elsewhere, 2 or 3
+    // in the paged message
+    assert!((60..=140).contains(&c.refused), "{c:?}");
+    assert!(c.values > 9 * PAYLOADS_PER_MESSAGE, "{c:?}");
+    let d = decoder_of("longnames.dbc");
+    let m = &d.messages()[0];
+    assert_eq!(
+        (m.name.as_str(), m.short_name.as_str()),
+        (
+            "HydraulicPressures_Boom_Cylinder_Measurements",
+            "HydraulicPressures_Boom_Cylinder"
+        )
+    );
+    let lower = &m.signals[1];
+    assert_eq!(
+        (lower.name.as_str(), lower.short_name.as_str()),
+        (
+            "Pressure_Piston_Side_Of_The_Boom_Cylinder_Lower",
+            "Pressure_Piston_Side_Of_The_0000"
+        )
+    );
+    let plain = &d.messages()[3].signals[0];
+    assert_eq!(plain.name, plain.short_name);
+    assert!(d.warnings().is_empty(), "{:?}", d.warnings());
+    // stand.toml names the long ones; a short name is refused with the long one to use
+    let text = std::fs::read_to_string(format!(
+        "{}/tests/data/longnames.dbc",
+        env!("CARGO_MANIFEST_DIR")
+    ))
+    .expect("longnames.dbc");
+    let role = |message: &str, signal: &str| {
+        let toml = format!(
+            "[stand]\nname = \"x\"\n[roles.p_piston]\nmessage = \"{message}\"\nsignal = \"{signal}\"\nunit = \"MPa\"\nvalid = [0.0, 40.0]\n"
+        );
+        Decoder::new(&text, &StandConfig::from_toml_str(&toml).expect("stand"))
+    };
+    let d = role(
+        "HydraulicPressures_Boom_Cylinder_Measurements",
+        "Pressure_Piston_Side_Of_The_Boom_Cylinder_Lower",
+    )
+    .expect("long names");
+    assert_eq!(
+        d.messages()[0].signals[1].role.map(|r| r.key()),
+        Some("p_piston")
+    );
+    let e = role(
+        "HydraulicPressures_Boom_Cylinder",
+        "Pressure_Piston_Side_Of_The_0000",
+    )
+    .expect_err("short message name");
+    assert!(
+        e.to_string().contains("message \"HydraulicPressures_Boom_Cylinder\" is not in the DBC (that is the DBC's short name; stand.toml names it by its long name \"HydraulicPressures_Boom_Cylinder_Measurements\")"),
+        "{e}"
+    );
+    let e = role(
+        "HydraulicPressures_Boom_Cylinder_Measurements",
+        "Pressure_Piston_Side_Of_The_0000",
+    )
+    .expect_err("short signal name");
+    assert!(
+        e.to_string().contains("(that is the DBC's short name; stand.toml names it by its long name \"Pressure_Piston_Side_Of_The_Boom_Cylinder_Lower\")"),
+        "{e}"
+    );
+}
+
+#[test]
+fn signals_under_a_multiplexor_not_marked_m_are_skipped_as_cantools_skips_them() {
+    // the differential holds the present signals equal: Orphan, Ghost, Deep and DeepChild
+    // never appear in cantools' decoding, nor in ours
+    let c = differential("unmarked_mux.dbc", "utf-8");
+    // refused: MuxA 2 or 3 (Ghost, skipped, was their only layout), MuxA 1 with MuxB 0:
+    // 9/16 of 400 = 225; values: MuxA 0 gives 4, MuxA 1 with MuxB 1..3 gives 5, Other 1:
+    // 100 * 4 + 75 * 5 + 400 = 1175
+    assert!((180..=270).contains(&c.refused), "{c:?}");
+    assert!((1050..=1300).contains(&c.values), "{c:?}");
+    let d = decoder_of("unmarked_mux.dbc");
+    let names: Vec<&str> = d.messages()[0]
+        .signals
+        .iter()
+        .map(|s| s.name.as_str())
+        .collect();
+    assert_eq!(names, ["MuxA", "MuxB", "NotMux", "A0", "B1", "Plain"]);
+    assert_eq!(
+        d.warnings(),
+        [
+            "signal TwoLevels.Orphan (id 0x64): its multiplexor NotMux (SG_MUL_VAL_) is not marked M; the signal is never decoded (as cantools)",
+            "signal TwoLevels.Ghost (id 0x64): SG_MUL_VAL_ names multiplexor Nowhere, which the message does not have; the signal is never decoded (as cantools)",
+            "signal TwoLevels.Deep (id 0x64): its multiplexor NotMux (SG_MUL_VAL_) is not marked M; the signal is never decoded (as cantools)",
+            "signal TwoLevels.DeepChild (id 0x64): its multiplexor Deep is never decoded; the signal is never decoded (as cantools)",
+        ]
+    );
+}
+
+#[test]
+fn multiplexed_signals_under_a_long_named_multiplexor_decode_as_vectors_tools() {
+    // cantools 45.1 looks the multiplexor up by its long name while its signals name the
+    // SG_ one, so it never decodes them (a cantools bug); CANdb++ and CANalyzer decode
+    // them, and so do we
+    let dbc = "VERSION \"\"\n\nBS_:\n\nBU_: ECU\n\nBO_ 100 M1: 8 ECU\n SG_ Sel M : 0|8@1+ (1,0) [0|255] \"\" ECU\n SG_ A m0 : 8|8@1+ (1,0) [0|255] \"\" ECU\n SG_ B m1 : 8|8@1+ (2,0) [0|510] \"\" ECU\n\nBA_DEF_ SG_ \"SystemSignalLongSymbol\" STRING ;\nBA_DEF_DEF_ \"SystemSignalLongSymbol\" \"\";\nBA_ \"SystemSignalLongSymbol\" SG_ 100 Sel \"Selector_Of_The_Page_With_A_Long_Name\";\n";
+    let stand = StandConfig::from_toml_str("[stand]\nname = \"x\"\n").expect("stand");
+    let d = Decoder::new(dbc, &stand).expect("DBC");
+    let mut got = Vec::new();
+    d.decode(
+        &Frame::data(1, 0, 100, &[1, 21, 0, 0, 0, 0, 0, 0]),
+        &mut |s| {
+            got.push((d.signal_name(&s).to_owned(), s.value));
+        },
+    );
+    // Sel = 1 selects B: raw 21 * 2
+    assert_eq!(
+        got,
+        [
+            ("Selector_Of_The_Page_With_A_Long_Name".to_owned(), 1.0),
+            ("B".to_owned(), 42.0)
+        ]
+    );
+}
+
+fn decoder_of(file: &str) -> Decoder {
+    let bytes = std::fs::read(format!("{}/tests/data/{file}", env!("CARGO_MANIFEST_DIR")))
+        .expect("test DBC");
+    let text = dbc_text(&bytes, DbcEncoding::Auto).expect("DBC text");
+    let stand = StandConfig::from_toml_str("[stand]\nname = \"x\"\n").expect("stand");
+    Decoder::new(&text, &stand).expect("DBC")
 }

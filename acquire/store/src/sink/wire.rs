@@ -86,7 +86,10 @@ pub fn decode_raw(t_ns: u64, iface: u16, bytes: &[u8]) -> Option<Frame> {
 /// The decoded channel of DBC message `m`: its JSON schema (one nullable number per signal,
 /// `invalid` for the signals that are not a measurement) and its channel metadata
 /// (`can_id`, `j1939_markers`, `unit.<Sig>`, `role.<Sig>`, `mux.<Sig>`; `j1939_pgn` on a
-/// PGN-matched message).
+/// PGN-matched message). Messages and signals are named by their DBC long names
+/// (`SystemMessageLongSymbol`, `SystemSignalLongSymbol`, as cantools and Vector's tools
+/// name them); where one differs from the `BO_`/`SG_` name, that short name is kept in
+/// `short_name` / `short_name.<Sig>` and in the signal's schema description (`SG_ <name>`).
 pub(super) fn decoded_channel(m: &MessageInfo) -> (String, BTreeMap<String, String>) {
     let mut props = String::new();
     let mut meta = BTreeMap::new();
@@ -98,19 +101,31 @@ pub(super) fn decoded_channel(m: &MessageInfo) -> (String, BTreeMap<String, Stri
     // again knows the rule the recorder used (recorders before this key read them on every
     // message, see Recording::decoder).
     meta.insert(J1939_MARKERS_KEY.to_owned(), m.markers.to_string());
+    if m.short_name != m.name {
+        meta.insert("short_name".to_owned(), m.short_name.clone());
+    }
     for s in &m.signals {
         if !props.is_empty() {
             props.push(',');
         }
         props.push_str(&format!(
-            r#""{}":{{"type":["number","null"],"description":"[{}]{}"}}"#,
+            r#""{}":{{"type":["number","null"],"description":"[{}]{}{}"}}"#,
             s.name,
             s.unit.replace('"', "'"),
             s.role
                 .map(|r| format!(" role {} -> column {}", r.key(), r.column()))
-                .unwrap_or_default()
+                .unwrap_or_default(),
+            if s.short_name == s.name {
+                String::new()
+            } else {
+                format!(" SG_ {}", s.short_name)
+            }
         ));
         meta.insert(format!("unit.{}", s.name), s.unit.clone());
+        if s.short_name != s.name {
+            // the DBC's 32-character name, which VAL_ and the DBC's other sections use
+            meta.insert(format!("short_name.{}", s.name), s.short_name.clone());
+        }
         if let Some(r) = s.role {
             meta.insert(format!("role.{}", s.name), r.key().to_owned());
         }
@@ -131,4 +146,41 @@ pub(super) fn decoded_channel(m: &MessageInfo) -> (String, BTreeMap<String, Stri
         m.name
     );
     (schema, meta)
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use hydrobench_can::decode::Decoder;
+    use hydrobench_can::stand::StandConfig;
+
+    #[test]
+    fn a_long_named_signal_keeps_its_short_name_in_the_schema() {
+        let dbc = "VERSION \"\"\n\nBS_:\n\nBU_: ECU\n\nBO_ 100 Pressures_Of_The_Boom_Cylinder_Si: 8 ECU\n SG_ Pressure_Piston_Side_Of_The_Boom : 0|16@1+ (0.001,0) [0|40] \"MPa\" ECU\n SG_ Plain : 16|8@1+ (1,0) [0|255] \"\" ECU\n\nBA_DEF_ BO_ \"SystemMessageLongSymbol\" STRING ;\nBA_DEF_ SG_ \"SystemSignalLongSymbol\" STRING ;\nBA_ \"SystemMessageLongSymbol\" BO_ 100 \"Pressures_Of_The_Boom_Cylinder_Side\";\nBA_ \"SystemSignalLongSymbol\" SG_ 100 Pressure_Piston_Side_Of_The_Boom \"Pressure_Piston_Side_Of_The_Boom_Cylinder\";\n";
+        let stand = StandConfig::from_toml_str("[stand]\nname = \"x\"\n").expect("stand");
+        let d = Decoder::new(dbc, &stand).expect("DBC");
+        let (schema, meta) = decoded_channel(&d.messages()[0]);
+        assert!(
+            schema.contains(r#""title":"Pressures_Of_The_Boom_Cylinder_Side""#),
+            "{schema}"
+        );
+        assert!(
+            schema.contains(r#""Pressure_Piston_Side_Of_The_Boom_Cylinder":{"type":["number","null"],"description":"[MPa] SG_ Pressure_Piston_Side_Of_The_Boom"}"#),
+            "{schema}"
+        );
+        assert!(
+            schema.contains(r#""Plain":{"type":["number","null"],"description":"[]"}"#),
+            "{schema}"
+        );
+        assert_eq!(
+            meta.get("short_name").map(String::as_str),
+            Some("Pressures_Of_The_Boom_Cylinder_Si")
+        );
+        assert_eq!(
+            meta.get("short_name.Pressure_Piston_Side_Of_The_Boom_Cylinder")
+                .map(String::as_str),
+            Some("Pressure_Piston_Side_Of_The_Boom")
+        );
+        assert!(!meta.contains_key("short_name.Plain"), "{meta:?}");
+    }
 }
