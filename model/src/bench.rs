@@ -36,6 +36,48 @@ use crate::{Error, Result};
 /// stop at or below this value means worn seals (introduction, ref. \[1\]).
 pub const SEAL_WEAR_LOG_DECREMENT: f64 = 0.533;
 
+/// Significant digits of a long decimal in run metadata as people read it (the report, the
+/// live page): `noise.phi` 0.0008726646259971648 rad reads 0.0008727; the file keeps the
+/// exact text.
+pub const METADATA_DIGITS: i32 = 4;
+
+/// `v` with `digits` significant digits (at least the integer digits) and a decimal point;
+/// never `-0`. The one rounding rule for numbers people read: `hydrobench-reports` sets
+/// the language's separator on it, the recorder's live page uses it as it is (the
+/// recorder does not depend on the reports crate, which pulls plotters).
+pub fn significant(v: f64, digits: i32) -> String {
+    if !v.is_finite() {
+        return v.to_string();
+    }
+    let decimals = if v == 0.0 {
+        (digits - 1).max(0)
+    } else {
+        (digits - 1 - v.abs().log10().floor() as i32).clamp(0, 12)
+    } as usize;
+    let s = format!("{v:.decimals$}");
+    if s == format!("-{:.decimals$}", 0.0) {
+        format!("{:.decimals$}", 0.0)
+    } else {
+        s
+    }
+}
+
+/// The value of a run-metadata text that people read rounded ([`METADATA_DIGITS`]): a
+/// decimal with a point longer than 8 characters (a noise level computed in radians, say);
+/// `None` for anything else (ids, counts, `0.02`, `on`), which is shown as it is.
+pub fn long_decimal(value: &str) -> Option<f64> {
+    value
+        .parse::<f64>()
+        .ok()
+        .filter(|x| x.is_finite() && value.contains('.') && value.len() > 8)
+}
+
+/// A run-metadata value as people read it, with a decimal point: a [`long_decimal`] to
+/// [`METADATA_DIGITS`] significant digits, anything else unchanged.
+pub fn metadata_for_people(value: &str) -> String {
+    long_decimal(value).map_or_else(|| value.to_owned(), |x| significant(x, METADATA_DIGITS))
+}
+
 /// Logarithmic decrement of the oscillation of `p` after a stop (the measure the seal-wear
 /// limit [`SEAL_WEAR_LOG_DECREMENT`] applies to; `analyse::cycles` calls it per cycle, the
 /// stand twin's tests and calibration too):
@@ -450,6 +492,21 @@ impl Serialize for Series {
 
 #[cfg(test)]
 mod tests {
+    #[test]
+    fn long_metadata_decimals_read_at_four_significant_digits() {
+        // 0.05 degree in radians: 0.05 * pi / 180 = 0.000872664625997...
+        assert_eq!(metadata_for_people("0.0008726646259971648"), "0.0008727");
+        assert_eq!(metadata_for_people("123.456789"), "123.5");
+        for plain in ["LV-184A-10", "250", "0.02", "on", "1700000000000000000"] {
+            assert_eq!(metadata_for_people(plain), plain);
+        }
+        assert_eq!(significant(0.309207, 4), "0.3092");
+        assert_eq!(significant(17.93281818, 5), "17.933");
+        assert_eq!(significant(-0.00001, 1), "-0.00001");
+        assert_eq!(significant(-1e-14, 1), "0.000000000000", "never -0");
+        assert_eq!(significant(0.0, 3), "0.00");
+    }
+
     use super::*;
 
     fn map(pairs: &[(&str, &str)]) -> BTreeMap<String, String> {

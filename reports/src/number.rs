@@ -27,17 +27,10 @@ pub fn fixed(lang: Lang, value: f64, decimals: usize) -> String {
 }
 
 /// `v` with `digits` significant digits (at least the integer digits): the report's tables,
-/// which print as many digits as the paper's.
+/// which print as many digits as the paper's. The rounding is
+/// [`hydrobench_model::bench::significant`] (shared with the recorder's live page).
 pub fn significant(lang: Lang, v: f64, digits: i32) -> String {
-    if !v.is_finite() {
-        return v.to_string();
-    }
-    if v == 0.0 {
-        return fixed(lang, 0.0, (digits - 1).max(0) as usize);
-    }
-    let magnitude = v.abs().log10().floor() as i32;
-    let decimals = (digits - 1 - magnitude).clamp(0, 12) as usize;
-    fixed(lang, v, decimals)
+    localise(lang, hydrobench_model::bench::significant(v, digits))
 }
 
 /// A small probability in scientific notation with two decimals, e.g. `1.2E-06` (Excel's

@@ -4,7 +4,7 @@
 
 use std::path::Path;
 
-use hydrobench_model::bench::{Accumulator, key};
+use hydrobench_model::bench::{Accumulator, METADATA_DIGITS, key, long_decimal};
 use hydrobench_reports::{
     ConditionRow, CycleEnergy, CycleRow, Flag, Lang, PhaseKind, Report, ResidualPhase, ResidualRow,
     RunMeta, RunPlot, SealWear, Table1, Table2, Xy, figures, labels,
@@ -288,11 +288,9 @@ pub fn metadata_for_people(key: &str, value: &str, lang: Lang) -> String {
         let (date, time) = crate::catalog::utc(ns);
         return format!("{date} {time} UTC");
     }
-    match value.parse::<f64>() {
-        Ok(x) if x.is_finite() && value.contains('.') && value.len() > 8 => {
-            hydrobench_reports::number::significant(lang, x, 4)
-        }
-        _ => value.to_owned(),
+    match long_decimal(value) {
+        Some(x) => hydrobench_reports::number::significant(lang, x, METADATA_DIGITS),
+        None => value.to_owned(),
     }
 }
 
