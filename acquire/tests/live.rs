@@ -30,8 +30,9 @@ const SEED: &str = "7";
 const CYCLES: &str = "3";
 
 /// The Foxglove-protocol client: connects with the subprotocol, sends the hostile
-/// messages of docs/bad-input.md first, subscribes to `/decoded/PressuresBoom` and
-/// records what arrives for `seconds` into `out` (JSON).
+/// messages of docs/bad-input.md first, subscribes to `/decoded/PressuresBoom` (three
+/// times, as subscriptions 7, 8 and 9) and records what arrives for `seconds` into `out`
+/// (JSON).
 const CLIENT: &str = r#"
 import json, struct, sys, time
 from websockets.sync.client import connect
@@ -48,6 +49,9 @@ with connect(url, subprotocols=["foxglove.websocket.v1"], max_size=None, open_ti
     ws.send(json.dumps({"op": "subscribe", "subscriptions": [{"id": 9, "channelId": 60000}]}))
     ws.send(b"\x01\x02\x03")
     ws.send(json.dumps({"op": "subscribe", "subscriptions": [{"id": 7, "channelId": boom}]}))
+    # the same channel again, alone and in a list: both ignored with a warning
+    ws.send(json.dumps({"op": "subscribe", "subscriptions": [{"id": 8, "channelId": boom}]}))
+    ws.send(json.dumps({"op": "subscribe", "subscriptions": [{"id": 9, "channelId": boom}]}))
     end = time.time() + seconds
     while time.time() < end:
         try:
@@ -66,10 +70,9 @@ with connect(url, subprotocols=["foxglove.websocket.v1"], max_size=None, open_ti
 json.dump(res, open(out, "w"))
 "#;
 
-/// A client that subscribes 8 times to each of the 8 channels (the most a connection may
-/// hold: 64) and then reads nothing for
+/// A client that subscribes to each of the 8 channels and then reads nothing for
 /// `seconds` (a raw socket with a 4 KiB receive buffer: the server's queue for it fills
-/// within a second).
+/// within seconds).
 const SLOW_CLIENT: &str = r#"
 import base64, json, os, socket, struct, sys, time
 host, port, seconds = sys.argv[1], int(sys.argv[2]), float(sys.argv[3])
@@ -84,7 +87,7 @@ buf = b""
 while buf.count(b"\r\n\r\n") < 1:
     buf += s.recv(1)
 assert b" 101 " in buf.split(b"\r\n")[0], buf
-subs = [{"id": ch * 100 + j, "channelId": ch} for ch in range(1, 9) for j in range(8)]
+subs = [{"id": ch, "channelId": ch} for ch in range(1, 9)]
 payload = json.dumps({"op": "subscribe", "subscriptions": subs}).encode()
 mask = os.urandom(4)
 head = bytes([0x81, 0x80 | 127]) + struct.pack(">Q", len(payload)) + mask
@@ -257,6 +260,13 @@ fn foxglove_client_receives_the_messages_the_file_holds() -> TestResult {
     assert_eq!(client["subprotocol"], "foxglove.websocket.v1");
     assert_eq!(client["serverInfo"]["op"], "serverInfo");
     assert_eq!(client["serverInfo"]["metadata"]["operator"], "ana");
+    // the spec: `supportedEncodings` only with the clientPublish or services capability
+    assert_eq!(client["serverInfo"]["capabilities"], serde_json::json!([]));
+    assert!(
+        client["serverInfo"].get("supportedEncodings").is_none(),
+        "{}",
+        client["serverInfo"]
+    );
     // advertise: the file's channels, with the same topics, encodings and schemas
     let mut advertised: Vec<Value> = client["advertised"].as_array().ok_or("advertised")?.clone();
     let mut in_file: Vec<Value> = file["channels"].as_array().ok_or("channels")?.clone();
@@ -290,16 +300,31 @@ fn foxglove_client_receives_the_messages_the_file_holds() -> TestResult {
         );
     }
 
+    // the second and third subscription of the channel: a warning each, and ignored
+    for id in [8, 9] {
+        let tail = format!("subscription {id} ignored");
+        assert!(
+            statuses.iter().any(
+                |s| s.starts_with("1 subscribe: already subscribed to channel")
+                    && s.ends_with(&tail)
+            ),
+            "no warning for subscription {id}: {statuses:?}"
+        );
+    }
+
     // every message: opcode 1, subscription 7, and byte for byte the file's message at
-    // that log time; at least 500 per second of run time (PressuresBoom is sent at 1 kHz)
+    // that log time, as often as the file has it there (once: not once per subscription);
+    // at least 500 per second of run time (PressuresBoom is sent at 1 kHz)
     let messages = client["messages"].as_array().ok_or("messages")?;
     let by_time = file["messages"].as_object().ok_or("file messages")?;
+    let mut per_time: BTreeMap<u64, usize> = BTreeMap::new();
     let mut first = u64::MAX;
     let mut last = 0;
     for m in messages {
         assert_eq!(m[0], 1, "opcode");
         assert_eq!(m[1], 7, "subscription id");
         let t = m[2].as_u64().ok_or("log time")?;
+        *per_time.entry(t).or_default() += 1;
         first = first.min(t);
         last = last.max(t);
         let want = by_time
@@ -311,6 +336,10 @@ fn foxglove_client_receives_the_messages_the_file_holds() -> TestResult {
             m[3]
         );
     }
+    for (t, n) in &per_time {
+        let in_file = by_time[&t.to_string()].as_array().map_or(0, Vec::len);
+        assert_eq!(*n, in_file, "messages at log time {t}");
+    }
     let span_s = (last.saturating_sub(first)) as f64 / 1e9;
     assert!(span_s > 2.0, "messages span only {span_s} s: {err}");
     let rate = messages.len() as f64 / span_s;
@@ -319,6 +348,231 @@ fn foxglove_client_receives_the_messages_the_file_holds() -> TestResult {
         "{} messages in {span_s:.2} s: {rate:.0}/s",
         messages.len()
     );
+    Ok(())
+}
+
+/// The key and accept value of RFC 6455 1.3's example handshake.
+const KEY: &str = "dGhlIHNhbXBsZSBub25jZQ==";
+const ACCEPT: &str = "s3pPLMBiTxaQ9kYGzzhZRbK+xOo=";
+
+/// An opening handshake written byte for byte on a raw socket: `request` is the request
+/// line and header lines (without the blank line). The response head's status code and
+/// headers (names lower-cased), and the open socket.
+fn handshake(
+    addr: &str,
+    request: &str,
+) -> Result<(u16, Vec<(String, String)>, TcpStream), Box<dyn std::error::Error>> {
+    let mut s = TcpStream::connect(addr)?;
+    s.set_read_timeout(Some(Duration::from_secs(10)))?;
+    s.write_all(format!("{request}\r\n\r\n").as_bytes())?;
+    let mut head = Vec::new();
+    let mut byte = [0u8; 1];
+    while !head.ends_with(b"\r\n\r\n") {
+        if s.read(&mut byte)? == 0 {
+            return Err(format!(
+                "closed within the head: {:?}",
+                String::from_utf8_lossy(&head)
+            )
+            .into());
+        }
+        head.push(byte[0]);
+    }
+    let head = String::from_utf8(head)?;
+    let mut lines = head.trim_end().split("\r\n");
+    let code = lines
+        .next()
+        .and_then(|l| l.split(' ').nth(1))
+        .and_then(|c| c.parse().ok())
+        .ok_or_else(|| format!("no status line: {head:?}"))?;
+    let headers = lines
+        .filter_map(|l| l.split_once(':'))
+        .map(|(k, v)| (k.trim().to_ascii_lowercase(), v.trim().to_owned()))
+        .collect();
+    Ok((code, headers, s))
+}
+
+fn header<'a>(headers: &'a [(String, String)], name: &str) -> Option<&'a str> {
+    headers
+        .iter()
+        .find(|(k, _)| k == name)
+        .map(|(_, v)| v.as_str())
+}
+
+/// One WebSocket frame from the server (RFC 6455 5.2: a server's frames are not masked):
+/// (opcode, payload).
+fn read_frame(s: &mut TcpStream) -> Result<(u8, Vec<u8>), Box<dyn std::error::Error>> {
+    let mut h = [0u8; 2];
+    s.read_exact(&mut h)?;
+    assert_eq!(h[1] & 0x80, 0, "a server frame is masked");
+    let len = match h[1] & 0x7f {
+        126 => {
+            let mut b = [0u8; 2];
+            s.read_exact(&mut b)?;
+            u64::from(u16::from_be_bytes(b))
+        }
+        127 => {
+            let mut b = [0u8; 8];
+            s.read_exact(&mut b)?;
+            u64::from_be_bytes(b)
+        }
+        n => u64::from(n),
+    };
+    let mut payload = vec![0u8; usize::try_from(len)?];
+    s.read_exact(&mut payload)?;
+    Ok((h[0] & 0x0f, payload))
+}
+
+#[test]
+fn handshakes_are_answered_per_rfc_6455() -> TestResult {
+    let dir = tempfile::tempdir()?;
+    let out = dir.path().join("run.mcap");
+    let run = LiveRun::start(&out, &[])?;
+    let a = run.addr.clone();
+    let line = "GET / HTTP/1.1";
+    let host = format!("Host: {a}");
+    let upgrade = "Upgrade: websocket";
+    let conn = "Connection: Upgrade";
+    let key = format!("Sec-WebSocket-Key: {KEY}");
+    let v13 = "Sec-WebSocket-Version: 13";
+    let proto = "Sec-WebSocket-Protocol: foxglove.websocket.v1";
+    let req = |lines: &[&str]| lines.join("\r\n");
+
+    // refused: (what is wrong, the request, the status; RFC 6455 4.2.1 lists what a
+    // client's handshake has, 4.2.2 item 4 answers another version with 426 and the
+    // versions the server speaks)
+    let cases: Vec<(&str, String, u16)> = vec![
+        (
+            "version 8",
+            req(&[
+                line,
+                &host,
+                upgrade,
+                conn,
+                &key,
+                "Sec-WebSocket-Version: 8",
+                proto,
+            ]),
+            426,
+        ),
+        (
+            "no Connection",
+            req(&[line, &host, upgrade, &key, v13, proto]),
+            400,
+        ),
+        (
+            "Connection: keep-alive",
+            req(&[
+                line,
+                &host,
+                upgrade,
+                "Connection: keep-alive",
+                &key,
+                v13,
+                proto,
+            ]),
+            400,
+        ),
+        (
+            "no version",
+            req(&[line, &host, upgrade, conn, &key, proto]),
+            400,
+        ),
+        (
+            "no key",
+            req(&[line, &host, upgrade, conn, v13, proto]),
+            400,
+        ),
+        (
+            "a key of 15 bytes",
+            req(&[
+                line,
+                &host,
+                upgrade,
+                conn,
+                "Sec-WebSocket-Key: AAAAAAAAAAAAAAAAAAAA",
+                v13,
+                proto,
+            ]),
+            400,
+        ),
+        (
+            "no Host",
+            req(&[line, upgrade, conn, &key, v13, proto]),
+            400,
+        ),
+        (
+            "a POST",
+            req(&["POST / HTTP/1.1", &host, upgrade, conn, &key, v13, proto]),
+            400,
+        ),
+        (
+            "HTTP/1.0",
+            req(&["GET / HTTP/1.0", &host, upgrade, conn, &key, v13, proto]),
+            400,
+        ),
+        (
+            "no subprotocol",
+            req(&[line, &host, upgrade, conn, &key, v13]),
+            400,
+        ),
+    ];
+    for (what, request, want) in &cases {
+        let (code, headers, _) = handshake(&a, request)?;
+        assert_eq!(code, *want, "{what}: {headers:?}");
+        if *want == 426 {
+            assert_eq!(
+                header(&headers, "sec-websocket-version"),
+                Some("13"),
+                "{what}"
+            );
+        }
+    }
+
+    // accepted: `Connection` a list (as Firefox sends it), the subprotocols on two lines
+    // (one list, RFC 6455 11.3.4); the accept value of RFC 6455 1.3's example
+    let request = req(&[
+        line,
+        &host,
+        "Upgrade: WebSocket",
+        "Connection: keep-alive, Upgrade",
+        &key,
+        v13,
+        "Sec-WebSocket-Protocol: x.other",
+        proto,
+    ]);
+    let (code, headers, mut s) = handshake(&a, &request)?;
+    assert_eq!(code, 101, "{headers:?}");
+    assert_eq!(header(&headers, "sec-websocket-accept"), Some(ACCEPT));
+    assert_eq!(
+        header(&headers, "sec-websocket-protocol"),
+        Some("foxglove.websocket.v1")
+    );
+    let (op, info) = read_frame(&mut s)?;
+    assert_eq!(op, 1, "serverInfo is a text frame");
+    let info: Value = serde_json::from_slice(&info)?;
+    assert_eq!(info["op"], "serverInfo");
+
+    // a masked frame (RFC 6455 5.3) announcing 1 MiB, over the server's 64 KiB: closed
+    // with 1009 Message Too Big (RFC 6455 7.4.1); sent: the header and 1 KiB
+    let mut frame = vec![0x82, 0x80 | 127];
+    frame.extend_from_slice(&(1u64 << 20).to_be_bytes());
+    frame.extend_from_slice(&[1, 2, 3, 4]);
+    frame.extend_from_slice(&[0u8; 1024]);
+    s.write_all(&frame)?;
+    let close = loop {
+        let (op, payload) = read_frame(&mut s)?;
+        if op == 8 {
+            break payload;
+        }
+    };
+    assert!(close.len() >= 2, "close frame without a code");
+    assert_eq!(
+        u16::from_be_bytes([close[0], close[1]]),
+        1009,
+        "{:?}",
+        String::from_utf8_lossy(&close[2..])
+    );
+    run.stop()?;
     Ok(())
 }
 
@@ -430,17 +684,24 @@ fn a_client_that_reads_nothing_costs_the_file_no_frame() -> TestResult {
     let slow = Command::new(common::python())
         .arg("-c")
         .arg(SLOW_CLIENT)
-        .args(["127.0.0.1", &port, "10"])
+        .args(["127.0.0.1", &port, "20"])
         .stdout(Stdio::piped())
         .stderr(Stdio::piped())
         .spawn()?;
-    std::thread::sleep(Duration::from_secs(4));
-    let (_, status) = http(&run.addr, "GET", "/status", "")?;
-    let status: Value = serde_json::from_str(&status)?;
+    // the status is published every 200 ms; the queue (4096 messages) fills in seconds
+    let mut status = Value::Null;
+    for _ in 0..30 {
+        std::thread::sleep(Duration::from_millis(500));
+        let (_, text) = http(&run.addr, "GET", "/status", "")?;
+        status = serde_json::from_str(&text)?;
+        if status["live_dropped"].as_u64().is_some_and(|n| n > 0) {
+            break;
+        }
+    }
     let dropped = status["live_dropped"].as_u64().ok_or("live_dropped")?;
     assert!(
         dropped > 0,
-        "the slow client lost nothing, so it was not slow: {status}"
+        "the slow client lost nothing in 15 s, so it was not slow: {status}"
     );
     run.stop()?;
     let slow = slow.wait_with_output()?;
@@ -659,5 +920,76 @@ fn a_thousand_idle_connections_cost_the_file_no_frame() -> TestResult {
         rec.frames[..] == reference[..n],
         "the file is not the reference run's prefix"
     );
+    Ok(())
+}
+
+/// Opens the live page in headless Chromium at each width of argv[2..] (px) and prints,
+/// per width, the document's scroll and client widths and the run table's rows.
+const LAYOUT: &str = r#"
+import json, os, sys, tempfile, time
+from selenium import webdriver
+from selenium.webdriver.chrome.service import Service
+os.environ.setdefault("SE_OFFLINE", "true")
+url, widths = sys.argv[1], [int(w) for w in sys.argv[2:]]
+chromium = os.environ.get("HYDROBENCH_CHROMIUM", "/usr/bin/chromium")
+driver_path = os.environ.get("HYDROBENCH_CHROMEDRIVER", "/usr/bin/chromedriver")
+READ = """const d = document.documentElement;
+return {scrollWidth: d.scrollWidth, clientWidth: d.clientWidth, innerWidth: window.innerWidth,
+  tiles: document.querySelectorAll('.tile').length,
+  run: Array.from(document.querySelectorAll('#run tr')).map(r => Array.from(r.cells).map(c => c.textContent))};"""
+res = {}
+with tempfile.TemporaryDirectory(prefix="hb-live-") as profile:
+    opts = webdriver.ChromeOptions()
+    opts.binary_location = chromium
+    for arg in ("--headless", "--no-sandbox", "--disable-gpu", "--no-first-run",
+                "--disable-background-networking", "--disable-component-update",
+                "--disable-dev-shm-usage", f"--user-data-dir={profile}"):
+        opts.add_argument(arg)
+    d = webdriver.Chrome(service=Service(executable_path=driver_path), options=opts)
+    try:
+        d.get(url)
+        for w in widths:
+            d.set_window_size(w, 900)
+            time.sleep(2)
+            res[str(w)] = d.execute_script(READ)
+    finally:
+        d.quit()
+print(json.dumps(res))
+"#;
+
+#[test]
+fn live_page_fits_the_width_and_rounds_the_run_metadata() -> TestResult {
+    let dir = tempfile::tempdir()?;
+    let out = dir.path().join("run.mcap");
+    let run = LiveRun::start(&out, &[])?;
+    let url = format!("http://{}/", run.addr);
+    let seen: Value = serde_json::from_str(&python(LAYOUT, &[&url, "1280", "1400", "1920"])?)?;
+    run.stop()?;
+    for w in ["1280", "1400", "1920"] {
+        let v = &seen[w];
+        let (scroll, client) = (
+            v["scrollWidth"].as_u64().ok_or("scrollWidth")?,
+            v["clientWidth"].as_u64().ok_or("clientWidth")?,
+        );
+        // the window is that wide (less a scroll bar at most)
+        let inner = v["innerWidth"].as_u64().ok_or("innerWidth")?;
+        assert_eq!(inner.to_string(), w, "{v}");
+        assert_eq!(v["tiles"], 5, "the page was not filled in: {v}");
+        assert!(
+            scroll <= client,
+            "{w} px: scrolls sideways ({scroll} > {client})"
+        );
+        let rows = v["run"].as_array().ok_or("run rows")?;
+        let value = |k: &str| {
+            rows.iter()
+                .find(|r| r[0] == k)
+                .and_then(|r| r[1].as_str())
+                .map(str::to_owned)
+        };
+        // 0.05 degree of angle noise in rad, 0.05 * pi / 180 = 0.000872664..., to 4
+        // significant digits as the report shows it
+        assert_eq!(value("noise.phi").as_deref(), Some("0.0008727"), "{v}");
+        assert_eq!(value("operator").as_deref(), Some("ana"), "{v}");
+    }
     Ok(())
 }

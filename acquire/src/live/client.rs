@@ -8,18 +8,23 @@
 //!
 //! What a viewer sends that the protocol does not allow here (bad JSON, an unknown `op`,
 //! an unknown channel, a duplicate subscription id, binary frames) is answered with a
-//! `status` message of level error and otherwise ignored; a frame over
-//! [`MAX_CLIENT_MESSAGE`] ends the connection. None of it reaches the recorder.
+//! `status` message of level error and otherwise ignored; a second subscription of a
+//! channel gets a warning and is ignored (as the reference server does); a frame over
+//! [`MAX_CLIENT_MESSAGE`] closes the connection with 1009 (Message Too Big). None of it
+//! reaches the recorder. A handshake that is not RFC 6455's is refused: 426 with
+//! `Sec-WebSocket-Version: 13` for another version, 400 for anything else.
 
 use std::net::TcpStream;
 use std::sync::Arc;
 use std::time::{Duration, Instant};
 
 use serde_json::{Value, json};
+use tungstenite::protocol::frame::CloseFrame;
+use tungstenite::protocol::frame::coding::CloseCode;
 use tungstenite::protocol::{Role, WebSocketConfig};
 use tungstenite::{Message, WebSocket};
 
-use super::http::{Request, send};
+use super::http::{Request, drain, send_with};
 use super::{Hub, Item, Viewer, lock};
 use hydrobench_store::sink::ChannelInfo;
 
@@ -44,28 +49,108 @@ const INFO: u8 = 0;
 const WARNING: u8 = 1;
 const ERROR: u8 = 2;
 
+/// Why a server refuses an opening handshake: status line, extra header lines, text.
+#[derive(Debug, PartialEq)]
+struct Refusal {
+    status: &'static str,
+    extra: &'static str,
+    text: String,
+}
+
+fn bad_request<T>(text: String) -> Result<T, Refusal> {
+    Err(Refusal {
+        status: "400 Bad Request",
+        extra: "",
+        text,
+    })
+}
+
+/// `HTTP/1.1` or a later version.
+fn http_1_1_or_later(version: &str) -> bool {
+    let Some((major, minor)) = version
+        .strip_prefix("HTTP/")
+        .and_then(|v| v.split_once('.').or(Some((v, "0"))))
+    else {
+        return false;
+    };
+    match (major.parse::<u32>(), minor.parse::<u32>()) {
+        (Ok(major), Ok(minor)) => (major, minor) >= (1, 1),
+        _ => false,
+    }
+}
+
+/// A `Sec-WebSocket-Key`: base64 of 16 bytes, so 22 base64 characters and `==`.
+fn is_key(key: &str) -> bool {
+    key.len() == 24
+        && key.ends_with("==")
+        && key[..22]
+            .bytes()
+            .all(|b| b.is_ascii_alphanumeric() || b == b'+' || b == b'/')
+}
+
+/// The `Sec-WebSocket-Key` of `req` if it is an opening handshake this server completes;
+/// else why not (RFC 6455 4.2.1, the client's handshake; 4.2.2 item 4, a version it does
+/// not speak).
+fn handshake_key(req: &Request) -> Result<&str, Refusal> {
+    if req.method != "GET" || !http_1_1_or_later(&req.version) {
+        return bad_request(
+            "a WebSocket opening handshake is a GET of HTTP/1.1 or later (RFC 6455 4.2.1)\n".into(),
+        );
+    }
+    if req.header("host").is_none() {
+        return bad_request("Host missing (RFC 6455 4.2.1)\n".into());
+    }
+    if !req
+        .list("connection")
+        .any(|t| t.eq_ignore_ascii_case("upgrade"))
+    {
+        return bad_request(
+            "the upgrade to WebSocket needs \"Connection: Upgrade\" (RFC 6455 4.2.1)\n".into(),
+        );
+    }
+    let keys: Vec<&str> = req.list("sec-websocket-key").collect();
+    let [key] = keys[..] else {
+        return bad_request("Sec-WebSocket-Key must be given once (RFC 6455 4.2.1)\n".into());
+    };
+    if !is_key(key) {
+        return bad_request(
+            "Sec-WebSocket-Key must be a base64-encoded 16-byte value (RFC 6455 4.2.1)\n".into(),
+        );
+    }
+    let versions: Vec<&str> = req.list("sec-websocket-version").collect();
+    if versions.is_empty() {
+        return bad_request("Sec-WebSocket-Version missing (RFC 6455 4.2.1)\n".into());
+    }
+    if versions != ["13"] {
+        return Err(Refusal {
+            status: "426 Upgrade Required",
+            extra: "Sec-WebSocket-Version: 13\r\n",
+            text: "this server speaks WebSocket version 13 only (RFC 6455 4.2.2)\n".into(),
+        });
+    }
+    if !req.list("sec-websocket-protocol").any(|p| p == SUBPROTOCOL) {
+        return bad_request(format!(
+            "this server speaks the WebSocket subprotocol {SUBPROTOCOL} only\n"
+        ));
+    }
+    Ok(key)
+}
+
 /// Completes the handshake (the subprotocol is required) and serves the viewer until it
 /// goes away.
 pub(super) fn run(mut stream: TcpStream, req: &Request, hub: &Arc<Hub>) {
-    let offered = req
-        .header("sec-websocket-protocol")
-        .is_some_and(|v| v.split(',').any(|p| p.trim() == SUBPROTOCOL));
-    let Some(key) = req.header("sec-websocket-key") else {
-        return send(
-            &mut stream,
-            "400 Bad Request",
-            "text/plain",
-            b"Sec-WebSocket-Key missing\n",
-        );
+    let key = match handshake_key(req) {
+        Ok(key) => key,
+        Err(r) => {
+            return send_with(
+                &mut stream,
+                r.status,
+                r.extra,
+                "text/plain",
+                r.text.as_bytes(),
+            );
+        }
     };
-    if !offered {
-        return send(
-            &mut stream,
-            "400 Bad Request",
-            "text/plain",
-            format!("this server speaks the WebSocket subprotocol {SUBPROTOCOL} only\n").as_bytes(),
-        );
-    }
     let accept = tungstenite::handshake::derive_accept_key(key.as_bytes());
     let head = format!(
         "HTTP/1.1 101 Switching Protocols\r\nUpgrade: websocket\r\nConnection: Upgrade\r\nSec-WebSocket-Accept: {accept}\r\nSec-WebSocket-Protocol: {SUBPROTOCOL}\r\n\r\n"
@@ -124,8 +209,9 @@ impl Session<'_> {
         let info = json!({
             "op": "serverInfo",
             "name": concat!("hydrobench-acquire ", env!("CARGO_PKG_VERSION")),
+            // no `supportedEncodings`: the spec sets it only with the `clientPublish` or
+            // `services` capabilities, and this server has neither
             "capabilities": [],
-            "supportedEncodings": [],
             "metadata": self.hub.run(),
             "sessionId": self.hub.run().get("started_unix_ns").cloned().unwrap_or_default(),
         });
@@ -181,9 +267,30 @@ impl Session<'_> {
                 Err(tungstenite::Error::Io(e)) if e.kind() == std::io::ErrorKind::WouldBlock => {
                     return Flow::Go;
                 }
+                Err(tungstenite::Error::Capacity(_)) => {
+                    self.close_too_big();
+                    return Flow::End;
+                }
                 Err(_) => return Flow::End,
             }
         }
+    }
+
+    /// Closes with 1009 (Message Too Big, RFC 6455 7.4.1) a connection whose viewer sent a
+    /// frame or message over [`MAX_CLIENT_MESSAGE`], then reads what is left of it, so
+    /// that closing the socket does not reset the connection before the close frame is read.
+    fn close_too_big(&mut self) {
+        // the reason fits a control frame (RFC 6455 5.5: 125 bytes of payload at most)
+        let frame = CloseFrame {
+            code: CloseCode::Size,
+            reason: format!("a message is at most {MAX_CLIENT_MESSAGE} bytes").into(),
+        };
+        let _ = self.ws.close(Some(frame));
+        let stream = self.ws.get_mut();
+        let _ = stream.set_nonblocking(false);
+        let _ = stream.set_write_timeout(Some(Duration::from_secs(1)));
+        let _ = self.ws.flush();
+        drain(self.ws.get_mut());
     }
 
     /// One client JSON message.
@@ -208,15 +315,24 @@ impl Session<'_> {
                         .and_then(|x| u16::try_from(x).ok());
                     let flow = match (id, ch) {
                         (Some(id), Some(ch)) if self.hub.channel(ch).is_some() => {
-                            let (dup, held) = {
+                            let (dup, subscribed, held) = {
                                 let q = lock(&self.viewer.queue);
                                 (
                                     q.subs.values().any(|v| v.contains(&id)),
+                                    q.subs.get(&ch).is_some_and(|v| !v.is_empty()),
                                     q.subs.values().map(Vec::len).sum::<usize>(),
                                 )
                             };
                             if dup {
                                 self.status(ERROR, &format!("subscribe: subscription id {id} is in use"))
+                            } else if subscribed {
+                                // as the reference server (foxglove/ws-protocol): one
+                                // subscription per channel, a second one would send every
+                                // message twice
+                                self.status(
+                                    WARNING,
+                                    &format!("subscribe: already subscribed to channel {ch}; subscription {id} ignored"),
+                                )
                             } else if held >= MAX_SUBSCRIPTIONS {
                                 self.status(
                                     ERROR,
@@ -350,5 +466,52 @@ impl Session<'_> {
             );
         }
         Flow::Go
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    fn request(version: &str, headers: &[(&str, &str)]) -> Request {
+        Request {
+            method: "GET".into(),
+            target: "/".into(),
+            version: version.into(),
+            headers: headers
+                .iter()
+                .map(|(k, v)| (k.to_ascii_lowercase(), (*v).to_owned()))
+                .collect(),
+            rest: Vec::new(),
+        }
+    }
+
+    #[test]
+    fn the_handshake_of_rfc_6455_section_1_3_is_accepted_with_lists_over_lines() {
+        let ok = [
+            ("Host", "server.example.com"),
+            ("Upgrade", "websocket"),
+            ("Connection", "keep-alive"),
+            ("Connection", "Upgrade"),
+            ("Sec-WebSocket-Key", "dGhlIHNhbXBsZSBub25jZQ=="),
+            ("Sec-WebSocket-Protocol", "chat"),
+            ("Sec-WebSocket-Protocol", "superchat, foxglove.websocket.v1"),
+            ("Sec-WebSocket-Version", "13"),
+        ];
+        assert_eq!(
+            handshake_key(&request("HTTP/1.1", &ok)),
+            Ok("dGhlIHNhbXBsZSBub25jZQ==")
+        );
+        let mut v8 = ok;
+        v8[7].1 = "8";
+        let r = handshake_key(&request("HTTP/1.1", &v8)).expect_err("version 8");
+        assert_eq!(
+            (r.status, r.extra),
+            ("426 Upgrade Required", "Sec-WebSocket-Version: 13\r\n")
+        );
+        let r = handshake_key(&request("HTTP/1.0", &ok)).expect_err("HTTP/1.0");
+        assert_eq!(r.status, "400 Bad Request");
+        assert!(http_1_1_or_later("HTTP/2") && !http_1_1_or_later("HTTP/x"));
+        assert!(!is_key("dGhlIHNhbXBsZSBub25jZQ") && !is_key("dGhlIHNhbXBsZSBub25jZ?=="));
     }
 }

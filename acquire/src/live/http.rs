@@ -25,12 +25,14 @@ const MAX_HEAD: usize = 8 * 1024;
 pub(super) struct Request {
     pub method: String,
     pub target: String,
+    /// `HTTP/1.1` (empty when the request line has no version).
+    pub version: String,
     pub headers: Vec<(String, String)>,
     pub rest: Vec<u8>,
 }
 
 impl Request {
-    /// The value of header `name` (lower case).
+    /// The value of header `name` (lower case), its first line.
     pub fn header(&self, name: &str) -> Option<&str> {
         self.headers
             .iter()
@@ -38,12 +40,23 @@ impl Request {
             .map(|(_, v)| v.as_str())
     }
 
-    /// A WebSocket upgrade request.
+    /// The comma-separated elements of list header `name` (lower case) over all its lines:
+    /// several lines of one header are one list (RFC 7230 3.2.2; RFC 6455 11.3.4 for
+    /// `Sec-WebSocket-Protocol`).
+    pub fn list(&self, name: &str) -> impl Iterator<Item = &str> {
+        self.headers
+            .iter()
+            .filter(move |(k, _)| k == name)
+            .flat_map(|(_, v)| v.split(','))
+            .map(str::trim)
+            .filter(|e| !e.is_empty())
+    }
+
+    /// A request to upgrade to WebSocket (`Upgrade: websocket`); whether it is a valid
+    /// opening handshake is the client's to check.
     pub fn is_websocket(&self) -> bool {
-        self.method == "GET"
-            && self
-                .header("upgrade")
-                .is_some_and(|v| v.eq_ignore_ascii_case("websocket"))
+        self.list("upgrade")
+            .any(|p| p.eq_ignore_ascii_case("websocket"))
     }
 
     fn path_and_query(&self) -> (&str, &str) {
@@ -80,6 +93,7 @@ pub(super) fn read_request(stream: &mut TcpStream) -> Option<Request> {
     let mut first = lines.next()?.split(' ');
     let method = first.next()?.to_owned();
     let target = first.next()?.to_owned();
+    let version = first.next().unwrap_or("").to_owned();
     let mut headers = Vec::new();
     for line in lines {
         let (k, v) = line.split_once(':')?;
@@ -88,6 +102,7 @@ pub(super) fn read_request(stream: &mut TcpStream) -> Option<Request> {
     Some(Request {
         method,
         target,
+        version,
         headers,
         rest: buf[end + 4..].to_vec(),
     })
@@ -96,14 +111,31 @@ pub(super) fn read_request(stream: &mut TcpStream) -> Option<Request> {
 /// Writes a complete response and closes the connection (after reading what the client
 /// still sends, see [`write_response`]).
 pub(super) fn send(stream: &mut TcpStream, status: &str, content_type: &str, body: &[u8]) {
-    write_response(stream, status, content_type, body);
+    send_with(stream, status, "", content_type, body);
+}
+
+/// [`send`] with `extra` header lines (each ending in `\r\n`).
+pub(super) fn send_with(
+    stream: &mut TcpStream,
+    status: &str,
+    extra: &str,
+    content_type: &str,
+    body: &[u8],
+) {
+    write_response(stream, status, extra, content_type, body);
     drain(stream);
 }
 
 /// Writes a complete response.
-fn write_response(stream: &mut TcpStream, status: &str, content_type: &str, body: &[u8]) {
+fn write_response(
+    stream: &mut TcpStream,
+    status: &str,
+    extra: &str,
+    content_type: &str,
+    body: &[u8],
+) {
     let head = format!(
-        "HTTP/1.1 {status}\r\nContent-Type: {content_type}\r\nContent-Length: {}\r\nCache-Control: no-store\r\nConnection: close\r\n\r\n",
+        "HTTP/1.1 {status}\r\n{extra}Content-Type: {content_type}\r\nContent-Length: {}\r\nCache-Control: no-store\r\nConnection: close\r\n\r\n",
         body.len()
     );
     let _ = stream.write_all(head.as_bytes());
@@ -112,7 +144,7 @@ fn write_response(stream: &mut TcpStream, status: &str, content_type: &str, body
 }
 
 /// Ends our side and reads what is left of the request (64 KiB, 200 ms at most).
-fn drain(stream: &mut TcpStream) {
+pub(super) fn drain(stream: &mut TcpStream) {
     // Closing with unread request bytes (a refused body) resets the connection and the
     // client may lose the answer: end our side, then read what is left (64 KiB, 200 ms).
     let _ = stream.shutdown(std::net::Shutdown::Write);
@@ -139,6 +171,7 @@ pub(super) fn refuse(mut stream: TcpStream) {
     write_response(
         &mut stream,
         "503 Service Unavailable",
+        "",
         "text/plain",
         b"too many live connections\n",
     );

@@ -182,8 +182,16 @@ impl Hub {
         lock(&self.status).clone()
     }
 
+    /// `GET /info`: the run metadata as people read it (long decimals rounded as in the
+    /// report, [`hydrobench_model::bench::metadata_for_people`]; serverInfo keeps the exact
+    /// text) and the signals.
     fn info_json(&self) -> String {
-        serde_json::json!({"run": self.run, "signals": self.signals}).to_string()
+        let run: BTreeMap<&str, String> = self
+            .run
+            .iter()
+            .map(|(k, v)| (k.as_str(), hydrobench_model::bench::metadata_for_people(v)))
+            .collect();
+        serde_json::json!({"run": run, "signals": self.signals}).to_string()
     }
 
     /// Queues an operator mark (the sink writes it on `/events`); `false` when the token
