@@ -355,13 +355,12 @@ fn foxglove_client_receives_the_messages_the_file_holds() -> TestResult {
 const KEY: &str = "dGhlIHNhbXBsZSBub25jZQ==";
 const ACCEPT: &str = "s3pPLMBiTxaQ9kYGzzhZRbK+xOo=";
 
+/// A response head's status code and headers (names lower-cased), and the open socket.
+type Response = (u16, Vec<(String, String)>, TcpStream);
+
 /// An opening handshake written byte for byte on a raw socket: `request` is the request
-/// line and header lines (without the blank line). The response head's status code and
-/// headers (names lower-cased), and the open socket.
-fn handshake(
-    addr: &str,
-    request: &str,
-) -> Result<(u16, Vec<(String, String)>, TcpStream), Box<dyn std::error::Error>> {
+/// line and header lines (without the blank line).
+fn handshake(addr: &str, request: &str) -> Result<Response, Box<dyn std::error::Error>> {
     let mut s = TcpStream::connect(addr)?;
     s.set_read_timeout(Some(Duration::from_secs(10)))?;
     s.write_all(format!("{request}\r\n\r\n").as_bytes())?;
