@@ -56,8 +56,8 @@ impl Dynamics {
         } else {
             0.0
         };
-        let q_pump = self.q_nominal * lift;
-        let dq_pump_dt = self.q_nominal * d_lift;
+        let q_pump = self.circuit.q_nominal * lift;
+        let dq_pump_dt = self.circuit.q_nominal * d_lift;
         // Q_acc = k lift ssqrt(P_A - p) e(P_A) while discharging (e: empty_factor), without
         // e while charging (eq. 2 with sign).
         let (mut q_acc, mut dq_acc_dp, mut dq_acc_dpa, mut dq_acc_dt) = (0.0, 0.0, 0.0, 0.0);
@@ -69,14 +69,14 @@ impl Dynamics {
             } else {
                 (1.0, 0.0)
             };
-            q_acc = self.k_throttle * lift * ss * e;
-            dq_acc_dp = -self.k_throttle * lift * dss * e;
-            dq_acc_dpa = self.k_throttle * lift * (dss * e + ss * de);
-            dq_acc_dt = self.k_throttle * ss * e * d_lift;
+            q_acc = self.circuit.k_throttle * lift * ss * e;
+            dq_acc_dp = -self.circuit.k_throttle * lift * dss * e;
+            dq_acc_dpa = self.circuit.k_throttle * lift * (dss * e + ss * de);
+            dq_acc_dt = self.circuit.k_throttle * ss * e * d_lift;
         }
-        let q_cyl = self.area * arm * omega;
-        let dq_cyl_dphi = self.area * d_arm * omega;
-        let dq_cyl_domega = self.area * arm;
+        let q_cyl = self.circuit.area * arm * omega;
+        let dq_cyl_dphi = self.circuit.area * d_arm * omega;
+        let dq_cyl_domega = self.circuit.area * arm;
         // Recuperation: opening w^2 / (w^2 + w_c^2) with w = -omega > 0.
         let (mut open, mut d_open_domega) = (0.0, 0.0);
         if self.accumulator && omega < 0.0 {
@@ -86,10 +86,10 @@ impl Dynamics {
             d_open_domega = -2.0 * w * p.omega_check * p.omega_check / (den * den);
         }
         let w = (-omega).max(0.0);
-        let q_recup = open * self.area_p * arm * w;
-        let dq_recup_dphi = open * self.area_p * d_arm * w;
+        let q_recup = open * self.circuit.area_p * arm * w;
+        let dq_recup_dphi = open * self.circuit.area_p * d_arm * w;
         let dq_recup_domega = if omega < 0.0 {
-            self.area_p * arm * (d_open_domega * w - open)
+            self.circuit.area_p * arm * (d_open_domega * w - open)
         } else {
             0.0
         };
@@ -105,18 +105,18 @@ impl Dynamics {
         }
         let q_leak = p.a_y * pl;
         // Recuperation torque T = P_A A_p r open.
-        let dt_recup_dphi = pa * self.area_p * d_arm * open;
-        let dt_recup_domega = pa * self.area_p * arm * d_open_domega;
-        let dt_recup_dpa = self.area_p * arm * open;
+        let dt_recup_dphi = pa * self.circuit.area_p * d_arm * open;
+        let dt_recup_domega = pa * self.circuit.area_p * arm * d_open_domega;
+        let dt_recup_dpa = self.circuit.area_p * arm * open;
         let (c_acc, dc_acc) = accumulator_compliance_and_slope(pa, p.p0, p.v0, p.k, p.e_liq);
         let q_net_acc = q_recup - q_acc;
         let (sin_ga, cos_ga) = (phi - p.alpha).sin_cos();
 
         // The right-hand side, as in `rhs`.
-        let t_recup = pa * self.area_p * arm * open;
+        let t_recup = pa * self.circuit.area_p * arm * open;
         let stop = self.stops.torque(phi, omega);
-        let torque =
-            self.area * arm * pl - self.m_g * cos_ga + t_recup - p.c_visc * omega + stop.torque;
+        let torque = self.circuit.area * arm * pl - self.m_g * cos_ga + t_recup - p.c_visc * omega
+            + stop.torque;
         dy[PHI] = omega;
         dy[OMEGA] = torque / self.j_total;
         dy[P] = (q_pump + q_acc - q_cyl - q_leak - q_relief - q_valve) / self.line_compliance;
@@ -142,9 +142,9 @@ impl Dynamics {
         // eq. (1), line 1: J omega' = A r p - M_g cos(phi - alpha) + T - c omega.
         let j = self.j_total;
         jac.jy[OMEGA][PHI] =
-            (self.area * d_arm * pl + self.m_g * sin_ga + dt_recup_dphi + stop.d_phi) / j;
+            (self.circuit.area * d_arm * pl + self.m_g * sin_ga + dt_recup_dphi + stop.d_phi) / j;
         jac.jy[OMEGA][OMEGA] = (dt_recup_domega - p.c_visc + stop.d_omega) / j;
-        jac.jy[OMEGA][P] = self.area * arm / j;
+        jac.jy[OMEGA][P] = self.circuit.area * arm / j;
         jac.jy[OMEGA][PA] = dt_recup_dpa / j;
         // eq. (1), line 2: (V/E) p' = Q_pump + Q_acc - Q_cyl - a_y p - Q_relief - Q_valve.
         let c = self.line_compliance;

@@ -166,8 +166,6 @@ impl Valve {
 /// ([`Dynamics`]) and the stand twin's plant share one flow balance through it.
 #[derive(Debug, Clone, Copy)]
 pub struct Circuit {
-    /// The accumulator branch and the recuperation cylinder are connected.
-    pub accumulator: bool,
     /// The pump's nominal flow \[m^3/s\].
     pub q_nominal: f64,
     /// The damper's throttle coefficient (eq. 2).
@@ -196,7 +194,7 @@ pub struct CircuitPoint {
 }
 
 /// The circuit's flows at one instant \[m^3/s\] (and the pump's outlet pressure \[Pa\]).
-#[derive(Debug, Clone, Copy, PartialEq)]
+#[derive(Debug, Clone, Copy, PartialEq, Default)]
 pub struct CircuitFlows {
     /// Pump flow into the line.
     pub q_pump: f64,
@@ -219,9 +217,20 @@ pub struct CircuitFlows {
 }
 
 impl Circuit {
-    /// The flows at `at` with the parameters `p` (the balance of eq. 1, line 2, with the
-    /// sign error of the paper corrected: docs/model.md).
-    pub fn flows(&self, p: &Params, at: CircuitPoint) -> CircuitFlows {
+    /// The circuit of the design data in `params`.
+    pub fn of(params: &Params) -> Circuit {
+        Circuit {
+            q_nominal: pump_flow(params.q_n, params.n_n),
+            k_throttle: k_ak(params.mu, params.d_ak, params.rho),
+            area: piston_area(params.d_c),
+            area_p: piston_area(params.d_p),
+        }
+    }
+
+    /// The flows at `at` with the parameters `p`, the accumulator branch and the
+    /// recuperation cylinder connected or not (the balance of eq. 1, line 2, with the sign
+    /// error of the paper corrected: docs/model.md).
+    pub fn flows(&self, p: &Params, accumulator: bool, at: CircuitPoint) -> CircuitFlows {
         let CircuitPoint {
             opening,
             arm,
@@ -235,7 +244,7 @@ impl Circuit {
         let q_pump = self.q_nominal * lift;
         // Accumulator branch: open with the lift spool; signed, regularised throttle law
         // (eq. 2 with sign), discharge only while gas law region P_A > P0 holds.
-        let q_acc = if self.accumulator && lift > 0.0 {
+        let q_acc = if accumulator && lift > 0.0 {
             let q = self.k_throttle * lift * signed_sqrt(pa - pl, p.p_cr);
             if q > 0.0 {
                 q * empty_factor(pa, p.p0, p.p_cr)
@@ -248,7 +257,7 @@ impl Circuit {
         let q_cyl = self.area * arm * omega;
         // Recuperation cylinder: compressed when lowering (omega < 0), delivers through its
         // check valve into the accumulator; the opening is regularised over omega_check.
-        let recup_open = if self.accumulator && omega < 0.0 {
+        let recup_open = if accumulator && omega < 0.0 {
             let w = -omega;
             w * w / (w * w + p.omega_check * p.omega_check)
         } else {
@@ -282,24 +291,8 @@ impl Circuit {
 pub struct Flows {
     /// Valve command [-1, 1].
     pub u: f64,
-    /// Pump flow into the piston-side line [m^3/s].
-    pub q_pump: f64,
-    /// Flow from the accumulator through the damper into the line [m^3/s] (negative: charging).
-    pub q_acc: f64,
-    /// Flow swept by the boom cylinder, A r phi' [m^3/s].
-    pub q_cyl: f64,
-    /// Flow from the recuperation cylinder into the accumulator [m^3/s].
-    pub q_recup: f64,
-    /// Opening of the recuperation delivery check valve, 0..1.
-    pub recup_open: f64,
-    /// Flow through the relief valve [m^3/s].
-    pub q_relief: f64,
-    /// Flow from the piston side to tank through the directional valve (lowering) [m^3/s].
-    pub q_valve: f64,
-    /// Leakage flow [m^3/s].
-    pub q_leak: f64,
-    /// Pump outlet pressure \[Pa\].
-    pub p_pump: f64,
+    /// The circuit's flows and the pump's outlet pressure ([`Circuit::flows`]).
+    pub circuit: CircuitFlows,
     /// Rod-side pressure of the boom cylinder \[Pa\].
     pub p_rod: f64,
     /// Moment arm r(phi) \[m\].
@@ -323,12 +316,9 @@ pub struct Dynamics {
     pub j_logs: f64,
     /// The valve command of the current segment.
     pub valve: Valve,
-    area: f64,
-    area_p: f64,
+    circuit: Circuit,
     j_total: f64,
     m_g: f64,
-    k_throttle: f64,
-    q_nominal: f64,
     line_compliance: f64,
     stops: EndStops,
 }
@@ -342,12 +332,9 @@ impl Dynamics {
             g_logs: params.g_logs,
             j_logs: params.j_logs,
             valve: Valve::constant(0.0),
-            area: piston_area(params.d_c),
-            area_p: piston_area(params.d_p),
+            circuit: Circuit::of(params),
             j_total: 0.0,
             m_g: 0.0,
-            k_throttle: k_ak(params.mu, params.d_ak, params.rho),
-            q_nominal: pump_flow(params.q_n, params.n_n),
             line_compliance: params.v_sum / params.e_red,
             stops: EndStops {
                 phi_min: 0.0,
@@ -369,7 +356,7 @@ impl Dynamics {
         self.m_g = gravity_moment(g_logs, p.l_load, p.g_stick, p.l_stick, p.g_boom, p.l_boom);
         let (phi_min, phi_max) = stroke_angles(p.l, p.b1, p.gamma, p.s_min, p.s_max);
         let stiffness = [phi_min, phi_max].map(|phi| {
-            let ar = self.area * moment_arm(p.l, p.b1, p.gamma, phi);
+            let ar = self.circuit.area * moment_arm(p.l, p.b1, p.gamma, phi);
             STOP_STIFFNESS_RATIO * ar * ar / self.line_compliance
         });
         let damping = stiffness.map(|k| 2.0 * STOP_DAMPING_RATIO * (k * self.j_total).sqrt());
@@ -404,14 +391,14 @@ impl Dynamics {
 
     /// Boom cylinder piston area A [m^2].
     pub fn area(&self) -> f64 {
-        self.area
+        self.circuit.area
     }
 
     /// Line pressure that holds the boom at rest at `phi` against gravity alone \[Pa\]
     /// (eq. 1 with phi'' = 0, phi' = 0).
     pub fn holding_pressure(&self, phi: f64) -> f64 {
         let p = &self.params;
-        self.m_g * (phi - p.alpha).cos() / (self.area * moment_arm(p.l, p.b1, p.gamma, phi))
+        self.m_g * (phi - p.alpha).cos() / (self.circuit.area * moment_arm(p.l, p.b1, p.gamma, phi))
     }
 
     /// All flows at time `t` and state `y`.
@@ -422,15 +409,9 @@ impl Dynamics {
         // eq. (3): s and sin(beta) from one cosine rule; r = l sin(beta).
         let (s, sin_beta) = cylinder_length_and_sin_beta(p.l, p.b1, p.gamma, phi);
         let arm = p.l * sin_beta;
-        let c = Circuit {
-            accumulator: self.accumulator,
-            q_nominal: self.q_nominal,
-            k_throttle: self.k_throttle,
-            area: self.area,
-            area_p: self.area_p,
-        }
-        .flows(
+        let circuit = self.circuit.flows(
             p,
+            self.accumulator,
             CircuitPoint {
                 opening: u,
                 arm,
@@ -440,28 +421,9 @@ impl Dynamics {
                 leak_conductance: p.a_y,
             },
         );
-        let CircuitFlows {
-            q_pump,
-            q_acc,
-            q_cyl,
-            q_recup,
-            recup_open,
-            q_relief,
-            q_valve,
-            q_leak,
-            p_pump,
-        } = c;
         Flows {
             u,
-            q_pump,
-            q_acc,
-            q_cyl,
-            q_recup,
-            recup_open,
-            q_relief,
-            q_valve,
-            q_leak,
-            p_pump,
+            circuit,
             p_rod: p.p_return,
             arm,
             sin_beta,
@@ -473,30 +435,31 @@ impl Dynamics {
     pub fn rhs(&self, t: f64, y: &[f64; N], dy: &mut [f64; N], dz: &mut [f64; NE]) {
         let p = &self.params;
         let f = self.flows(t, y);
+        let c = &f.circuit;
         let (phi, omega, pl, pa) = (y[PHI], y[OMEGA], y[P], y[PA]);
         // Recuperation torque: the chamber pressure P_A s on area A_p at arm r, so that its
         // power T omega equals -P_A Q_recup exactly.
-        let t_recup = pa * self.area_p * f.arm * f.recup_open;
+        let t_recup = pa * self.circuit.area_p * f.arm * c.recup_open;
         let stop = self.stops.torque(phi, omega);
         // eq. (1), line 1, with viscous friction and the end stops.
-        let torque = self.area * f.arm * pl - self.m_g * (phi - p.alpha).cos() + t_recup
+        let torque = self.circuit.area * f.arm * pl - self.m_g * (phi - p.alpha).cos() + t_recup
             - p.c_visc * omega
             + stop.torque;
         dy[PHI] = omega;
         dy[OMEGA] = torque / self.j_total;
         // eq. (1), line 2, physical sign: (V/E) p' = Q_pump + Q_acc - A r phi' - a_y p - ...
-        dy[P] = (f.q_pump + f.q_acc - f.q_cyl - f.q_leak - f.q_relief - f.q_valve)
+        dy[P] = (c.q_pump + c.q_acc - c.q_cyl - c.q_leak - c.q_relief - c.q_valve)
             / self.line_compliance;
         // eq. (1), line 3: C(P_A) P_A' = Q_recup - Q_acc.
-        dy[PA] = (f.q_recup - f.q_acc) / accumulator_compliance(pa, p.p0, p.v0, p.k, p.e_liq);
-        dz[E_PUMP] = pl * f.q_pump;
-        dz[E_ACC] = pl * f.q_acc;
-        dz[E_CYL] = pl * f.q_cyl;
-        dz[E_THROTTLE] = (pa - pl) * f.q_acc;
-        dz[E_LEAK] = pl * f.q_leak;
-        dz[E_RELIEF] = pl * f.q_relief;
-        dz[E_VALVE] = pl * f.q_valve;
-        dz[E_RECUP] = pa * f.q_recup;
+        dy[PA] = (c.q_recup - c.q_acc) / accumulator_compliance(pa, p.p0, p.v0, p.k, p.e_liq);
+        dz[E_PUMP] = pl * c.q_pump;
+        dz[E_ACC] = pl * c.q_acc;
+        dz[E_CYL] = pl * c.q_cyl;
+        dz[E_THROTTLE] = (pa - pl) * c.q_acc;
+        dz[E_LEAK] = pl * c.q_leak;
+        dz[E_RELIEF] = pl * c.q_relief;
+        dz[E_VALVE] = pl * c.q_valve;
+        dz[E_RECUP] = pa * c.q_recup;
         dz[E_FRICTION] = p.c_visc * omega * omega + stop.loss;
     }
 

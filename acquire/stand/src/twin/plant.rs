@@ -9,8 +9,7 @@
 
 use hydrobench_model::params::Params;
 use hydrobench_model::physics::{
-    accumulator_compliance, cylinder_length_and_sin_beta, gravity_moment, k_ak, piston_area,
-    pump_flow,
+    accumulator_compliance, cylinder_length_and_sin_beta, gravity_moment,
 };
 use hydrobench_model::solver::Ode;
 use hydrobench_model::system::{Circuit, CircuitFlows, CircuitPoint, Valve};
@@ -104,10 +103,7 @@ pub struct Plant {
     pub valve: Valve,
     /// The load in the grab.
     pub load: LoadRamp,
-    area: f64,
-    area_p: f64,
-    k_throttle: f64,
-    q_nominal: f64,
+    circuit: Circuit,
 }
 
 impl Plant {
@@ -119,16 +115,13 @@ impl Plant {
             accumulator,
             valve: Valve::constant(0.0),
             load: LoadRamp::constant(mass_kg),
-            area: piston_area(params.d_c),
-            area_p: piston_area(params.d_p),
-            k_throttle: k_ak(params.mu, params.d_ak, params.rho),
-            q_nominal: pump_flow(params.q_n, params.n_n),
+            circuit: Circuit::of(params),
         }
     }
 
     /// Boom cylinder piston area \[m^2\].
     pub fn area(&self) -> f64 {
-        self.area
+        self.circuit.area
     }
 
     /// Gravity moment amplitude \[N m\] and inertia \[kg m^2\] with `mass_kg` at the reach L.
@@ -151,7 +144,7 @@ impl Plant {
         let p = &self.params;
         let (m_g, _) = self.gravity_and_inertia(mass_kg);
         let (_, sin_beta) = cylinder_length_and_sin_beta(p.l, p.b1, p.gamma, phi);
-        m_g * (phi - p.alpha).cos() / (self.area * p.l * sin_beta)
+        m_g * (phi - p.alpha).cos() / (self.circuit.area * p.l * sin_beta)
     }
 
     /// Oil bulk modulus at `t_c` degC \[Pa\].
@@ -216,15 +209,9 @@ impl Plant {
             q_valve,
             q_leak,
             p_pump,
-        } = Circuit {
-            accumulator: self.accumulator,
-            q_nominal: self.q_nominal,
-            k_throttle: self.k_throttle,
-            area: self.area,
-            area_p: self.area_p,
-        }
-        .flows(
+        } = self.circuit.flows(
             p,
+            self.accumulator,
             CircuitPoint {
                 opening,
                 arm,
@@ -236,8 +223,9 @@ impl Plant {
         );
         let v_rod = arm * omega;
         let friction = self.seal_friction(v_rod, pl, temp);
-        let t_recup = pa * self.area_p * arm * recup_open;
-        let torque = self.area * arm * pl - m_g * (phi - p.alpha).cos() + t_recup - arm * friction;
+        let t_recup = pa * self.circuit.area_p * arm * recup_open;
+        let torque =
+            self.circuit.area * arm * pl - m_g * (phi - p.alpha).cos() + t_recup - arm * friction;
         let compliance = self.line_compliance(pl, temp);
         dy[PHI] = omega;
         dy[OMEGA] = torque / j;
@@ -248,7 +236,7 @@ impl Plant {
         dy[X_SPOOL] = vs;
         dy[V_SPOOL] = tw.valve_wn * tw.valve_wn * (u - xs) - 2.0 * tw.valve_zeta * tw.valve_wn * vs;
         // Oil temperature: every loss ends as heat in the oil; the tank cools to ambient.
-        let shaft = p_pump * self.q_nominal.max(q_pump) / tw.pump_efficiency;
+        let shaft = p_pump * self.circuit.q_nominal.max(q_pump) / tw.pump_efficiency;
         let pump_loss = shaft - p_pump * q_pump;
         let heat = (pa - pl) * q_acc
             + pl * (q_valve + q_relief + q_leak)
