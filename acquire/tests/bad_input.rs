@@ -1056,11 +1056,11 @@ fn export_and_recover_refuse_their_input_and_an_existing_output() -> TestResult 
 #[test]
 fn an_out_pattern_names_each_run_anew() -> TestResult {
     let dir = workdir()?;
-    for _ in 0..2 {
-        let got = run_in(
-            dir.path(),
-            &["import", "small.log", "--out", "run-{date}-{n}.mcap"],
-        )?;
+    // the second run with --force: a free number overwrites nothing, so it still takes 002
+    for force in [&[][..], &["--force"][..]] {
+        let mut args = vec!["import", "small.log", "--out", "run-{date}-{n}.mcap"];
+        args.extend_from_slice(force);
+        let got = run_in(dir.path(), &args)?;
         assert_eq!(got.0, 0, "{}", got.1);
     }
     let mut names: Vec<String> = std::fs::read_dir(dir.path())?

@@ -170,7 +170,10 @@ impl FileSink {
             return Ok(s);
         }
         // `{n}`: the lowest number whose files are free; creating the file is the claim,
-        // so a second recorder started at the same moment takes the next number.
+        // so a second recorder started at the same moment takes the next number. A free
+        // number overwrites nothing, so `overwrite` (`--force`) plays no part: with it the
+        // first number would be truncated on every run.
+        s.opts.overwrite = false;
         let now = now_unix_ns();
         for n in 1..=MAX_RUN_NUMBER {
             s.out = pattern.expand(now, n);
@@ -178,7 +181,7 @@ impl FileSink {
                 continue;
             }
             match s.open_next(&[]) {
-                Err(Error::Exists { .. }) if !s.opts.overwrite => continue,
+                Err(Error::Exists { .. }) => continue,
                 r => return r.map(|()| s),
             }
         }
