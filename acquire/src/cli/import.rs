@@ -24,7 +24,7 @@ pub struct Args {
 
 /// Imports the log; on an error the frames before it are kept in a finished file.
 pub fn run(a: Args) -> Result<()> {
-    a.run.force.refuse_existing(&a.run.out)?;
+    // (an existing --out is refused by the sink as it creates the file, right below)
     if a.input != "-" {
         output::refuse_input(Path::new(&a.input), &a.run.out, "--out")?;
     }

@@ -111,8 +111,7 @@ impl TwinParams {
 
     /// Reads and validates a twin parameter file.
     pub fn load(path: &Path) -> Result<TwinParams> {
-        let text = std::fs::read_to_string(path)
-            .map_err(|e| Error::file(format!("reading {}", path.display()), e))?;
+        let text = std::fs::read_to_string(path).map_err(|e| Error::reading(path, e))?;
         TwinParams::from_toml_str(&text, &path.display().to_string())
     }
 
