@@ -42,14 +42,11 @@ for src in crates():
         m = module_of(src, f)
         if m is not None:
             files[m] = f
-    # test modules in their own files (`#[cfg(test)] mod tests;`) are the tests of their
-    # parent, not part of the library's graph
     graph = {m: set() for m in files}
     for m, f in files.items():
         text = strip_comments(f.read_text())
+        # an inline `#[cfg(test)] mod tests { ... }` is the file's tests, not its library code
         text = re.sub(r"#\[cfg\(test\)\]\s*mod\s+tests\s*\{.*", "", text, flags=re.S)
-        is_mod_file = f.name in ("mod.rs", "lib.rs", "main.rs")
-        here = m if is_mod_file else m[:-1]  # the module `self` names inside this file
         for path in re.findall(r"\b((?:crate|super|self)(?:::(?:\w+|\{|\*))+)", text):
             path = path.replace("::{", "").replace("::*", "")
             segs = path.split("::")
@@ -57,15 +54,8 @@ for src in crates():
                 base = ()
             elif segs[0] == "self":
                 base = m
-            else:
-                base = m[:-1]
-                while segs and segs[0] == "super":
-                    segs = segs[1:]
-                    base = base if segs and segs[0] != "super" else base
-                segs = ["super"] + segs
-                # count the supers
-                n = path.split("::").count("super")
-                base = m[: max(len(m) - n, 0)]
+            else:  # super::super::x: one module up per `super`
+                base = m[: max(len(m) - segs.count("super"), 0)]
             rest = [s for s in segs[1:] if s != "super"]
             # `{` groups: take only the leading plain segments
             target = base
