@@ -11,7 +11,7 @@ use crate::error::{Error, Result};
 
 use super::dense::{End, locate};
 use super::linalg::Lu;
-use super::{Event, Jacobian, Ode, Outcome, SolveSpec, SolverStats, Step, derivatives, linearise};
+use super::{Jacobian, Ode, Outcome, SolveSpec, SolverStats, Step, derivatives, linearise};
 
 /// Settings of the adaptive Rosenbrock integrator.
 #[derive(Debug, Clone, Copy, PartialEq)]
@@ -55,33 +55,6 @@ const A2X: f64 = 1.0;
 const A3X: f64 = 3.0 / 5.0;
 
 impl<const N: usize> Rosenbrock<N> {
-    /// [`Rosenbrock::solve`] with the parts of its [`SolveSpec`] as arguments (kept for the
-    /// stand twin's caller in `acquire/stand/src/twin/run.rs`; new code builds a `SolveSpec`).
-    #[allow(clippy::too_many_arguments)]
-    pub fn integrate<S: Ode<N, Q>, const Q: usize>(
-        &self,
-        sys: &S,
-        t0: f64,
-        y0: [f64; N],
-        z0: [f64; Q],
-        t_end: f64,
-        h0: f64,
-        event: Option<Event<'_, N>>,
-        stats: &mut SolverStats,
-        sink: &mut dyn FnMut(&Step<N, Q>),
-    ) -> Result<Outcome<N, Q>> {
-        let spec = SolveSpec {
-            sys,
-            t0,
-            y0,
-            z0,
-            event,
-            stats,
-            sink,
-        };
-        self.solve(spec, t_end, h0)
-    }
-
     /// Integrates `spec` from its start to `t_end` or to its event, passing each accepted
     /// step to its sink. `h0` is the first step to try.
     pub fn solve<S: Ode<N, Q>, const Q: usize>(
@@ -332,6 +305,7 @@ impl<const N: usize> Rosenbrock<N> {
 #[cfg(test)]
 mod tests {
     use super::*;
+    use crate::solver::Event;
 
     /// y1' = -y1 (exact e^-t), y2' = lambda (y2 - cos t) - sin t (Prothero-Robinson, exact
     /// cos t for y2(0) = 1, stiff for lambda = -1e5), quadrature z' = y1 (exact 1 - e^-t).

@@ -4,7 +4,7 @@
 
 use hydrobench_model::params::Params;
 use hydrobench_model::scenario::{Kind, Scenario};
-use hydrobench_model::solver::{Event, Rosenbrock, SolverStats, Step};
+use hydrobench_model::solver::{Event, Rosenbrock, SolveSpec, SolverStats, Step};
 use hydrobench_model::system::Valve;
 use hydrobench_model::trace::{self, Trace};
 
@@ -118,19 +118,18 @@ impl Driver {
         let plant = &self.plant;
         let rec = &mut self.rec;
         let mut sink = |s: &Step<N, 0>| rec.take(plant, s);
+        let spec = SolveSpec {
+            sys: plant,
+            t0: self.t,
+            y0: self.y,
+            z0: [],
+            event,
+            stats: &mut self.stats,
+            sink: &mut sink,
+        };
         let out = self
             .solver
-            .integrate(
-                plant,
-                self.t,
-                self.y,
-                [],
-                self.t + duration,
-                self.h,
-                event,
-                &mut self.stats,
-                &mut sink,
-            )
+            .solve(spec, self.t + duration, self.h)
             .map_err(|e| Error::Twin {
                 file: "stand twin".into(),
                 reason: format!("simulation failed: {e}"),
