@@ -2,25 +2,10 @@
 //! file by path): a simulated bench series with the stand's noise and resolution.
 
 use hydrobench_model::fit::FitCycle;
+use hydrobench_model::noise::Rng;
 use hydrobench_model::params::Params;
 use hydrobench_model::scenario::{self, Scenario, SolverChoice};
 use hydrobench_model::trace::{P_ACCUMULATOR_MPA, P_PISTON_MPA, Trace};
-
-/// SplitMix64 + Box-Muller: deterministic Gaussian noise.
-struct Noise(u64);
-impl Noise {
-    fn uniform(&mut self) -> f64 {
-        self.0 = self.0.wrapping_add(0x9E37_79B9_7F4A_7C15);
-        let mut z = self.0;
-        z = (z ^ (z >> 30)).wrapping_mul(0xBF58_476D_1CE4_E5B9);
-        z = (z ^ (z >> 27)).wrapping_mul(0x94D0_49BB_1331_11EB);
-        (((z ^ (z >> 31)) >> 11) + 1) as f64 / (1u64 << 53) as f64
-    }
-    fn normal(&mut self) -> f64 {
-        let (u1, u2) = (self.uniform(), self.uniform());
-        (-2.0 * u1.ln()).sqrt() * (std::f64::consts::TAU * u2).cos()
-    }
-}
 
 /// The bench series simulated with `params`, pressures with noise and quantisation, cut
 /// into cycles from 0.5 s after each load exchange to the next one: the first `n` cycles.
@@ -28,7 +13,7 @@ pub fn recorded_cycles(params: &Params, n: usize, seed: u64) -> Vec<FitCycle> {
     let bench = Scenario::bench_series().expect("bench scenario");
     let run = scenario::run(params, &bench, true, SolverChoice::default()).expect("simulates");
     let mut trace: Trace = run.trace.clone();
-    let mut noise = Noise(seed);
+    let mut noise = Rng::new(seed);
     for name in [P_PISTON_MPA, P_ACCUMULATOR_MPA] {
         let col: Vec<f64> = trace
             .column(name)
