@@ -236,7 +236,7 @@ fn agreement(p: &Pairs, what: &str) -> Result<Agreement> {
     }
     let table2 = regression(&p.meas, &p.model).map_err(|e| Error::Comparison {
         stretch: what.to_owned(),
-        source: Box::new(e),
+        source: Box::new(e.into()),
     })?;
     let (rmse_mpa, nrmse_p) = nrmse(&p.meas, &p.model);
     let accumulator_nrmse = (p.acc.len() >= 3).then(|| {

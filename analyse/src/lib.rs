@@ -38,22 +38,25 @@ pub mod analysis;
 pub mod batch;
 pub mod catalog;
 pub mod compare;
-pub mod cycles;
 pub mod diagnose;
 pub mod load;
 pub mod replay;
 pub mod report;
 pub mod residuals;
-pub mod stats;
 pub mod table;
 pub mod timings;
+
+/// Cycles of a trace (hydrobench-cycles, polars-free, shared with the recorder).
+pub use hydrobench_cycles as cycles;
+/// The paper's statistics (hydrobench-cycles).
+pub use hydrobench_cycles::stats;
 
 /// Everything that can go wrong in this crate; messages carry the evidence.
 ///
 /// A variant either shows its cause in its own message or exposes it as the error's
 /// `source`, never both, so that an error chain (`{:#}`) says each cause once: the other
 /// crates' errors are forwarded (transparent: their own causes are their sources), the causes this
-/// crate adds context to ([`Error::Comparison`], the statrs distributions) are sources.
+/// crate adds context to ([`Error::Comparison`]) are sources.
 #[derive(Debug, thiserror::Error)]
 pub enum Error {
     /// A polars operation failed (reading, writing or converting a table).
@@ -107,6 +110,9 @@ pub enum Error {
     /// The model failed: a parameter file, a cycle it cannot start from, a replay.
     #[error(transparent)]
     Model(#[from] hydrobench_model::Error),
+    /// A cycle measure or statistic failed (hydrobench-cycles; its message says which).
+    #[error(transparent)]
+    Cycles(#[from] hydrobench_cycles::Error),
     /// Reading or decoding a recording failed (the acquire crate's error; the reader's
     /// name the file). Transparent: the acquire crate's errors expose their causes (the OS
     /// error, the mcap crate's) as sources, so the chain says each cause once.
@@ -146,26 +152,6 @@ pub enum Error {
         /// Why.
         #[source]
         source: Box<Error>,
-    },
-    /// A Student t distribution that statrs rejects.
-    #[error("Student t distribution with {degrees_of_freedom} degrees of freedom")]
-    StudentsT {
-        /// Its degrees of freedom.
-        degrees_of_freedom: f64,
-        /// statrs' reason.
-        #[source]
-        source: statrs::distribution::StudentsTError,
-    },
-    /// An F distribution that statrs rejects.
-    #[error("F distribution with degrees of freedom {df1}, {df2}")]
-    FisherSnedecor {
-        /// Numerator degrees of freedom.
-        df1: f64,
-        /// Denominator degrees of freedom.
-        df2: f64,
-        /// statrs' reason.
-        #[source]
-        source: statrs::distribution::FisherSnedecorError,
     },
     /// An error in one file, named once (`error` is not a `source`: it is part of the message,
     /// with its own chain of causes, so that a batch's per-file line says everything).

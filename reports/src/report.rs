@@ -8,47 +8,9 @@ use crate::i18n::labels;
 use crate::number;
 use crate::traceability::{InputFile, Software};
 
-/// Excel's "Descriptive Statistics" output (Data Analysis tool pack) of one series: the rows
-/// of the paper's Table 1, in Excel's order. `hydrobench_analyse::stats::descriptive`
-/// computes it (there it is `hydrobench_analyse::stats::Descriptive`, this one type), so the
-/// report shows the analysis' numbers without a mapping.
-///
-/// A statistic that is undefined for the data is `None` (where Excel prints an error such
-/// as #N/A or #DIV/0!), never a NaN.
-#[derive(Debug, Clone, PartialEq, serde::Serialize, serde::Deserialize)]
-pub struct DescriptiveStats {
-    /// Arithmetic mean.
-    pub mean: f64,
-    /// Standard error of the mean, s / √n (`None` for n < 2).
-    pub standard_error: Option<f64>,
-    /// Median (mean of the two middle values for even n).
-    pub median: f64,
-    /// Excel MODE: the most frequent value, the first in data order on a tie; `None`
-    /// (Excel's #N/A) when no value repeats.
-    pub mode: Option<f64>,
-    /// Sample standard deviation s (n − 1 in the denominator; `None` for n < 2).
-    pub standard_deviation: Option<f64>,
-    /// Sample variance s² (`None` for n < 2).
-    pub sample_variance: Option<f64>,
-    /// Excel KURT, the excess kurtosis with small-sample correction (`None` for n < 4 or
-    /// s = 0).
-    pub kurtosis: Option<f64>,
-    /// Excel SKEW, the adjusted Fisher-Pearson skewness (`None` for n < 3 or s = 0).
-    pub skewness: Option<f64>,
-    /// Maximum − minimum.
-    pub range: f64,
-    /// Smallest value.
-    pub minimum: f64,
-    /// Largest value.
-    pub maximum: f64,
-    /// Sum of the values.
-    pub sum: f64,
-    /// Number of values n.
-    pub count: usize,
-    /// Half-width of the 95 % confidence interval of the mean, t(0.975, n − 1) s / √n
-    /// (Excel's "Confidence Level(95.0%)"; `None` for n < 2).
-    pub confidence_level_95: Option<f64>,
-}
+/// Excel's "Descriptive Statistics" (the rows of the paper's Table 1), computed by
+/// `hydrobench_cycles::stats::descriptive`: its type, so the report shows those numbers as computed.
+pub use hydrobench_cycles::stats::Descriptive as DescriptiveStats;
 
 /// The paper's Table 1: the statistics of the per-cycle peak pressure \[MPa\] of both series.
 #[derive(Debug, Clone, PartialEq, serde::Serialize, serde::Deserialize)]

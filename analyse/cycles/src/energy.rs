@@ -83,10 +83,10 @@ impl EnergyParams {
 
 #[cfg(test)]
 mod tests {
-    use super::super::fixture::{bench_trace, cycles_of, energy};
     use super::super::{CycleOptions, cycles, segment};
     use super::*;
-    use crate::Result;
+    use crate::fixture::{bench_trace, cycles_of, energy};
+    type Result<T> = std::result::Result<T, Box<dyn std::error::Error>>;
 
     #[test]
     fn pump_and_accumulator_energy_by_hand() -> Result<()> {

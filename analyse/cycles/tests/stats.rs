@@ -1,12 +1,12 @@
 //! Table 1 / Table 2 statistics against independent figures: the paper's printed tables and
 //! scipy 1.17.1 (values pasted below with the code that produced them).
 
-use hydrobench_analyse::Error;
-use hydrobench_analyse::stats::{compare, descriptive, pearson, ranks, regression, spearman};
+use hydrobench_cycles::Error;
+use hydrobench_cycles::stats::{compare, descriptive, pearson, ranks, regression, spearman};
 
 /// Parses the fixture copied from the shared reference (see tests/data/README.md).
 fn table1_series() -> (Vec<f64>, Vec<f64>) {
-    let text = include_str!("../../tests/data/table1-peaks.csv");
+    let text = include_str!("../../../tests/data/table1-peaks.csv");
     let mut without = Vec::new();
     let mut with = Vec::new();
     for line in text.lines().skip(1) {

@@ -1,4 +1,15 @@
-//! Cycles of a trace: lift / lower / hold phases and the per-cycle quantities of the paper.
+//! hydrobench-cycles: the cycles of a pressure trace and the paper's statistics of a cycle
+//! series, on plain slices (no polars), so that the recorder can analyse each cycle the
+//! moment it ends with the same code as `hydrobench analyse`.
+//!
+//! Its place on the data path: a [`Trace`] (a decoded recording, a simulated run or the
+//! recorder's live window) -> [`segment`] (lift / lower / hold) -> [`cycles`] (per-cycle
+//! peaks, decrement, energies) -> [`stats`] (Excel's Descriptive Statistics = Table 1,
+//! Regression + correlation = Table 2, the comparison of two series). hydrobench-analyse
+//! re-exports both modules (`hydrobench_analyse::cycles`, `hydrobench_analyse::stats`) and
+//! adds the tables, the batches and the model replay around them.
+//!
+//! # Cycles
 //!
 //! Works on any [`Trace`] with the shared columns (a simulated run or a decoded recording):
 //! `t_s`, `phi_rad`, `p_piston_mpa`, and when present `p_accumulator_mpa` and `valve_pct`.
@@ -22,16 +33,79 @@ mod energy;
 #[cfg(test)]
 mod fixture;
 mod segment;
+pub mod stats;
 
 use hydrobench_model::bench::SEAL_WEAR_LOG_DECREMENT;
 use hydrobench_model::physics;
 use hydrobench_model::trace::{P_ACCUMULATOR_MPA, P_PISTON_MPA, PHI_RAD, T_S, Trace, VALVE_PCT};
 use serde::Serialize;
 
-use crate::{Error, Result};
-
 pub use energy::EnergyParams;
 pub use segment::{Phase, Segment, boom_rate, segment};
+
+/// What can go wrong in this crate; messages carry the evidence.
+#[derive(Debug, thiserror::Error)]
+pub enum Error {
+    /// A column the computation needs is not in the trace.
+    #[error("no column {name:?}; the trace has {available:?}")]
+    MissingColumn {
+        /// The column asked for.
+        name: String,
+        /// The columns the trace has.
+        available: Vec<String>,
+    },
+    /// Series of unequal length where equal lengths are required.
+    #[error("column {name:?} has {found} values, expected {expected}")]
+    Length {
+        /// The series.
+        name: String,
+        /// Expected number of values.
+        expected: usize,
+        /// Number of values found.
+        found: usize,
+    },
+    /// A statistic that is undefined for so few values.
+    #[error("{statistic} needs at least {needed} values, found {found}")]
+    TooFew {
+        /// The statistic.
+        statistic: &'static str,
+        /// Minimum number of values.
+        needed: usize,
+        /// Number of values given.
+        found: usize,
+    },
+    /// A statistic or measure that is undefined for these values.
+    #[error("{statistic} is undefined: {reason}")]
+    Undefined {
+        /// The statistic.
+        statistic: &'static str,
+        /// Why, with the offending value.
+        reason: String,
+    },
+    /// A Student t distribution that statrs rejects.
+    #[error("Student t distribution with {degrees_of_freedom} degrees of freedom")]
+    StudentsT {
+        /// Its degrees of freedom.
+        degrees_of_freedom: f64,
+        /// statrs' reason.
+        #[source]
+        source: statrs::distribution::StudentsTError,
+    },
+    /// An F distribution that statrs rejects.
+    #[error("F distribution with degrees of freedom {df1}, {df2}")]
+    FisherSnedecor {
+        /// Numerator degrees of freedom.
+        df1: f64,
+        /// Denominator degrees of freedom.
+        df2: f64,
+        /// statrs' reason.
+        #[source]
+        source: statrs::distribution::FisherSnedecorError,
+    },
+}
+
+/// This crate's result.
+pub type Result<T> = std::result::Result<T, Error>;
 
 /// Thresholds of the cycle detection and the per-cycle measures; every one has a default.
 #[derive(Debug, Clone, PartialEq, Serialize)]

@@ -2,8 +2,7 @@
 
 use hydrobench_model::trace::{P_ACCUMULATOR_MPA, P_PISTON_MPA, PHI_RAD, Trace, VALVE_PCT};
 
-use super::{Cycle, CycleOptions, EnergyParams, cycles, segment};
-use crate::Result;
+use crate::{Cycle, CycleOptions, EnergyParams, Result, cycles, segment};
 
 const DT: f64 = 0.001;
 
@@ -11,7 +10,7 @@ const DT: f64 = 0.001;
 /// Lift: p = 10 MPa plus a 2 MPa start spike over 0.2 s; after the stop,
 /// p = 8 + 1.5 exp(-delta t/T) cos(2 pi t/T), T = 0.25 s; hold at 8 MPa before.
 /// phi falls 0.5 rad while lowering and rises 0.5 rad while lifting; valve -100/+100.
-pub(super) fn bench_trace(n: usize, delta: f64, with_valve: bool) -> Trace {
+pub(crate) fn bench_trace(n: usize, delta: f64, with_valve: bool) -> Trace {
     let period = 9.0;
     let rows = (n as f64 * period / DT) as usize + 1000;
     let t: Vec<f64> = (0..rows).map(|i| i as f64 * DT).collect();
@@ -54,7 +53,7 @@ pub(super) fn bench_trace(n: usize, delta: f64, with_valve: bool) -> Trace {
     tr
 }
 
-pub(super) fn energy() -> EnergyParams {
+pub(crate) fn energy() -> EnergyParams {
     EnergyParams {
         pump_flow_m3_s: 8e-4,
         p0_pa: 8e6,
@@ -68,6 +67,6 @@ pub(super) fn energy() -> EnergyParams {
     }
 }
 /// The cycles of `trace` with its own segments.
-pub(super) fn cycles_of(trace: &Trace, opts: &CycleOptions) -> Result<Vec<Cycle>> {
+pub(crate) fn cycles_of(trace: &Trace, opts: &CycleOptions) -> Result<Vec<Cycle>> {
     cycles(trace, &segment(trace, opts)?, opts, &energy())
 }

@@ -11,10 +11,46 @@ use statrs::distribution::{ContinuousCDF, FisherSnedecor, StudentsT};
 
 use crate::{Error, Result};
 
-/// Excel's "Descriptive Statistics" output (Data Analysis tool pack), the rows of the
-/// paper's Table 1, in Excel's order: the report's plain type, so the report and the
-/// printed tables show these numbers as computed, with no copy field by field.
-pub use hydrobench_reports::DescriptiveStats as Descriptive;
+/// Excel's "Descriptive Statistics" output (Data Analysis tool pack) of one series: the rows
+/// of the paper's Table 1, in Excel's order, computed by [`descriptive`]. The report shows
+/// this type as it is (hydrobench-reports re-exports it as `DescriptiveStats`).
+///
+/// A statistic that is undefined for the data is `None` (where Excel prints an error such
+/// as #N/A or #DIV/0!), never a NaN.
+#[derive(Debug, Clone, PartialEq, serde::Serialize, serde::Deserialize)]
+pub struct Descriptive {
+    /// Arithmetic mean.
+    pub mean: f64,
+    /// Standard error of the mean, s / √n (`None` for n < 2).
+    pub standard_error: Option<f64>,
+    /// Median (mean of the two middle values for even n).
+    pub median: f64,
+    /// Excel MODE: the most frequent value, the first in data order on a tie; `None`
+    /// (Excel's #N/A) when no value repeats.
+    pub mode: Option<f64>,
+    /// Sample standard deviation s (n − 1 in the denominator; `None` for n < 2).
+    pub standard_deviation: Option<f64>,
+    /// Sample variance s² (`None` for n < 2).
+    pub sample_variance: Option<f64>,
+    /// Excel KURT, the excess kurtosis with small-sample correction (`None` for n < 4 or
+    /// s = 0).
+    pub kurtosis: Option<f64>,
+    /// Excel SKEW, the adjusted Fisher-Pearson skewness (`None` for n < 3 or s = 0).
+    pub skewness: Option<f64>,
+    /// Maximum − minimum.
+    pub range: f64,
+    /// Smallest value.
+    pub minimum: f64,
+    /// Largest value.
+    pub maximum: f64,
+    /// Sum of the values.
+    pub sum: f64,
+    /// Number of values n.
+    pub count: usize,
+    /// Half-width of the 95 % confidence interval of the mean, t(0.975, n − 1) s / √n
+    /// (Excel's "Confidence Level(95.0%)"; `None` for n < 2).
+    pub confidence_level_95: Option<f64>,
+}
 
 fn check_finite(statistic: &'static str, values: &[f64]) -> Result<()> {
     match values.iter().position(|v| !v.is_finite()) {
