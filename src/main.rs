@@ -44,6 +44,8 @@ enum Command {
     Check(cli::check::Args),
     /// The stand's condition (seals, leakage, precharge, damper) with its evidence; exit 1 on an alarm.
     Diagnose(cli::diagnose::Args),
+    /// The accumulator / damper design for the recorded cycles (peak, energy or Pareto), with its 95 % interval.
+    Design(cli::design::Args),
 }
 
 fn main() -> ExitCode {
@@ -81,6 +83,7 @@ fn run(command: Command, out: &mut impl Write) -> anyhow::Result<ExitCode> {
         Command::Fit(args) => cli::fit::run(args, out),
         Command::Check(args) => cli::check::run(args, out),
         Command::Diagnose(args) => cli::diagnose::run(args, out),
+        Command::Design(args) => cli::design::run(args, out),
     }
 }
 

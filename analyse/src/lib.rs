@@ -38,6 +38,7 @@ pub mod analysis;
 pub mod batch;
 pub mod catalog;
 pub mod compare;
+pub mod design;
 pub mod diagnose;
 pub mod load;
 pub mod replay;
@@ -144,6 +145,9 @@ pub enum Error {
     /// missing or which baseline does not match).
     #[error("diagnose: {0}")]
     Diagnose(String),
+    /// A design problem that cannot be posed (a free parameter, a constraint, the bounds).
+    #[error("design: {0}")]
+    Design(String),
     /// Model vs experiment failed over one stretch (a cycle, or all cycles).
     #[error("model vs experiment over {stretch}")]
     Comparison {

@@ -62,6 +62,7 @@
 //! ```
 #![warn(missing_docs)]
 
+pub mod design;
 pub mod figures;
 mod font;
 pub mod html;

@@ -6,6 +6,7 @@ pub mod args;
 pub mod catalog;
 pub mod check;
 pub mod demo;
+pub mod design;
 pub mod diagnose;
 pub mod fit;
 pub mod print;

@@ -15,6 +15,7 @@ use hydrobench_model::trace::Trace;
 mod compare;
 mod kit;
 mod model;
+mod pareto;
 mod recording;
 mod sweep;
 mod trend;
@@ -23,6 +24,7 @@ pub use compare::{
     model_vs_experiment, model_vs_experiment_in, regression_scatter, regression_scatter_in,
 };
 pub use model::{phi_vs_time, pressure_with_without, pressure_with_without_in, sin_beta_vs_phi};
+pub use pareto::{ParetoFigure, pareto_png};
 pub use recording::{
     energy_per_cycle, peak_boxplots, peak_boxplots_in, run_pressures, run_pressures_in,
 };

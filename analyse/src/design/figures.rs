@@ -1,0 +1,175 @@
+//! A design judged on one recorded cycle: the cycle replayed with the design's parameters
+//! (its recorded valve command, the load and start state the fit found for it) and measured
+//! exactly as `hydrobench analyse` measures a recording ([`crate::cycles::cycles`]: the
+//! lift's peak, the accumulator's energy share), so model and stand are read alike.
+
+use hydrobench_model::fit::FitCycle;
+use hydrobench_model::params::Params;
+use hydrobench_model::scenario::{InitialState, Output, RunOptions, SolverChoice, simulate_inputs};
+use hydrobench_model::trace::{P_ACCUMULATOR_MPA, P_PISTON_MPA, PHI_RAD, Trace, VALVE_PCT};
+use serde::Serialize;
+
+use crate::cycles::{CycleOptions, EnergyParams, cycles, segment};
+use crate::{Error, Result};
+
+/// Share of the baseline's lift angle at which the lift counts as done (the lift time).
+pub const LIFT_DONE_SHARE: f64 = 0.95;
+
+/// One recorded cycle as the design replays it.
+#[derive(Debug, Clone)]
+pub struct DesignCycle {
+    /// "run.mcap cycle 3".
+    pub label: String,
+    /// The fit's start state (load, angle, pressures) of the cycle.
+    pub initial: InitialState,
+    /// The recorded valve command (t \[s\], u in [-1, 1]) shifted by the fitted valve delay.
+    pub valve: Vec<(f64, f64)>,
+    /// End of the cycle \[s\].
+    pub t_end_s: f64,
+}
+
+impl DesignCycle {
+    /// The cycle `c` with the fit's start state `initial` and valve delay `delay_s`.
+    pub fn new(c: &FitCycle, initial: InitialState, delay_s: f64) -> DesignCycle {
+        DesignCycle {
+            label: c.label.clone(),
+            initial,
+            valve: c.valve.iter().map(|&(t, u)| (t + delay_s, u)).collect(),
+            t_end_s: c.t_s.last().copied().unwrap_or(initial.t_s),
+        }
+    }
+}
+
+/// What one cycle does with one design (engineering units, as the analysis reports them).
+#[derive(Debug, Clone, Copy, PartialEq, Serialize)]
+pub struct CycleFigures {
+    /// Peak piston-side pressure of the lift and its stop \[MPa\] (the analysis's cycle peak).
+    pub peak_mpa: f64,
+    /// Energy the accumulator delivered into the line over the lift's cylinder work
+    /// (the analysis's `accumulator_share`; 0 without the column).
+    pub energy_share: f64,
+    /// Highest accumulator pressure over the lowering and the lift \[MPa\].
+    pub p_accumulator_max_mpa: f64,
+    /// Lowest piston-side pressure during the lift \[MPa\]: the lowest working pressure the
+    /// accumulator meets at its port.
+    pub p_lift_min_mpa: f64,
+    /// Angle the boom covered in the lift \[rad\].
+    pub lift_angle_rad: f64,
+    /// Time from the lift's start until the boom covered `LIFT_DONE_SHARE` of the target
+    /// angle \[s\] (infinite when it never did).
+    pub lift_time_s: f64,
+}
+
+/// Measures the one lift of `trace` (a cycle: lower, then lift): the last lift found.
+/// `target_angle_rad`: the angle the lift time is measured to (`None`: this trace's own
+/// lift angle).
+pub fn measure(
+    trace: &Trace,
+    params: &Params,
+    target_angle_rad: Option<f64>,
+) -> Result<CycleFigures> {
+    let opts = CycleOptions::default();
+    let segs = segment(trace, &opts)?;
+    let found = cycles(trace, &segs, &opts, &EnergyParams::from_params(params))?;
+    let c = found.last().ok_or(Error::NoCycle)?;
+    let t = trace.t_s();
+    let col = |name: &str| {
+        trace.column(name).ok_or_else(|| Error::MissingColumn {
+            name: name.to_owned(),
+            available: trace.columns().map(|(n, _)| n.to_owned()).collect(),
+        })
+    };
+    let (phi, p) = (col(PHI_RAD)?, col(P_PISTON_MPA)?);
+    let a = t.partition_point(|&x| x < c.t_lift_start_s);
+    let b = t.partition_point(|&x| x <= c.t_lift_end_s);
+    let target = target_angle_rad.unwrap_or(c.angle_range_rad) * LIFT_DONE_SHARE;
+    let lift_time_s = (a..t.len())
+        .find(|&i| phi[i] - phi[a] >= target)
+        .map_or(f64::INFINITY, |i| t[i] - t[a]);
+    let p_lift_min_mpa = p[a..b]
+        .iter()
+        .copied()
+        .filter(|v| v.is_finite())
+        .fold(f64::INFINITY, f64::min);
+    Ok(CycleFigures {
+        peak_mpa: c.peak_piston_mpa,
+        energy_share: c.accumulator_share.unwrap_or(0.0),
+        p_accumulator_max_mpa: c.peak_accumulator_mpa.unwrap_or(f64::NAN),
+        p_lift_min_mpa,
+        lift_angle_rad: c.angle_range_rad,
+        lift_time_s,
+    })
+}
+
+/// The valve command at `t`, linear between the samples and held outside them, in % (the
+/// trace's `valve_pct`).
+fn valve_pct_at(valve: &[(f64, f64)], t: f64) -> f64 {
+    let i = valve.partition_point(|&(tv, _)| tv <= t);
+    let u = match i {
+        0 => valve[0].1,
+        i if i == valve.len() => valve[i - 1].1,
+        i => {
+            let ((ta, ua), (tb, ub)) = (valve[i - 1], valve[i]);
+            ua + (ub - ua) * (t - ta) / (tb - ta)
+        }
+    };
+    u * 100.0
+}
+
+/// The cycle `c` replayed with `params` (the accumulator connected) and [`measure`]d.
+///
+/// The design's accumulator starts the cycle at the recorded pressure, or at its own
+/// precharge when that is higher (an accumulator below its precharge is empty: eq. 1 holds
+/// for P_A >= P0 only).
+pub fn replay(
+    params: &Params,
+    c: &DesignCycle,
+    target_angle_rad: Option<f64>,
+) -> Result<CycleFigures> {
+    let mut initial = c.initial;
+    initial.p_accumulator_pa = initial.p_accumulator_pa.max(params.p0);
+    let run = simulate_inputs(
+        params,
+        &initial,
+        &c.valve,
+        c.t_end_s,
+        &RunOptions::new(true)
+            .solver(SolverChoice::default())
+            .output(Output::States),
+    )
+    .map_err(|e| Error::Design(format!("{}: {e}", c.label)))?;
+    let mut trace = run.trace;
+    let valve: Vec<f64> = if c.valve.is_empty() {
+        vec![0.0; trace.len()]
+    } else {
+        trace
+            .t_s()
+            .iter()
+            .map(|&t| valve_pct_at(&c.valve, t))
+            .collect()
+    };
+    trace.set_column(VALVE_PCT, valve);
+    measure(&trace, params, target_angle_rad)
+        .map_err(|e| Error::Design(format!("{}: the replay: {e}", c.label)))
+}
+
+/// The rows of `trace` with `t0 <= t < t1`, every column.
+pub fn slice(trace: &Trace, t0: f64, t1: f64) -> Trace {
+    let t = trace.t_s();
+    let (a, b) = (
+        t.partition_point(|&x| x < t0),
+        t.partition_point(|&x| x < t1),
+    );
+    let mut out = Trace::new(t[a..b].to_vec());
+    for (name, col) in trace.columns().skip(1) {
+        out.set_column(name, col[a..b].to_vec());
+    }
+    out
+}
+
+/// True when `trace` has an accumulator pressure column with a finite value.
+pub fn has_accumulator(trace: &Trace) -> bool {
+    trace
+        .column(P_ACCUMULATOR_MPA)
+        .is_some_and(|c| c.iter().any(|v| v.is_finite()))
+}

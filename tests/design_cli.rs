@@ -1,0 +1,160 @@
+//! End-to-end: `hydrobench design` on the stand twin (the plant richer than the paper's
+//! model: friction, spool, air, temperature). The twin records the bench series, `fit`
+//! fits the model's lumped constants (c_visc, E_red), `design` chooses V0, P0 and d_ak for
+//! the least peak with an energy share of at least 0.25, and the twin runs again with the
+//! chosen design: its measured peak falls and lies in the reported interval, and its
+//! measured share keeps the constraint. Independent of the design code: the twin's own
+//! physics and the analysis's cycle measures.
+
+use std::path::{Path, PathBuf};
+use std::process::{Command, Output};
+
+use hydrobench_analyse::cycles::{CycleOptions, EnergyParams, cycles, segment};
+use hydrobench_model::params::Params;
+use hydrobench_model::scenario::Scenario;
+use hydrobench_stand::twin::{self, Condition, TwinParams};
+use hydrobench_stand::virtual_stand::{self, VirtualStandOptions};
+use serde_json::Value;
+
+fn hydrobench() -> Command {
+    Command::new(env!("CARGO_BIN_EXE_hydrobench"))
+}
+
+/// Cycles of the bench series the tests run.
+const CYCLES: usize = 6;
+/// The operator's variation (the same on every run, so the twin's runs differ only by
+/// the design).
+const SEED: u64 = 11;
+
+fn bench() -> Scenario {
+    let mut b = Scenario::bench_series().expect("bench scenario");
+    b.cycles = CYCLES;
+    b.loads_kg.truncate(CYCLES);
+    b
+}
+
+/// The healthy twin with `params` (with the accumulator): its mean cycle peak and mean
+/// energy share as the analysis measures them from the twin's own trace, and the run
+/// recorded through the virtual stand as `name` when given.
+fn twin_run(params: &Params, dir: &Path, name: Option<&str>) -> (f64, f64, Option<PathBuf>) {
+    let tw = TwinParams::lv184a10_stand().expect("twin");
+    let run = twin::run(params, &tw, &Condition::Healthy, &bench(), true, SEED).expect("twin");
+    let opts = CycleOptions::default();
+    let segs = segment(&run.trace, &opts).expect("segments");
+    let cs = cycles(&run.trace, &segs, &opts, &EnergyParams::from_params(params)).expect("cycles");
+    assert_eq!(cs.len(), CYCLES);
+    let n = cs.len() as f64;
+    let peak = cs.iter().map(|c| c.peak_piston_mpa).sum::<f64>() / n;
+    let share = cs
+        .iter()
+        .map(|c| c.accumulator_share.expect("accumulator column"))
+        .sum::<f64>()
+        / n;
+    let path = name.map(|name| {
+        let options = VirtualStandOptions {
+            seed: SEED,
+            ..VirtualStandOptions::default()
+        };
+        let meta = virtual_stand::run_metadata(&bench(), true, &options);
+        let path = dir.join(name);
+        virtual_stand::record_run(&run.trace, &options, meta, &path, None).expect("records");
+        path
+    });
+    (peak, share, path)
+}
+
+fn succeeded(o: &Output) {
+    assert!(
+        o.status.success(),
+        "exit {:?}\nstdout: {}\nstderr: {}",
+        o.status.code(),
+        String::from_utf8_lossy(&o.stdout),
+        String::from_utf8_lossy(&o.stderr)
+    );
+}
+
+/// Records the twin and fits the lumped constants: (recording, fitted file).
+fn recorded_and_fitted(dir: &Path) -> (PathBuf, PathBuf) {
+    let base = Params::lv184a10().expect("parameters");
+    let (_, _, rec) = twin_run(&base, dir, Some("twin.mcap"));
+    let rec = rec.expect("recorded");
+    let fitted = dir.join("fitted.toml");
+    let o = hydrobench()
+        .arg("fit")
+        .arg(&rec)
+        .args(["--free", "c_visc,E_red", "--out"])
+        .arg(&fitted)
+        .output()
+        .expect("runs");
+    succeeded(&o);
+    (rec, fitted)
+}
+
+fn design(rec: &Path, fitted: &Path, out: &Path, extra: &[&str]) -> (Output, Value) {
+    let o = hydrobench()
+        .arg("design")
+        .arg(rec)
+        .arg("--params")
+        .arg(fitted)
+        .args(["--free", "V0,P0,d_ak", "--out"])
+        .arg(out)
+        .args(extra)
+        .output()
+        .expect("runs");
+    let v = std::fs::read(out.join("design.json"))
+        .ok()
+        .and_then(|b| serde_json::from_slice(&b).ok())
+        .unwrap_or(Value::Null);
+    (o, v)
+}
+
+#[test]
+fn a_design_for_the_least_peak_lowers_the_twins_peak_inside_its_interval() {
+    let dir = tempfile::tempdir().expect("temp dir");
+    let (rec, fitted) = recorded_and_fitted(dir.path());
+    let out = dir.path().join("design");
+    let (o, v) = design(
+        &rec,
+        &fitted,
+        &out,
+        &[
+            "--objective",
+            "peak",
+            "--constraint",
+            "energy_share>=0.25",
+            "--samples",
+            "64",
+        ],
+    );
+    succeeded(&o);
+    eprintln!("{}", String::from_utf8_lossy(&o.stdout));
+    assert_eq!(v["feasible"], true, "{v}");
+    // design.toml is a complete parameter file with the chosen values.
+    let chosen = Params::load(&out.join("design.toml")).expect("design.toml loads");
+    for key in ["V0", "P0", "d_ak"] {
+        let x = v["chosen"][key].as_f64().expect("chosen value");
+        assert_eq!(chosen.get(key), Some(x), "{key}");
+    }
+    let base = Params::lv184a10().expect("parameters");
+    let (peak_base, _, _) = twin_run(&base, dir.path(), None);
+    let (peak, share, _) = twin_run(&chosen, dir.path(), None);
+    let p = &v["prediction"]["peak_mpa"];
+    let (lo, hi) = (
+        p["lower_95"].as_f64().expect("lower"),
+        p["upper_95"].as_f64().expect("upper"),
+    );
+    eprintln!(
+        "twin: baseline {peak_base:.3} MPa, design {peak:.3} MPa (interval [{lo:.3}, {hi:.3}]), share {share:.3}"
+    );
+    assert!(peak < peak_base, "{peak} vs {peak_base}");
+    assert!(lo <= peak && peak <= hi, "{peak} outside [{lo}, {hi}]");
+    assert!(share >= 0.25, "twin's share {share}");
+    // The constraint is named, with its status.
+    let c = v["constraints"]
+        .as_array()
+        .expect("constraints")
+        .iter()
+        .find(|c| c["name"] == "energy_share>=0.25")
+        .expect("the given constraint");
+    assert_eq!(c["satisfied"], true, "{c}");
+}
