@@ -128,6 +128,7 @@ pub fn run(args: Args, out: &mut impl Write) -> anyhow::Result<ExitCode> {
     let files = input_files(&args.input.recordings.inputs)?;
     let mut cycles = Vec::new();
     let mut measured_raw = Vec::new();
+    let mut follows = Vec::new();
     for path in &files {
         let (run, rec) = load_cycles(path, None, None)?;
         if !rec.decision.accumulator.is_connected() {
@@ -138,7 +139,8 @@ pub fn run(args: Args, out: &mut impl Write) -> anyhow::Result<ExitCode> {
                 rec.decision.source
             );
         }
-        for s in &rec.spans {
+        for (k, s) in rec.spans.iter().enumerate() {
+            follows.push(k > 0);
             measured_raw.push((
                 format!("{} cycle {}", path.display(), s.cycle),
                 slice(&run.trace, s.t_start_s, s.t_end_s),
@@ -163,7 +165,8 @@ pub fn run(args: Args, out: &mut impl Write) -> anyhow::Result<ExitCode> {
     let design_cycles: Vec<DesignCycle> = cycles
         .iter()
         .zip(&report.initial_states)
-        .map(|(c, i)| DesignCycle::new(c, *i, report.valve_delay.estimate))
+        .zip(&follows)
+        .map(|((c, i), f)| DesignCycle::new(c, *i, report.valve_delay.estimate, *f))
         .collect();
     let measured: Vec<CycleFigures> = measured_raw
         .iter()

@@ -26,16 +26,20 @@ pub struct DesignCycle {
     pub valve: Vec<(f64, f64)>,
     /// End of the cycle \[s\].
     pub t_end_s: f64,
+    /// True when the cycle follows the previous one of the list in the same recording:
+    /// its accumulator starts where the previous cycle's left it.
+    pub follows: bool,
 }
 
 impl DesignCycle {
     /// The cycle `c` with the fit's start state `initial` and valve delay `delay_s`.
-    pub fn new(c: &FitCycle, initial: InitialState, delay_s: f64) -> DesignCycle {
+    pub fn new(c: &FitCycle, initial: InitialState, delay_s: f64, follows: bool) -> DesignCycle {
         DesignCycle {
             label: c.label.clone(),
             initial,
             valve: c.valve.iter().map(|&(t, u)| (t + delay_s, u)).collect(),
             t_end_s: c.t_s.last().copied().unwrap_or(initial.t_s),
+            follows,
         }
     }
 }
@@ -116,18 +120,20 @@ fn valve_pct_at(valve: &[(f64, f64)], t: f64) -> f64 {
     u * 100.0
 }
 
-/// The cycle `c` replayed with `params` (the accumulator connected) and [`measure`]d.
+/// The cycle `c` replayed with `params` (the accumulator connected) and [`measure`]d, with
+/// the accumulator pressure at its end \[Pa\].
 ///
-/// The design's accumulator starts the cycle at the recorded pressure, or at its own
-/// precharge when that is higher (an accumulator below its precharge is empty: eq. 1 holds
-/// for P_A >= P0 only).
+/// The design's accumulator starts the cycle at `start_pa` (where the previous cycle
+/// left it), else at the recorded pressure; at its own precharge when that is higher (an
+/// accumulator below its precharge is empty: eq. 1 holds for P_A >= P0 only).
 pub fn replay(
     params: &Params,
     c: &DesignCycle,
     target_angle_rad: Option<f64>,
-) -> Result<CycleFigures> {
+    start_pa: Option<f64>,
+) -> Result<(CycleFigures, f64)> {
     let mut initial = c.initial;
-    initial.p_accumulator_pa = initial.p_accumulator_pa.max(params.p0);
+    initial.p_accumulator_pa = start_pa.unwrap_or(initial.p_accumulator_pa).max(params.p0);
     let run = simulate_inputs(
         params,
         &initial,
@@ -148,9 +154,46 @@ pub fn replay(
             .map(|&t| valve_pct_at(&c.valve, t))
             .collect()
     };
+    let end_pa = trace
+        .column(P_ACCUMULATOR_MPA)
+        .and_then(|c| c.last())
+        .map_or(initial.p_accumulator_pa, |v| v * 1e6);
     trace.set_column(VALVE_PCT, valve);
-    measure(&trace, params, target_angle_rad)
-        .map_err(|e| Error::Design(format!("{}: the replay: {e}", c.label)))
+    let figures = measure(&trace, params, target_angle_rad)
+        .map_err(|e| Error::Design(format!("{}: the replay: {e}", c.label)))?;
+    Ok((figures, end_pa))
+}
+
+/// Every cycle of `cycles` replayed with `params` ([`replay`]): the chains of cycles that
+/// follow each other (one recording) in parallel, each chain in order, the accumulator
+/// carried from one cycle to the next. `targets`: each cycle's target lift angle.
+pub fn replay_all(
+    params: &Params,
+    cycles: &[DesignCycle],
+    targets: Option<&[f64]>,
+) -> Result<Vec<CycleFigures>> {
+    use rayon::prelude::*;
+    let mut chains: Vec<std::ops::Range<usize>> = Vec::new();
+    for (i, c) in cycles.iter().enumerate() {
+        match chains.last_mut() {
+            Some(r) if c.follows => r.end = i + 1,
+            _ => chains.push(i..i + 1),
+        }
+    }
+    let done: Vec<Vec<CycleFigures>> = chains
+        .into_par_iter()
+        .map(|r| {
+            let mut out = Vec::with_capacity(r.len());
+            let mut pa = None;
+            for i in r {
+                let (f, end) = replay(params, &cycles[i], targets.map(|t| t[i]), pa)?;
+                out.push(f);
+                pa = Some(end);
+            }
+            Ok(out)
+        })
+        .collect::<Result<_>>()?;
+    Ok(done.into_iter().flatten().collect())
 }
 
 /// The rows of `trace` with `t0 <= t < t1`, every column.

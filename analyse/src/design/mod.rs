@@ -36,7 +36,6 @@ use std::sync::Mutex;
 use argmin::core::{CostFunction, Executor};
 use argmin::solver::neldermead::NelderMead;
 use hydrobench_model::params::Params;
-use rayon::prelude::*;
 use serde::Serialize;
 
 use crate::{Error, Result};
@@ -182,14 +181,8 @@ impl Problem {
         if cycles.is_empty() {
             return Err(Error::NoCycle);
         }
-        let base: Vec<figures::CycleFigures> = cycles
-            .par_iter()
-            .map(|c| {
-                let f = figures::replay(params, c, None);
-                tick();
-                f
-            })
-            .collect::<Result<_>>()?;
+        let base = figures::replay_all(params, &cycles, None)?;
+        tick();
         let target_angles: Vec<f64> = base.iter().map(|f| f.lift_angle_rad).collect();
         let baseline_lift_s: Vec<f64> = base.iter().map(|f| f.lift_time_s).collect();
         let figures = Figures::of(base, &baseline_lift_s, params.p_relief, params.p0);
@@ -264,12 +257,7 @@ impl Problem {
             p.set(&k.key, *v)
                 .map_err(|e| Error::Design(format!("{} = {v}: {e}", k.key)))?;
         }
-        let per: Vec<figures::CycleFigures> = self
-            .cycles
-            .par_iter()
-            .zip(&self.target_angles)
-            .map(|(c, a)| figures::replay(&p, c, Some(*a)))
-            .collect::<Result<_>>()?;
+        let per = figures::replay_all(&p, &self.cycles, Some(&self.target_angles))?;
         let figures = Figures::of(per, &self.baseline_lift_s, p.p_relief, p.p0);
         let violation = constraint::total_violation(&self.constraints, &figures);
         Ok(Design {
