@@ -158,3 +158,159 @@ fn a_design_for_the_least_peak_lowers_the_twins_peak_inside_its_interval() {
         .expect("the given constraint");
     assert_eq!(c["satisfied"], true, "{c}");
 }
+
+#[test]
+fn the_pareto_front_has_ten_points_and_dominates_the_baseline() {
+    let dir = tempfile::tempdir().expect("temp dir");
+    let (rec, fitted) = recorded_and_fitted(dir.path());
+    let out = dir.path().join("pareto");
+    let (o, v) = design(
+        &rec,
+        &fitted,
+        &out,
+        &["--objective", "pareto", "--samples", "16"],
+    );
+    succeeded(&o);
+    let front: Vec<(f64, f64)> = v["pareto"]
+        .as_array()
+        .expect("front")
+        .iter()
+        .map(|p| {
+            (
+                p["peak_mpa"].as_f64().expect("peak"),
+                p["energy_share"].as_f64().expect("share"),
+            )
+        })
+        .collect();
+    assert!(front.len() >= 10, "{} points: {front:?}", front.len());
+    // Non-dominated among themselves: by rising peak, the share rises strictly.
+    for w in front.windows(2) {
+        assert!(w[0].0 < w[1].0 && w[0].1 < w[1].1, "{w:?}");
+    }
+    let b = &v["baseline"]["figures"];
+    let base = (
+        b["peak_mpa"].as_f64().expect("peak"),
+        b["energy_share"].as_f64().expect("share"),
+    );
+    assert!(
+        front.iter().any(|p| p.0 <= base.0 && p.1 >= base.1),
+        "baseline {base:?} neither dominated by nor on {front:?}"
+    );
+    let png = std::fs::read(out.join("pareto.png")).expect("pareto.png");
+    assert_eq!(&png[1..4], b"PNG");
+}
+
+/// `design` with `extra` arguments on a fresh twin recording: the exit code and stderr.
+fn design_fails(
+    dir: &Path,
+    rec: &Path,
+    params: &Path,
+    free: &str,
+    extra: &[&str],
+) -> (Option<i32>, String) {
+    let o = hydrobench()
+        .arg("design")
+        .arg(rec)
+        .arg("--params")
+        .arg(params)
+        .args(["--free", free, "--samples", "8", "--out"])
+        .arg(dir.join("bad"))
+        .args(extra)
+        .output()
+        .expect("runs");
+    (
+        o.status.code(),
+        String::from_utf8_lossy(&o.stderr).into_owned(),
+    )
+}
+
+#[test]
+fn bad_design_input_says_what_is_wrong_with_exit_2() {
+    let dir = tempfile::tempdir().expect("temp dir");
+    let (rec, fitted) = recorded_and_fitted(dir.path());
+    let d = dir.path();
+    let (code, err) = design_fails(d, &rec, &fitted, "V0,E_red", &[]);
+    assert_eq!(code, Some(2), "{err}");
+    assert!(err.contains("\"E_red\" is not a design parameter"), "{err}");
+    let (code, err) = design_fails(d, &rec, &fitted, "V0", &["--constraint", "volume<=3"]);
+    assert_eq!(code, Some(2), "{err}");
+    assert!(err.contains("unknown key \"volume\""), "{err}");
+    // P0 >= 2 MPa (its lower bound) against 0.1 x the lowest working pressure.
+    let (code, err) = design_fails(
+        d,
+        &rec,
+        &fitted,
+        "P0",
+        &["--constraint", "precharge_ratio<=0.1"],
+    );
+    assert_eq!(code, Some(2), "{err}");
+    assert!(
+        err.contains("no design can keep precharge_ratio<=0.1"),
+        "{err}"
+    );
+    let (code, err) = design_fails(d, &rec, &fitted, "d_ak", &["--sizes", "4,6"]);
+    assert_eq!(code, Some(2), "{err}");
+    assert!(err.contains("V0 is not free"), "{err}");
+    // A recording without the accumulator.
+    let base = Params::lv184a10().expect("parameters");
+    let tw = TwinParams::lv184a10_stand().expect("twin");
+    let run = twin::run(&base, &tw, &Condition::Healthy, &bench(), false, SEED).expect("twin");
+    let options = VirtualStandOptions::default();
+    let meta = virtual_stand::run_metadata(&bench(), false, &options);
+    let without = d.join("without.mcap");
+    virtual_stand::record_run(&run.trace, &options, meta, &without, None).expect("records");
+    let (code, err) = design_fails(d, &without, &fitted, "V0", &[]);
+    assert_eq!(code, Some(2), "{err}");
+    assert!(err.contains("recorded without the accumulator"), "{err}");
+}
+
+#[test]
+fn an_infeasible_design_exits_1_with_the_closest_and_outputs_are_not_overwritten() {
+    let dir = tempfile::tempdir().expect("temp dir");
+    let (rec, fitted) = recorded_and_fitted(dir.path());
+    let out = dir.path().join("d");
+    let (o, v) = design(
+        &rec,
+        &fitted,
+        &out,
+        &["--constraint", "energy_share>=0.9", "--samples", "8"],
+    );
+    assert_eq!(
+        o.status.code(),
+        Some(1),
+        "{}",
+        String::from_utf8_lossy(&o.stderr)
+    );
+    assert_eq!(v["feasible"], false);
+    let broken: Vec<&Value> = v["constraints"]
+        .as_array()
+        .expect("constraints")
+        .iter()
+        .filter(|c| c["satisfied"] == false)
+        .collect();
+    assert_eq!(broken.len(), 1, "{broken:?}");
+    assert_eq!(broken[0]["name"], "energy_share>=0.9");
+    assert!(
+        Params::load(&out.join("design.toml")).is_ok(),
+        "the closest design is written"
+    );
+    // Again without --force: refused, the files as they were.
+    let before = std::fs::read(out.join("design.json")).expect("written");
+    let (o, _) = design(&rec, &fitted, &out, &["--samples", "8"]);
+    assert_eq!(o.status.code(), Some(2));
+    assert!(String::from_utf8_lossy(&o.stderr).contains("--force"));
+    assert_eq!(
+        std::fs::read(out.join("design.json")).expect("kept"),
+        before
+    );
+    // The built-in parameters were never fitted: a warning, the design still runs.
+    let o = hydrobench()
+        .arg("design")
+        .arg(&rec)
+        .args(["--free", "d_ak", "--samples", "8", "--out"])
+        .arg(dir.path().join("unfitted"))
+        .output()
+        .expect("runs");
+    succeeded(&o);
+    assert!(String::from_utf8_lossy(&o.stderr).contains("was never fitted"));
+}

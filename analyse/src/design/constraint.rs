@@ -22,7 +22,7 @@ pub struct Figures {
     pub energy_share: f64,
     /// Highest accumulator pressure of any cycle \[MPa\].
     pub p_accumulator_max_mpa: f64,
-    /// Lowest piston-side pressure of any lift \[MPa\].
+    /// Lowest steady lift pressure of any cycle \[MPa\]: the lowest working pressure.
     pub p_lift_min_mpa: f64,
     /// Largest relative lengthening of a lift against the baseline design (0.1 = 10 %).
     pub lift_time: f64,

@@ -6,7 +6,7 @@
 use hydrobench_model::fit::FitCycle;
 use hydrobench_model::params::Params;
 use hydrobench_model::scenario::{InitialState, Output, RunOptions, SolverChoice, simulate_inputs};
-use hydrobench_model::trace::{P_ACCUMULATOR_MPA, P_PISTON_MPA, PHI_RAD, Trace, VALVE_PCT};
+use hydrobench_model::trace::{P_ACCUMULATOR_MPA, PHI_RAD, Trace, VALVE_PCT};
 use serde::Serialize;
 
 use crate::cycles::{CycleOptions, EnergyParams, cycles, segment};
@@ -54,8 +54,10 @@ pub struct CycleFigures {
     pub energy_share: f64,
     /// Highest accumulator pressure over the lowering and the lift \[MPa\].
     pub p_accumulator_max_mpa: f64,
-    /// Lowest piston-side pressure during the lift \[MPa\]: the lowest working pressure the
-    /// accumulator meets at its port.
+    /// Steady lift pressure (the analysis's median over the middle of the lift) \[MPa\]:
+    /// the working pressure the accumulator discharges into; the lowest over the cycles is
+    /// the precharge rule's lowest working pressure (the start and stop transients dip
+    /// below it for milliseconds, while the valve opens, which the rule does not mean).
     pub p_lift_min_mpa: f64,
     /// Angle the boom covered in the lift \[rad\].
     pub lift_angle_rad: f64,
@@ -83,23 +85,17 @@ pub fn measure(
             available: trace.columns().map(|(n, _)| n.to_owned()).collect(),
         })
     };
-    let (phi, p) = (col(PHI_RAD)?, col(P_PISTON_MPA)?);
+    let phi = col(PHI_RAD)?;
     let a = t.partition_point(|&x| x < c.t_lift_start_s);
-    let b = t.partition_point(|&x| x <= c.t_lift_end_s);
     let target = target_angle_rad.unwrap_or(c.angle_range_rad) * LIFT_DONE_SHARE;
     let lift_time_s = (a..t.len())
         .find(|&i| phi[i] - phi[a] >= target)
         .map_or(f64::INFINITY, |i| t[i] - t[a]);
-    let p_lift_min_mpa = p[a..b]
-        .iter()
-        .copied()
-        .filter(|v| v.is_finite())
-        .fold(f64::INFINITY, f64::min);
     Ok(CycleFigures {
         peak_mpa: c.peak_piston_mpa,
         energy_share: c.accumulator_share.unwrap_or(0.0),
         p_accumulator_max_mpa: c.peak_accumulator_mpa.unwrap_or(f64::NAN),
-        p_lift_min_mpa,
+        p_lift_min_mpa: c.steady_lift_mpa,
         lift_angle_rad: c.angle_range_rad,
         lift_time_s,
     })
