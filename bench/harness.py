@@ -34,7 +34,7 @@ sys.path.insert(0, str(Path(__file__).resolve().parent))
 from workloads.common import Context, Contender  # noqa: E402
 
 # The order: import, analyse, model, report.
-WORKLOADS = ["import_log", "analyse_hour", "model_solve", "report_demo", "catalog_runs", "diagnose_demo"]
+WORKLOADS = ["import_log", "analyse_hour", "model_solve", "report_demo", "catalog_runs", "diagnose_demo", "design_cycles"]
 BEGIN = "<!-- bench:results -->"
 END = "<!-- /bench:results -->"
 

@@ -2,7 +2,7 @@
 //! epsilon-constraint method on the same searches as one objective. The two ends (least
 //! peak, most share) first, then the least peak with `energy_share >= eps` for evenly
 //! spaced eps between them; the front is the non-dominated feasible designs among every
-//! design evaluated on the way.
+//! design evaluated on the way (a finer front than the levels alone).
 
 use serde::Serialize;
 
@@ -60,19 +60,35 @@ pub fn front(designs: &[Design]) -> Vec<ParetoPoint> {
 pub const LEVELS: usize = 10;
 
 /// The front of `problem` (see the module docs); `tick` after each design evaluated.
+/// With a catalogue of V0 sizes, every search runs once per size.
 pub fn pareto(problem: &Problem, tick: &(dyn Fn() + Sync)) -> Result<Vec<ParetoPoint>> {
-    let low = problem.search(Objective::Peak, None, None, tick)?;
-    let high = problem.search(Objective::Energy, None, None, tick)?;
-    let (a, b) = (low.figures.energy_share, high.figures.energy_share);
-    for k in 1..=LEVELS {
-        let eps = a + (b - a) * k as f64 / (LEVELS + 1) as f64;
-        let c = Constraint {
-            metric: Metric::EnergyShare,
-            op: Op::AtLeast,
-            bound: eps,
-            source: "the Pareto front's level".into(),
-        };
-        problem.search(Objective::Peak, None, Some(&c), tick)?;
+    let discrete = problem.free.iter().position(|k| k.sizes.is_some());
+    let fixed: Vec<Option<(usize, f64)>> = match discrete {
+        Some(i) => problem.free[i]
+            .sizes
+            .iter()
+            .flatten()
+            .map(|s| Some((i, *s)))
+            .collect(),
+        None => vec![None],
+    };
+    let mut ends = Vec::new();
+    for f in &fixed {
+        let low = problem.search(Objective::Peak, *f, None, tick)?;
+        let high = problem.search(Objective::Energy, *f, None, tick)?;
+        ends.push((*f, low.figures.energy_share, high.figures.energy_share));
+    }
+    for (f, a, b) in ends {
+        for k in 1..=LEVELS {
+            let eps = a + (b - a) * k as f64 / (LEVELS + 1) as f64;
+            let c = Constraint {
+                metric: Metric::EnergyShare,
+                op: Op::AtLeast,
+                bound: eps,
+                source: "the Pareto front's level".into(),
+            };
+            problem.search(Objective::Peak, f, Some(&c), tick)?;
+        }
     }
     Ok(front(&problem.archive()))
 }
