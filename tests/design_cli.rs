@@ -198,6 +198,35 @@ fn the_pareto_front_has_ten_points_and_dominates_the_baseline() {
     );
     let png = std::fs::read(out.join("pareto.png")).expect("pareto.png");
     assert_eq!(&png[1..4], b"PNG");
+    // The report's Design section, in both languages.
+    for (lang, heading, kept) in [
+        ("en", "Design", "kept"),
+        ("ru", "Выбор параметров", "выполнено"),
+    ] {
+        let report = dir.path().join(format!("report-{lang}"));
+        let o = hydrobench()
+            .arg("report")
+            .arg(&rec)
+            .arg("--params")
+            .arg(&fitted)
+            .arg("--design")
+            .arg(&out)
+            .args(["--lang", lang, "--out"])
+            .arg(&report)
+            .output()
+            .expect("runs");
+        succeeded(&o);
+        let html = std::fs::read_to_string(report.join("index.html")).expect("index.html");
+        assert!(
+            html.contains(&format!("<h2 id=\"design\">{heading}</h2>")),
+            "{lang}"
+        );
+        assert!(
+            html.contains("id=\"design-constraints\"") && html.contains(kept),
+            "{lang}"
+        );
+        assert!(html.contains("<figure id=\"design-pareto\"><img src=\"data:image/png;base64,"));
+    }
 }
 
 /// `design` with `extra` arguments on a fresh twin recording: the exit code and stderr.

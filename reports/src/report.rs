@@ -316,6 +316,8 @@ pub struct Report {
     pub seal_wear_limit: Option<f64>,
     /// Figures in display order.
     pub figures: Vec<Figure>,
+    /// The Design section (`hydrobench report --design DIR`), when given.
+    pub design: Option<crate::design::DesignSection>,
 }
 
 #[cfg(test)]

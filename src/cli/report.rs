@@ -31,6 +31,9 @@ pub struct Args {
     /// With a catalog folder: only this stand's runs (its name as recorded).
     #[arg(long, value_name = "NAME")]
     pub stand: Option<String>,
+    /// A `hydrobench design` output folder: adds the Design section (its design.json).
+    #[arg(long, value_name = "DIR")]
+    pub design: Option<PathBuf>,
     /// Print on stderr where the time went, stage by stage (load, cycles, fits, model,
     /// figures, HTML).
     #[arg(long)]
@@ -60,7 +63,17 @@ pub fn run(args: Args, out: &mut impl Write) -> anyhow::Result<ExitCode> {
         "--since and --stand need one catalog folder (LAKE/ with {}, see `hydrobench catalog`)",
         hydrobench_analyse::catalog::MANIFEST
     );
-    let opts = options(args.out, args.params.params, args.shown);
+    if let Some(dir) = &args.design {
+        anyhow::ensure!(
+            dir.join("design.json").is_file(),
+            "--design {}: no design.json there (the folder `hydrobench design --out` wrote)",
+            dir.display()
+        );
+    }
+    let opts = ReportOptions {
+        design: args.design,
+        ..options(args.out, args.params.params, args.shown)
+    };
     let built = build(inputs, &opts, out, args.timings)?;
     writeln!(out, "report: {}", built.index.display())?;
     for (_, why) in &built.failed {

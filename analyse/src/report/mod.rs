@@ -37,6 +37,7 @@ use crate::timings::Timings;
 use crate::{Error, Result};
 
 mod content;
+pub mod design;
 mod figures;
 pub mod trends;
 
@@ -55,6 +56,8 @@ pub struct ReportOptions {
     pub units: PressureUnit,
     /// The program named in the report (its traceability section).
     pub software: Software,
+    /// A `hydrobench design` folder for the Design section (None: no section).
+    pub design: Option<PathBuf>,
 }
 
 impl ReportOptions {
@@ -67,6 +70,7 @@ impl ReportOptions {
             out,
             units: PressureUnit::default(),
             software: Software::new("hydrobench", env!("CARGO_PKG_VERSION")),
+            design: None,
         }
     }
 }
@@ -254,6 +258,11 @@ pub fn build(inputs: &[PathBuf], opts: &ReportOptions, progress: OnProgress<'_>)
     }
     model.add_jobs(&mut jobs);
     report.figures = timings.time("figures", || jobs.draw())?;
+    report.design = opts
+        .design
+        .as_deref()
+        .map(|dir| design::load(dir, lang))
+        .transpose()?;
     drop(jobs);
 
     let index = timings.time("HTML", || -> Result<PathBuf> {

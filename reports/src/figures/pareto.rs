@@ -6,6 +6,7 @@ use plotters::prelude::*;
 
 use super::kit::{AXIS_PX, PALETTE, SIZE, TICK_PX, TITLE_PX, render};
 use crate::font::FAMILY;
+use crate::i18n::labels;
 use crate::{Error, Lang, Result};
 
 /// What the Pareto figure shows (x: mean peak \[MPa\], y: energy share).
@@ -21,30 +22,6 @@ pub struct ParetoFigure {
     pub baseline: (f64, f64),
     /// The chosen design.
     pub chosen: (f64, f64),
-}
-
-/// The labels: title, x, y, evaluated, front, baseline, chosen.
-fn words(lang: Lang) -> [&'static str; 7] {
-    match lang {
-        Lang::Ru => [
-            "Выбор демпфера: пиковое давление и доля энергии аккумулятора",
-            "Среднее пиковое давление в поршневой полости, МПа",
-            "Доля энергии аккумулятора",
-            "допустимые варианты",
-            "фронт Парето",
-            "исходный вариант",
-            "выбранный вариант",
-        ],
-        _ => [
-            "Damper design: peak pressure and the accumulator's energy share",
-            "Mean peak piston-side pressure, MPa",
-            "Accumulator energy share",
-            "feasible designs",
-            "Pareto front",
-            "baseline design",
-            "chosen design",
-        ],
-    }
 }
 
 /// The figure as PNG bytes.
@@ -80,7 +57,7 @@ pub fn pareto_png(fig: &ParetoFigure) -> Result<Vec<u8>> {
     };
     pad(&mut x0, &mut x1, 0.1);
     pad(&mut y0, &mut y1, 0.01);
-    let w = words(fig.lang);
+    let w = labels(fig.lang).design.pareto_words;
     render(what, SIZE, |root| {
         let mut chart = ChartBuilder::on(root)
             .caption(w[0], (FAMILY, TITLE_PX))

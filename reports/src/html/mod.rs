@@ -93,6 +93,9 @@ pub fn render(report: &Report) -> String {
         sections::energy(&mut h, report);
     }
     sections::condition(&mut h, report);
+    if let Some(d) = &report.design {
+        sections::design(&mut h, d, lang);
+    }
     sections::flags(&mut h, report);
     if !report.figures.is_empty() {
         sections::figures(&mut h, report);

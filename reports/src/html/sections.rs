@@ -466,3 +466,105 @@ fn series_name(lang: Lang, key: &str) -> String {
         other => other.to_owned(),
     }
 }
+
+/// The Design section: the chosen parameters against the baseline, the predicted figures
+/// with their 95 % intervals, the constraints (kept, active) and the Pareto figure.
+pub(super) fn design(h: &mut String, d: &crate::design::DesignSection, lang: Lang) {
+    let l = &labels(lang).design;
+    let num = |v: f64| fixed(lang, v, 4);
+    let sci = |v: f64| escape(&format!("{v:.4e}"));
+    let row = |cells: &[String]| {
+        cells
+            .iter()
+            .map(|c| format!("<td>{c}</td>"))
+            .collect::<String>()
+    };
+    let heads = |cols: &[&str]| {
+        cols.iter()
+            .map(|c| format!("<th>{c}</th>"))
+            .collect::<String>()
+    };
+    let _ = writeln!(
+        h,
+        "<h2 id=\"design\">{}</h2>\n<p>{}</p>",
+        l.heading,
+        escape(l.caption)
+    );
+    if !d.feasible {
+        let _ = writeln!(h, "<p class=\"alarm\">{}</p>", l.infeasible);
+    }
+    let _ = writeln!(
+        h,
+        "<table id=\"design-parameters\">\n<tr>{}</tr>",
+        heads(&l.parameter_columns)
+    );
+    for p in &d.parameters {
+        let _ = writeln!(
+            h,
+            "<tr>{}</tr>",
+            row(&[
+                escape(&p.key),
+                escape(&p.unit),
+                sci(p.baseline),
+                sci(p.chosen),
+                sci(p.min),
+                sci(p.max)
+            ])
+        );
+    }
+    h.push_str("</table>\n");
+    let _ = writeln!(
+        h,
+        "<table id=\"design-figures\">\n<tr>{}</tr>",
+        heads(&l.figure_columns)
+    );
+    for (name, (b, c, lo, hi)) in [(l.mean_peak, d.peak_mpa), (l.energy_share, d.energy_share)] {
+        let _ = writeln!(
+            h,
+            "<tr>{}</tr>",
+            row(&[
+                name.to_owned(),
+                num(b),
+                num(c),
+                format!("[{}; {}]", num(lo), num(hi))
+            ])
+        );
+    }
+    h.push_str("</table>\n");
+    let _ = writeln!(
+        h,
+        "<table id=\"design-constraints\">\n<tr>{}</tr>",
+        heads(&l.constraint_columns)
+    );
+    for c in &d.constraints {
+        let (class, status) = if c.satisfied {
+            ("ok", l.kept)
+        } else {
+            ("alarm", l.broken)
+        };
+        let status = if c.active {
+            format!("{status}, {}", l.active)
+        } else {
+            status.to_owned()
+        };
+        let _ = writeln!(
+            h,
+            "<tr><td><code>{}</code></td><td class=\"num\">{}</td><td class=\"{class}\">{status}</td><td>{}</td></tr>",
+            escape(&c.name),
+            num(c.value),
+            escape(&c.source)
+        );
+    }
+    h.push_str("</table>\n");
+    if let Some(png) = &d.pareto_png {
+        let b64 = base64::engine::general_purpose::STANDARD;
+        let cap = escape(l.pareto_caption);
+        let _ = writeln!(
+            h,
+            "<figure id=\"design-pareto\"><img src=\"data:image/png;base64,{}\" alt=\"{cap}\">\
+             <figcaption>{cap} ({})</figcaption></figure>",
+            b64.encode(png),
+            d.front
+        );
+    }
+}

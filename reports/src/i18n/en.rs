@@ -1,8 +1,8 @@
 //! English: Excel's English names in the tables.
 
 use super::{
-    AnalysisLabels, CaptionLabels, ComparisonLabels, FigureLabels, FlagLabels, KeyFigureLabels,
-    Labels, ReportLabels, StatsLabels,
+    AnalysisLabels, CaptionLabels, ComparisonLabels, DesignLabels, FigureLabels, FlagLabels,
+    KeyFigureLabels, Labels, ReportLabels, StatsLabels,
 };
 
 pub(super) static LABELS: Labels = Labels {
@@ -293,5 +293,28 @@ pub(super) static LABELS: Labels = Labels {
         trend_precharge_title: "Diagnosed accumulator precharge P0 per run",
         precharge_mpa: "Precharge P0, MPa",
         seal_wear_limit: "seal-wear limit",
+    },
+    design: DesignLabels {
+        heading: "Design",
+        caption: "hydrobench design: the accumulator and damper chosen on the recorded cycles (each replayed by the paper's model with its own valve command and fitted load), within the parameter file's bounds and the constraints; method and sources in docs/design.md",
+        parameter_columns: ["Parameter", "Unit", "Baseline", "Chosen", "Min", "Max"],
+        figure_columns: ["Figure", "Baseline", "Chosen", "95 % prediction interval"],
+        mean_peak: "Mean cycle peak, MPa",
+        energy_share: "Accumulator energy share",
+        constraint_columns: ["Constraint", "Value", "Status", "Source"],
+        kept: "kept",
+        broken: "broken",
+        active: "active",
+        infeasible: "No design keeps every constraint: the closest design is shown.",
+        pareto_caption: "Pareto front of mean peak against energy share",
+        pareto_words: [
+            "Damper design: peak pressure and the accumulator's energy share",
+            "Mean peak piston-side pressure, MPa",
+            "Accumulator energy share",
+            "feasible designs",
+            "Pareto front",
+            "baseline design",
+            "chosen design",
+        ],
     },
 };

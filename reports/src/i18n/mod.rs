@@ -87,6 +87,29 @@ pub struct Labels {
     pub captions: CaptionLabels,
     pub flags: FlagLabels,
     pub figures: FigureLabels,
+    pub design: DesignLabels,
+}
+
+/// The report's Design section (`hydrobench report --design DIR`).
+#[allow(missing_docs)]
+pub struct DesignLabels {
+    pub heading: &'static str,
+    pub caption: &'static str,
+    /// Parameter, unit, baseline, chosen, min, max.
+    pub parameter_columns: [&'static str; 6],
+    /// Figure, baseline, chosen, 95 % interval.
+    pub figure_columns: [&'static str; 4],
+    pub mean_peak: &'static str,
+    pub energy_share: &'static str,
+    /// Constraint, value, status, source.
+    pub constraint_columns: [&'static str; 4],
+    pub kept: &'static str,
+    pub broken: &'static str,
+    pub active: &'static str,
+    pub infeasible: &'static str,
+    pub pareto_caption: &'static str,
+    /// The Pareto figure: title, x, y, evaluated, front, baseline, chosen.
+    pub pareto_words: [&'static str; 7],
 }
 
 /// Excel's Descriptive Statistics and Regression output (Table 1, Table 2): printed by

@@ -1,8 +1,8 @@
 //! Russian: the paper's terms and Excel's Russian Data Analysis names.
 
 use super::{
-    AnalysisLabels, CaptionLabels, ComparisonLabels, FigureLabels, FlagLabels, KeyFigureLabels,
-    Labels, ReportLabels, StatsLabels,
+    AnalysisLabels, CaptionLabels, ComparisonLabels, DesignLabels, FigureLabels, FlagLabels,
+    KeyFigureLabels, Labels, ReportLabels, StatsLabels,
 };
 
 pub(super) static LABELS: Labels = Labels {
@@ -304,5 +304,40 @@ pub(super) static LABELS: Labels = Labels {
         trend_precharge_title: "Давление зарядки аккумулятора P0 по диагностике прогонов",
         precharge_mpa: "Давление зарядки P0, МПа",
         seal_wear_limit: "предел износа уплотнений",
+    },
+    design: DesignLabels {
+        heading: "Выбор параметров",
+        caption: "hydrobench design: аккумулятор и демпфер, выбранные по записанным циклам (каждый воспроизведён моделью статьи со своей командой распределителя и подобранной нагрузкой) в границах файла параметров и при ограничениях; метод и источники — в docs/design.md",
+        parameter_columns: [
+            "Параметр",
+            "Единица",
+            "Исходное",
+            "Выбранное",
+            "Мин.",
+            "Макс.",
+        ],
+        figure_columns: [
+            "Показатель",
+            "Исходный",
+            "Выбранный",
+            "95 % интервал прогноза",
+        ],
+        mean_peak: "Среднее пиковое давление цикла, МПа",
+        energy_share: "Доля энергии аккумулятора",
+        constraint_columns: ["Ограничение", "Значение", "Состояние", "Источник"],
+        kept: "выполнено",
+        broken: "нарушено",
+        active: "активно",
+        infeasible: "Ни один вариант не выполняет всех ограничений: показан ближайший.",
+        pareto_caption: "Фронт Парето: среднее пиковое давление и доля энергии",
+        pareto_words: [
+            "Выбор демпфера: пиковое давление и доля энергии аккумулятора",
+            "Среднее пиковое давление в поршневой полости, МПа",
+            "Доля энергии аккумулятора",
+            "допустимые варианты",
+            "фронт Парето",
+            "исходный вариант",
+            "выбранный вариант",
+        ],
     },
 };

@@ -304,6 +304,7 @@ pub fn sample_report(
             Flag::relief_valve(20.013, 22.0, lang),
         ],
         seal_wear_limit: Some(0.533),
+        design: None,
         condition: vec![hydrobench_reports::ConditionRow {
             run: "with.mcap".into(),
             accumulator: true,
