@@ -327,7 +327,10 @@ fn an_infeasible_design_exits_1_with_the_closest_and_outputs_are_not_overwritten
     let before = std::fs::read(out.join("design.json")).expect("written");
     let (o, _) = design(&rec, &fitted, &out, &["--samples", "8"]);
     assert_eq!(o.status.code(), Some(2));
-    assert!(String::from_utf8_lossy(&o.stderr).contains("--force"));
+    assert!(
+        String::from_utf8_lossy(&o.stderr)
+            .contains("design.toml exists: refusing to overwrite it (--force overwrites it)")
+    );
     assert_eq!(
         std::fs::read(out.join("design.json")).expect("kept"),
         before
@@ -341,5 +344,5 @@ fn an_infeasible_design_exits_1_with_the_closest_and_outputs_are_not_overwritten
         .output()
         .expect("runs");
     succeeded(&o);
-    assert!(String::from_utf8_lossy(&o.stderr).contains("was never fitted"));
+    assert!(String::from_utf8_lossy(&o.stderr).contains("never fitted"));
 }

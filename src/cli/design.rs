@@ -100,8 +100,13 @@ pub fn run(args: Args, out: &mut impl Write) -> anyhow::Result<ExitCode> {
     std::fs::create_dir_all(&args.out)
         .with_context(|| format!("creating {}", args.out.display()))?;
     for name in OUTPUTS {
-        output::refuse_existing(&args.out.join(name), args.force)
-            .context("(pass --force to overwrite)")?;
+        let path = args.out.join(name);
+        if output::refuse_existing(&path, args.force).is_err() {
+            bail!(
+                "{} exists: refusing to overwrite it (--force overwrites it)",
+                path.display()
+            );
+        }
     }
     let fitted: Vec<String> = params
         .entries()
@@ -119,7 +124,7 @@ pub fn run(args: Args, out: &mut impl Write) -> anyhow::Result<ExitCode> {
         });
     if fitted.is_empty() {
         eprintln!(
-            "warning: {params_name} was never fitted (no parameter's source says \
+            "warning: {params_name}: never fitted (no parameter's source says \
              \"{FITTED}\"): the design trusts the file's values, and the interval holds \
              only the model's scatter on the recordings; run `hydrobench fit` first"
         );
@@ -133,10 +138,9 @@ pub fn run(args: Args, out: &mut impl Write) -> anyhow::Result<ExitCode> {
         let (run, rec) = load_cycles(path, None, None)?;
         if !rec.decision.accumulator.is_connected() {
             bail!(
-                "{}: recorded without the accumulator ({:?}); an accumulator design needs \
+                "{}: recorded without the accumulator; an accumulator design needs \
                  recordings with it connected",
-                path.display(),
-                rec.decision.source
+                path.display()
             );
         }
         for (k, s) in rec.spans.iter().enumerate() {
@@ -287,7 +291,8 @@ pub fn run(args: Args, out: &mut impl Write) -> anyhow::Result<ExitCode> {
 }
 
 fn write_output(path: &Path, force: bool, bytes: &[u8]) -> anyhow::Result<()> {
-    let mut f = output::create(path, force).context("(pass --force to overwrite)")?;
+    let mut f = output::create(path, force)
+        .with_context(|| format!("{} (--force overwrites it)", path.display()))?;
     f.write_all(bytes)
         .with_context(|| format!("writing {}", path.display()))
 }
