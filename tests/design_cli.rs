@@ -4,7 +4,8 @@
 //! the least peak with an energy share of at least 0.25, and the twin runs again with the
 //! chosen design: its measured peak falls and lies in the reported interval, and its
 //! measured share keeps the constraint. Independent of the design code: the twin's own
-//! physics and the analysis's cycle measures.
+//! physics and the analysis's cycle measures. The report's Design section is opened in
+//! headless Chromium (tests/design_browser_check.py, Selenium), in English and Russian.
 
 use std::path::{Path, PathBuf};
 use std::process::{Command, Output};
@@ -226,7 +227,28 @@ fn the_pareto_front_has_ten_points_and_dominates_the_baseline() {
             "{lang}"
         );
         assert!(html.contains("<figure id=\"design-pareto\"><img src=\"data:image/png;base64,"));
+        // Rendered in Chromium: 3 free parameters, the 4 default constraints.
+        let check = Command::new(python())
+            .arg(Path::new(env!("CARGO_MANIFEST_DIR")).join("tests/design_browser_check.py"))
+            .arg(report.join("index.html"))
+            .args([heading, "3", "4"])
+            .output()
+            .expect("browser check runs");
+        assert!(
+            check.status.success(),
+            "browser check ({lang}) failed:\n{}\n{}",
+            String::from_utf8_lossy(&check.stdout),
+            String::from_utf8_lossy(&check.stderr)
+        );
     }
+}
+
+/// The tests' Python (HYDROBENCH_PYTHON, else the repository's .venv).
+fn python() -> PathBuf {
+    std::env::var_os("HYDROBENCH_PYTHON").map_or_else(
+        || PathBuf::from(env!("CARGO_MANIFEST_DIR")).join(".venv/bin/python"),
+        PathBuf::from,
+    )
 }
 
 /// `design` with `extra` arguments on a fresh twin recording: the exit code and stderr.

@@ -234,7 +234,9 @@ pub fn predict(
             let z: Vec<f64> = (0..s.keys.len()).map(|_| rng.normal()).collect();
             for (i, (key, row)) in s.keys.iter().zip(l).enumerate() {
                 let x = s.mean[i] + row.iter().zip(&z).map(|(a, b)| a * b).sum::<f64>();
-                let e = &params.entries()[key];
+                let e = params.entries().get(key).ok_or_else(|| {
+                    Error::Design(format!("the parameter file has no entry {key}"))
+                })?;
                 let x = x.clamp(e.min, e.max);
                 params.set(key, x)?;
             }
