@@ -8,7 +8,7 @@
 //! valve delay the fit found for it ([`figures::replay`]), then measured as the analysis
 //! measures a recording ([`figures::measure`]). The figures over all cycles
 //! ([`Figures`]) give the objective (mean cycle peak, or mean energy share) and the
-//! constraints ([`constraint`]). [`optimise`] searches the box of the free parameters by
+//! constraints ([`constraint`]). [`Problem::optimise`] searches the box of the free parameters by
 //! Nelder-Mead (argmin) with an exact penalty for the constraints; a catalogue of V0 sizes
 //! makes V0 discrete (one search per size). [`uncertainty`] samples the fit's covariance
 //! and adds the recordings' residual scatter for a 95 % prediction interval;
