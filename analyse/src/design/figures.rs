@@ -212,3 +212,57 @@ pub fn has_accumulator(trace: &Trace) -> bool {
         .column(P_ACCUMULATOR_MPA)
         .is_some_and(|c| c.iter().any(|v| v.is_finite()))
 }
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use crate::replay::replay_spans;
+    use hydrobench_model::fit::{FitOptions, fit};
+    use hydrobench_model::scenario::{self, Scenario};
+
+    /// The model's own run of the bench series, cut into cycles, replayed with the
+    /// parameters it was made with: each cycle's peak and energy share as the analysis
+    /// measures the run itself (an independent path: one continuous simulation against
+    /// per-cycle replays from fitted start states, chained through the accumulator).
+    #[test]
+    fn replays_of_the_models_own_run_give_its_peaks_and_shares() -> Result<()> {
+        let params = Params::lv184a10()?;
+        let mut bench = Scenario::bench_series()?;
+        bench.cycles = 3;
+        bench.loads_kg.truncate(3);
+        let run = scenario::run(&params, &bench, true, SolverChoice::Adaptive { rtol: 1e-8 })?;
+        let trace = run.trace;
+        let spans = replay_spans(&trace, &segment(&trace, &CycleOptions::default())?);
+        assert_eq!(spans.len(), 3);
+        let fit_cycles: Vec<FitCycle> = spans
+            .iter()
+            .map(|s| FitCycle::from_trace(&trace, s.t_start_s, s.t_end_s, true, "c"))
+            .collect::<std::result::Result<_, _>>()?;
+        let report = fit(&params, &fit_cycles, &FitOptions::new(&[]), &mut |_| {})?;
+        let cycles: Vec<DesignCycle> = fit_cycles
+            .iter()
+            .zip(&report.initial_states)
+            .enumerate()
+            .map(|(k, (c, i))| DesignCycle::new(c, *i, report.valve_delay.estimate, k > 0))
+            .collect();
+        let replayed = replay_all(&params, &cycles, None)?;
+        for (s, r) in spans.iter().zip(&replayed) {
+            let measured = measure(&slice(&trace, s.t_start_s, s.t_end_s), &params, None)?;
+            assert!(
+                (r.peak_mpa - measured.peak_mpa).abs() < 0.005,
+                "cycle {}: replayed peak {} vs {}",
+                s.cycle,
+                r.peak_mpa,
+                measured.peak_mpa
+            );
+            assert!(
+                (r.energy_share - measured.energy_share).abs() < 0.002,
+                "cycle {}: replayed share {} vs {}",
+                s.cycle,
+                r.energy_share,
+                measured.energy_share
+            );
+        }
+        Ok(())
+    }
+}
