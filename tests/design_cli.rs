@@ -342,6 +342,12 @@ fn an_infeasible_design_exits_1_with_the_closest_and_outputs_are_not_overwritten
     assert_eq!(broken.len(), 1, "{broken:?}");
     assert_eq!(broken[0]["name"], "energy_share>=0.9");
     assert!(
+        String::from_utf8_lossy(&o.stderr)
+            .contains("no design keeps every constraint; the closest breaks energy_share>=0.9"),
+        "{}",
+        String::from_utf8_lossy(&o.stderr)
+    );
+    assert!(
         Params::load(&out.join("design.toml")).is_ok(),
         "the closest design is written"
     );

@@ -283,6 +283,19 @@ pub fn run(args: Args, out: &mut impl Write) -> anyhow::Result<ExitCode> {
             &args.out,
         )?;
     }
+    if !feasible {
+        let broken: Vec<String> = problem
+            .status(&chosen)
+            .into_iter()
+            .filter(|s| !s.satisfied)
+            .map(|s| format!("{} (value {:.4})", s.name, s.value))
+            .collect();
+        eprintln!(
+            "error: no design keeps every constraint; the closest breaks {}; it is written to {}",
+            broken.join(", "),
+            args.out.display()
+        );
+    }
     Ok(if feasible {
         ExitCode::SUCCESS
     } else {
