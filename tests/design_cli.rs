@@ -363,6 +363,19 @@ fn an_infeasible_design_exits_1_with_the_closest_and_outputs_are_not_overwritten
         std::fs::read(out.join("design.json")).expect("kept"),
         before
     );
+    // Catalogue sizes: V0 is one of them (in m^3 in design.json and design.toml).
+    let (o, v) = design(
+        &rec,
+        &fitted,
+        &dir.path().join("sizes"),
+        &["--sizes", "6,10", "--samples", "8"],
+    );
+    succeeded(&o);
+    let v0 = v["chosen"]["V0"].as_f64().expect("V0");
+    assert!(
+        v0 == 0.006 || v0 == 0.01,
+        "V0 = {v0} is not a catalogue size"
+    );
     // The built-in parameters were never fitted: a warning, the design still runs.
     let o = hydrobench()
         .arg("design")
