@@ -21,32 +21,11 @@ pub struct Table1 {
     pub with: DescriptiveStats,
 }
 
-/// The paper's Table 2: regression and correlation of model against experiment.
-///
-/// Field names are those of `hydrobench_analyse::stats::Regression` (a subset): the
-/// caller copies them from the analysis, the report computes none of them.
-#[derive(Debug, Clone, PartialEq, serde::Serialize, serde::Deserialize)]
-pub struct Table2 {
-    /// Excel's "Multiple R" (the paper's "regression coefficient"), |Pearson r|.
-    pub multiple_r: f64,
-    /// R².
-    pub r_squared: f64,
-    /// Spearman's rank correlation.
-    pub spearman: f64,
-    /// Pearson's correlation.
-    pub pearson: f64,
-    /// Number of pairs n.
-    pub observations: usize,
-    /// Regression ANOVA F (`None` for a perfect fit, Excel's #NUM!).
-    pub f: Option<f64>,
-    /// P(F(1, n − 2) > F), Excel's "Significance F" (`None` for a perfect fit).
-    pub significance_f: Option<f64>,
-    /// Slope of the regression line model = intercept + slope experiment (drawn in the
-    /// scatter figure as the statistics computed it).
-    pub slope: f64,
-    /// Intercept of that line \[MPa\].
-    pub intercept: f64,
-}
+/// The paper's Table 2: Excel's Regression output (Regression Statistics, ANOVA,
+/// coefficients) and the Pearson and Spearman correlations of model against experiment,
+/// computed by `hydrobench_cycles::stats::regression`: its type, so the report (the HTML,
+/// `summary.json`, the workbook) shows those numbers as computed.
+pub use hydrobench_cycles::stats::Regression as Table2;
 
 /// A phase of the bench cycle in [`ResidualRow`] (as `hydrobench_analyse::residuals::Phase`).
 #[derive(Debug, Clone, Copy, PartialEq, Eq, serde::Serialize, serde::Deserialize)]

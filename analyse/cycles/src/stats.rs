@@ -181,8 +181,8 @@ fn excel_mode(values: &[f64]) -> Option<f64> {
 }
 
 /// Excel's Regression output for y = intercept + slope x, plus Pearson and Spearman
-/// correlation: the paper's Table 2.
-#[derive(Debug, Clone, PartialEq, Serialize)]
+/// correlation: the paper's Table 2 (hydrobench-reports re-exports it as `Table2`).
+#[derive(Debug, Clone, PartialEq, Serialize, serde::Deserialize)]
 pub struct Regression {
     /// Multiple R = sqrt(R^2) = |Pearson r| (the paper's "regression coefficient").
     pub multiple_r: f64,

@@ -172,21 +172,8 @@ pub(super) fn fill_comparison<'a>(
     if measured.len() < 3 {
         return Ok(());
     }
-    let r = crate::stats::regression(&measured, &simulated)
+    let t2: Table2 = crate::stats::regression(&measured, &simulated)
         .map_err(step("Table 2 of model vs experiment"))?;
-    let (pearson, _) = crate::stats::pearson(&measured, &simulated)?;
-    let (spearman, _) = crate::stats::spearman(&measured, &simulated)?;
-    let t2 = Table2 {
-        multiple_r: r.multiple_r,
-        r_squared: r.r_squared,
-        spearman,
-        pearson,
-        observations: r.observations,
-        f: r.f,
-        significance_f: r.significance_f,
-        slope: r.slope,
-        intercept: r.intercept,
-    };
     report.table2 = Some(t2.clone());
     let mut sums = residuals::Residuals::default();
     for (run, c) in compared {

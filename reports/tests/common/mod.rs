@@ -188,18 +188,38 @@ pub fn geometry() -> (Vec<f64>, Vec<f64>) {
 
 /// Table 2 at the paper's level (Multiple R 0.974, R² 0.948, Spearman 0.9736), with the
 /// line that `model_peaks` of [`draw_sample_figures`] were made from (0.95 x + 0.7, plus a
-/// wiggle): the figure draws the line it is given.
+/// wiggle): the figure draws the line it is given. The rest of Excel's output is consistent
+/// with those at n = 11 (SS total 10: SS regression 9.48, residual 0.52 on 9 df, F 164.1);
+/// the coefficients' errors and p-values are placeholders of that size.
 pub fn table2() -> hydrobench_reports::Table2 {
     hydrobench_reports::Table2 {
         multiple_r: 0.974,
         r_squared: 0.948,
-        spearman: 0.9736,
-        pearson: 0.974,
+        adjusted_r_squared: 0.9422,
+        standard_error: 0.2404,
         observations: 11,
+        ss_regression: 9.48,
+        ss_residual: 0.52,
+        ss_total: 10.0,
+        df_residual: 9,
         f: Some(164.1),
         significance_f: Some(4.4e-7),
-        slope: 0.95,
         intercept: 0.7,
+        intercept_standard_error: 0.8,
+        intercept_t: Some(0.875),
+        intercept_p: Some(0.40),
+        intercept_lower_95: -1.11,
+        intercept_upper_95: 2.51,
+        slope: 0.95,
+        slope_standard_error: 0.0742,
+        slope_t: Some(12.8),
+        slope_p: Some(4.4e-7),
+        slope_lower_95: 0.782,
+        slope_upper_95: 1.118,
+        pearson: 0.974,
+        pearson_p: Some(4.4e-7),
+        spearman: 0.9736,
+        spearman_p: Some(4.6e-7),
     }
 }
 
