@@ -45,6 +45,7 @@ pub mod report;
 pub mod residuals;
 pub mod table;
 pub mod timings;
+pub mod xlsx;
 
 /// Cycles of a trace (hydrobench-cycles, polars-free, shared with the recorder).
 pub use hydrobench_cycles as cycles;
@@ -229,6 +230,11 @@ pub enum Error {
     /// name the figure or the file).
     #[error(transparent)]
     Reports(#[from] hydrobench_reports::Error),
+    /// An Excel workbook that cannot be written where asked ([`xlsx`]: a name not ending
+    /// in `.xlsx`, a folder that does not exist, a file that exists without `--force`);
+    /// the message names the file.
+    #[error("{0}")]
+    Workbook(String),
     /// A statistic that is undefined for this data (constant series, non-finite values...).
     #[error("{statistic} is undefined: {reason}")]
     Undefined {

@@ -11,8 +11,9 @@ use std::process::ExitCode;
 use anyhow::Context;
 use hydrobench_analyse::analysis::{Options, analyse_runs_with_progress, cycle_frame};
 use hydrobench_analyse::table::write_table;
+use hydrobench_analyse::xlsx::Workbook;
 
-use super::args::{ParamsFile, Shown};
+use super::args::{ParamsFile, Shown, WorkbookFile};
 use super::print;
 
 /// Arguments.
@@ -36,6 +37,8 @@ pub struct Args {
     /// Write the per-cycle table as Parquet.
     #[arg(long)]
     pub parquet: Option<PathBuf>,
+    #[command(flatten)]
+    pub workbook: WorkbookFile,
     /// Model parameter file for the energies.
     #[command(flatten)]
     pub params: ParamsFile,
@@ -77,6 +80,7 @@ pub fn run(args: Args, out: &mut impl Write) -> anyhow::Result<ExitCode> {
         c.seal_wear_decrement = v;
     }
     opts.params = args.params.load()?;
+    args.workbook.check()?;
     let bar = super::progress::bar("recordings");
     let a = analyse_runs_with_progress(&args.paths, &opts, &|p| super::progress::show(&bar, p))?;
     bar.finish_and_clear();
@@ -111,6 +115,8 @@ pub fn run(args: Args, out: &mut impl Write) -> anyhow::Result<ExitCode> {
         let text = serde_json::to_string_pretty(&a)?;
         std::fs::write(path, text).with_context(|| format!("writing {}", path.display()))?;
     }
+    args.workbook
+        .write(&Workbook::of_analysis(&a, args.shown.lang))?;
     if args.json {
         writeln!(out, "{}", serde_json::to_string_pretty(&a)?)?;
     } else {

@@ -77,3 +77,34 @@ pub struct Shown {
     #[arg(long, default_value = "MPa", ignore_case = true, value_parser = super::units_parser())]
     pub units: PressureUnit,
 }
+
+/// `--xlsx FILE [--force]`: the results as an Excel workbook (`hydrobench_analyse::xlsx`).
+#[derive(clap::Args)]
+pub struct WorkbookFile {
+    /// Also write an Excel workbook (.xlsx): Table 1 (and the report's Table 2) as Excel's
+    /// Data Analysis tools lay them out, the cycles, the energies, the runs' metadata (and the
+    /// report's diagnosis); labels in --lang, pressures in MPa and energies in kJ.
+    #[arg(long, value_name = "FILE")]
+    pub xlsx: Option<PathBuf>,
+    /// Overwrite an existing --xlsx FILE (without it an existing file is refused, exit 2).
+    #[arg(long, requires = "xlsx")]
+    pub force: bool,
+}
+
+impl WorkbookFile {
+    /// Refuses a bad --xlsx FILE before any work is done (see `xlsx::check_target`).
+    pub fn check(&self) -> anyhow::Result<()> {
+        if let Some(path) = &self.xlsx {
+            hydrobench_analyse::xlsx::check_target(path, self.force)?;
+        }
+        Ok(())
+    }
+
+    /// Writes `workbook` to --xlsx FILE, when given.
+    pub fn write(&self, workbook: &hydrobench_analyse::xlsx::Workbook<'_>) -> anyhow::Result<()> {
+        if let Some(path) = &self.xlsx {
+            workbook.write(path, self.force)?;
+        }
+        Ok(())
+    }
+}

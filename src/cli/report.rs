@@ -7,9 +7,10 @@ use std::path::PathBuf;
 use std::process::ExitCode;
 
 use hydrobench_analyse::report::{self as library, Built, ReportOptions};
+use hydrobench_analyse::xlsx::Workbook;
 use hydrobench_reports::Software;
 
-use super::args::{ParamsFile, Recordings, Shown};
+use super::args::{ParamsFile, Recordings, Shown, WorkbookFile};
 use super::print;
 
 /// Arguments.
@@ -24,6 +25,8 @@ pub struct Args {
     pub params: ParamsFile,
     #[command(flatten)]
     pub shown: Shown,
+    #[command(flatten)]
+    pub workbook: WorkbookFile,
     /// With a catalog folder (LAKE/, see `hydrobench catalog`): the trends from this date on
     /// (YYYY-MM-DD, inclusive).
     #[arg(long, value_name = "DATE")]
@@ -44,6 +47,11 @@ pub fn run(args: Args, out: &mut impl Write) -> anyhow::Result<ExitCode> {
     if let [lake] = inputs.as_slice()
         && lake.join(hydrobench_analyse::catalog::MANIFEST).is_file()
     {
+        anyhow::ensure!(
+            args.workbook.xlsx.is_none(),
+            "--xlsx needs recordings: a catalog's trend report has no workbook (query the \
+             catalog's Parquet parts instead, see docs/catalog.md)"
+        );
         return super::trends::run(
             &library::trends::TrendOptions {
                 lake,
@@ -60,8 +68,10 @@ pub fn run(args: Args, out: &mut impl Write) -> anyhow::Result<ExitCode> {
         "--since and --stand need one catalog folder (LAKE/ with {}, see `hydrobench catalog`)",
         hydrobench_analyse::catalog::MANIFEST
     );
+    args.workbook.check()?;
     let opts = options(args.out, args.params.params, args.shown);
     let built = build(inputs, &opts, out, args.timings)?;
+    args.workbook.write(&Workbook::of_report(&built))?;
     writeln!(out, "report: {}", built.index.display())?;
     for (_, why) in &built.failed {
         eprintln!("error: {why}");

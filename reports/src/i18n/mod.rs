@@ -87,6 +87,7 @@ pub struct Labels {
     pub captions: CaptionLabels,
     pub flags: FlagLabels,
     pub figures: FigureLabels,
+    pub workbook: WorkbookLabels,
 }
 
 /// Excel's Descriptive Statistics and Regression output (Table 1, Table 2): printed by
@@ -326,6 +327,38 @@ pub struct FigureLabels {
     pub trend_precharge_title: &'static str,
     pub precharge_mpa: &'static str,
     pub seal_wear_limit: &'static str,
+}
+
+/// The Excel workbook of `analyse --xlsx` and `report --xlsx`: sheet names (at most 31
+/// characters, none of `[]:*?/\`), Excel's Regression headings the printed Table 2 leaves
+/// out, and the column heads of the tables, each with its unit.
+#[allow(missing_docs)]
+pub struct WorkbookLabels {
+    /// Table 1, Table 2, cycles, energy, runs, run metadata, diagnosis.
+    pub sheets: [&'static str; 7],
+    pub summary_output: &'static str,
+    pub regression_statistics: &'static str,
+    /// Excel's name of the regressor's row in the coefficients block.
+    pub x_variable: &'static str,
+    /// The line above Excel's Regression output: what y and x are, and their unit.
+    pub table2_title: &'static str,
+    pub correlation: &'static str,
+    pub unit: &'static str,
+    /// Per cycle: run, series, then one per `hydrobench_cycles::Cycle` field in its order.
+    pub cycle_columns: [&'static str; 23],
+    /// Per series: series, runs, cycles, the mean energies (pump, stored, returned,
+    /// delivered), the mean share, the seal-wear cycles.
+    pub energy_columns: [&'static str; 9],
+    pub energy_title: &'static str,
+    /// Pump energy saved by the accumulator per lift, in percent.
+    pub pump_energy_saved_pct: &'static str,
+    /// Per run: run, series, samples, cycles, what was not read.
+    pub run_columns: [&'static str; 5],
+    /// Run metadata: run, key, value.
+    pub metadata_columns: [&'static str; 3],
+    /// Diagnosis: run, series, quantity, estimate, standard error, nominal, unit, verdict,
+    /// rule, evidence, action.
+    pub diagnosis_columns: [&'static str; 11],
 }
 
 #[cfg(test)]
