@@ -21,6 +21,10 @@
 //! done once, every stage timed by [`timings`]), mapped into the plain data of
 //! hydrobench-reports: [`report`].
 //!
+//! The same numbers as an Excel workbook (`analyse --xlsx`, `report --xlsx`): Table 1 and
+//! Table 2 as Excel's Data Analysis tools lay them out, the cycles, energies, metadata and
+//! the diagnosis: [`xlsx`].
+//!
 //! ```
 //! use hydrobench_analyse::stats::descriptive;
 //!

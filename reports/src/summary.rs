@@ -1,7 +1,8 @@
 //! `summary.json`: the report's numbers for machines (and for the demo's end-to-end test).
 //!
 //! Keys: `table1` (`without`, `with`: the [`DescriptiveStats`](crate::DescriptiveStats)
-//! field names), `table2` ([`Table2`](crate::Table2) field names or null), `residuals`
+//! field names), `table2` (Excel's Regression output and the correlations: the
+//! [`Table2`](crate::Table2) field names, or null), `residuals`
 //! (`{phase, samples, rms_mpa, mean_mpa, share}` per phase of the cycle), `peak_ratio`,
 //! `accumulator_energy_share` (numbers or null), `cycles` (per-cycle rows
 //! `{series, run, cycle, peak_mpa}`), `energy` (`{cycle, lift_j, stored_j, returned_j, delivered_j}`),

@@ -72,8 +72,8 @@ pub struct Shown {
     #[arg(long, default_value = "en", ignore_case = true, value_parser = super::lang_parser())]
     pub lang: Lang,
     /// Pressure unit of the printed tables and of the report's tables and figures: bar, MPa
-    /// or psi (JSON, CSV, Parquet and summary.json stay in MPa, as their `_mpa` names say;
-    /// so does the trend report of a catalog).
+    /// or psi (JSON, CSV, Parquet, summary.json and the --xlsx workbook stay in MPa, as their
+    /// `_mpa` names and heads say; so does the trend report of a catalog).
     #[arg(long, default_value = "MPa", ignore_case = true, value_parser = super::units_parser())]
     pub units: PressureUnit,
 }
