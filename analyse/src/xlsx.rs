@@ -110,7 +110,8 @@ impl<'a> Workbook<'a> {
     }
 
     /// Writes the workbook to `path` (see [`check_target`]); an existing file only with
-    /// `force`. The workbook is made in memory first, so a failure leaves no file.
+    /// `force`. The workbook is made in memory first, so a failure to make it leaves no
+    /// file; a file that could not be written completely is removed, never left half.
     pub fn write(&self, path: &Path, force: bool) -> Result<()> {
         check_target(path, force)?;
         let bytes = self.to_bytes()?;
@@ -121,10 +122,16 @@ impl<'a> Workbook<'a> {
             })?;
         file.write_all(&bytes)
             .and_then(|()| file.sync_all())
-            .map_err(|source| Error::File {
-                action: "writing",
-                path: path.to_owned(),
-                source,
+            .map_err(|source| {
+                // Only a regular file: a device or a pipe written into holds no file.
+                if std::fs::symlink_metadata(path).is_ok_and(|m| m.is_file()) {
+                    let _ = std::fs::remove_file(path);
+                }
+                Error::File {
+                    action: "writing",
+                    path: path.to_owned(),
+                    source,
+                }
             })
     }
 
