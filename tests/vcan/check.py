@@ -697,6 +697,64 @@ def check_canopen(s: Scenario) -> None:
                 f"decoded by hand ({bad} differ, worst {worst:.2e} MPa)")
 
 
+def trigger_spans(seen: list, pre_ns: int, post_ns: int) -> list[tuple[int, int]]:
+    """The spans `--trigger 'p_piston > 15MPa'` asks for, from candump's frames: each 0x101
+    frame whose P_Piston (bytes 0-1, little-endian, 0.001 MPa: data/stand.dbc) is above
+    15 MPa asks for [t - pre, t + post]; spans that overlap or touch are one."""
+    spans: list[list[int]] = []
+    for f in seen:
+        if f.can_id != 0x101 or int.from_bytes(f.data[0:2], "little") * 0.001 <= 15.0:
+            continue
+        a, b = f.t_ns - pre_ns, f.t_ns + post_ns
+        if spans and a <= spans[-1][1] + 1:
+            spans[-1][1] = max(spans[-1][1], b)
+        else:
+            spans.append([a, b])
+    return [(a, b) for a, b in spans]
+
+
+def check_trigger(s: Scenario) -> None:
+    """(a) `record --trigger 'p_piston > 15MPa' --pre 100ms --post 150ms` of a 300-frame
+    burst: one file per span (trig-001.mcap, ...), each holding exactly candump's frames of
+    its span (first and last frame to the frame), the frames outside counted as discarded.
+    (b) SIGHUP between two bursts of 100 frames: hup.mcap holds the first, hup-001.mcap the
+    second, both complete."""
+    seen = canlog.read(s.file("candump.log"))
+    s.check(len(seen) == 600, f"candump saw {len(seen)} of the 600 frames canplayer sent")
+    recorder_exit(s)
+    spans = trigger_spans(seen, 100 * MS, 150 * MS)
+    s.check(len(spans) == 2, f"candump's frames ask for {len(spans)} spans (two pulses)")
+    inside = 0
+    for n, (a, b) in enumerate(spans, 1):
+        want = [f for f in seen if a <= f.t_ns <= b]
+        inside += len(want)
+        got = exported(s, s.file(f"trig-{n:03}.mcap"))
+        same_frames(s, f"span {n}", got, want)
+        if got and want:
+            s.check(got[0].key() == want[0].key() and got[-1].key() == want[-1].key(),
+                    f"span {n}: first and last frame are candump's {want[0].can_id:#x}#"
+                    f"{want[0].data.hex()} .. {want[-1].can_id:#x}#{want[-1].data.hex()}")
+    s.check(not (s.out / f"trig-{len(spans) + 1:03}.mcap").exists(), "no file beyond the spans")
+    rec = py_read(s, s.out / f"trig-{len(spans):03}.mcap")
+    if rec is not None:
+        run = rec.metadata.get("run", {})
+        s.check(run.get("trigger.outside") == "discarded", f"run metadata trigger.outside = "
+                f"{run.get('trigger.outside')!r}")
+    # (b)
+    seen = canlog.read(s.file("candump-hup.log"))
+    s.check(len(seen) == 200, f"candump saw {len(seen)} of the 200 frames")
+    recorder_exit(s, "acquire-hup")
+    log = s.file("acquire-hup.log").read_text(errors="replace")
+    s.check("SIGHUP: started the next file" in log, "the recorder says SIGHUP started the next file")
+    same_frames(s, "before SIGHUP (hup.mcap)", exported(s, s.file("hup.mcap")), seen[:100])
+    same_frames(s, "after SIGHUP (hup-001.mcap)", exported(s, s.file("hup-001.mcap")), seen[100:])
+    for name in ("hup.mcap", "hup-001.mcap"):
+        rec = py_read(s, s.out / name)
+        if rec is not None:
+            s.check(len(rec.summary.chunk_indexes) > 0 and "acquisition" in rec.metadata,
+                    f"{name} is complete: indexed, with its acquisition record")
+
+
 CHECKS = {
     "smoke": check_smoke,
     "replay": check_replay,
@@ -707,6 +765,7 @@ CHECKS = {
     "stopping": check_stopping,
     "live": check_live,
     "canopen": check_canopen,
+    "trigger": check_trigger,
 }
 NEEDS_RECORDER = set(CHECKS) - {"smoke"}
 

@@ -47,6 +47,10 @@ pub enum Error {
     /// A tare was refused or cannot be set up (the message names the role and the figure).
     #[error("tare refused: {0}")]
     Tare(String),
+    /// A recording trigger (`--trigger`, `--pre`, `--post`) that does not parse or does not
+    /// fit the stand (the message names the word and what was expected).
+    #[error("trigger: {0}")]
+    Trigger(String),
     /// SocketCAN is unavailable or refused what was asked.
     #[error("SocketCAN: {0}")]
     SocketCan(String),

@@ -1,8 +1,12 @@
 //! The command-line parts that the acquisition binaries share: `hydrobench-acquire`
 //! (`record`, `import`, ...) and `hydrobench-sim` (the virtual stands) take the same stand
-//! files, run metadata, tare, live and output flags, and show the same progress.
+//! files, run metadata, tare, live, trigger and output flags, and show the same progress;
+//! they write through one [`recorder::Recorder`] (plain or triggered, SIGHUP for the next
+//! file).
 
+mod files;
 pub mod progress;
+pub mod recorder;
 pub mod setup;
 
 use std::process::ExitCode;

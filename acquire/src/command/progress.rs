@@ -5,9 +5,10 @@ use std::path::PathBuf;
 use std::sync::Arc;
 use std::sync::atomic::AtomicBool;
 
+use super::recorder::Recording;
 use crate::live::Hub;
 use crate::pipeline::{self, Outcome, Report};
-use crate::sink::{Counters, FileSink, Sink};
+use crate::sink::{Counters, Sink};
 use crate::source::Source;
 use crate::stand::Role;
 use anyhow::{Context, Result};
@@ -26,7 +27,8 @@ pub fn bar(style: &str) -> ProgressBar {
     bar
 }
 
-/// A flag that SIGINT and SIGTERM set.
+/// A flag that SIGINT and SIGTERM set (SIGHUP, the next file, is the recorder's:
+/// [`super::recorder::Recorder`]).
 pub fn stop_flag() -> Result<Arc<AtomicBool>> {
     let stop = Arc::new(AtomicBool::new(false));
     for sig in [signal_hook::consts::SIGINT, signal_hook::consts::SIGTERM] {
@@ -39,9 +41,9 @@ pub fn stop_flag() -> Result<Arc<AtomicBool>> {
 /// [`pipeline::pump`] into a recording, with frames, rate, drops and error frames on `bar`;
 /// when `live`, also the latest pressures and a warning per kernel drop; with a `hub`
 /// (`--live`), the same figures for the live page.
-pub fn into_recording(
+pub fn into_recording<S: Recording>(
     source: &mut dyn Source,
-    sink: &mut FileSink,
+    sink: &mut S,
     stop: &AtomicBool,
     bar: &ProgressBar,
     live: bool,

@@ -13,13 +13,16 @@ use crate::canopen::pdo::merge_dbc;
 use crate::decode::{DbcEncoding, Decoder, dbc_text};
 use crate::live::{self, Hub, LiveTap, Server, SignalView};
 use crate::sink::output::{self, Pattern};
-use crate::sink::{FileSink, Rotation, SinkOptions};
+use crate::sink::{Rotation, SinkOptions};
 use crate::source::Bus;
 use crate::source::canopen::{self, CanopenSource, configure, read_eds, survey};
 use crate::stand::StandConfig;
 use crate::tare::{Meter, TareSpec};
 use anyhow::{Context, Result, bail};
 use hydrobench_model::bench::{Accumulator, key};
+
+pub use super::files::StandFiles;
+pub use super::recorder::{Recorder, TriggerArgs};
 use std::sync::atomic::AtomicBool;
 
 /// `--accumulator on|off`, parsed into the run vocabulary's [`Accumulator`].
@@ -150,7 +153,7 @@ impl Live {
     /// (for the status figures).
     pub fn start(
         self,
-        sink: &mut FileSink,
+        sink: &mut Recorder,
         run: &BTreeMap<String, String>,
         decoder: &Decoder,
     ) -> Result<Arc<Hub>> {
@@ -206,6 +209,8 @@ pub struct RunArgs {
     pub live: LiveArgs,
     #[command(flatten)]
     pub tare: TareArgs,
+    #[command(flatten)]
+    pub trigger: TriggerArgs,
 }
 
 /// `--force`: overwrite an output that exists.
@@ -231,18 +236,6 @@ impl ForceArgs {
     pub fn create(self, out: &Path) -> Result<std::fs::File> {
         Ok(output::create(out, self.force)?)
     }
-}
-
-/// The DBC and stand texts (files or the built-in ones), parsed.
-pub struct StandFiles {
-    /// The DBC text (UTF-8; with a CANopen stand's TPDOs merged in).
-    pub dbc: String,
-    /// The stand.toml text.
-    pub stand_text: String,
-    /// stand.toml, parsed.
-    pub stand: StandConfig,
-    /// The decoder of `dbc` for `stand`.
-    pub decoder: Decoder,
 }
 
 fn read_text(path: &Option<PathBuf>, default: &str) -> Result<String> {
@@ -474,7 +467,7 @@ fn parse_duration_ns(text: &str) -> Result<u64> {
 impl RunArgs {
     /// Starts the recording of `source` (the `source` metadata value); `fsync` syncs every
     /// chunk flush to the disk (live recordings). With `--live`, also the live server.
-    pub fn create_sink(&self, source: &str, fsync: bool) -> Result<(FileSink, Option<Arc<Hub>>)> {
+    pub fn create_sink(&self, source: &str, fsync: bool) -> Result<(Recorder, Option<Arc<Hub>>)> {
         let live = self.live.open()?;
         let files = self.stand.load()?;
         self.create_sink_with(live, &files, &BTreeMap::new(), source, fsync)
@@ -489,7 +482,7 @@ impl RunArgs {
         extra: &BTreeMap<String, String>,
         source: &str,
         fsync: bool,
-    ) -> Result<(FileSink, Option<Arc<Hub>>)> {
+    ) -> Result<(Recorder, Option<Arc<Hub>>)> {
         let tare = self.tare.meter(&files.stand)?;
         let mut meta = run_meta(&files.stand, source, &self.notes);
         meta.extend(extra.iter().map(|(k, v)| (k.clone(), v.clone())));
@@ -520,23 +513,15 @@ impl RunArgs {
                 .map(parse_duration_ns)
                 .transpose()?,
         };
-        let mut sink = FileSink::create(
-            &self.out,
-            files.decoder.clone(),
-            &files.dbc,
-            &files.stand_text,
-            &meta,
-            opts,
-            rotation,
-        )
-        // The sink's errors name the file it creates (with --rotate-* not `out`).
-        .context("starting the recording")?;
+        let mut sink = self
+            .trigger
+            .recorder(&self.out, files, &meta, opts, rotation)?;
         if let Some(t) = tare {
             status!(
                 "tare: keep the pump off and the system depressurised for the first {} ms",
                 t.window_ms()
             );
-            sink.set_tare(t);
+            sink.set_tare(t)?;
         }
         let hub = live
             .map(|l| l.start(&mut sink, &meta, &files.decoder))

@@ -13,6 +13,8 @@
 //!   damaged); [`recover`] rewrites a damaged one as a valid indexed file.
 //! - [`tare`]: measuring the transducers' zeros at the start of a recording, and its
 //!   `tare` metadata record.
+//! - [`trigger`]: triggered recording, the spans around a condition or each cycle, each
+//!   its own file or marked in one (a [`sink::Sink`] over the file sinks).
 //! - [`pipeline`]: the one loop that moves a source's events into a sink.
 //!
 //! ```
@@ -46,5 +48,6 @@ pub mod reader;
 pub mod recover;
 pub mod sink;
 pub mod tare;
+pub mod trigger;
 
 pub use hydrobench_can::{Error, Result};

@@ -106,7 +106,7 @@ impl Counters {
     }
 
     /// Adds the counts of `c` (another file of the same recording).
-    pub(super) fn add(&mut self, c: &Counters) {
+    pub(crate) fn add(&mut self, c: &Counters) {
         if self.frames_per_iface.len() < c.frames_per_iface.len() {
             self.frames_per_iface.resize(c.frames_per_iface.len(), 0);
             self.kernel_drops.resize(c.kernel_drops.len(), 0);

@@ -419,7 +419,7 @@ impl<W: Write + Seek + Send + 'static> McapSink<W> {
     }
 
     /// One JSON message on `/events` (serde_json escapes interface names and messages).
-    fn write_event(&mut self, t_ns: u64, event: &serde_json::Value) -> Result<()> {
+    pub fn write_event(&mut self, t_ns: u64, event: &serde_json::Value) -> Result<()> {
         let sequence = self.next_seq();
         let text = event.to_string();
         self.writer

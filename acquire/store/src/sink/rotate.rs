@@ -344,6 +344,33 @@ impl FileSink {
         Ok(())
     }
 
+    /// Writes `event` on the current file's `/events` (the trigger's markers).
+    pub fn write_event(&mut self, t_ns: u64, event: &serde_json::Value) -> Result<()> {
+        self.sink()?.write_event(t_ns, event)
+    }
+
+    /// Writes a metadata record into the current file now (the trigger's record).
+    pub fn write_metadata(&mut self, name: &str, record: &BTreeMap<String, String>) -> Result<()> {
+        self.sink()?.write_metadata(name, record)
+    }
+
+    /// Closes the current file (complete, indexed) and starts the next one now (SIGHUP),
+    /// named as a rotation names it (`stem-NNN.mcap`, also without `--rotate-*`).
+    pub fn start_next_file(&mut self) -> Result<()> {
+        let interfaces = self.sink()?.interfaces().to_vec();
+        let tap = self.sink()?.take_tap();
+        self.close_current()?;
+        if !self.rotated() {
+            // the next names are stem-001.mcap, ...: none may exist
+            self.rotation.duration_ns = Some(u64::MAX);
+        }
+        self.open_next(&interfaces)?;
+        if let Some(tap) = tap {
+            self.sink()?.set_tap(tap);
+        }
+        Ok(())
+    }
+
     /// Finishes the current file; returns the files written and the summed counters (a
     /// tare whose window has not closed is refused: see [`FileSink::set_tare`]).
     pub fn finish(mut self) -> Result<(Vec<PathBuf>, Counters)> {

@@ -32,7 +32,7 @@ use indicatif::ProgressBar;
 
 use hydrobench_acquire::command::progress;
 use hydrobench_acquire::command::setup::{
-    ForceArgs, LiveArgs, NoteArgs, StandArgs, StandFiles, TareArgs, accumulator_arg,
+    ForceArgs, LiveArgs, NoteArgs, StandArgs, StandFiles, TareArgs, TriggerArgs, accumulator_arg,
     apply_meta_pairs, is_tare_refusal, run_meta, start_canopen,
 };
 
@@ -120,6 +120,8 @@ pub struct Args {
     notes: NoteArgs,
     #[command(flatten)]
     live: LiveArgs,
+    #[command(flatten)]
+    trigger: TriggerArgs,
 }
 
 /// The bus the virtual stand sends on.
@@ -213,6 +215,12 @@ pub fn run(a: Args) -> Result<()> {
         None => Scenario::bench_series().context("built-in scenario")?,
     };
     let scenario = with_cycles(scenario, a.cycles)?;
+    a.trigger.check(&files.stand)?;
+    if a.trigger.trigger.is_some() && (a.out.is_none() || a.protocol == Protocol::Canopen) {
+        bail!(
+            "--trigger needs --out with --protocol dbc: it decides which spans go into the recording"
+        );
+    }
     let accumulator = a.accumulator == Accumulator::On;
     let realtime = a.realtime || a.iface.is_some();
     // Refuse an existing output before the simulation, not after it.
@@ -405,24 +413,18 @@ pub fn run(a: Args) -> Result<()> {
                 &run.metadata,
             );
             apply_meta_pairs(&mut meta, &a.notes.meta)?;
-            let mut sink = FileSink::create(
-                &out,
-                files.decoder.clone(),
-                &files.dbc,
-                &files.stand_text,
-                &meta,
-                // live (real time) runs sync every flush, as `record` does
-                SinkOptions {
-                    fsync: realtime,
-                    overwrite: a.force.force,
-                    ..SinkOptions::default()
-                },
-                Rotation::default(),
-            )
-            .context("starting the recording")?;
+            // live (real time) runs sync every flush, as `record` does
+            let opts = SinkOptions {
+                fsync: realtime,
+                overwrite: a.force.force,
+                ..SinkOptions::default()
+            };
+            let mut sink = a
+                .trigger
+                .recorder(&out, &files, &meta, opts, Rotation::default())?;
             let out = sink.out().to_owned();
             if let Some(t) = tare {
-                sink.set_tare(t);
+                sink.set_tare(t)?;
             }
             let hub = live
                 .map(|l| l.start(&mut sink, &meta, &files.decoder))
