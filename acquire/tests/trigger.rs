@@ -433,3 +433,13 @@ fn the_systemd_units_command_line_is_the_recorders() -> TestResult {
     assert_eq!(std::fs::read_dir(dir.path())?.count(), 0);
     Ok(())
 }
+
+#[test]
+fn a_tare_with_a_trigger_is_refused() -> TestResult {
+    refused(
+        &["--trigger", "p_piston > 15MPa", "--tare", "p_piston"],
+        &[
+            "error: --tare with --trigger: the zeros are measured over the first frames of a recording",
+        ],
+    )
+}

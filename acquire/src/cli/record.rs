@@ -37,7 +37,7 @@ pub fn run(a: Args) -> Result<()> {
     let stop = progress::stop_flag()?;
     let live = a.run.live.open()?;
     let (dbc, stand_text, stand) = a.run.stand.load_text()?;
-    a.run.trigger.check(&stand)?;
+    a.run.trigger.check(&stand, a.run.tare.tare.is_some())?;
     let opts = SocketCanOptions {
         rcvbuf: a.rcvbuf,
         // a CANopen survey keeps SDO time-outs on idle ticks too

@@ -54,6 +54,9 @@ pub struct TriggerArgs {
     pub outside: Option<OutsideArg>,
 }
 
+/// Why `--tare` and `--trigger` do not go together.
+const TARE_WITH_TRIGGER: &str = "--tare with --trigger: the zeros are measured over the first frames of a recording, which a triggered span does not start with; record the tare without --trigger";
+
 /// A flag that SIGHUP sets (the recorder then starts its next file).
 fn hup_flag() -> Result<Arc<AtomicBool>> {
     let hup = Arc::new(AtomicBool::new(false));
@@ -122,10 +125,15 @@ impl TriggerArgs {
         Ok(TriggerSpec::parse(text, &self.pre, &self.post, stand)?)
     }
 
-    /// Refuses a bad trigger early (before a simulation or a CANopen survey).
-    pub fn check(&self, stand: &StandConfig) -> Result<()> {
-        if let Some(text) = &self.trigger {
-            self.spec(text, stand)?;
+    /// Refuses a bad trigger early (before a simulation or a CANopen survey), and a
+    /// trigger with a tare (`tare`: `--tare` is given).
+    pub fn check(&self, stand: &StandConfig, tare: bool) -> Result<()> {
+        let Some(text) = &self.trigger else {
+            return Ok(());
+        };
+        self.spec(text, stand)?;
+        if tare {
+            bail!("{TARE_WITH_TRIGGER}");
         }
         Ok(())
     }
@@ -222,9 +230,7 @@ impl Recorder {
     pub fn set_tare(&mut self, tare: Meter) -> Result<()> {
         match &mut self.inner {
             Inner::Plain(s) => s.set_tare(tare),
-            Inner::Triggered(_) => bail!(
-                "--tare with --trigger: the zeros are measured over the first frames of a recording, which a triggered span does not start with; record the tare without --trigger"
-            ),
+            Inner::Triggered(_) => bail!("{TARE_WITH_TRIGGER}"),
         }
         Ok(())
     }

@@ -484,6 +484,7 @@ impl RunArgs {
         fsync: bool,
     ) -> Result<(Recorder, Option<Arc<Hub>>)> {
         let tare = self.tare.meter(&files.stand)?;
+        self.trigger.check(&files.stand, tare.is_some())?;
         let mut meta = run_meta(&files.stand, source, &self.notes);
         meta.extend(extra.iter().map(|(k, v)| (k.clone(), v.clone())));
         if let Some(a) = self.accumulator {

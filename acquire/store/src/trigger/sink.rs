@@ -270,8 +270,6 @@ impl TriggerSink {
         {
             last.end = last.end.max(end);
             last.triggers += 1;
-            last.cycles.extend(cycle.map(|c| c.cycle));
-            last.cut |= cycle.is_some_and(|c| c.cut);
             return;
         }
         self.spans.push_back(Span {

@@ -215,7 +215,7 @@ pub fn run(a: Args) -> Result<()> {
         None => Scenario::bench_series().context("built-in scenario")?,
     };
     let scenario = with_cycles(scenario, a.cycles)?;
-    a.trigger.check(&files.stand)?;
+    a.trigger.check(&files.stand, a.tare.tare.is_some())?;
     if a.trigger.trigger.is_some() && (a.out.is_none() || a.protocol == Protocol::Canopen) {
         bail!(
             "--trigger needs --out with --protocol dbc: it decides which spans go into the recording"
