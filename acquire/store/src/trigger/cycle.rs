@@ -265,3 +265,97 @@ impl CycleWatch {
         Ok(out)
     }
 }
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use hydrobench_cycles::Segment;
+
+    /// Boom angle of a bench cycle of 12 s without a valve column (the segments follow the
+    /// boom rate): hold, lower 1..4 s, hold, lift 6..9.2 s with a 0.2 s stop at 7.5 s (a
+    /// gap the analysis closes), hold with a 0.3 s jerk up at 10.5 s and back at 11 s (a
+    /// lift and a lowering too short to count), at 0.1 rad/s.
+    fn phi(t: f64) -> f64 {
+        let c = t % 12.0;
+        let ramp = |a: f64, b: f64| (c.clamp(a, b) - a) * 0.1;
+        -ramp(1.0, 4.0) + ramp(6.0, 7.5) + ramp(7.7, 9.2) + ramp(10.5, 10.8) - ramp(11.0, 11.3)
+    }
+
+    fn sample(t_ns: u64, role: Role, value: f64) -> Sample {
+        Sample {
+            t_ns,
+            message: 0,
+            signal: 0,
+            role: Some(role),
+            value,
+            raw: 0,
+            status: SampleStatus::Valid,
+        }
+    }
+
+    /// The spans of the analysis' rule on the whole trace (hydrobench_cycles::cycles'
+    /// cycle: the lowering since the previous lift, the lift, its stop window).
+    fn whole(t: &[f64], segs: &[Segment], opts: &CycleOptions) -> Vec<(usize, usize, usize)> {
+        let mut out = Vec::new();
+        let mut prev = 0;
+        for (si, s) in segs.iter().enumerate() {
+            if s.phase != Phase::Lift {
+                continue;
+            }
+            let first = segs[..si]
+                .iter()
+                .find(|x| x.phase == Phase::Lower && x.start >= prev)
+                .map_or(s.start, |l| l.start);
+            let next = segs[si + 1..]
+                .iter()
+                .find(|x| x.phase != Phase::Hold)
+                .map_or(t.len(), |x| x.start);
+            let mut w = s.end;
+            while w < next && t[w] - t[s.end - 1] <= opts.stop_window_s {
+                w += 1;
+            }
+            out.push((first, s.start, w - 1));
+            prev = s.end;
+        }
+        out
+    }
+
+    #[test]
+    fn cycles_found_while_streaming_are_the_whole_traces() -> Result<()> {
+        let opts = CycleOptions::default();
+        let n = 4 * 12_000; // four cycles at 1 kHz
+        let t0 = 5_000_000_000u64;
+        let t_ns: Vec<u64> = (0..n).map(|k| t0 + k as u64 * 1_000_000).collect();
+        let t_s: Vec<f64> = (0..n).map(|k| k as f64 / 1e3).collect();
+        let phis: Vec<f64> = t_s.iter().map(|&t| phi(t)).collect();
+        let mut watch = CycleWatch::new(opts.clone(), false, None);
+        let mut got = Vec::new();
+        for k in 0..n {
+            let s = [
+                sample(t_ns[k], Role::PPiston, 10.0),
+                sample(t_ns[k], Role::Phi, phis[k]),
+            ];
+            got.extend(watch.push(t_ns[k], &s)?);
+        }
+        got.extend(watch.finish()?);
+        let mut trace = Trace::new(t_s.clone());
+        trace.set_column(PHI_RAD, phis);
+        let segs = segment(&trace, &opts).map_err(|e| Error::Trigger(e.to_string()))?;
+        let want = whole(&t_s, &segs, &opts);
+        assert_eq!(want.len(), 4, "{segs:?}");
+        // by hand: the lift starts where the rate passes 0.02 rad/s inside the centred
+        // window (6.0 s + about 0.05 s) and its stop at 7.5 s is closed into it
+        assert!((t_s[want[0].1] - 6.0).abs() < 0.1, "{}", t_s[want[0].1]);
+        assert_eq!(got.len(), want.len());
+        for (g, (first, lift, end)) in got.iter().zip(&want) {
+            assert_eq!(
+                (g.start_ns, g.lift_start_ns, g.end_ns),
+                (t_ns[*first], t_ns[*lift], t_ns[*end]),
+                "cycle {}",
+                g.cycle
+            );
+            assert!(!g.cut);
+        }
+        Ok(())
+    }
+}
