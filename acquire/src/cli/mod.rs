@@ -22,7 +22,8 @@ pub struct Cli {
 
 #[derive(Subcommand)]
 enum Command {
-    /// Record live SocketCAN interfaces into an MCAP file (SIGINT/SIGTERM finish the file).
+    /// Record live SocketCAN interfaces into an MCAP file (SIGINT/SIGTERM finish the file,
+    /// SIGHUP closes it and starts the next).
     Record(record::Args),
     /// Convert a candump -l log (file or - for stdin) into an MCAP recording.
     Import(import::Args),

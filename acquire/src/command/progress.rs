@@ -5,7 +5,7 @@ use std::path::PathBuf;
 use std::sync::Arc;
 use std::sync::atomic::AtomicBool;
 
-use super::recorder::Recording;
+use super::recorder::RecordingStatus;
 use crate::live::Hub;
 use crate::pipeline::{self, Outcome, Report};
 use crate::sink::{Counters, Sink};
@@ -41,7 +41,7 @@ pub fn stop_flag() -> Result<Arc<AtomicBool>> {
 /// [`pipeline::pump`] into a recording, with frames, rate, drops and error frames on `bar`;
 /// when `live`, also the latest pressures and a warning per kernel drop; with a `hub`
 /// (`--live`), the same figures for the live page.
-pub fn into_recording<S: Recording>(
+pub fn into_recording<S: RecordingStatus>(
     source: &mut dyn Source,
     sink: &mut S,
     stop: &AtomicBool,

@@ -152,14 +152,14 @@ pub struct Recorder {
 }
 
 /// What a progress display reads of a recording while it is written.
-pub trait Recording: Sink {
+pub trait RecordingStatus: Sink {
     /// Counters of the file being written.
     fn counters(&self) -> Option<&Counters>;
     /// The latest valid value of a role.
     fn latest(&self, role: Role) -> Option<f64>;
 }
 
-impl Recording for FileSink {
+impl RecordingStatus for FileSink {
     fn counters(&self) -> Option<&Counters> {
         FileSink::counters(self)
     }
@@ -168,7 +168,7 @@ impl Recording for FileSink {
     }
 }
 
-impl Recording for Recorder {
+impl RecordingStatus for Recorder {
     fn counters(&self) -> Option<&Counters> {
         Recorder::counters(self)
     }
