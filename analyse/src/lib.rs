@@ -21,6 +21,10 @@
 //! done once, every stage timed by [`timings`]), mapped into the plain data of
 //! hydrobench-reports: [`report`].
 //!
+//! The same numbers as an Excel workbook (`analyse --xlsx`, `report --xlsx`): Table 1 and
+//! Table 2 as Excel's Data Analysis tools lay them out, the cycles, energies, metadata and
+//! the diagnosis: [`xlsx`].
+//!
 //! ```
 //! use hydrobench_analyse::stats::descriptive;
 //!
@@ -46,6 +50,7 @@ pub mod report;
 pub mod residuals;
 pub mod table;
 pub mod timings;
+pub mod xlsx;
 
 /// Cycles of a trace (hydrobench-cycles, polars-free, shared with the recorder).
 pub use hydrobench_cycles as cycles;
@@ -233,6 +238,11 @@ pub enum Error {
     /// name the figure or the file).
     #[error(transparent)]
     Reports(#[from] hydrobench_reports::Error),
+    /// An Excel workbook that cannot be written where asked ([`xlsx`]: a name not ending
+    /// in `.xlsx`, a folder that does not exist, a file that exists without `--force`);
+    /// the message names the file.
+    #[error("{0}")]
+    Workbook(String),
     /// A statistic that is undefined for this data (constant series, non-finite values...).
     #[error("{statistic} is undefined: {reason}")]
     Undefined {
