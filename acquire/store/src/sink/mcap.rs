@@ -529,6 +529,62 @@ impl<W: Write + Seek + Send + 'static> McapSink<W> {
     }
 }
 
+/// The recorder's own JSON channels (the live cycle watch's `/cycles`): one hook, apart
+/// from the stand's channels above.
+impl<W: Write + Seek + Send + 'static> McapSink<W> {
+    /// Adds a JSON channel `topic` whose messages follow `schema` (a jsonschema named
+    /// `schema_name`): written into the file now and told to the tap, as every channel is.
+    /// Its messages go through [`McapSink::write_json`].
+    pub fn add_json_channel(
+        &mut self,
+        topic: &str,
+        schema_name: &str,
+        schema: &str,
+    ) -> Result<u16> {
+        let sid = self
+            .writer
+            .add_schema(schema_name, "jsonschema", schema.as_bytes())?;
+        let id = self
+            .writer
+            .add_channel(sid, topic, "json", &BTreeMap::new())?;
+        let info = ChannelInfo {
+            id,
+            topic: topic.into(),
+            encoding: "json".into(),
+            schema_name: schema_name.into(),
+            schema_encoding: "jsonschema".into(),
+            schema: schema.into(),
+        };
+        if let Some(tap) = self.tap.as_mut() {
+            tap.channel(&info);
+        }
+        self.channel_infos.push(info);
+        Ok(id)
+    }
+
+    /// Writes `data` (one JSON object) at `t_ns` on `channel`, a channel of
+    /// [`McapSink::add_json_channel`], into the file and to the tap.
+    pub fn write_json(&mut self, channel: u16, t_ns: u64, data: &[u8]) -> Result<()> {
+        if !self
+            .channel_infos
+            .iter()
+            .any(|c| c.id == channel && c.encoding == "json")
+        {
+            return Err(Error::Recording(format!(
+                "JSON message at {t_ns} ns for channel {channel}, which is no JSON channel"
+            )));
+        }
+        let sequence = self.next_seq();
+        self.writer.write_message(channel, sequence, t_ns, data)?;
+        if let Some(tap) = self.tap.as_mut()
+            && tap.wants(channel)
+        {
+            tap.message(channel, t_ns, data);
+        }
+        Ok(())
+    }
+}
+
 impl<W: Write + Seek + Send + 'static> Sink for McapSink<W> {
     /// Registers the interface; its index must be the next one.
     fn interface(&mut self, iface: u16, name: &str) -> Result<()> {

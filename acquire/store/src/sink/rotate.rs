@@ -130,6 +130,9 @@ pub struct FileSink {
     tare: Option<Meter>,
     /// The `tare` record once measured (written into every later file of a rotation).
     tare_record: Option<BTreeMap<String, String>>,
+    /// The channels of [`FileSink::add_json_channel`]: (id, topic, schema name, schema),
+    /// added again to every later file of a rotation.
+    json_channels: Vec<(u16, String, String, String)>,
 }
 
 impl FileSink {
@@ -161,6 +164,7 @@ impl FileSink {
             totals: Counters::default(),
             tare: None,
             tare_record: None,
+            json_channels: Vec::new(),
         };
         let pattern = output::Pattern::parse(out);
         if !pattern.numbered() {
@@ -233,6 +237,16 @@ impl FileSink {
         if let Some(t) = &self.tare_record {
             sink.write_metadata(key::TARE_RECORD, t)?;
         }
+        // before the interfaces, as in the first file: the same ids in every file
+        for (id, topic, schema_name, schema) in &self.json_channels {
+            let again = sink.add_json_channel(topic, schema_name, schema)?;
+            if again != *id {
+                return Err(Error::Recording(format!(
+                    "channel {topic}: id {again} in {}, {id} in the first file",
+                    path.display()
+                )));
+            }
+        }
         for name in interfaces {
             sink.add_interface(name)?;
         }
@@ -252,6 +266,26 @@ impl FileSink {
     pub fn set_tap(&mut self, tap: Box<dyn Tap>) -> Result<()> {
         self.sink()?.set_tap(tap);
         Ok(())
+    }
+
+    /// Adds a JSON channel of the recorder's own (see [`McapSink::add_json_channel`]) to
+    /// this file and to every later one of a rotation, with the same id in each; call it
+    /// before the first interface.
+    pub fn add_json_channel(
+        &mut self,
+        topic: &str,
+        schema_name: &str,
+        schema: &str,
+    ) -> Result<u16> {
+        let id = self.sink()?.add_json_channel(topic, schema_name, schema)?;
+        self.json_channels
+            .push((id, topic.into(), schema_name.into(), schema.into()));
+        Ok(id)
+    }
+
+    /// One message on a channel of [`FileSink::add_json_channel`] (into the current file).
+    pub fn write_json(&mut self, channel: u16, t_ns: u64, data: &[u8]) -> Result<()> {
+        self.sink()?.write_json(channel, t_ns, data)
     }
 
     /// Adds `extra` to the current file's `acquisition` record (see
