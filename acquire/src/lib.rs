@@ -10,6 +10,9 @@
 //!   ([`source::canopen`]); each is a [`hydrobench_can::source::Source`].
 //! - [`live`]: watching a recording while it is written: the Foxglove WebSocket protocol
 //!   and a live page on one port, fed by the MCAP sink through a `sink::Tap`.
+//! - [`cycles_live`]: the live cycle watch: each cycle analysed when it ends, with the
+//!   code of `hydrobench analyse` (`hydrobench-cycles`), written on `/cycles` and shown
+//!   on the live page.
 //! - [`command`]: the command-line parts that `hydrobench-acquire` and `hydrobench-sim`
 //!   share (the stand files, the run metadata, the flags that make a file sink, progress).
 //!
@@ -42,6 +45,7 @@ macro_rules! status {
 }
 
 pub mod command;
+pub mod cycles_live;
 pub mod live;
 pub mod source;
 

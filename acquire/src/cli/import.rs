@@ -39,8 +39,15 @@ pub fn run(a: Args) -> Result<()> {
     };
     let bar = progress::bar("{bar:30} {bytes}/{total_bytes} {msg}");
     bar.set_length(total);
-    let result =
-        progress::into_recording(&mut source, &mut sink, &stop, &bar, false, hub.as_deref());
+    let result = progress::into_recording(
+        &mut source,
+        &mut sink,
+        &stop,
+        &bar,
+        false,
+        hub.as_deref(),
+        None,
+    );
     bar.finish_and_clear();
     let outcome = match result {
         Ok(outcome) => outcome,

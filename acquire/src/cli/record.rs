@@ -9,8 +9,10 @@ use hydrobench_acquire::source::canopen::SocketCanBus;
 use hydrobench_acquire::source::socketcan::SocketCanSender;
 use hydrobench_acquire::source::{SocketCanOptions, SocketCanSource, Source};
 
+use hydrobench_acquire::command::on_stop::ReportArgs;
 use hydrobench_acquire::command::progress;
-use hydrobench_acquire::command::setup::{RunArgs, start_canopen};
+use hydrobench_acquire::command::setup::{RunArgs, apply_meta_pairs, start_canopen};
+use hydrobench_acquire::cycles_live::LiveCycles;
 
 /// Arguments.
 #[derive(clap::Args)]
@@ -29,11 +31,15 @@ pub struct Args {
     canopen_configure: bool,
     #[command(flatten)]
     run: RunArgs,
+    #[command(flatten)]
+    report: ReportArgs,
 }
 
-/// Records until SIGINT/SIGTERM (or an interface fails), then finishes the file.
+/// Records until SIGINT/SIGTERM (or an interface fails), then finishes the file; with
+/// `--report-on-stop`, then writes its report.
 pub fn run(a: Args) -> Result<()> {
     a.run.force.refuse_existing(&a.run.out)?;
+    let report = a.report.prepare(a.run.force.force)?;
     let stop = progress::stop_flag()?;
     let live = a.run.live.open()?;
     let (dbc, stand_text, stand) = a.run.stand.load_text()?;
@@ -73,14 +79,26 @@ pub fn run(a: Args) -> Result<()> {
         .run
         .create_sink_with(live, &files, &extra, &origin, true)?;
     let out = sink.out().to_owned();
+    // the run metadata's keys the watch reads (`start_ns`) can only come from --meta here
+    let mut meta = BTreeMap::new();
+    apply_meta_pairs(&mut meta, &a.run.notes.meta)?;
+    let tare = a.run.tare.meter(&files.stand)?;
+    let mut cycles = LiveCycles::attach(&mut sink, &files.decoder, &meta, tare, hub.clone())?;
     status!(
         "recording {} into {} (Ctrl-C to stop)",
         a.ifaces.join(", "),
         out.display()
     );
     let bar = progress::bar("{spinner} {elapsed_precise} {msg}");
-    let result =
-        progress::into_recording(&mut *source, &mut sink, &stop, &bar, true, hub.as_deref());
+    let result = progress::into_recording(
+        &mut *source,
+        &mut sink,
+        &stop,
+        &bar,
+        true,
+        hub.as_deref(),
+        cycles.as_mut(),
+    );
     bar.finish_and_clear();
     if let Some(counters) = source.acquisition() {
         // a sink an error already closed has no file to add them to: the error says so
@@ -99,5 +117,8 @@ pub fn run(a: Args) -> Result<()> {
     })?;
     let (files, counters) = finished.with_context(|| format!("finishing {}", out.display()))?;
     progress::report_written(&files, &counters);
-    Ok(())
+    match report {
+        Some(r) => r.run(&files),
+        None => Ok(()),
+    }
 }

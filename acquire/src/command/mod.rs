@@ -2,6 +2,7 @@
 //! (`record`, `import`, ...) and `hydrobench-sim` (the virtual stands) take the same stand
 //! files, run metadata, tare, live and output flags, and show the same progress.
 
+pub mod on_stop;
 pub mod progress;
 pub mod setup;
 
@@ -9,7 +10,8 @@ use std::process::ExitCode;
 
 /// The exit code of a command that ended with `result`: 0 done (also when the reader of
 /// its output went away), 2 failed (clap's code for bad arguments too), the error chain
-/// printed on stderr.
+/// printed on stderr; after a complete recording, 3 when its report on stop failed and 1
+/// when the drift gate failed ([`on_stop::AfterRecording`]).
 pub fn exit_code(result: anyhow::Result<()>) -> ExitCode {
     Outcome::from(result).exit_code()
 }
@@ -23,6 +25,9 @@ enum Outcome {
     ClosedPipe,
     /// Bad input or a failure to run; the error and its causes are printed.
     Failed(anyhow::Error),
+    /// The recording is complete, what `--report-on-stop` runs after it failed: exit 3
+    /// when the report could not be made, 1 when the drift gate failed.
+    AfterRecording(anyhow::Error, u8),
 }
 
 impl From<anyhow::Result<()>> for Outcome {
@@ -30,19 +35,28 @@ impl From<anyhow::Result<()>> for Outcome {
         match result {
             Ok(()) => Outcome::Done,
             Err(e) if is_closed_pipe(&e) => Outcome::ClosedPipe,
-            Err(e) => Outcome::Failed(e),
+            Err(e) => match e.downcast_ref::<on_stop::AfterRecording>() {
+                Some(on_stop::AfterRecording::ReportFailed(_)) => Outcome::AfterRecording(e, 3),
+                Some(on_stop::AfterRecording::GateFailed(_)) => Outcome::AfterRecording(e, 1),
+                None => Outcome::Failed(e),
+            },
         }
     }
 }
 
 impl Outcome {
-    /// 0 done (also for a closed pipe), 2 failed (clap's code for bad arguments too).
+    /// 0 done (also for a closed pipe), 2 failed (clap's code for bad arguments too), 3 or 1
+    /// after a complete recording.
     fn exit_code(self) -> ExitCode {
         match self {
             Outcome::Done | Outcome::ClosedPipe => ExitCode::SUCCESS,
             Outcome::Failed(e) => {
                 status!("error: {e:#}");
                 ExitCode::from(2)
+            }
+            Outcome::AfterRecording(e, code) => {
+                status!("error: {e:#}");
+                ExitCode::from(code)
             }
         }
     }

@@ -5,6 +5,7 @@ use std::path::PathBuf;
 use std::sync::Arc;
 use std::sync::atomic::AtomicBool;
 
+use crate::cycles_live::{LiveCycles, Watched};
 use crate::live::Hub;
 use crate::pipeline::{self, Outcome, Report};
 use crate::sink::{Counters, FileSink, Sink};
@@ -38,7 +39,8 @@ pub fn stop_flag() -> Result<Arc<AtomicBool>> {
 
 /// [`pipeline::pump`] into a recording, with frames, rate, drops and error frames on `bar`;
 /// when `live`, also the latest pressures and a warning per kernel drop; with a `hub`
-/// (`--live`), the same figures for the live page.
+/// (`--live`), the same figures for the live page; with `cycles`, each cycle analysed as it
+/// ends (and those left when the source ends or fails, before the caller finishes the file).
 pub fn into_recording(
     source: &mut dyn Source,
     sink: &mut FileSink,
@@ -46,14 +48,17 @@ pub fn into_recording(
     bar: &ProgressBar,
     live: bool,
     hub: Option<&Hub>,
+    cycles: Option<&mut LiveCycles>,
 ) -> Result<Outcome> {
-    let outcome = pipeline::pump(source, sink, stop, &mut |r| match r {
+    let mut watched = Watched::new(sink, cycles, bar);
+    let outcome = pipeline::pump(source, &mut watched, stop, &mut |r| match r {
         Report::Progress {
             frames,
             rate,
             position,
-            sink,
+            sink: watched,
         } => {
+            let sink = watched.inner();
             let c = sink.counters();
             if let Some(hub) = hub {
                 hub.publish_status(frames, rate, c);
@@ -78,8 +83,15 @@ pub fn into_recording(
             }
         }
         Report::Notice(message) => bar.suspend(|| status!("notice: {message}")),
-    })?;
-    Ok(outcome)
+    });
+    // what the watch still holds is written whether the source ended or failed; a sink
+    // that an error closed has no file for it (that error is the one returned)
+    if let Err(e) = watched.finish()
+        && outcome.is_ok()
+    {
+        return Err(e.into());
+    }
+    Ok(outcome?)
 }
 
 /// [`pipeline::pump`] into any sink, the source's position on `bar`.

@@ -5,6 +5,7 @@
 //! | `GET /` | the live page (`page.html`, self-contained) |
 //! | `GET /info` | `{"run": {...}, "signals": [{topic, name, unit, role}]}` |
 //! | `GET /status` | the recorder's counters, frame rate, viewers, live drops |
+//! | `GET /cycles` | the live cycle watch: `watching`, its limits, `total`, and the last cycles as written on `/cycles` |
 //! | `POST /mark?token=T` | the body (UTF-8, at most 1 KiB) becomes an `/events` mark; 403 on a wrong token |
 //! | a WebSocket upgrade | the Foxglove protocol (`client`) |
 //! | anything else | 404, 405, 400 or 413 |
@@ -208,8 +209,14 @@ pub(super) fn respond(mut stream: TcpStream, req: &Request, hub: &Arc<Hub>) {
             "application/json",
             hub.status_json().as_bytes(),
         ),
+        ("GET", "/cycles") => send(
+            &mut stream,
+            "200 OK",
+            "application/json",
+            hub.cycles_json().as_bytes(),
+        ),
         ("POST", "/mark") => mark(stream, req, query, hub),
-        (_, "/" | "/info" | "/status" | "/mark") => send(
+        (_, "/" | "/info" | "/status" | "/cycles" | "/mark") => send(
             &mut stream,
             "405 Method Not Allowed",
             "text/plain",

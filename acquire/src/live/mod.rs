@@ -45,6 +45,8 @@ pub const MAX_CONNECTIONS: usize = 64;
 const MAX_CHANNEL_ID: usize = 1024;
 /// Longest operator mark text \[bytes\].
 pub const MAX_MARK_BYTES: usize = 1024;
+/// The last cycles the live page is given (`GET /cycles`).
+pub const CYCLES_KEPT: usize = 100;
 
 /// One signal of the stand as the page shows it.
 #[derive(Debug, Clone, serde::Serialize)]
@@ -105,8 +107,21 @@ struct Viewer {
     ready: Condvar,
 }
 
+/// The live cycles for the page: the last [`CYCLES_KEPT`] `/cycles` messages as written.
+#[derive(Default)]
+struct CycleBoard {
+    /// A cycle watch runs (the stand maps the roles it needs).
+    watching: bool,
+    seal_wear_decrement: f64,
+    relief_mpa: f64,
+    /// Cycles published so far.
+    total: usize,
+    /// The last messages (JSON text), oldest first.
+    messages: VecDeque<String>,
+}
+
 /// The live state the sink feeds and the server reads: channels, viewers, the latest
-/// status, the marks waiting to be written.
+/// status, the last cycles, the marks waiting to be written.
 pub struct Hub {
     channels: Mutex<Vec<ChannelInfo>>,
     /// Subscriptions per channel id (over all viewers).
@@ -114,6 +129,7 @@ pub struct Hub {
     viewers: Mutex<Vec<Arc<Viewer>>>,
     marks: Mutex<Vec<String>>,
     status: Mutex<String>,
+    cycles: Mutex<CycleBoard>,
     run: BTreeMap<String, String>,
     signals: Vec<SignalView>,
     token: String,
@@ -136,6 +152,7 @@ impl Hub {
             viewers: Mutex::new(Vec::new()),
             marks: Mutex::new(Vec::new()),
             status: Mutex::new("{}".into()),
+            cycles: Mutex::new(CycleBoard::default()),
             run,
             signals,
             token,
@@ -180,6 +197,45 @@ impl Hub {
 
     fn status_json(&self) -> String {
         lock(&self.status).clone()
+    }
+
+    /// A cycle watch runs with these limits (the seal-wear log decrement, the relief
+    /// setting \[MPa\]), for `GET /cycles`.
+    pub fn set_cycle_limits(&self, seal_wear_decrement: f64, relief_mpa: f64) {
+        let mut b = lock(&self.cycles);
+        b.watching = true;
+        b.seal_wear_decrement = seal_wear_decrement;
+        b.relief_mpa = relief_mpa;
+    }
+
+    /// A cycle as written on `/cycles` (one JSON object), for `GET /cycles`.
+    pub fn publish_cycle(&self, message: &str) {
+        let mut b = lock(&self.cycles);
+        b.total += 1;
+        if b.messages.len() >= CYCLES_KEPT {
+            b.messages.pop_front();
+        }
+        b.messages.push_back(message.to_owned());
+    }
+
+    /// `GET /cycles`: `{"watching", "seal_wear_decrement", "relief_mpa", "total",
+    /// "cycles": [the last /cycles messages, oldest first]}`.
+    fn cycles_json(&self) -> String {
+        let b = lock(&self.cycles);
+        let head = serde_json::json!({
+            "watching": b.watching,
+            "seal_wear_decrement": b.seal_wear_decrement,
+            "relief_mpa": b.relief_mpa,
+            "total": b.total,
+        })
+        .to_string();
+        let list: Vec<&str> = b.messages.iter().map(String::as_str).collect();
+        // the messages are JSON objects already: spliced in, not parsed again
+        format!(
+            "{},\"cycles\":[{}]}}",
+            head.trim_end_matches('}'),
+            list.join(",")
+        )
     }
 
     /// `GET /info`: the run metadata as people read it (long decimals rounded as in the

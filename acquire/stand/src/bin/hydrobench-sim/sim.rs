@@ -30,11 +30,13 @@ use hydrobench_stand::virtual_stand::{
 use hydrobench_stand::virtual_stand::{VirtualStand, VirtualStandOptions};
 use indicatif::ProgressBar;
 
+use hydrobench_acquire::command::on_stop::{ReportArgs, ReportOnStop};
 use hydrobench_acquire::command::progress;
 use hydrobench_acquire::command::setup::{
     ForceArgs, LiveArgs, NoteArgs, StandArgs, StandFiles, TareArgs, accumulator_arg,
     apply_meta_pairs, is_tare_refusal, run_meta, start_canopen,
 };
+use hydrobench_acquire::cycles_live::LiveCycles;
 
 /// Arguments.
 #[derive(clap::Args)]
@@ -120,6 +122,8 @@ pub struct Args {
     notes: NoteArgs,
     #[command(flatten)]
     live: LiveArgs,
+    #[command(flatten)]
+    report: ReportArgs,
 }
 
 /// The bus the virtual stand sends on.
@@ -219,6 +223,10 @@ pub fn run(a: Args) -> Result<()> {
     if let Some(out) = a.out.as_ref().or(a.candump.as_ref()) {
         a.force.refuse_existing(out)?;
     }
+    if a.report.report_on_stop.is_some() && a.out.is_none() {
+        bail!("--report-on-stop needs --out: the report is of the MCAP recording");
+    }
+    let report = a.report.prepare(a.force.force)?;
     if a.live.live.is_some() && !(realtime && a.out.is_some()) {
         bail!(
             "--live needs --out and --realtime: it shows a recording while it is written, in real time"
@@ -367,7 +375,11 @@ pub fn run(a: Args) -> Result<()> {
                     ..SinkOptions::default()
                 };
                 let sink = (meta, tare, opts);
-                record_canopen(bus, &a.stand, &files, stand, sink, &out, &stop, &bar)?
+                let tare = a.tare.meter(&stand)?;
+                let written =
+                    record_canopen(bus, &a.stand, &files, stand, sink, tare, &out, &stop, &bar)?;
+                report_on_stop(report.as_ref(), &written.1)?;
+                written.0
             }
             Target::Bus(sender) => {
                 let iface = &options.iface;
@@ -427,6 +439,9 @@ pub fn run(a: Args) -> Result<()> {
             let hub = live
                 .map(|l| l.start(&mut sink, &meta, &files.decoder))
                 .transpose()?;
+            let tare = a.tare.meter(&files.stand)?;
+            let mut cycles =
+                LiveCycles::attach(&mut sink, &files.decoder, &meta, tare, hub.clone())?;
             let result = progress::into_recording(
                 &mut source,
                 &mut sink,
@@ -434,6 +449,7 @@ pub fn run(a: Args) -> Result<()> {
                 &bar,
                 realtime,
                 hub.as_deref(),
+                cycles.as_mut(),
             );
             bar.finish_and_clear();
             let finished = sink.finish();
@@ -447,6 +463,7 @@ pub fn run(a: Args) -> Result<()> {
                 status!("interrupted: the file holds what was sent so far");
             }
             progress::report_written(&files_written, &counters);
+            report_on_stop(report.as_ref(), &files_written)?;
             outcome.frames
         }
         Target::Candump(path) => {
@@ -482,7 +499,8 @@ pub fn run(a: Args) -> Result<()> {
 /// does on a real bus ([`start_canopen`]): the survey reads every node (identity, mapping,
 /// units into the run metadata), then the nodes are started and watched while the frames
 /// go into the file (with `tare`, its zeros measured first); the nodes' counters go into
-/// the `acquisition` record. Returns the frames recorded.
+/// the `acquisition` record; the live cycle watch (`watch_tare`: a meter of the tare's spec
+/// for it) writes `/cycles`. Returns the frames recorded and the files written.
 #[allow(clippy::too_many_arguments)]
 fn record_canopen(
     bus: CanopenStand,
@@ -490,10 +508,11 @@ fn record_canopen(
     files: &StandFiles,
     stand: StandConfig,
     (mut meta, tare, opts): (BTreeMap<String, String>, Option<Meter>, SinkOptions),
+    watch_tare: Option<Meter>,
     out: &Path,
     stop: &AtomicBool,
     bar: &ProgressBar,
-) -> Result<u64> {
+) -> Result<(u64, Vec<PathBuf>)> {
     let config = stand
         .canopen
         .clone()
@@ -516,7 +535,16 @@ fn record_canopen(
     if let Some(t) = tare {
         sink.set_tare(t);
     }
-    let result = progress::into_recording(&mut source, &mut sink, stop, bar, false, None);
+    let mut cycles = LiveCycles::attach(&mut sink, &files.decoder, &meta, watch_tare, None)?;
+    let result = progress::into_recording(
+        &mut source,
+        &mut sink,
+        stop,
+        bar,
+        false,
+        None,
+        cycles.as_mut(),
+    );
     bar.finish_and_clear();
     if let Some(counters) = source.acquisition() {
         // a sink an error already closed has no file to add them to: the error says so
@@ -541,7 +569,15 @@ fn record_canopen(
         );
     }
     progress::report_written(&files_written, &counters);
-    Ok(outcome.frames)
+    Ok((outcome.frames, files_written))
+}
+
+/// The report of the recording `files` with `--report-on-stop`.
+fn report_on_stop(report: Option<&ReportOnStop>, files: &[PathBuf]) -> Result<()> {
+    match report {
+        Some(r) => r.run(files),
+        None => Ok(()),
+    }
 }
 
 /// The ids the transmitters answer: NMT (0x000) and SDO requests (0x600..=0x67F).
