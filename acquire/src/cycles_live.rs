@@ -319,8 +319,6 @@ impl CycleWatch {
     /// Takes a frame as the sink wrote it; the cycles it made final, in order.
     pub fn frame(&mut self, frame: &Frame) -> hydrobench_cycles::Result<Vec<LiveCycle>> {
         let t = frame.t_ns;
-        self.first_ns = Some(self.first_ns.map_or(t, |f| f.min(t)));
-        self.latest_ns = Some(self.latest_ns.map_or(t, |l| l.max(t)));
         // the sink decides the tare before it writes the frame that closes the window
         if let Some(meter) = &self.tare
             && meter.closes_at(t)
@@ -353,7 +351,14 @@ impl CycleWatch {
         if let Some(meter) = tare.as_mut() {
             meter.push(t, &samples);
         }
-        if self.tare.is_some() || t < self.due_ns {
+        self.advance(t)
+    }
+
+    /// The frame at `t_ns` is in the window: the cycles it made final.
+    fn advance(&mut self, t_ns: u64) -> hydrobench_cycles::Result<Vec<LiveCycle>> {
+        self.first_ns = Some(self.first_ns.map_or(t_ns, |f| f.min(t_ns)));
+        self.latest_ns = Some(self.latest_ns.map_or(t_ns, |l| l.max(t_ns)));
+        if self.tare.is_some() || t_ns < self.due_ns {
             return Ok(Vec::new());
         }
         self.analyse(false)
@@ -529,7 +534,7 @@ impl LiveCycles {
                 self.stopped = true;
                 bar.suspend(|| {
                     status!(
-                        "warning: live cycles stopped after cycle {}: {e}; the recording goes on (`hydrobench analyse` of the file analyses it whole)",
+                        "warning: live cycles stopped ({} published): {e}; the recording goes on (`hydrobench analyse` of the file analyses it whole)",
                         self.watch.published()
                     )
                 });
@@ -661,5 +666,193 @@ impl Sink for Watched<'_> {
     }
     fn idle(&mut self) -> crate::Result<()> {
         self.sink.idle()
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use hydrobench_model::noise::Rng;
+
+    /// One event of a synthetic run: a sample of the role in `slot` at `t_ns`.
+    type Event = (u64, usize, f64);
+
+    const MS: u64 = 1_000_000;
+    const T0: u64 = 1_700_000_000_000_000_000;
+
+    /// A bench run with the stand's rates (p_piston and p_accumulator 1 kHz, phi 100 Hz,
+    /// the valve 50 Hz when `valve`), noise on the pressures and the angle, and the stretches
+    /// `(phase, seconds)` in order: `-1` lower, `0` hold, `1` lift. Lift: 12 MPa with a
+    /// start spike and, in the hold after it, a ringing that decays with `delta`; the angle
+    /// moves 0.1 rad/s; phi is silent for 0.8 s inside the second lift (stale values).
+    fn run(stretches: &[(i8, f64)], valve: bool, seed: u64) -> Vec<Event> {
+        let mut rng = Rng::new(seed);
+        let mut events = Vec::new();
+        let (mut t, mut phi, mut since_lift, mut lifts) = (0.0f64, 0.3f64, f64::INFINITY, 0);
+        for &(phase, secs) in stretches {
+            if phase == 1 {
+                lifts += 1;
+            }
+            let n = (secs * 1000.0) as u64;
+            for k in 0..n {
+                let s = k as f64 / 1000.0;
+                let t_ns = T0 + (t * 1e9) as u64 + k * MS;
+                phi += f64::from(phase) * 0.1e-3;
+                let p = match phase {
+                    1 => 12.0 + 3.0 * (-s / 0.05).exp() * (s / 0.05).min(1.0),
+                    -1 => 4.0,
+                    _ => {
+                        let r = since_lift + s;
+                        8.0 + 2.0
+                            * (-0.4 * r / 0.25).exp()
+                            * (std::f64::consts::TAU * r / 0.25).cos()
+                    }
+                };
+                events.push((t_ns, 0, p + 0.02 * rng.normal()));
+                events.push((t_ns, 3, 10.0 - 0.5 * f64::from(phase) + 0.01 * rng.normal()));
+                let silent = lifts == 2 && phase == 1 && (0.5..1.3).contains(&s);
+                if k % 10 == 3 && !silent {
+                    events.push((t_ns + 200_000, 1, phi + 0.001 * rng.normal()));
+                }
+                if valve && k % 20 == 7 {
+                    events.push((t_ns + 300_000, 2, 100.0 * f64::from(phase)));
+                }
+            }
+            t += secs;
+            since_lift = if phase == 1 { 0.0 } else { since_lift + secs };
+        }
+        events.sort_by_key(|e| e.0);
+        events
+    }
+
+    /// The watch of the built-in stand, `start_ns` = [`T0`].
+    fn watch() -> CycleWatch {
+        let stand = crate::stand::StandConfig::from_toml_str(crate::STAND_TOML).expect("stand");
+        let decoder = Decoder::new(crate::STAND_DBC, &stand).expect("decoder");
+        let run = BTreeMap::from([(key::TRACE_ORIGIN_NS.to_owned(), T0.to_string())]);
+        CycleWatch::new(decoder, &run, None)
+            .expect("parameters")
+            .expect("the stand maps p_piston and phi")
+    }
+
+    /// The events through the watch: the cycles it published and the largest window it
+    /// held [rows]; and the cycles of the whole run's trace, analysed at once.
+    fn live_and_whole(events: &[Event]) -> (Vec<Cycle>, usize, Vec<Cycle>) {
+        let mut w = watch();
+        let mut whole = Window::default();
+        let mut live = Vec::new();
+        let mut largest = 0;
+        for (i, &(t, slot, v)) in events.iter().enumerate() {
+            w.window.push(slot, t, v);
+            whole.push(slot, t, v);
+            if events.get(i + 1).is_none_or(|e| e.0 != t) {
+                live.extend(w.advance(t).expect("analysed").into_iter().map(|c| c.cycle));
+                largest = largest.max(w.window.samples[0].len());
+            }
+        }
+        live.extend(w.finish().expect("analysed").into_iter().map(|c| c.cycle));
+        let trace = whole.trace(T0, None, &[0.0; 4]);
+        let o = CycleOptions::default();
+        let segs = segment(&trace, &o).expect("segments");
+        let all = cycles(&trace, &segs, &o, &w.energy).expect("cycles");
+        (live, largest, all)
+    }
+
+    /// Lower, hold, lift, hold cycles: short blips that are hold, a 75 s rest after a lift
+    /// (the window is cut inside it), a second lift whose angle goes silent, a lowering
+    /// right after a lift.
+    fn bench() -> Vec<(i8, f64)> {
+        vec![
+            (0, 3.0),
+            (-1, 2.0),
+            (0, 1.0),
+            (1, 3.0),
+            (0, 4.0),
+            (-1, 2.0),
+            (0, 0.8),
+            (1, 0.2), // a blip: hold
+            (0, 0.6),
+            (1, 3.5),
+            (0, 75.0),
+            (-1, 2.5),
+            (0, 1.0),
+            (1, 3.0),
+            (-1, 2.0), // right after the lift
+            (0, 0.3),
+            (1, 0.3), // a blip: hold
+            (0, 5.0),
+            (1, 2.8),
+            (0, 2.5),
+        ]
+    }
+
+    #[test]
+    fn the_live_cycles_are_the_whole_traces_following_the_valve() {
+        let (live, largest, all) = live_and_whole(&run(&bench(), true, 1));
+        assert_eq!(all.len(), 4, "{all:?}");
+        assert_eq!(live, all);
+        // the 75 s rest was cut: the window never held more than a minute and a cycle
+        assert!(largest < 66_000, "{largest} rows");
+    }
+
+    #[test]
+    fn the_live_cycles_are_the_whole_traces_following_the_boom_rate() {
+        for seed in 1..=3 {
+            let (live, largest, all) = live_and_whole(&run(&bench(), false, seed));
+            assert_eq!(all.len(), 4, "seed {seed}: {all:?}");
+            assert_eq!(live, all, "seed {seed}");
+            assert!(largest < 66_000, "{largest} rows");
+        }
+    }
+
+    #[test]
+    fn a_cycle_is_written_when_its_stop_is_settled_not_before() {
+        let mut w = watch();
+        let events = run(&[(0, 2.0), (1, 3.0), (0, 10.0)], true, 4);
+        let mut when = Vec::new();
+        for &(t, slot, v) in &events {
+            w.window.push(slot, t, v);
+            for c in w.advance(t).expect("analysed") {
+                when.push((c.t_ns, c.cycle.t_lift_end_s));
+            }
+        }
+        let [(t_ns, end)] = when[..] else {
+            panic!("one cycle: {when:?}")
+        };
+        let at = (t_ns - T0) as f64 / 1e9;
+        // stop window 2 s + 2 x 0.5 s + 0.1 s after the lift, within the 0.1 s between looks
+        assert!(
+            (end + 3.1..end + 3.21).contains(&at),
+            "{at} s, lift end {end} s"
+        );
+    }
+
+    #[test]
+    fn a_window_without_an_end_is_cut_and_said() {
+        // a lowering, then 11 minutes without a lift: the accumulator figures of the next
+        // cycle need the lowering, so only the cap cuts it
+        let mut w = watch();
+        let mut overlong = false;
+        let mut largest = 0;
+        for &(t, slot, v) in &run(&[(0, 2.0), (-1, 2.0), (0, 660.0)], true, 5) {
+            w.window.push(slot, t, v);
+            assert!(w.advance(t).expect("analysed").is_empty());
+            overlong |= std::mem::take(&mut w.overlong);
+            largest = largest.max(w.window.samples[0].len());
+        }
+        assert!(overlong);
+        assert!(largest <= 605_000, "{largest} rows");
+    }
+
+    #[test]
+    fn a_sample_out_of_order_goes_where_the_loader_would_sort_it() {
+        let mut w = Window::default();
+        for (t, v) in [(10, 1.0), (30, 3.0), (20, 2.0), (20, 2.5), (40, 4.0)] {
+            w.push(0, t, v);
+        }
+        let got: Vec<(u64, f64)> = w.samples[0].clone();
+        assert_eq!(got, [(10, 1.0), (20, 2.0), (20, 2.5), (30, 3.0), (40, 4.0)]);
+        // the rows before a horizon are those strictly before it
+        assert_eq!(w.trace(0, Some(30), &[0.0; 4]).len(), 3);
     }
 }

@@ -353,6 +353,8 @@ pub fn run(a: Args) -> Result<()> {
         let bar = progress::bar("{bar:30} {pos}/{len} frames {msg}");
         bar.set_length(bus.expected_frames());
         let t1 = Instant::now();
+        // the recording's files, for --report-on-stop
+        let mut written = Vec::new();
         let frames = match target {
             Target::Recording(out) => {
                 let mut meta = sim_meta(
@@ -376,10 +378,10 @@ pub fn run(a: Args) -> Result<()> {
                 };
                 let sink = (meta, tare, opts);
                 let tare = a.tare.meter(&stand)?;
-                let written =
+                let (frames, files) =
                     record_canopen(bus, &a.stand, &files, stand, sink, tare, &out, &stop, &bar)?;
-                report_on_stop(report.as_ref(), &written.1)?;
-                written.0
+                written = files;
+                frames
             }
             Target::Bus(sender) => {
                 let iface = &options.iface;
@@ -398,7 +400,7 @@ pub fn run(a: Args) -> Result<()> {
             "virtual CANopen stand: model {sim_s:.2} s, {frames} frames in {dt:.2} s ({:.0} frames/s)",
             frames as f64 / dt.max(1e-9)
         );
-        return Ok(());
+        return report_on_stop(report.as_ref(), &written);
     }
     let mut source = VirtualStand::new(&run.trace, &files.decoder, &options)
         .context("setting up the virtual stand")?;
@@ -406,6 +408,7 @@ pub fn run(a: Args) -> Result<()> {
     let bar = progress::bar("{bar:30} {pos}/{len} frames {msg}");
     bar.set_length(source.total_frames());
     let t1 = Instant::now();
+    let mut written = Vec::new();
     let frames = match target {
         Target::Recording(out) => {
             let mut meta = sim_meta(
@@ -463,7 +466,7 @@ pub fn run(a: Args) -> Result<()> {
                 status!("interrupted: the file holds what was sent so far");
             }
             progress::report_written(&files_written, &counters);
-            report_on_stop(report.as_ref(), &files_written)?;
+            written = files_written;
             outcome.frames
         }
         Target::Candump(path) => {
@@ -492,7 +495,7 @@ pub fn run(a: Args) -> Result<()> {
         "virtual stand: model {sim_s:.2} s, {frames} frames in {dt:.2} s ({:.0} frames/s)",
         frames as f64 / dt.max(1e-9)
     );
-    Ok(())
+    report_on_stop(report.as_ref(), &written)
 }
 
 /// Records the virtual CANopen bus into `out` with the recorder's master-lite, as `record`
