@@ -509,10 +509,7 @@ impl LiveCycles {
         };
         let channel = sink.add_json_channel(CYCLES_TOPIC, CYCLES_SCHEMA_NAME, CYCLES_SCHEMA)?;
         if let Some(h) = &hub {
-            h.set_cycle_limits(
-                CycleOptions::default().seal_wear_decrement,
-                watch.relief_mpa(),
-            );
+            h.set_cycle_limits(watch.opts.seal_wear_decrement, watch.relief_mpa());
         }
         Ok(Some(LiveCycles {
             watch,

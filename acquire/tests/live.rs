@@ -70,7 +70,7 @@ with connect(url, subprotocols=["foxglove.websocket.v1"], max_size=None, open_ti
 json.dump(res, open(out, "w"))
 "#;
 
-/// A client that subscribes to each of the 8 channels and then reads nothing for
+/// A client that subscribes to each of the 9 channels and then reads nothing for
 /// `seconds` (a raw socket with a 4 KiB receive buffer: the server's queue for it fills
 /// within seconds).
 const SLOW_CLIENT: &str = r#"
@@ -87,7 +87,7 @@ buf = b""
 while buf.count(b"\r\n\r\n") < 1:
     buf += s.recv(1)
 assert b" 101 " in buf.split(b"\r\n")[0], buf
-subs = [{"id": ch, "channelId": ch} for ch in range(1, 9)]
+subs = [{"id": ch, "channelId": ch} for ch in range(1, 10)]
 payload = json.dumps({"op": "subscribe", "subscriptions": subs}).encode()
 mask = os.urandom(4)
 head = bytes([0x81, 0x80 | 127]) + struct.pack(">Q", len(payload)) + mask

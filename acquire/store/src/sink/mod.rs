@@ -11,6 +11,7 @@
 //! | `/can/<iface>`     | `hydrobench-can-frame`   | one raw frame per message, layout below   |
 //! | `/decoded/<Msg>`   | `json` + `jsonschema`    | one object per frame: `{"Sig": value|null, "invalid": {"Sig": "error"}}` |
 //! | `/events`          | `json` + `jsonschema`    | kernel drop reports `{"kind":"drop",...}`, notices, operator marks `{"kind":"mark","text":...}` |
+//! | `/cycles`          | `json` + `jsonschema`    | `record`/`sim`: one object per cycle as it ends (`hydrobench_acquire::cycles_live`, through [`FileSink::add_json_channel`]) |
 //!
 //! Raw frame layout ([`RAW_LAYOUT`], little-endian): `u32 id` (11/29 bits, no flags),
 //! `u8 flags` (bit 0 extended, 1 remote, 2 FD, 3 BRS, 4 ESI, 5 error frame, 6 FDF),
