@@ -242,3 +242,80 @@ fn live_page_fills_its_cycle_table_and_raises_the_seal_wear_alarm() -> TestResul
     );
     Ok(())
 }
+
+/// `/cycles` is in every file of a rotation, with one id, and a message lands in the file
+/// that is open when it is written (read back by the reference MCAP reader, the `mcap`
+/// crate).
+#[test]
+fn the_cycles_channel_is_in_every_file_of_a_rotation() -> TestResult {
+    use hydrobench_acquire::cycles_live::{CYCLES_SCHEMA, CYCLES_SCHEMA_NAME, CYCLES_TOPIC};
+    use hydrobench_acquire::decode::Decoder;
+    use hydrobench_acquire::frame::Frame;
+    use hydrobench_acquire::sink::{FileSink, Rotation, Sink, SinkOptions};
+    use hydrobench_acquire::stand::StandConfig;
+
+    let dir = tempfile::tempdir()?;
+    let stand = StandConfig::from_toml_str(hydrobench_acquire::STAND_TOML)?;
+    let decoder = Decoder::new(hydrobench_acquire::STAND_DBC, &stand)?;
+    let mut sink = FileSink::create(
+        &dir.path().join("rot.mcap"),
+        decoder,
+        hydrobench_acquire::STAND_DBC,
+        hydrobench_acquire::STAND_TOML,
+        &Default::default(),
+        SinkOptions::default(),
+        Rotation {
+            size_bytes: None,
+            duration_ns: Some(1_000_000_000),
+        },
+    )?;
+    let id = sink.add_json_channel(CYCLES_TOPIC, CYCLES_SCHEMA_NAME, CYCLES_SCHEMA)?;
+    sink.interface(0, "can0")?;
+    const T0: u64 = 1_700_000_000_000_000_000;
+    for k in 0..300u64 {
+        let t = T0 + k * 10_000_000;
+        sink.frame(&Frame::data(
+            t,
+            0,
+            0x101,
+            &[0x39, 0x30, 0xF4, 0x01, 0, 0x0F, 0, 0],
+        ))?;
+        if k == 250 {
+            sink.write_json(id, t, br#"{"cycle":1}"#)?;
+        }
+    }
+    // a raw channel is no JSON channel
+    let e = sink
+        .write_json(id + 1, T0, b"{}")
+        .expect_err("not a JSON channel");
+    assert!(e.to_string().contains("no JSON channel"), "{e}");
+    let (files, _) = sink.finish()?;
+    assert_eq!(files.len(), 3, "{files:?}");
+    for (n, f) in files.iter().enumerate() {
+        let bytes = std::fs::read(f)?;
+        let summary = mcap::Summary::read(&bytes)?.ok_or("no summary")?;
+        let cycles: Vec<_> = summary
+            .channels
+            .values()
+            .filter(|c| c.topic == CYCLES_TOPIC)
+            .collect();
+        assert_eq!(cycles.len(), 1, "{}", f.display());
+        assert_eq!(cycles[0].id, id, "{}: the same id", f.display());
+        assert_eq!(cycles[0].message_encoding, "json");
+        let schema = cycles[0].schema.as_ref().ok_or("schema")?;
+        assert_eq!(schema.encoding, "jsonschema");
+        assert_eq!(&schema.data[..], CYCLES_SCHEMA.as_bytes());
+        let messages: Vec<Vec<u8>> = mcap::MessageStream::new(&bytes)?
+            .filter_map(Result::ok)
+            .filter(|m| m.channel.topic == CYCLES_TOPIC)
+            .map(|m| m.data.to_vec())
+            .collect();
+        let want: Vec<Vec<u8>> = if n == 2 {
+            vec![br#"{"cycle":1}"#.to_vec()]
+        } else {
+            Vec::new()
+        };
+        assert_eq!(messages, want, "{}", f.display());
+    }
+    Ok(())
+}
