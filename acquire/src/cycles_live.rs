@@ -124,6 +124,8 @@ const IDLE_S: f64 = 60.0;
 const IDLE_KEPT_S: f64 = 10.0;
 /// A window longer than this is cut however it looks (a warning says so) \[s\].
 const MAX_WINDOW_S: f64 = 600.0;
+/// ... and one of more rows than this (17 min of the stand's 1 kHz; 16 bytes a sample).
+const MAX_ROWS: usize = 1_000_000;
 /// At least this long between two analyses \[ns\].
 const MIN_INTERVAL_NS: u64 = 100_000_000;
 
@@ -442,7 +444,7 @@ impl CycleWatch {
 
     /// A window that starts with a long hold is cut inside it, where the phase signal is in
     /// the dead band (the hold's state there does not depend on what came before); one
-    /// longer than [`MAX_WINDOW_S`] is cut so however it looks.
+    /// longer than [`MAX_WINDOW_S`] or [`MAX_ROWS`] is cut so however it looks.
     fn trim_idle(&mut self, trace: &Trace, segs: &[Segment]) {
         let t = trace.t_s();
         let (t_first, t_h) = (t[0], t[t.len() - 1]);
@@ -452,9 +454,9 @@ impl CycleWatch {
             .map_or(t_h, |s| s.t_start_s);
         let target = if motion - t_first > IDLE_S {
             motion - IDLE_KEPT_S
-        } else if t_h - t_first > MAX_WINDOW_S {
+        } else if t_h - t_first > MAX_WINDOW_S || t.len() > MAX_ROWS {
             self.overlong = true;
-            t_h - IDLE_S
+            (t_h - IDLE_S).max(t[t.len().saturating_sub(MAX_ROWS / 10)])
         } else {
             return;
         };
@@ -540,7 +542,7 @@ impl LiveCycles {
         };
         if self.watch.overlong {
             self.watch.overlong = false;
-            bar.suspend(|| status!("warning: live cycles: no cycle ended for {MAX_WINDOW_S} s: the live analysis keeps the last {IDLE_S} s (the next cycle's accumulator figures may differ from `hydrobench analyse`'s)"));
+            bar.suspend(|| status!("warning: live cycles: no cycle ended for {MAX_WINDOW_S} s (or {MAX_ROWS} rows): the live analysis keeps the last {IDLE_S} s (the next cycle's accumulator figures may differ from `hydrobench analyse`'s)"));
         }
         for c in found {
             let text = serde_json::to_string(&c)
