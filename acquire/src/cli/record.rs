@@ -117,8 +117,5 @@ pub fn run(a: Args) -> Result<()> {
     })?;
     let (files, counters) = finished.with_context(|| format!("finishing {}", out.display()))?;
     progress::report_written(&files, &counters);
-    match report {
-        Some(r) => r.run(&files),
-        None => Ok(()),
-    }
+    report.map_or(Ok(()), |r| r.run(&files))
 }

@@ -30,7 +30,7 @@ use hydrobench_stand::virtual_stand::{
 use hydrobench_stand::virtual_stand::{VirtualStand, VirtualStandOptions};
 use indicatif::ProgressBar;
 
-use hydrobench_acquire::command::on_stop::{ReportArgs, ReportOnStop};
+use hydrobench_acquire::command::on_stop::ReportArgs;
 use hydrobench_acquire::command::progress;
 use hydrobench_acquire::command::setup::{
     ForceArgs, LiveArgs, NoteArgs, StandArgs, StandFiles, TareArgs, accumulator_arg,
@@ -400,7 +400,7 @@ pub fn run(a: Args) -> Result<()> {
             "virtual CANopen stand: model {sim_s:.2} s, {frames} frames in {dt:.2} s ({:.0} frames/s)",
             frames as f64 / dt.max(1e-9)
         );
-        return report_on_stop(report.as_ref(), &written);
+        return report.as_ref().map_or(Ok(()), |r| r.run(&written));
     }
     let mut source = VirtualStand::new(&run.trace, &files.decoder, &options)
         .context("setting up the virtual stand")?;
@@ -495,7 +495,7 @@ pub fn run(a: Args) -> Result<()> {
         "virtual stand: model {sim_s:.2} s, {frames} frames in {dt:.2} s ({:.0} frames/s)",
         frames as f64 / dt.max(1e-9)
     );
-    report_on_stop(report.as_ref(), &written)
+    report.as_ref().map_or(Ok(()), |r| r.run(&written))
 }
 
 /// Records the virtual CANopen bus into `out` with the recorder's master-lite, as `record`
@@ -573,14 +573,6 @@ fn record_canopen(
     }
     progress::report_written(&files_written, &counters);
     Ok((outcome.frames, files_written))
-}
-
-/// The report of the recording `files` with `--report-on-stop`.
-fn report_on_stop(report: Option<&ReportOnStop>, files: &[PathBuf]) -> Result<()> {
-    match report {
-        Some(r) => r.run(files),
-        None => Ok(()),
-    }
 }
 
 /// The ids the transmitters answer: NMT (0x000) and SDO requests (0x600..=0x67F).
