@@ -157,6 +157,9 @@ pub trait RecordingStatus: Sink {
     fn counters(&self) -> Option<&Counters>;
     /// The latest valid value of a role.
     fn latest(&self, role: Role) -> Option<f64>;
+    /// The file the recorder's own JSON channels (`/cycles`) go into: the file itself, or a
+    /// triggered recording's continuous one; `None` when each span is a file of its own.
+    fn own_channels(&mut self) -> Option<&mut FileSink>;
 }
 
 impl RecordingStatus for FileSink {
@@ -166,6 +169,9 @@ impl RecordingStatus for FileSink {
     fn latest(&self, role: Role) -> Option<f64> {
         FileSink::latest(self, role)
     }
+    fn own_channels(&mut self) -> Option<&mut FileSink> {
+        Some(self)
+    }
 }
 
 impl RecordingStatus for Recorder {
@@ -174,6 +180,12 @@ impl RecordingStatus for Recorder {
     }
     fn latest(&self, role: Role) -> Option<f64> {
         Recorder::latest(self, role)
+    }
+    fn own_channels(&mut self) -> Option<&mut FileSink> {
+        match &mut self.inner {
+            Inner::Plain(s) => Some(&mut **s),
+            Inner::Triggered(t) => t.continuous(),
+        }
     }
 }
 
