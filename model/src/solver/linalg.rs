@@ -27,18 +27,23 @@ impl<const N: usize> Lu<N> {
         }
         let mut inv_diag = [0.0; N];
         for col in 0..N {
-            let mut piv = col;
+            // Partial pivoting by compare-and-exchange: each row below is exchanged with the
+            // pivot row when its entry is larger, by selects rather than branches (the pivot
+            // pattern changes with the state, and a mispredicted branch costs more than
+            // the whole exchange); the pivot row ends with the largest entry, as argmax would.
             for row in col + 1..N {
-                if a[row][col].abs() > a[piv][col].abs() {
-                    piv = row;
+                let larger = a[row][col].abs() > a[col][col].abs();
+                for c in 0..N {
+                    let (x, y) = (a[col][c], a[row][c]);
+                    a[col][c] = if larger { y } else { x };
+                    a[row][c] = if larger { x } else { y };
                 }
+                let (x, y) = (perm[col], perm[row]);
+                perm[col] = if larger { y } else { x };
+                perm[row] = if larger { x } else { y };
             }
-            if a[piv][col] == 0.0 || !a[piv][col].is_finite() {
+            if a[col][col] == 0.0 || !a[col][col].is_finite() {
                 return None;
-            }
-            if piv != col {
-                a.swap(col, piv);
-                perm.swap(col, piv);
             }
             let d = 1.0 / a[col][col];
             inv_diag[col] = d;

@@ -108,7 +108,13 @@ impl Dynamics {
         let dt_recup_dphi = pa * self.circuit.area_p * d_arm * open;
         let dt_recup_domega = pa * self.circuit.area_p * arm * d_open_domega;
         let dt_recup_dpa = self.circuit.area_p * arm * open;
-        let (c_acc, dc_acc) = accumulator_compliance_and_slope(pa, p.p0, p.v0, p.k, p.e_liq);
+        // Without the accumulator its flows and so P_A' and its row are zero whatever C is
+        // (1 here spares the power).
+        let (c_acc, dc_acc) = if self.accumulator {
+            accumulator_compliance_and_slope(pa, p.p0, p.v0, p.k, p.e_liq)
+        } else {
+            (1.0, 0.0)
+        };
         let q_net_acc = q_recup - q_acc;
         let (sin_ga, cos_ga) = (phi - p.alpha).sin_cos();
 
@@ -118,8 +124,8 @@ impl Dynamics {
         let torque = self.circuit.area * arm * pl - self.m_g * cos_ga + t_recup - p.c_visc * omega
             + stop.torque;
         dy[PHI] = omega;
-        dy[OMEGA] = torque / self.j_total;
-        dy[P] = (q_pump + q_acc - q_cyl - q_leak - q_relief - q_valve) / self.line_compliance;
+        dy[OMEGA] = torque * self.inv_j_total;
+        dy[P] = (q_pump + q_acc - q_cyl - q_leak - q_relief - q_valve) * self.inv_line_compliance;
         dy[PA] = q_net_acc / c_acc;
         dz[E_PUMP] = pl * q_pump;
         dz[E_ACC] = pl * q_acc;
@@ -140,25 +146,27 @@ impl Dynamics {
         // dphi/dt = omega.
         jac.jy[PHI][OMEGA] = 1.0;
         // eq. (1), line 1: J omega' = A r p - M_g cos(phi - alpha) + T - c omega.
-        let j = self.j_total;
+        let inv_j = self.inv_j_total;
         jac.jy[OMEGA][PHI] =
-            (self.circuit.area * d_arm * pl + self.m_g * sin_ga + dt_recup_dphi + stop.d_phi) / j;
-        jac.jy[OMEGA][OMEGA] = (dt_recup_domega - p.c_visc + stop.d_omega) / j;
-        jac.jy[OMEGA][P] = self.circuit.area * arm / j;
-        jac.jy[OMEGA][PA] = dt_recup_dpa / j;
+            (self.circuit.area * d_arm * pl + self.m_g * sin_ga + dt_recup_dphi + stop.d_phi)
+                * inv_j;
+        jac.jy[OMEGA][OMEGA] = (dt_recup_domega - p.c_visc + stop.d_omega) * inv_j;
+        jac.jy[OMEGA][P] = self.circuit.area * arm * inv_j;
+        jac.jy[OMEGA][PA] = dt_recup_dpa * inv_j;
         // eq. (1), line 2: (V/E) p' = Q_pump + Q_acc - Q_cyl - a_y p - Q_relief - Q_valve.
-        let c = self.line_compliance;
-        jac.jy[P][PHI] = -dq_cyl_dphi / c;
-        jac.jy[P][OMEGA] = -dq_cyl_domega / c;
-        jac.jy[P][P] = (dq_acc_dp - p.a_y - dq_relief_dp - dq_valve_dp) / c;
-        jac.jy[P][PA] = dq_acc_dpa / c;
-        jac.ft[P] = (dq_pump_dt + dq_acc_dt - dq_valve_dt) / c;
+        let inv_c = self.inv_line_compliance;
+        jac.jy[P][PHI] = -dq_cyl_dphi * inv_c;
+        jac.jy[P][OMEGA] = -dq_cyl_domega * inv_c;
+        jac.jy[P][P] = (dq_acc_dp - p.a_y - dq_relief_dp - dq_valve_dp) * inv_c;
+        jac.jy[P][PA] = dq_acc_dpa * inv_c;
+        jac.ft[P] = (dq_pump_dt + dq_acc_dt - dq_valve_dt) * inv_c;
         // eq. (1), line 3: P_A' = (Q_recup - Q_acc) / C(P_A).
-        jac.jy[PA][PHI] = dq_recup_dphi / c_acc;
-        jac.jy[PA][OMEGA] = dq_recup_domega / c_acc;
-        jac.jy[PA][P] = -dq_acc_dp / c_acc;
-        jac.jy[PA][PA] = -dq_acc_dpa / c_acc - q_net_acc * dc_acc / (c_acc * c_acc);
-        jac.ft[PA] = -dq_acc_dt / c_acc;
+        let inv_c_acc = 1.0 / c_acc;
+        jac.jy[PA][PHI] = dq_recup_dphi * inv_c_acc;
+        jac.jy[PA][OMEGA] = dq_recup_domega * inv_c_acc;
+        jac.jy[PA][P] = -dq_acc_dp * inv_c_acc;
+        jac.jy[PA][PA] = -dq_acc_dpa * inv_c_acc - q_net_acc * dc_acc * inv_c_acc * inv_c_acc;
+        jac.ft[PA] = -dq_acc_dt * inv_c_acc;
         // The energy integrands (products of a pressure and a flow).
         let z = &mut jac.jz;
         z[E_PUMP][P] = q_pump;

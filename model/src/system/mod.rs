@@ -318,6 +318,10 @@ pub struct Dynamics {
     pub valve: Valve,
     circuit: Circuit,
     j_total: f64,
+    /// 1 / `j_total` and 1 / `line_compliance`: the right-hand side multiplies by them (a
+    /// division's latency is several multiplications', and every step waits on it).
+    inv_j_total: f64,
+    inv_line_compliance: f64,
     m_g: f64,
     line_compliance: f64,
     stops: EndStops,
@@ -334,6 +338,8 @@ impl Dynamics {
             valve: Valve::constant(0.0),
             circuit: Circuit::of(params),
             j_total: 0.0,
+            inv_j_total: 0.0,
+            inv_line_compliance: params.e_red / params.v_sum,
             m_g: 0.0,
             line_compliance: params.v_sum / params.e_red,
             stops: EndStops {
@@ -353,6 +359,7 @@ impl Dynamics {
         self.g_logs = g_logs;
         self.j_logs = j_logs;
         self.j_total = j_logs + p.j_stick + p.j_boom;
+        self.inv_j_total = 1.0 / self.j_total;
         self.m_g = gravity_moment(g_logs, p.l_load, p.g_stick, p.l_stick, p.g_boom, p.l_boom);
         let (phi_min, phi_max) = stroke_angles(p.l, p.b1, p.gamma, p.s_min, p.s_max);
         let stiffness = [phi_min, phi_max].map(|phi| {
@@ -446,12 +453,17 @@ impl Dynamics {
             - p.c_visc * omega
             + stop.torque;
         dy[PHI] = omega;
-        dy[OMEGA] = torque / self.j_total;
+        dy[OMEGA] = torque * self.inv_j_total;
         // eq. (1), line 2, physical sign: (V/E) p' = Q_pump + Q_acc - A r phi' - a_y p - ...
         dy[P] = (c.q_pump + c.q_acc - c.q_cyl - c.q_leak - c.q_relief - c.q_valve)
-            / self.line_compliance;
-        // eq. (1), line 3: C(P_A) P_A' = Q_recup - Q_acc.
-        dy[PA] = (c.q_recup - c.q_acc) / accumulator_compliance(pa, p.p0, p.v0, p.k, p.e_liq);
+            * self.inv_line_compliance;
+        // eq. (1), line 3: C(P_A) P_A' = Q_recup - Q_acc; both flows are zero without the
+        // accumulator, and so is P_A' (without the power in C).
+        dy[PA] = if self.accumulator {
+            (c.q_recup - c.q_acc) / accumulator_compliance(pa, p.p0, p.v0, p.k, p.e_liq)
+        } else {
+            0.0
+        };
         dz[E_PUMP] = pl * c.q_pump;
         dz[E_ACC] = pl * c.q_acc;
         dz[E_CYL] = pl * c.q_cyl;
