@@ -20,6 +20,8 @@ pub(super) struct Lu<const N: usize> {
 
 impl<const N: usize> Lu<N> {
     /// Factors `a`, or None when a pivot is zero or not finite (singular, or NaN inside).
+    // Inlined into the step, whose iteration matrix then stays in registers.
+    #[inline(always)]
     pub(super) fn new(mut a: [[f64; N]; N]) -> Option<Lu<N>> {
         let mut perm = [0; N];
         for (i, p) in perm.iter_mut().enumerate() {

@@ -25,6 +25,9 @@ impl Dynamics {
     /// two). The solver takes both at the end of every step: the derivative for the step's
     /// dense output, the Jacobian for the next step. The values are those of `rhs` (the
     /// same operations; the tests check them).
+    // Inlined into the solver's adapters, so that the states-only one (the fits, the replay)
+    // drops the energy integrals' derivatives and rows instead of computing and copying them.
+    #[inline(always)]
     pub fn rhs_and_jacobian(
         &self,
         t: f64,

@@ -230,6 +230,7 @@ impl Circuit {
     /// The flows at `at` with the parameters `p`, the accumulator branch and the
     /// recuperation cylinder connected or not (the balance of eq. 1, line 2, with the sign
     /// error of the paper corrected: docs/model.md).
+    #[inline(always)]
     pub fn flows(&self, p: &Params, accumulator: bool, at: CircuitPoint) -> CircuitFlows {
         let CircuitPoint {
             opening,
@@ -409,6 +410,8 @@ impl Dynamics {
     }
 
     /// All flows at time `t` and state `y`.
+    // Inlined into `rhs` (its fields that `rhs` does not use are then not computed).
+    #[inline(always)]
     pub fn flows(&self, t: f64, y: &[f64; N]) -> Flows {
         let p = &self.params;
         let (phi, omega, pl, pa) = (y[PHI], y[OMEGA], y[P], y[PA]);
@@ -439,6 +442,8 @@ impl Dynamics {
     }
 
     /// The right-hand side dy/dt and the energy integrands (powers) dz/dt.
+    // Inlined like `rhs_and_jacobian`: the states-only adapter drops the energy integrands.
+    #[inline(always)]
     pub fn rhs(&self, t: f64, y: &[f64; N], dy: &mut [f64; N], dz: &mut [f64; NE]) {
         let p = &self.params;
         let f = self.flows(t, y);
