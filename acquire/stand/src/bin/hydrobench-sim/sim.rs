@@ -30,11 +30,13 @@ use hydrobench_stand::virtual_stand::{
 use hydrobench_stand::virtual_stand::{VirtualStand, VirtualStandOptions};
 use indicatif::ProgressBar;
 
+use hydrobench_acquire::command::on_stop::ReportArgs;
 use hydrobench_acquire::command::progress;
 use hydrobench_acquire::command::setup::{
     ForceArgs, LiveArgs, NoteArgs, StandArgs, StandFiles, TareArgs, TriggerArgs, accumulator_arg,
     apply_meta_pairs, is_tare_refusal, run_meta, start_canopen,
 };
+use hydrobench_acquire::cycles_live::LiveCycles;
 
 /// Arguments.
 #[derive(clap::Args)]
@@ -122,6 +124,8 @@ pub struct Args {
     live: LiveArgs,
     #[command(flatten)]
     trigger: TriggerArgs,
+    #[command(flatten)]
+    report: ReportArgs,
 }
 
 /// The bus the virtual stand sends on.
@@ -227,6 +231,10 @@ pub fn run(a: Args) -> Result<()> {
     if let Some(out) = a.out.as_ref().or(a.candump.as_ref()) {
         a.force.refuse_existing(out)?;
     }
+    if a.report.report_on_stop.is_some() && a.out.is_none() {
+        bail!("--report-on-stop needs --out: the report is of the MCAP recording");
+    }
+    let report = a.report.prepare(a.force.force)?;
     if a.live.live.is_some() && !(realtime && a.out.is_some()) {
         bail!(
             "--live needs --out and --realtime: it shows a recording while it is written, in real time"
@@ -353,6 +361,8 @@ pub fn run(a: Args) -> Result<()> {
         let bar = progress::bar("{bar:30} {pos}/{len} frames {msg}");
         bar.set_length(bus.expected_frames());
         let t1 = Instant::now();
+        // the recording's files, for --report-on-stop
+        let mut written = Vec::new();
         let frames = match target {
             Target::Recording(out) => {
                 let mut meta = sim_meta(
@@ -375,7 +385,11 @@ pub fn run(a: Args) -> Result<()> {
                     ..SinkOptions::default()
                 };
                 let sink = (meta, tare, opts);
-                record_canopen(bus, &a.stand, &files, stand, sink, &out, &stop, &bar)?
+                let tare = a.tare.meter(&stand)?;
+                let (frames, files) =
+                    record_canopen(bus, &a.stand, &files, stand, sink, tare, &out, &stop, &bar)?;
+                written = files;
+                frames
             }
             Target::Bus(sender) => {
                 let iface = &options.iface;
@@ -394,7 +408,7 @@ pub fn run(a: Args) -> Result<()> {
             "virtual CANopen stand: model {sim_s:.2} s, {frames} frames in {dt:.2} s ({:.0} frames/s)",
             frames as f64 / dt.max(1e-9)
         );
-        return Ok(());
+        return report.as_ref().map_or(Ok(()), |r| r.run(&written));
     }
     let mut source = VirtualStand::new(&run.trace, &files.decoder, &options)
         .context("setting up the virtual stand")?;
@@ -402,6 +416,7 @@ pub fn run(a: Args) -> Result<()> {
     let bar = progress::bar("{bar:30} {pos}/{len} frames {msg}");
     bar.set_length(source.total_frames());
     let t1 = Instant::now();
+    let mut written = Vec::new();
     let frames = match target {
         Target::Recording(out) => {
             let mut meta = sim_meta(
@@ -429,6 +444,9 @@ pub fn run(a: Args) -> Result<()> {
             let hub = live
                 .map(|l| l.start(&mut sink, &meta, &files.decoder))
                 .transpose()?;
+            let tare = a.tare.meter(&files.stand)?;
+            let mut cycles =
+                LiveCycles::attach(&mut sink, &files.decoder, &meta, tare, hub.clone())?;
             let result = progress::into_recording(
                 &mut source,
                 &mut sink,
@@ -436,6 +454,7 @@ pub fn run(a: Args) -> Result<()> {
                 &bar,
                 realtime,
                 hub.as_deref(),
+                cycles.as_mut(),
             );
             bar.finish_and_clear();
             let finished = sink.finish();
@@ -449,6 +468,7 @@ pub fn run(a: Args) -> Result<()> {
                 status!("interrupted: the file holds what was sent so far");
             }
             progress::report_written(&files_written, &counters);
+            written = files_written;
             outcome.frames
         }
         Target::Candump(path) => {
@@ -477,14 +497,15 @@ pub fn run(a: Args) -> Result<()> {
         "virtual stand: model {sim_s:.2} s, {frames} frames in {dt:.2} s ({:.0} frames/s)",
         frames as f64 / dt.max(1e-9)
     );
-    Ok(())
+    report.as_ref().map_or(Ok(()), |r| r.run(&written))
 }
 
 /// Records the virtual CANopen bus into `out` with the recorder's master-lite, as `record`
 /// does on a real bus ([`start_canopen`]): the survey reads every node (identity, mapping,
 /// units into the run metadata), then the nodes are started and watched while the frames
 /// go into the file (with `tare`, its zeros measured first); the nodes' counters go into
-/// the `acquisition` record. Returns the frames recorded.
+/// the `acquisition` record; the live cycle watch (`watch_tare`: a meter of the tare's spec
+/// for it) writes `/cycles`. Returns the frames recorded and the files written.
 #[allow(clippy::too_many_arguments)]
 fn record_canopen(
     bus: CanopenStand,
@@ -492,10 +513,11 @@ fn record_canopen(
     files: &StandFiles,
     stand: StandConfig,
     (mut meta, tare, opts): (BTreeMap<String, String>, Option<Meter>, SinkOptions),
+    watch_tare: Option<Meter>,
     out: &Path,
     stop: &AtomicBool,
     bar: &ProgressBar,
-) -> Result<u64> {
+) -> Result<(u64, Vec<PathBuf>)> {
     let config = stand
         .canopen
         .clone()
@@ -518,7 +540,16 @@ fn record_canopen(
     if let Some(t) = tare {
         sink.set_tare(t);
     }
-    let result = progress::into_recording(&mut source, &mut sink, stop, bar, false, None);
+    let mut cycles = LiveCycles::attach(&mut sink, &files.decoder, &meta, watch_tare, None)?;
+    let result = progress::into_recording(
+        &mut source,
+        &mut sink,
+        stop,
+        bar,
+        false,
+        None,
+        cycles.as_mut(),
+    );
     bar.finish_and_clear();
     if let Some(counters) = source.acquisition() {
         // a sink an error already closed has no file to add them to: the error says so
@@ -543,7 +574,7 @@ fn record_canopen(
         );
     }
     progress::report_written(&files_written, &counters);
-    Ok(outcome.frames)
+    Ok((outcome.frames, files_written))
 }
 
 /// The ids the transmitters answer: NMT (0x000) and SDO requests (0x600..=0x67F).
