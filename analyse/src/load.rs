@@ -192,7 +192,7 @@ impl Columns {
     fn push(&mut self, decoder: &Decoder, frame: &Frame) {
         self.frames += 1;
         self.first_ns = Some(self.first_ns.map_or(frame.t_ns, |t| t.min(frame.t_ns)));
-        let known = decoder.decode(frame, &mut |s| {
+        let known = decoder.decode_roles(frame, &mut |s| {
             let Some(role) = s.role else { return };
             let col = role.index();
             let value = match s.status {

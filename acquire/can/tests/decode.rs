@@ -263,3 +263,40 @@ fn dbc_text_reads_utf8_and_cp1252() {
     let e = dbc_text(cp, DbcEncoding::Utf8).expect_err("not UTF-8");
     assert!(e.to_string().contains("line 1"), "{e}");
 }
+
+#[test]
+fn decode_roles_gives_the_role_samples_of_decode() {
+    // every message of the stand's DBC (StandStatus on its pages 0, 1 and an unknown 2),
+    // payloads from xorshift64: decode_roles must give exactly decode's samples that carry
+    // a role, in order, and the same message index (or None) for every frame
+    let stand = StandConfig::from_toml_str(hydrobench_can::STAND_TOML).expect("stand");
+    let d = Decoder::new(hydrobench_can::STAND_DBC, &stand).expect("DBC");
+    let mut x = 0x2545_F491_4F6C_DD1Du64;
+    let mut roles = 0;
+    for k in 0..20_000u64 {
+        x ^= x << 13;
+        x ^= x >> 7;
+        x ^= x << 17;
+        let m = &d.messages()[(k % d.messages().len() as u64) as usize];
+        let mut payload = x.to_le_bytes();
+        if m.multiplexor().is_some() {
+            payload[0] = (k % 3) as u8;
+        }
+        let mut frame = Frame::data(k, 0, m.id, &payload[..usize::from(m.len)]);
+        frame.extended = m.extended;
+        let (mut all, mut only) = (Vec::new(), Vec::new());
+        let a = d.decode(&frame, &mut |s| all.push(s));
+        let b = d.decode_roles(&frame, &mut |s| only.push(s));
+        assert_eq!(a, b);
+        all.retain(|s| s.role.is_some());
+        // NaN != NaN: compare the bits
+        let bits = |v: &[Sample]| -> Vec<_> {
+            v.iter()
+                .map(|s| (s.signal, s.role, s.raw, s.value.to_bits(), s.status))
+                .collect()
+        };
+        assert_eq!(bits(&all), bits(&only), "{frame:?}");
+        roles += only.len();
+    }
+    assert!(roles > 20_000, "{roles} role samples");
+}

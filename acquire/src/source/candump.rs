@@ -216,6 +216,27 @@ impl State {
     }
 }
 
+/// The index of the first `\n` in `bytes`, eight bytes at a time (the byte loop it replaces
+/// was a quarter of reading a line). A word's bytes equal to `\n` become zero bytes in
+/// `x`; `(x - 0x01..) & !x & 0x80..` sets the high bit of its lowest zero byte (bits of
+/// higher bytes may be set by the borrow, the lowest is exact).
+fn find_newline(bytes: &[u8]) -> Option<usize> {
+    const ONES: u64 = 0x0101_0101_0101_0101;
+    const HIGHS: u64 = 0x8080_8080_8080_8080;
+    const NEWLINES: u64 = ONES * b'\n' as u64;
+    let (words, rest) = bytes.as_chunks::<8>();
+    for (k, w) in words.iter().enumerate() {
+        let x = u64::from_le_bytes(*w) ^ NEWLINES;
+        let found = x.wrapping_sub(ONES) & !x & HIGHS;
+        if found != 0 {
+            return Some(k * 8 + (found.trailing_zeros() / 8) as usize);
+        }
+    }
+    rest.iter()
+        .position(|&c| c == b'\n')
+        .map(|i| words.len() * 8 + i)
+}
+
 impl<R: BufRead> Source for CandumpSource<R> {
     fn next_event(&mut self) -> Result<Option<SourceEvent>> {
         if let Some(e) = self.state.pending.take() {
@@ -237,7 +258,7 @@ impl<R: BufRead> Source for CandumpSource<R> {
                     self.done = true;
                     return Ok(None);
                 }
-                if let Some(n) = avail.iter().position(|&c| c == b'\n') {
+                if let Some(n) = find_newline(avail) {
                     self.state.line_no += 1;
                     let event = (n > 0).then(|| self.state.event(&avail[..n]));
                     self.reader.consume(n + 1);
@@ -293,6 +314,25 @@ mod tests {
             out.push((e, source.position()));
         }
         out
+    }
+
+    #[test]
+    fn find_newline_finds_the_first_at_every_position() {
+        // every length up to three words and every position of the first newline, with
+        // bytes that differ from '\n' by one bit (0x0B, 0x8A) and a later newline
+        for len in 0..24 {
+            for at in 0..=len {
+                let mut b: Vec<u8> = (0..len).map(|i| [b'a', 0x0B, 0x8A, 0x00][i % 4]).collect();
+                if at < len {
+                    b[at] = b'\n';
+                    if at + 1 < len {
+                        b[len - 1] = b'\n';
+                    }
+                }
+                let want = b.iter().position(|&c| c == b'\n');
+                assert_eq!(find_newline(&b), want, "{b:?}");
+            }
+        }
     }
 
     #[test]

@@ -165,6 +165,31 @@ impl Decoder {
         }
         Some(index)
     }
+
+    /// [`Decoder::decode`] of only the signals that feed a stand role (the analysis' trace
+    /// columns): the other signals of a message are not extracted, scaled or checked.
+    /// Calls `f` for the same samples `decode` gives that have a role, in the same order.
+    pub fn decode_roles<F: FnMut(Sample)>(&self, frame: &Frame, f: &mut F) -> Option<u16> {
+        if matches!(frame.kind, FrameKind::Remote | FrameKind::Error) {
+            return None;
+        }
+        let index = self.message_index(frame.id, frame.extended)?;
+        let msg = &self.messages[usize::from(index)];
+        if !msg.mux_order.is_empty() {
+            return self.decode(frame, &mut |s| {
+                if s.role.is_some() {
+                    f(s);
+                }
+            });
+        }
+        let len = frame.len.min(64);
+        for (i, s) in msg.signals.iter().enumerate() {
+            if s.role.is_some() {
+                f(sample(frame, len, index, msg.markers, i, s));
+            }
+        }
+        Some(index)
+    }
 }
 
 /// The sample of signal `i` (`s`) of message `index` in `frame`.

@@ -11,7 +11,7 @@ use hydrobench_can::frame::{Frame, FrameKind};
 use hydrobench_can::stand::Role;
 
 use super::counters::Counters;
-use super::json::{NumberText, decoded_json};
+use super::json::{DecodedText, decoded_json};
 use super::mcap_writer::{self, McapWriter};
 use super::wire;
 use super::wire::*;
@@ -118,9 +118,8 @@ pub struct McapSink<W: Write + Seek + Send + 'static> {
     events_channel: u16,
     seq: u32,
     samples: Vec<Sample>,
-    numbers: NumberText,
-    /// Per message: the index of its first signal in `numbers`' cache.
-    first_slot: Vec<usize>,
+    /// The decoded messages' keys and number texts.
+    text: DecodedText,
     last_flush_t: Option<u64>,
     last_flush_wall: Instant,
     /// Frames since the wall clock was last read (it is read every 32 frames).
@@ -203,16 +202,7 @@ impl<W: Write + Seek + Send + 'static> McapSink<W> {
             wire::EVENTS_SCHEMA,
             &BTreeMap::new(),
         )?;
-        let first_slot: Vec<usize> = decoder
-            .messages()
-            .iter()
-            .scan(0, |n, m| {
-                let first = *n;
-                *n += m.signals.len();
-                Some(first)
-            })
-            .collect();
-        let signals = decoder.messages().iter().map(|m| m.signals.len()).sum();
+        let text = DecodedText::new(decoder.messages());
         Ok(McapSink {
             writer,
             decoder,
@@ -224,8 +214,7 @@ impl<W: Write + Seek + Send + 'static> McapSink<W> {
             events_channel,
             seq: 0,
             samples: Vec::with_capacity(64),
-            numbers: NumberText::new(signals),
-            first_slot,
+            text,
             last_flush_t: None,
             last_flush_wall: Instant::now(),
             since_clock: 0,
@@ -369,15 +358,13 @@ impl<W: Write + Seek + Send + 'static> McapSink<W> {
             }
         }
         let sequence = self.next_seq();
-        let signals = &self.decoder.messages()[usize::from(msg)].signals;
-        let (samples, numbers) = (&self.samples, &mut self.numbers);
-        let first_slot = self.first_slot[usize::from(msg)];
+        let (samples, text) = (&self.samples, &mut self.text);
         let source_address = self.decoder.source_address(msg, frame);
         let channel_id = self.decoded_channels[usize::from(msg)];
         let data = self
             .writer
             .write_message_with(channel_id, sequence, frame.t_ns, |b| {
-                decoded_json(b, samples, signals, source_address, numbers, first_slot)
+                decoded_json(b, samples, msg, source_address, text)
             })?;
         if let Some(tap) = self.tap.as_mut()
             && tap.wants(channel_id)

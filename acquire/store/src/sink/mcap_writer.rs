@@ -356,24 +356,21 @@ impl<W: Write + Send + 'static> McapWriter<W> {
             self.close_chunk()?;
         }
         self.counts[ch - 1] += 1;
-        self.bounds = Some(match self.bounds {
-            None => (log_time, log_time),
-            Some((a, b)) => (a.min(log_time), b.max(log_time)),
-        });
-        self.chunk_bounds = Some(match self.chunk_bounds {
-            None => (log_time, log_time),
-            Some((a, b)) => (a.min(log_time), b.max(log_time)),
-        });
+        self.bounds = Some(widen(self.bounds, log_time));
+        self.chunk_bounds = Some(widen(self.chunk_bounds, log_time));
         let (worker, cap) = (&self.worker, self.chunk_capacity);
         let chunk = self.chunk.get_or_insert_with(|| spare(worker, cap));
         let start = chunk.len();
         self.chunk_entries[ch - 1].push((log_time, start as u64));
-        chunk.push(op::MESSAGE);
-        put_u64(chunk, 0);
-        put_u16(chunk, channel_id);
-        put_u32(chunk, sequence);
-        put_u64(chunk, log_time);
-        put_u64(chunk, log_time);
+        // opcode, record length (patched below), channel, sequence, log and publish time:
+        // one copy into the chunk
+        let mut head = [0u8; 1 + 8 + 2 + 4 + 8 + 8];
+        head[0] = op::MESSAGE;
+        head[9..11].copy_from_slice(&channel_id.to_le_bytes());
+        head[11..15].copy_from_slice(&sequence.to_le_bytes());
+        head[15..23].copy_from_slice(&log_time.to_le_bytes());
+        head[23..31].copy_from_slice(&log_time.to_le_bytes());
+        chunk.extend_from_slice(&head);
         let data = chunk.len();
         fill(chunk);
         end_record(chunk, start + 1);
@@ -502,6 +499,14 @@ impl<W: Write + Send + 'static> McapWriter<W> {
         self.out
             .take()
             .ok_or_else(|| Error::Recording("the MCAP writer was taken apart".into()))
+    }
+}
+
+/// `bounds` (first, last) widened to take `t`.
+fn widen(bounds: Option<(u64, u64)>, t: u64) -> (u64, u64) {
+    match bounds {
+        None => (t, t),
+        Some((a, b)) => (a.min(t), b.max(t)),
     }
 }
 

@@ -74,13 +74,19 @@ pub fn decode_raw(t_ns: u64, iface: u16, bytes: &[u8]) -> Option<Frame> {
     if payload.len() != expected || len > 64 || id > 0x1FFF_FFFF {
         return None;
     }
-    let mut frame = Frame::data(t_ns, iface, id, &[]);
-    frame.extended = flags & 1 != 0;
-    frame.kind = kind;
-    frame.len = len;
-    frame.raw_dlc = raw_dlc;
-    frame.data[..payload.len()].copy_from_slice(payload);
-    Some(frame)
+    // built in place (the reader decodes every raw frame of a file with this)
+    let mut data = [0u8; 64];
+    data[..payload.len()].copy_from_slice(payload);
+    Some(Frame {
+        t_ns,
+        iface,
+        id,
+        extended: flags & 1 != 0,
+        kind,
+        len,
+        raw_dlc,
+        data,
+    })
 }
 
 /// The decoded channel of DBC message `m`: its JSON schema (one nullable number per signal,
@@ -108,9 +114,8 @@ pub(super) fn decoded_channel(m: &MessageInfo) -> (String, BTreeMap<String, Stri
         if !props.is_empty() {
             props.push(',');
         }
-        props.push_str(&format!(
-            r#""{}":{{"type":["number","null"],"description":"[{}]{}{}"}}"#,
-            s.name,
+        let description = format!(
+            "[{}]{}{}",
             s.unit.replace('"', "'"),
             s.role
                 .map(|r| format!(" role {} -> column {}", r.key(), r.column()))
@@ -120,6 +125,11 @@ pub(super) fn decoded_channel(m: &MessageInfo) -> (String, BTreeMap<String, Stri
             } else {
                 format!(" SG_ {}", s.short_name)
             }
+        );
+        props.push_str(&format!(
+            r#"{}:{{"type":["number","null"],"description":{}}}"#,
+            json_string(&s.name),
+            json_string(&description),
         ));
         meta.insert(format!("unit.{}", s.name), s.unit.clone());
         if s.short_name != s.name {
@@ -142,10 +152,17 @@ pub(super) fn decoded_channel(m: &MessageInfo) -> (String, BTreeMap<String, Stri
         );
     }
     let schema = format!(
-        r#"{{"type":"object","title":"{}","properties":{{{props},"invalid":{{"type":"object","description":"signals whose value is not a measurement, with why","additionalProperties":{{"type":"string","enum":["error","not_available","out_of_range","unknown_mux"]}}}}}}}}"#,
-        m.name
+        r#"{{"type":"object","title":{},"properties":{{{props},"invalid":{{"type":"object","description":"signals whose value is not a measurement, with why","additionalProperties":{{"type":"string","enum":["error","not_available","out_of_range","unknown_mux"]}}}}}}}}"#,
+        json_string(&m.name)
     );
     (schema, meta)
+}
+
+/// `text` as a JSON string, quotes included (escaped: a DBC name or unit with a quote,
+/// backslash or control character stays valid JSON; other text is its own bytes).
+pub(super) fn json_string(text: &str) -> String {
+    // serializing a str cannot fail
+    serde_json::to_string(text).unwrap_or_default()
 }
 
 #[cfg(test)]
