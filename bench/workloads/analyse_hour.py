@@ -21,8 +21,8 @@ from pathlib import Path
 from workloads.common import Context, Contender
 
 TITLE = "Analyse: one-hour 1 kHz recording -> cycles, Table 1, energy"
-TARGET_RATIO = 20
-TARGET_SECONDS = 2.0  # the one-hour recording in under 2 s
+TARGET_RATIO = 100  # issue 27: >= 100x the peer's time
+TARGET_SECONDS = 1.0  # issue 27: the one-hour recording in under 1 s
 
 # Per-cycle fields compared, and how: exact values picked from the data (peaks, times) to
 # 1e-9 MPa / s; medians, durations alike; integrals (energies) and quantities derived from

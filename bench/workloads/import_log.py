@@ -30,7 +30,8 @@ from pathlib import Path
 from workloads.common import Context, Contender
 
 TITLE = "import: candump log of 10 M frames (1.26 h of stand traffic) -> decoded MCAP"
-TARGET_RATIO = 50
+TARGET_RATIO = 100  # issue 27: >= 100x the peer's time
+TARGET_FRAMES_PER_S = 3_000_000  # issue 27: >= 3 M frames/s of wall time on 2 cores
 
 FRAMES = 10_000_000
 QUICK_FRAMES = 200_000
@@ -246,4 +247,7 @@ def notes(ctx: Context, medians: dict[str, float]) -> list[str]:
             f"{rate / BUS_FRAMES_PER_S_STUFFED:,.1f} at {BUS_FRAMES_PER_S_STUFFED:,} frames/s "
             "with worst-case bit stuffing)"
         )
+        if name == "hydrobench" and not ctx.quick:
+            verdict = "met" if rate >= TARGET_FRAMES_PER_S else "NOT met"
+            lines.append(f"hydrobench: target >= {TARGET_FRAMES_PER_S:,} frames/s: {verdict}")
     return lines

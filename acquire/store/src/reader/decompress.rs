@@ -2,6 +2,8 @@
 //! thread that unpacks the chunks ahead of the record walk.
 
 use std::path::Path;
+use std::sync::Arc;
+use std::sync::atomic::{AtomicUsize, Ordering};
 use std::sync::mpsc::{Receiver, Sender, SyncSender};
 
 use mcap::records::{ChunkHeader, Record, op};
@@ -137,11 +139,35 @@ struct Ahead {
     spare: Sender<Vec<u8>>,
     /// A chunk received for a later offset than the walk asked for.
     pending: Option<Unpacked>,
+    /// Shared with the thread: see [`Claims`].
+    claims: Arc<Claims>,
+    /// The walk's count of top-level chunks so far (the index of the next one).
+    index: usize,
+}
+
+/// Who unpacks which chunk: the walk and the thread meet the top-level chunks in the same
+/// file order and count them; `next` is the index of the first chunk neither has claimed.
+/// Each claims chunk `i` by moving `next` from `i` to `i + 1`; a side that finds `next`
+/// past `i` leaves chunk `i` to the other. So the thread unpacks ahead while it can, and a
+/// walk that caught up with it unpacks the next chunk itself instead of waiting (zstd was
+/// the slower of the two threads once decoding got faster): both cores decompress.
+#[derive(Default)]
+pub(super) struct Claims {
+    next: AtomicUsize,
+}
+
+impl Claims {
+    /// Claims chunk `index`; false when the other side has it.
+    fn claim(&self, index: usize) -> bool {
+        self.next
+            .compare_exchange(index, index + 1, Ordering::AcqRel, Ordering::Acquire)
+            .is_ok()
+    }
 }
 
 /// The thread's ends of the channels to [`Ahead`]: where it sends chunks, where it gets
-/// buffers back.
-pub(super) type AheadEnds = (SyncSender<Unpacked>, Receiver<Vec<u8>>);
+/// buffers back, and the claims it shares with the walk.
+pub(super) type AheadEnds = (SyncSender<Unpacked>, Receiver<Vec<u8>>, Arc<Claims>);
 
 impl Chunks {
     /// Chunks unpacked in line.
@@ -158,12 +184,15 @@ impl Chunks {
     pub(super) fn unpack_ahead(&mut self) -> AheadEnds {
         let (out, unpacked) = std::sync::mpsc::sync_channel(UNPACK_AHEAD_CHUNKS);
         let (spare, spares) = std::sync::mpsc::channel();
+        let claims = Arc::new(Claims::default());
         self.ahead = Some(Ahead {
             unpacked,
             spare,
             pending: None,
+            claims: Arc::clone(&claims),
+            index: 0,
         });
-        (out, spares)
+        (out, spares, claims)
     }
 
     /// Hangs up on the thread, so that it stops even when the walk stopped early.
@@ -180,6 +209,7 @@ impl Chunks {
         walk: impl FnOnce(&[u8]) -> T,
     ) -> std::result::Result<T, ChunkFault> {
         if let Some(ahead) = &mut self.ahead
+            && !ahead.claim_next()
             && let Some((_, buf, unpacked)) = ahead.take(at)
         {
             let walked = unpacked.map(|()| walk(&buf));
@@ -199,6 +229,12 @@ impl Chunks {
 }
 
 impl Ahead {
+    /// Claims the walk's next chunk for unpacking here; false when the thread has it.
+    fn claim_next(&mut self) -> bool {
+        self.index += 1;
+        self.claims.claim(self.index - 1)
+    }
+
     /// The chunk at byte `at`, if the thread unpacked it.
     fn take(&mut self, at: usize) -> Option<Unpacked> {
         loop {
@@ -224,67 +260,95 @@ impl Ahead {
 /// starting at byte `base`) in file order and sends them, at most [`UNPACK_AHEAD_CHUNKS`]
 /// ahead of the walk. It stops at the first record it cannot frame or parse (the walk
 /// reports it), at the data end record, or when the walk has hung up.
-pub(super) fn unpack_ahead(buf: &[u8], base: usize, (out, spare): AheadEnds) {
-    if let Ok(mut unpacker) = Unpacker::new() {
-        unpack_piece(buf, base, &mut unpacker, &out, &spare);
+pub(super) fn unpack_ahead(buf: &[u8], base: usize, (out, spare, claims): AheadEnds) {
+    if let Ok(unpacker) = Unpacker::new() {
+        let mut ahead = Unpacking {
+            unpacker,
+            out,
+            spare,
+            claims,
+            index: 0,
+        };
+        ahead.piece(buf, base);
     }
 }
 
 /// [`unpack_ahead`] for a file read piece by piece (see [`Pieces`]).
-pub(super) fn unpack_ahead_file(path: &Path, piece: usize, (out, spare): AheadEnds) {
-    let (Ok(file), Ok(mut unpacker)) = (std::fs::File::open(path), Unpacker::new()) else {
+pub(super) fn unpack_ahead_file(path: &Path, piece: usize, (out, spare, claims): AheadEnds) {
+    let (Ok(file), Ok(unpacker)) = (std::fs::File::open(path), Unpacker::new()) else {
         return;
     };
     let Ok(mut pieces) = Pieces::new(file, piece) else {
         return;
     };
-    while let Some(pos) = unpack_piece(&pieces.buf, pieces.base, &mut unpacker, &out, &spare) {
+    let mut ahead = Unpacking {
+        unpacker,
+        out,
+        spare,
+        claims,
+        index: 0,
+    };
+    while let Some(pos) = ahead.piece(&pieces.buf, pieces.base) {
         if pieces.eof || pieces.advance(pos).is_err() {
             return;
         }
     }
 }
 
-/// Unpacks the chunks of `buf` (see [`unpack_ahead`]); `Some(position)` of the first record
-/// that does not fit in `buf` (the rest of the file may hold it), `None` when it stopped.
-fn unpack_piece(
-    buf: &[u8],
-    base: usize,
-    unpacker: &mut Unpacker,
-    out: &SyncSender<Unpacked>,
-    spare: &Receiver<Vec<u8>>,
-) -> Option<usize> {
-    let mut pos = 0usize;
-    loop {
-        let Some(head) = buf.get(pos..pos + 9) else {
-            return Some(pos);
-        };
-        let opcode = head[0];
-        let len = u64::from_le_bytes([
-            head[1], head[2], head[3], head[4], head[5], head[6], head[7], head[8],
-        ]);
-        let Some(body) = usize::try_from(len)
-            .ok()
-            .and_then(|len| buf.get(pos + 9..(pos + 9).checked_add(len)?))
-        else {
-            return Some(pos);
-        };
-        let at = base + pos;
-        pos += 9 + body.len();
-        match opcode {
-            op::DATA_END => return None,
-            op::CHUNK => {
-                fields_fit(opcode, body)?;
-                let Ok(Record::Chunk { header, data }) = mcap::parse_record(opcode, body) else {
-                    return None;
-                };
-                let mut records = spare.try_recv().unwrap_or_default();
-                let unpacked = unpacker.unpack(&header, &data, &mut records);
-                if out.send((at, records, unpacked)).is_err() {
-                    return None;
+/// The thread's side of [`unpack_ahead`]: its unpacker, its ends, and its count of
+/// top-level chunks (see [`Claims`]).
+struct Unpacking {
+    unpacker: Unpacker,
+    out: SyncSender<Unpacked>,
+    spare: Receiver<Vec<u8>>,
+    claims: Arc<Claims>,
+    /// The index of the next top-level chunk.
+    index: usize,
+}
+
+impl Unpacking {
+    /// Unpacks the chunks of `buf` that it claims (see [`unpack_ahead`]); `Some(position)`
+    /// of the first record that does not fit in `buf` (the rest of the file may hold it),
+    /// `None` when it stopped.
+    fn piece(&mut self, buf: &[u8], base: usize) -> Option<usize> {
+        let mut pos = 0usize;
+        loop {
+            let Some(head) = buf.get(pos..pos + 9) else {
+                return Some(pos);
+            };
+            let opcode = head[0];
+            let len = u64::from_le_bytes([
+                head[1], head[2], head[3], head[4], head[5], head[6], head[7], head[8],
+            ]);
+            let Some(body) = usize::try_from(len)
+                .ok()
+                .and_then(|len| buf.get(pos + 9..(pos + 9).checked_add(len)?))
+            else {
+                return Some(pos);
+            };
+            let at = base + pos;
+            pos += 9 + body.len();
+            match opcode {
+                op::DATA_END => return None,
+                op::CHUNK => {
+                    fields_fit(opcode, body)?;
+                    let Ok(Record::Chunk { header, data }) = mcap::parse_record(opcode, body)
+                    else {
+                        return None;
+                    };
+                    self.index += 1;
+                    if !self.claims.claim(self.index - 1) {
+                        // the walk unpacked it itself
+                        continue;
+                    }
+                    let mut records = self.spare.try_recv().unwrap_or_default();
+                    let unpacked = self.unpacker.unpack(&header, &data, &mut records);
+                    if self.out.send((at, records, unpacked)).is_err() {
+                        return None;
+                    }
                 }
+                _ => {}
             }
-            _ => {}
         }
     }
 }
