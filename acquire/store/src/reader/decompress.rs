@@ -143,6 +143,8 @@ struct Ahead {
     claims: Arc<Claims>,
     /// The walk's count of top-level chunks so far (the index of the next one).
     index: usize,
+    /// The offset of the chunk the walk claimed to unpack itself.
+    here: Option<usize>,
 }
 
 /// Who unpacks which chunk: the walk and the thread meet the top-level chunks in the same
@@ -191,6 +193,7 @@ impl Chunks {
             pending: None,
             claims: Arc::clone(&claims),
             index: 0,
+            here: None,
         });
         (out, spares, claims)
     }
@@ -200,23 +203,42 @@ impl Chunks {
         self.ahead = None;
     }
 
-    /// Unpacks the chunk whose record starts at byte `at` and calls `walk` on its records.
-    pub(super) fn with_chunk<T>(
+    /// Calls `walk` on the records of the chunk whose record starts at byte `at` when the
+    /// thread unpacks it (then the walk needs none of the chunk's bytes: a file read in pieces
+    /// skips them); `None` when it is to be unpacked here ([`Chunks::with_chunk`], asked
+    /// again for the same chunk after the walk read the rest of its record).
+    pub(super) fn unpacked_ahead<T>(
         &mut self,
         at: usize,
+        walk: impl FnOnce(&[u8]) -> T,
+    ) -> Option<std::result::Result<T, ChunkFault>> {
+        let ahead = self.ahead.as_mut()?;
+        if ahead.here == Some(at) {
+            return None;
+        }
+        if ahead.claim_next() {
+            ahead.here = Some(at);
+            return None;
+        }
+        let Some((_, buf, unpacked)) = ahead.take(at) else {
+            // the thread stopped before it: unpacked here
+            ahead.here = Some(at);
+            return None;
+        };
+        let walked = unpacked.map(|()| walk(&buf));
+        // The thread may have finished: then the buffer is simply freed.
+        let _ = ahead.spare.send(buf);
+        Some(walked)
+    }
+
+    /// Unpacks the chunk `header`, `data` here and calls `walk` on its records (after
+    /// [`Chunks::unpacked_ahead`] said so).
+    pub(super) fn with_chunk<T>(
+        &mut self,
         header: &ChunkHeader,
         data: &[u8],
         walk: impl FnOnce(&[u8]) -> T,
     ) -> std::result::Result<T, ChunkFault> {
-        if let Some(ahead) = &mut self.ahead
-            && !ahead.claim_next()
-            && let Some((_, buf, unpacked)) = ahead.take(at)
-        {
-            let walked = unpacked.map(|()| walk(&buf));
-            // The thread may have finished: then the buffer is simply freed.
-            let _ = ahead.spare.send(buf);
-            return walked;
-        }
         // Taken out for the walk over it, put back for the next chunk.
         let mut buf = std::mem::take(&mut self.data);
         let walked = self

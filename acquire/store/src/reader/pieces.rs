@@ -44,9 +44,18 @@ impl Pieces {
     }
 
     /// Drops the walked bytes before `pos` and reads on: a piece, and at least the whole
-    /// record that starts at `pos` (as far as the file goes).
+    /// record that starts at `pos` (as far as the file goes). A `pos` past `buf` skips the
+    /// file's bytes up to it unread (a chunk another thread unpacked).
     pub(super) fn advance(&mut self, pos: usize) -> std::io::Result<()> {
-        self.buf.drain(..pos);
+        use std::io::{Seek, SeekFrom};
+        if pos > self.buf.len() {
+            let skip = pos - self.buf.len();
+            self.file
+                .seek(SeekFrom::Current(i64::try_from(skip).unwrap_or(i64::MAX)))?;
+            self.buf.clear();
+        } else {
+            self.buf.drain(..pos);
+        }
         self.base += pos;
         let record = match self.buf.get(..9) {
             Some(head) => {

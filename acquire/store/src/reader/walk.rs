@@ -94,6 +94,24 @@ fn walk(
             head[1], head[2], head[3], head[4], head[5], head[6], head[7], head[8],
         ]);
         let body_start = pos + 9;
+        if opcode == op::CHUNK
+            && let Some(unpack) = unpack.as_deref_mut()
+        {
+            tally.skipped_last = false;
+            let walked = unpack.unpacked_ahead(at, |inner| walk(inner, 0, None, f, tally, false));
+            if let Some(walked) = walked {
+                // the thread checked that the whole record is in the file (it may go on past
+                // `buf`: the caller skips to its end)
+                pos = body_start.saturating_add(usize::try_from(len).unwrap_or(usize::MAX));
+                if let Some(damage) = walked_chunk(walked, at as u64, tally)? {
+                    return stop(pos, damage);
+                }
+                if pos > buf.len() && more {
+                    return Ok((pos, None, false));
+                }
+                continue;
+            }
+        }
         let available = (buf.len() - body_start) as u64;
         if len > available {
             if more {
@@ -113,7 +131,7 @@ fn walk(
         }
         let body = &buf[body_start..body_start + len as usize];
         pos = body_start + len as usize;
-        let (record_at, at) = (at, at as u64);
+        let at = at as u64;
         match opcode {
             op::DATA_END => return Ok((pos, None, true)),
             op::MESSAGE => {
@@ -168,31 +186,11 @@ fn walk(
                 let Some(unpack) = unpack.as_deref_mut() else {
                     continue;
                 };
-                tally.skipped_last = false;
-                let walked = unpack.with_chunk(record_at, &header, &data, |inner| {
+                let walked = unpack.with_chunk(&header, &data, |inner| {
                     walk(inner, 0, None, f, tally, false)
                 });
-                match walked {
-                    Ok(walked) => {
-                        let (_, damage, _) = walked?;
-                        if let Some(inner) = damage {
-                            let inner = Box::new(inner);
-                            return stop(
-                                pos,
-                                StructureDamage::InChunk {
-                                    chunk_at: at,
-                                    inner,
-                                },
-                            );
-                        }
-                        tally.chunks += 1;
-                    }
-                    Err(ChunkFault::Compression(c)) => {
-                        // Not damage: the next chunks are read, this one is counted.
-                        tally.unsupported.add(&c);
-                        tally.skipped_last = true;
-                    }
-                    Err(fault) => return stop(pos, StructureDamage::BadChunk { at, fault }),
+                if let Some(damage) = walked_chunk(walked, at, tally)? {
+                    return stop(pos, damage);
                 }
             }
             _ => {}
@@ -206,6 +204,35 @@ fn walk(
         })
     };
     Ok((pos, end, false))
+}
+
+/// What a chunk's walk means for the walk around it: the damage that stops it, if any; a
+/// chunk of a compression this reader does not know is counted and skipped.
+fn walked_chunk(
+    walked: std::result::Result<Result<Walked>, ChunkFault>,
+    at: u64,
+    tally: &mut Tally,
+) -> Result<Option<StructureDamage>> {
+    match walked {
+        Ok(walked) => {
+            let (_, damage, _) = walked?;
+            if let Some(inner) = damage {
+                let inner = Box::new(inner);
+                return Ok(Some(StructureDamage::InChunk {
+                    chunk_at: at,
+                    inner,
+                }));
+            }
+            tally.chunks += 1;
+        }
+        Err(ChunkFault::Compression(c)) => {
+            // Not damage: the next chunks are read, this one is counted.
+            tally.unsupported.add(&c);
+            tally.skipped_last = true;
+        }
+        Err(fault) => return Ok(Some(StructureDamage::BadChunk { at, fault })),
+    }
+    Ok(None)
 }
 
 /// Scans an MCAP file's data section; returns the damage (None when intact) and the chunks
