@@ -35,6 +35,18 @@ impl Unpacker {
         data: &[u8],
         out: &mut Vec<u8>,
     ) -> std::result::Result<(), ChunkFault> {
+        self.decompress(header, data, out)?;
+        check_crc(header.uncompressed_crc, out)
+    }
+
+    /// [`Unpacker::unpack`] without the CRC check (the unpacking thread leaves it to the
+    /// walk, the thread with less to do).
+    fn decompress(
+        &mut self,
+        header: &ChunkHeader,
+        data: &[u8],
+        out: &mut Vec<u8>,
+    ) -> std::result::Result<(), ChunkFault> {
         match header.compression.as_str() {
             "" => {
                 out.clear();
@@ -44,11 +56,16 @@ impl Unpacker {
             "lz4" => unlz4(data, header.uncompressed_size, out)?,
             other => return Err(ChunkFault::Compression(other.to_owned())),
         }
-        if header.uncompressed_crc != 0 && crc32fast::hash(out) != header.uncompressed_crc {
-            return Err(ChunkFault::Crc);
-        }
         Ok(())
     }
+}
+
+/// The chunk's records against the CRC of its header (0: none recorded).
+fn check_crc(crc: u32, records: &[u8]) -> std::result::Result<(), ChunkFault> {
+    if crc != 0 && crc32fast::hash(records) != crc {
+        return Err(ChunkFault::Crc);
+    }
+    Ok(())
 }
 
 /// Chunks that claim at most this many bytes (the recorder's hold 4 MiB at most) are
@@ -112,8 +129,8 @@ fn unlz4(data: &[u8], size: u64, out: &mut Vec<u8>) -> std::result::Result<(), C
 }
 
 /// A chunk unpacked ahead: its record's offset in the file, its records, why it could not
-/// be unpacked.
-pub(super) type Unpacked = (usize, Vec<u8>, std::result::Result<(), ChunkFault>);
+/// be unpacked, and the CRC its records must have (checked by the walk).
+pub(super) type Unpacked = (usize, Vec<u8>, std::result::Result<(), ChunkFault>, u32);
 
 /// Files from this size on have their chunks unpacked on a second thread, ahead of the walk
 /// (decompression was a third of reading a one-hour recording); smaller ones are not worth
@@ -220,12 +237,14 @@ impl Chunks {
             ahead.here = Some(at);
             return None;
         }
-        let Some((_, buf, unpacked)) = ahead.take(at) else {
+        let Some((_, buf, unpacked, crc)) = ahead.take(at) else {
             // the thread stopped before it: unpacked here
             ahead.here = Some(at);
             return None;
         };
-        let walked = unpacked.map(|()| walk(&buf));
+        let walked = unpacked
+            .and_then(|()| check_crc(crc, &buf))
+            .map(|()| walk(&buf));
         // The thread may have finished: then the buffer is simply freed.
         let _ = ahead.spare.send(buf);
         Some(walked)
@@ -364,8 +383,9 @@ impl Unpacking {
                         continue;
                     }
                     let mut records = self.spare.try_recv().unwrap_or_default();
-                    let unpacked = self.unpacker.unpack(&header, &data, &mut records);
-                    if self.out.send((at, records, unpacked)).is_err() {
+                    let unpacked = self.unpacker.decompress(&header, &data, &mut records);
+                    let crc = header.uncompressed_crc;
+                    if self.out.send((at, records, unpacked, crc)).is_err() {
                         return None;
                     }
                 }
