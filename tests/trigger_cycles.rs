@@ -48,7 +48,6 @@ fn each_cycle_span_is_the_analysis_cycle_with_its_windows() -> Result<(), Box<dy
         Mode::Files,
         Outside::Discard,
         files,
-        &stand,
         Rotation::default(),
     )?;
     let mut source = VirtualStand::new(&trace, &decoder, &options)?;

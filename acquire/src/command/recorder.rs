@@ -111,9 +111,8 @@ impl TriggerArgs {
             run: run.clone(),
             opts,
         };
-        let sink =
-            TriggerSink::create(out, spec, mode, outside, span_files, &files.stand, rotation)
-                .context("starting the triggered recording")?;
+        let sink = TriggerSink::create(out, spec, mode, outside, span_files, rotation)
+            .context("starting the triggered recording")?;
         Ok(Recorder {
             inner: Inner::Triggered(Box::new(sink)),
             hup,

@@ -34,6 +34,7 @@ mod energy;
 mod fixture;
 mod segment;
 pub mod stats;
+pub mod stream;
 
 use hydrobench_model::bench::SEAL_WEAR_LOG_DECREMENT;
 use hydrobench_model::physics;
@@ -277,6 +278,20 @@ pub fn cycles(
     opts: &CycleOptions,
     energy: &EnergyParams,
 ) -> Result<Vec<Cycle>> {
+    each_cycle(trace, segments, opts, energy, usize::MAX)?
+        .into_iter()
+        .collect()
+}
+
+/// The first `lifts` cycles of [`cycles`], each with its own result (a lift without a valid
+/// pressure fails alone); the outer error is the trace's (a missing column, time going back).
+pub(crate) fn each_cycle(
+    trace: &Trace,
+    segments: &[Segment],
+    opts: &CycleOptions,
+    energy: &EnergyParams,
+    lifts: usize,
+) -> Result<Vec<Result<Cycle>>> {
     let t = trace.t_s();
     let phi = column(trace, PHI_RAD)?;
     let p = column(trace, P_PISTON_MPA)?;
@@ -296,13 +311,10 @@ pub fn cycles(
         });
     }
     let rate = boom_rate(t, phi, opts.rate_window_s);
-    let mut out = Vec::new();
-    let mut prev_lift_end = 0usize;
-    for (si, s) in segments.iter().enumerate() {
-        if s.phase != Phase::Lift {
-            continue;
-        }
-        let (a, b) = (s.start, s.end);
+    // The cycle of the lift segments[si], its lowering from row prev_lift_end on.
+    let measure = |si: usize, prev_lift_end: usize| -> Result<Cycle> {
+        let (a, b) = (segments[si].start, segments[si].end);
+
         // Stop window: after the lift, up to stop_window_s, cut where the next lift/lower starts.
         let next_move = segments[si + 1..]
             .iter()
@@ -370,9 +382,8 @@ pub fn cycles(
             }
             None => (None, None, None, None),
         };
-        prev_lift_end = b;
-        out.push(Cycle {
-            cycle: out.len() + 1,
+        Ok(Cycle {
+            cycle: 0,
             t_lift_start_s: t[a],
             t_lift_end_s: t[b - 1],
             lift_duration_s: t[b - 1] - t[a],
@@ -395,7 +406,20 @@ pub fn cycles(
             accumulator_share: delivered
                 .filter(|_| cyl_j.abs() > 0.0)
                 .map(|d| d * 1e3 / cyl_j),
-        });
+        })
+    };
+    let mut out = Vec::new();
+    let mut prev_lift_end = 0usize;
+    for (si, s) in segments.iter().enumerate() {
+        if s.phase != Phase::Lift {
+            continue;
+        }
+        if out.len() == lifts {
+            break;
+        }
+        let number = out.len() + 1;
+        out.push(measure(si, prev_lift_end).map(|c| Cycle { cycle: number, ..c }));
+        prev_lift_end = s.end;
     }
     Ok(out)
 }

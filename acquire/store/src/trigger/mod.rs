@@ -15,13 +15,15 @@
 //! for pressures, `rad`, `deg` for the angle, `%`, `degC`). A level atom fires at every
 //! sample where it holds, an edge at the sample where it starts (`rising`) or stops
 //! (`falling`) holding; the first sample of a role is no edge. `cycle` fires once per
-//! lift-hold-lower cycle, segmented as `hydrobench analyse` segments it ([`cycle`]).
+//! lift-hold-lower cycle, segmented as `hydrobench analyse` segments it, found by the
+//! streaming cycle watch `hydrobench_cycles::stream` (one cycle is final 3.1 s after its
+//! lift, with the defaults; the live cycles of the recorder use the same watch).
 //!
 //! **Spans.** A firing at time t asks for [t - pre, t + post]; a cycle for [its start - pre,
 //! its end + post]. Spans that overlap or touch are one span (a trigger in the post window
 //! extends it). A ring buffer ([`TriggerSink`]) holds the frames that may still fall in a
-//! span, at most [`MAX_PRE_S`] of `--pre` (plus, for `cycle`, the cycle in progress, at
-//! most [`cycle::MAX_CYCLE_S`]).
+//! span, at most [`MAX_PRE_S`] of `--pre` (plus, for `cycle`, the cycle in progress: the
+//! watch's window, at most `hydrobench_cycles::stream::MAX_WINDOW_S`).
 //!
 //! **Frames outside every span** are never lost without the user's word: with
 //! [`Outside::Discard`] they are not written (their count goes into each file's `trigger`
@@ -40,7 +42,6 @@
 //! # Ok::<(), hydrobench_store::Error>(())
 //! ```
 
-pub mod cycle;
 pub mod expr;
 mod sink;
 mod spec;

@@ -1,10 +1,11 @@
 //! [`TriggerSink`]: a [`Sink`] that decides, frame by frame, which spans of the stream are
-//! written, and writes them through [`FileSink`]s (one per span, or one with markers).
+//! written, and writes them through [`FileSink`]s (one per span, or one with markers). The
+//! cycles of `--trigger cycle` are those of `hydrobench_cycles::stream` ([`CycleStream`]),
+//! fed the samples this sink decodes; a cycle's span is [`CycleSpan`] with the windows.
 
 use std::collections::{BTreeMap, VecDeque};
 use std::path::{Path, PathBuf};
 
-use super::cycle::{CycleSpan, CycleWatch};
 use super::expr::Evaluator;
 use super::spec::{Mode, Outside, Trigger, TriggerSpec};
 use crate::sink::output::{self, Pattern};
@@ -12,9 +13,11 @@ use crate::sink::{Counters, FileSink, Rotation, Sink, SinkOptions};
 use crate::{Error, Result};
 use hydrobench_can::decode::{Decoder, Sample, SampleStatus};
 use hydrobench_can::frame::Frame;
-use hydrobench_can::stand::{Role, StandConfig};
-use hydrobench_cycles::CycleOptions;
+use hydrobench_can::stand::Role;
+use hydrobench_cycles::stream::{CycleSpan, CycleStream, FinalCycle};
+use hydrobench_cycles::{CycleOptions, EnergyParams};
 use hydrobench_model::bench::key;
+use hydrobench_model::params::Params;
 
 /// What every file of a triggered recording is made of: the stand files, the run metadata
 /// and the sink options of [`FileSink::create`].
@@ -121,7 +124,7 @@ pub struct TriggerSink {
     outside: Outside,
     files: SpanFiles,
     eval: Option<Evaluator>,
-    watch: Option<CycleWatch>,
+    watch: Option<CycleStream>,
     /// The `--out` name expanded: the continuous file's name, the stem of the span files.
     base: PathBuf,
     interfaces: Vec<String>,
@@ -156,7 +159,6 @@ impl TriggerSink {
         mode: Mode,
         outside: Outside,
         files: SpanFiles,
-        stand: &StandConfig,
         rotation: Rotation,
     ) -> Result<TriggerSink> {
         if mode == Mode::Files && rotation != Rotation::default() {
@@ -180,14 +182,17 @@ impl TriggerSink {
         let (eval, watch) = match &spec.trigger {
             Trigger::Condition(c) => (Some(Evaluator::new(c.clone())), None),
             Trigger::Cycle => {
-                let valve = stand.roles.iter().any(|r| r.role == Role::Valve);
                 let origin = files
                     .run
                     .get(key::TRACE_ORIGIN_NS)
                     .and_then(|s| s.parse().ok());
+                // the measures come with the spans: the analysis' defaults
+                let params = Params::lv184a10()
+                    .map_err(|e| Error::Trigger(format!("cycle: built-in parameters: {e}")))?;
+                let energy = EnergyParams::from_params(&params);
                 (
                     None,
-                    Some(CycleWatch::new(CycleOptions::default(), valve, origin)),
+                    Some(CycleStream::new(CycleOptions::default(), energy, origin)),
                 )
             }
         };
@@ -284,8 +289,8 @@ impl TriggerSink {
         });
     }
 
-    fn want_cycles(&mut self, cycles: Vec<CycleSpan>) {
-        for c in cycles {
+    fn want_cycles(&mut self, cycles: Vec<FinalCycle>) {
+        for c in cycles.into_iter().map(|f| f.span) {
             let (pre, post) = (self.spec.pre_ns, self.spec.post_ns);
             self.want(
                 c.start_ns.saturating_sub(pre),
@@ -341,7 +346,17 @@ impl TriggerSink {
             );
         }
         if let Some(w) = self.watch.as_mut() {
-            let cycles = w.push(frame.t_ns, &self.samples)?;
+            for s in &self.samples {
+                if let Some(role) = s.role {
+                    let value = match s.status {
+                        SampleStatus::Valid => s.value,
+                        _ => f64::NAN,
+                    };
+                    w.push(s.t_ns, role, value);
+                }
+            }
+            w.frame(frame.t_ns);
+            let cycles = w.poll().map_err(cycle_error)?;
             self.want_cycles(cycles);
         }
         Ok(())
@@ -504,7 +519,7 @@ impl TriggerSink {
     /// file) and their counters (of the continuous file when it holds every frame).
     pub fn finish(mut self) -> Result<(Vec<PathBuf>, Counters)> {
         if let Some(w) = self.watch.as_mut() {
-            let cycles = w.finish()?;
+            let cycles = w.finish().map_err(cycle_error)?;
             self.want_cycles(cycles);
         }
         self.drain(true)?;
@@ -530,6 +545,11 @@ impl TriggerSink {
         totals.bad_lines = totals.bad_lines.max(self.bad_lines);
         Ok((files, totals))
     }
+}
+
+/// The cycle watch's failure (the trace of the stream, not one cycle's measures).
+fn cycle_error(e: hydrobench_cycles::Error) -> Error {
+    Error::Trigger(format!("cycle: {e}"))
 }
 
 /// `out` expanded when no file takes its name: a `{n}` pattern's lowest number with no
