@@ -251,9 +251,13 @@ impl CycleWatch {
 
     /// The stream's final cycles with their alarms and the running Table 1.
     fn publish(&mut self, found: Vec<FinalCycle>) -> hydrobench_cycles::Result<Vec<LiveCycle>> {
+        // a cycle the analysis cannot measure stops the watch: none of the batch is published
+        let measured = found
+            .into_iter()
+            .map(|f| f.cycle.map(|c| (c, f.t_ns)))
+            .collect::<hydrobench_cycles::Result<Vec<_>>>()?;
         let mut out = Vec::new();
-        for f in found {
-            let c = f.cycle?;
+        for (c, t_ns) in measured {
             self.peaks.push(c.peak_piston_mpa);
             let relief_valve = c.peak_piston_mpa >= self.relief_mpa;
             let mut alarms = Vec::new();
@@ -274,7 +278,7 @@ impl CycleWatch {
                 seal_wear_decrement: self.seal_wear_decrement(),
                 relief_mpa: self.relief_mpa,
                 table1: descriptive(&self.peaks).ok(),
-                t_ns: f.t_ns,
+                t_ns,
             });
         }
         Ok(out)
