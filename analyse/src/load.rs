@@ -281,19 +281,8 @@ impl Columns {
                 let Some(s) = samples.remove(col) else {
                     continue;
                 };
-                let mut j = 0usize;
-                base.iter()
-                    .map(|&(t, _)| {
-                        while j + 1 < s.len() && s[j + 1].0 <= t {
-                            j += 1;
-                        }
-                        match s.get(j) {
-                            // A flagged sample is NaN: never bridged by an older value.
-                            Some(&(ts, v)) if ts <= t && t - ts <= stale_ns => v,
-                            _ => f64::NAN,
-                        }
-                    })
-                    .collect()
+                // A flagged sample is NaN: never bridged by an older value.
+                hydrobench_cycles::stream::held(&base, &s, stale_ns)
             };
             trace.set_column(col, values);
         }

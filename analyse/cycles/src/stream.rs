@@ -45,6 +45,26 @@ pub const ROLES: [Role; 4] = [Role::PPiston, Role::Phi, Role::Valve, Role::PAccu
 const PHI: usize = 1;
 /// A held value older than this is not used \[ns\] (`analyse::load::LoadOptions`' default).
 pub const STALE_NS: u64 = 500_000_000;
+
+/// The value of `samples` held at each row of `base` (both sorted by time \[ns\]): the
+/// latest sample at or before the row's time, NaN when there is none or it is older than
+/// `stale_ns`. A flagged sample (NaN) is never bridged by an older value. This is how
+/// `analyse::load` aligns a recording's roles on the piston-pressure rows, and how the
+/// stream builds its rows: one function, so that the two are the same rows.
+pub fn held(base: &[(u64, f64)], samples: &[(u64, f64)], stale_ns: u64) -> Vec<f64> {
+    let mut j = 0usize;
+    base.iter()
+        .map(|&(t, _)| {
+            while j + 1 < samples.len() && samples[j + 1].0 <= t {
+                j += 1;
+            }
+            match samples.get(j) {
+                Some(&(ts, v)) if ts <= t && t - ts <= stale_ns => v,
+                _ => f64::NAN,
+            }
+        })
+        .collect()
+}
 /// A window that starts with a hold longer than this is cut \[s\].
 pub const IDLE_S: f64 = 60.0;
 /// Kept of such a hold before the next motion \[s\].
@@ -133,19 +153,9 @@ impl Window {
             let values = if slot == 0 {
                 base.iter().map(|&(_, v)| v - zero).collect()
             } else {
-                let s = &self.samples[slot];
-                let mut j = 0usize;
-                base.iter()
-                    .map(|&(t, _)| {
-                        while j + 1 < s.len() && s[j + 1].0 <= t {
-                            j += 1;
-                        }
-                        match s.get(j) {
-                            Some(&(ts, v)) if ts <= t && t - ts <= STALE_NS => v - zero,
-                            _ => f64::NAN,
-                        }
-                    })
-                    .collect()
+                let mut held = held(base, &self.samples[slot], STALE_NS);
+                held.iter_mut().for_each(|v| *v -= zero);
+                held
             };
             trace.set_column(role.column(), values);
         }
