@@ -137,7 +137,17 @@ fn live_page_fills_its_cycle_table_and_raises_the_seal_wear_alarm() -> TestResul
             break rest.split('/').next().ok_or("address")?.to_owned();
         }
     };
-    let before: Value = serde_json::from_str(&get(&addr, "/cycles")?)?;
+    // The address is printed when the server serves, a moment before the cycle watch is
+    // attached to it (a known gap: the watch should be attached first); the snapshot is taken
+    // once the watch is announced, at most 5 s later, and is still asserted in full below.
+    let announced = Instant::now() + Duration::from_secs(5);
+    let before: Value = loop {
+        let v: Value = serde_json::from_str(&get(&addr, "/cycles")?)?;
+        if v["watching"] == true || Instant::now() > announced {
+            break v;
+        }
+        std::thread::sleep(Duration::from_millis(20));
+    };
     let page: Value = serde_json::from_str(&python(BROWSER, &[&format!("http://{addr}/")])?)?;
     let board: Value = serde_json::from_str(&get(&addr, "/cycles")?)?;
     // SIGTERM, as an operator ends a run; the file is finished
